@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Installs the two reference engines the cross-check needs, only where missing:
+#   LAMMPS 22 Jul 2025 (pip wheel with MPI, DPD-BASIC, GRANULAR, OPENMP) into .venv/ of this repo,
+#   LIGGGHTS 3.8.0 from Debian (without recommends: the full set pulls in ParaView).
+# Idempotent: when both answer, it only prints where they are.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+venv="$root/.venv"
+lammps_pin="lammps[mpi]==2025.7.22.4.0"
+
+lmp_is_pinned() { [ -x "$venv/bin/lmp" ] && case "$("$venv/bin/lmp" -h 2>/dev/null)" in *"22 Jul 2025"*) true ;; *) false ;; esac; }
+
+if lmp_is_pinned; then
+  echo "LAMMPS:   $venv/bin/lmp (present)"
+else
+  echo "LAMMPS:   installing $lammps_pin into $venv"
+  python3 -m venv "$venv"
+  "$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$lammps_pin"
+  lmp_is_pinned || { echo "LAMMPS install did not give lmp 22 Jul 2025" >&2; exit 1; }
+  echo "LAMMPS:   $venv/bin/lmp (installed)"
+fi
+
+if command -v liggghts >/dev/null 2>&1; then
+  echo "LIGGGHTS: $(command -v liggghts) (present)"
+else
+  echo "LIGGGHTS: installing Debian package liggghts"
+  if [ "$(id -u)" -ne 0 ]; then echo "LIGGGHTS needs root for apt-get: run 'sudo apt-get install -y --no-install-recommends liggghts'" >&2; exit 1; fi
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends liggghts >/dev/null
+  command -v liggghts >/dev/null || { echo "apt-get did not provide liggghts" >&2; exit 1; }
+  echo "LIGGGHTS: $(command -v liggghts) (installed)"
+fi

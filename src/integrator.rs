@@ -1,0 +1,300 @@
+//! Time integration: velocity Verlet with velocity-dependent forces, in exactly
+//! the order LAMMPS's `fix nve` applies it with forces computed in between:
+//!
+//!   v += dt/2 f/m;  x += dt v;  t += dt;
+//!   f = F(x, v, t)   (v is the half-step velocity; walls at y_b(t), v_b(t))
+//!   v += dt/2 f/m
+//!
+//! The cross-check against LAMMPS depends on this order.
+
+use crate::Vec2;
+use crate::contact::{Dissipation, M, Model};
+use crate::container::{Container, Frame, WallsAt};
+use crate::force::{CHUNK, Fault, ForceField, LedgerVelocities, ParticleForce, Powers, Wall};
+use crate::neighbour::{GridTooLarge, NeighbourList};
+use crate::observe::energy::{Energies, Ledger};
+use rayon::prelude::*;
+
+/// Verlet skin, in d. Particles move ~0.01 d per step at the paper's speeds, so
+/// the list lasts tens of steps.
+pub const SKIN: f64 = 0.3;
+
+/// Positions and velocities with particle ids, in the lab frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LabState {
+    pub id: Vec<u64>,
+    pub x: Vec<Vec2>,
+    pub v: Vec<Vec2>,
+}
+
+/// A run that can no longer go on: where and why.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error(
+    "unstable at step {step} (t = {time:.6} cycles): particle {id} at ({x:.6}, {y:.6}) with velocity ({vx:.6}, {vy:.6}) (lab frame): {why}"
+)]
+pub struct Unstable {
+    pub step: u64,
+    pub time: f64,
+    pub id: u64,
+    pub x: f64,
+    pub y: f64,
+    pub vx: f64,
+    pub vy: f64,
+    pub why: String,
+}
+
+pub struct Simulation {
+    pub model: Model,
+    pub dissipation: Dissipation,
+    pub container: Container,
+    pub frame: Frame,
+    pub dt: f64,
+    pub step: u64,
+    pub id: Vec<u64>,
+    /// Positions and velocities in the frame of integration.
+    pub x: Vec<Vec2>,
+    pub v: Vec<Vec2>,
+    forces: Vec<ParticleForce>,
+    nl: NeighbourList,
+    pub ledger: Ledger,
+    force_partial: Vec<Result<Powers, Fault>>,
+    kick_partial: Vec<Result<(Powers, f64), Fault>>,
+}
+
+/// Runs `$body` with `$law` bound to the concrete contact law of `$model`, so the
+/// force loop is compiled once per law.
+macro_rules! with_law {
+    ($model:expr, $law:ident => $body:expr) => {
+        match $model {
+            Model::Wca($law) => $body,
+            Model::Hertz($law) => $body,
+            Model::Hooke($law) => $body,
+        }
+    };
+}
+
+impl Simulation {
+    /// A simulation at t = 0 from a lab-frame state.
+    pub fn new(
+        model: Model,
+        dissipation: Dissipation,
+        container: Container,
+        frame: Frame,
+        dt: f64,
+        state: LabState,
+    ) -> Result<Simulation, Unstable> {
+        let (dy, dvy) = container.to_lab(frame, 0.0);
+        let n = state.x.len();
+        let mut sim = Simulation {
+            model,
+            dissipation,
+            container,
+            frame,
+            dt,
+            step: 0,
+            id: state.id,
+            x: state.x.iter().map(|p| p - Vec2::new(0.0, dy)).collect(),
+            v: state.v.iter().map(|p| p - Vec2::new(0.0, dvy)).collect(),
+            forces: vec![ParticleForce::default(); n],
+            nl: NeighbourList::new(model.range(), SKIN),
+            ledger: Ledger::default(),
+            force_partial: Vec::new(),
+            kick_partial: Vec::new(),
+        };
+        sim.nl.build(&sim.x).map_err(|e| sim.grid_error(e))?;
+        // LAMMPS's setup: forces at t = 0 from the initial velocities; nothing booked.
+        sim.compute_forces(
+            0.0,
+            LedgerVelocities {
+                wall: 0.0,
+                container: 0.0,
+            },
+        )?;
+        Ok(sim)
+    }
+
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.dt
+    }
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+    pub fn forces(&self) -> &[ParticleForce] {
+        &self.forces
+    }
+    pub fn neighbours(&self) -> &NeighbourList {
+        &self.nl
+    }
+    /// The walls now, in the frame of integration.
+    pub fn walls(&self) -> WallsAt {
+        self.container.walls_at(self.frame, self.time())
+    }
+
+    /// Advance one step.
+    pub fn step(&mut self) -> Result<(), Unstable> {
+        let half = 0.5 * self.dt;
+        let dt = self.dt;
+        let t_mid = (self.step as f64 + 0.5) * dt;
+        let booked_at = LedgerVelocities {
+            wall: self.container.walls_at(self.frame, t_mid).velocity,
+            container: self.container.v_b(t_mid),
+        };
+
+        // v += dt/2 f/m; x += dt v; book the first half kick with v_{n+1/2}.
+        let x_ref = self.nl.reference();
+        self.x
+            .par_chunks_mut(CHUNK)
+            .zip(self.v.par_chunks_mut(CHUNK))
+            .zip(self.forces.par_chunks(CHUNK))
+            .zip(x_ref.par_chunks(CHUNK))
+            .enumerate()
+            .map(|(c, (((x, v), f), x0))| {
+                let mut p = Powers::default();
+                let mut moved = 0.0f64;
+                for k in 0..x.len() {
+                    v[k] += (half / M) * f[k].total;
+                    x[k] += dt * v[k];
+                    if !(x[k].x.is_finite() && x[k].y.is_finite()) {
+                        return Err(Fault::NotFinite {
+                            index: c * CHUNK + k,
+                        });
+                    }
+                    p.add(&Powers::of(
+                        &f[k],
+                        v[k],
+                        booked_at.wall,
+                        booked_at.container,
+                    ));
+                    moved = moved.max((x[k] - x0[k]).norm_squared());
+                }
+                Ok((p, moved))
+            })
+            .collect_into_vec(&mut self.kick_partial);
+        let mut first_half = Powers::default();
+        let mut moved = 0.0f64;
+        for part in &self.kick_partial {
+            let (p, m) = part.map_err(|f| self.fault(f))?;
+            first_half.add(&p);
+            moved = moved.max(m);
+        }
+        self.step += 1;
+
+        if moved > self.nl.displacement_limit2() {
+            self.nl.build(&self.x).map_err(|e| self.grid_error(e))?;
+        }
+        let second_half = self.compute_forces(self.time(), booked_at)?;
+        self.ledger.book(half, &first_half);
+        self.ledger.book(half, &second_half);
+
+        // v += dt/2 f/m
+        self.v
+            .par_chunks_mut(CHUNK)
+            .zip(self.forces.par_chunks(CHUNK))
+            .for_each(|(v, f)| {
+                for k in 0..v.len() {
+                    v[k] += (half / M) * f[k].total;
+                }
+            });
+        Ok(())
+    }
+
+    fn compute_forces(&mut self, t: f64, booked_at: LedgerVelocities) -> Result<Powers, Unstable> {
+        let walls = self.container.walls_at(self.frame, t);
+        let (dissipation, width) = (self.dissipation, self.container.width);
+        let result = with_law!(self.model, law => ForceField { law, dissipation, width }.compute(
+            &self.x, &self.v, &self.nl, &walls, booked_at, &mut self.forces, &mut self.force_partial));
+        result.map_err(|f| self.fault(f))
+    }
+
+    /// Energies of the current state, lab frame.
+    pub fn energies(&self) -> Energies {
+        let t = self.time();
+        let (dy, dvy) = self.container.to_lab(self.frame, t);
+        let bottom = self.walls().bottom;
+        let (dissipation, width) = (self.dissipation, self.container.width);
+        let (pair, wall) = with_law!(self.model, law => ForceField { law, dissipation, width }.potential(&self.x, &self.nl, bottom));
+        let kinetic = self
+            .v
+            .iter()
+            .map(|v| 0.5 * M * (v.x * v.x + (v.y + dvy) * (v.y + dvy)))
+            .sum();
+        let gravity = self
+            .x
+            .iter()
+            .map(|x| M * self.container.g_s * (x.y + dy))
+            .sum();
+        Energies {
+            kinetic,
+            pair,
+            wall,
+            gravity,
+        }
+    }
+
+    /// The current state in the lab frame.
+    pub fn lab_state(&self) -> LabState {
+        let (dy, dvy) = self.container.to_lab(self.frame, self.time());
+        LabState {
+            id: self.id.clone(),
+            x: self.x.iter().map(|p| p + Vec2::new(0.0, dy)).collect(),
+            v: self.v.iter().map(|p| p + Vec2::new(0.0, dvy)).collect(),
+        }
+    }
+
+    fn grid_error(&self, e: GridTooLarge) -> Unstable {
+        self.unstable(e.index, e.to_string())
+    }
+
+    fn fault(&self, f: Fault) -> Unstable {
+        let why = match f {
+            Fault::ThroughWall { wall, distance, .. } => {
+                let name = match wall {
+                    Wall::Bottom => "bottom",
+                    Wall::Left => "left wall",
+                    Wall::Right => "right wall",
+                };
+                format!(
+                    "its centre reached the {name} (distance {distance:.3e} d; the law's range is {:.4} d)",
+                    self.model.range()
+                )
+            }
+            Fault::NotFinite { .. } => "its position, velocity or force is not finite".to_string(),
+        };
+        self.unstable(f.index(), why)
+    }
+
+    /// Describe particle i's trouble, with its closest contact.
+    fn unstable(&self, i: usize, why: String) -> Unstable {
+        let (dy, dvy) = self.container.to_lab(self.frame, self.time());
+        let closest = self
+            .x
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != i)
+            .map(|(_, p)| (p - self.x[i]).norm())
+            .filter(|r| r.is_finite())
+            .fold(f64::INFINITY, f64::min);
+        let overlap = if closest.is_finite() {
+            format!(
+                "; closest particle at {closest:.4} d (overlap {:.4} d, stiffness there {:.3e})",
+                self.model.range() - closest,
+                self.model.stiffness(closest)
+            )
+        } else {
+            String::new()
+        };
+        Unstable {
+            step: self.step,
+            time: self.time(),
+            id: self.id[i],
+            x: self.x[i].x,
+            y: self.x[i].y + dy,
+            vx: self.v[i].x,
+            vy: self.v[i].y + dvy,
+            why: format!("{why}{overlap}"),
+        }
+    }
+}

@@ -1,0 +1,31 @@
+//! vibrobed: a 2D simulator of vertically vibrated granular layers after
+//! K. M. Aoki and T. Akiyama, Phys. Rev. Lett. 77, 4166 (1996), and a harness
+//! that checks it against LAMMPS and LIGGGHTS.
+//!
+//! Where things live:
+//! - [`contact`]: the contact laws (Eqs. 2, 10, linear spring) and the dissipation (Eqs. 3, 4).
+//! - [`container`]: the vibrating bottom and side walls, and the frame of integration.
+//! - [`neighbour`]: cell-list Verlet neighbour search.
+//! - [`force`]: forces on particles from pairs, walls and gravity.
+//! - [`integrator`]: the velocity-Verlet time step and the simulation state.
+//! - [`observe`]: energy budget, density profile, surface profile, heap wavelength.
+//! - [`scene`]: the scene file, the one source of truth for a run.
+//! - [`initial`]: initial states (seeded lattice, LAMMPS data file).
+//! - [`io`]: LAMMPS data and dump files, atomic file writes.
+//! - [`run`]: a whole run: simulation plus observables plus output files.
+//! - [`plot`]: SVG figures of the bed and of the surface profile.
+
+pub mod contact;
+pub mod container;
+pub mod force;
+pub mod initial;
+pub mod integrator;
+pub mod io;
+pub mod neighbour;
+pub mod observe;
+pub mod plot;
+pub mod run;
+pub mod scene;
+
+/// A 2D vector (positions, velocities, forces).
+pub type Vec2 = nalgebra::Vector2<f64>;

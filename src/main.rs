@@ -1,0 +1,121 @@
+//! The `vibrobed` command line.
+
+use clap::{Parser, Subcommand};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use vibrobed::run::{RunOptions, default_out_dir, run};
+use vibrobed::scene::Scene;
+
+#[derive(Parser)]
+#[command(
+    name = "vibrobed",
+    version,
+    about = "Vibrated granular beds after Aoki & Akiyama (1996), cross-checked against LAMMPS and LIGGGHTS"
+)]
+struct Cli {
+    /// Worker threads (default: all cores). Results are identical for any count.
+    #[arg(long, global = true)]
+    threads: Option<usize>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene (the embedded Fig. 1 bed when none is given).
+    Run {
+        /// Scene file (TOML).
+        scene: Option<PathBuf>,
+        /// Override a scene key: --set cycles=2 --set initial.lammps_data=x.data
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Output folder (default: a new folder under runs/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite results already in the output folder.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Print the resolved scene (defaults filled in) without running it.
+    Scene {
+        scene: Option<PathBuf>,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    if let Some(t) = cli.threads {
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+        {
+            eprintln!("error: cannot start {t} threads: {e}");
+            return ExitCode::FAILURE;
+        }
+    }
+    match execute(cli.command) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn execute(command: Command) -> anyhow::Result<()> {
+    match command {
+        Command::Run {
+            scene,
+            set,
+            out,
+            force,
+        } => {
+            let scene = Scene::load(scene.as_deref(), &set)?;
+            let out = out.unwrap_or_else(|| default_out_dir(&scene));
+            let progress = std::io::stderr().is_terminal();
+            let s = run(
+                &scene,
+                &RunOptions {
+                    out: out.clone(),
+                    force,
+                    progress,
+                },
+            )?;
+            println!(
+                "{}: {} discs, {} model, {} steps ({:.1} cycles)",
+                s.name, s.n, s.model, s.steps, s.cycles
+            );
+            match s.wave {
+                Some(w) => println!(
+                    "heaps: {:.2} (wavelength {:.2} d, contrast {:.2}) over {} cycles",
+                    w.heaps, w.wavelength, w.contrast, s.sampled_cycles
+                ),
+                None => println!("heaps: none measured (no cycles sampled after the transient)"),
+            }
+            let f = |c: Option<f64>| c.map_or("n/a".to_string(), |c| format!("{c:+.2}"));
+            println!(
+                "period doubling: {} (h(x) correlation {} at one cycle, {} at two)",
+                if s.period_doubled { "yes, f/2" } else { "no" },
+                f(s.corr_lag1),
+                f(s.corr_lag2)
+            );
+            println!(
+                "energy budget error: {:.2e} of the energy dissipated after the transient",
+                s.budget_error_rel
+            );
+            println!(
+                "speed: {:.3e} atom-steps/s on {} threads ({:.1} s)",
+                s.atom_steps_per_second, s.threads, s.wall_seconds
+            );
+            println!("files: {}", out.display());
+            Ok(())
+        }
+        Command::Scene { scene, set } => {
+            print!("{}", Scene::load(scene.as_deref(), &set)?.to_toml());
+            Ok(())
+        }
+    }
+}

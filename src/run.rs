@@ -1,0 +1,440 @@
+//! A whole run: the simulation, the observables sampled along it, and the files
+//! it writes into its output folder.
+
+use crate::container::Frame;
+use crate::initial::initial_state;
+use crate::integrator::{LabState, Simulation, Unstable};
+use crate::io::{dump, write_atomic};
+use crate::observe::density::DensityProfile;
+use crate::observe::energy::{Energies, Ledger, budget_error};
+use crate::observe::surface::{self, Wave};
+use crate::scene::Scene;
+use crate::{Vec2, plot};
+use anyhow::{Context, bail};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Files a run writes; a folder holding any of them holds results.
+pub const RESULT_FILES: &[&str] = &[
+    "scene.toml",
+    "thermo.csv",
+    "density.csv",
+    "surface.csv",
+    "summary.json",
+    "final.lammpstrj",
+    "snapshots.lammpstrj",
+    "trajectory.lammpstrj",
+    "last_good.lammpstrj",
+    "bed.svg",
+    "surface.svg",
+];
+
+pub struct RunOptions {
+    pub out: PathBuf,
+    /// Write into a folder that already holds results.
+    pub force: bool,
+    /// Show a progress bar (only drawn on a terminal).
+    pub progress: bool,
+}
+
+/// One row of thermo.csv: the state at the end of a cycle and what the cycle booked.
+#[derive(Debug, Clone, Serialize)]
+pub struct ThermoRow {
+    pub cycle: f64,
+    pub step: u64,
+    pub kinetic: f64,
+    pub pair: f64,
+    pub wall: f64,
+    pub gravity: f64,
+    pub total: f64,
+    pub work_container: f64,
+    pub dissipated_pair_normal: f64,
+    pub dissipated_pair_shear: f64,
+    pub dissipated_wall: f64,
+    pub budget_error: f64,
+    pub budget_error_rel: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub name: String,
+    pub model: String,
+    pub n: usize,
+    pub steps: u64,
+    pub cycles: f64,
+    pub seed: u64,
+    pub wave: Option<Wave>,
+    /// Mean correlation of h(x) between cycles n and n+1 (negative for f/2 waves).
+    pub corr_lag1: Option<f64>,
+    /// ... and between n and n+2 (positive).
+    pub corr_lag2: Option<f64>,
+    pub period_doubled: bool,
+    pub sampled_cycles: usize,
+    /// |dE - (W_in - D)| / D over the cycles after the transient.
+    pub budget_error_rel: f64,
+    /// Mean energy dissipated per cycle after the transient.
+    pub dissipated_per_cycle: f64,
+    pub wall_seconds: f64,
+    pub atom_steps_per_second: f64,
+    pub neighbour_builds: u64,
+    pub threads: usize,
+    pub version: String,
+    pub git_commit: String,
+}
+
+/// Everything sampled during a run.
+struct Observers {
+    density: DensityProfile,
+    xs: Vec<f64>,
+    profiles: Vec<Vec<f64>>,
+    thermo: Vec<ThermoRow>,
+    snapshots: String,
+    trajectory: String,
+}
+
+/// Refuse to write into a folder that already holds results, unless forced.
+pub fn prepare_out_dir(out: &Path, force: bool) -> anyhow::Result<()> {
+    if out.exists() {
+        if !out.is_dir() {
+            bail!("{} exists and is not a folder", out.display());
+        }
+        let present: Vec<&str> = RESULT_FILES
+            .iter()
+            .copied()
+            .filter(|f| out.join(f).exists())
+            .collect();
+        if !present.is_empty() && !force {
+            bail!(
+                "{} already holds results ({}): choose another --out, or pass --force to overwrite them",
+                out.display(),
+                present.join(", ")
+            );
+        }
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))
+}
+
+/// A new folder under `runs/` named after the scene and the time.
+pub fn default_out_dir(scene: &Scene) -> PathBuf {
+    let stamp = chrono::Local::now().format("%Y%m%d-%H%M%S");
+    let base = PathBuf::from("runs").join(format!("{}-{stamp}", scene.name));
+    let mut out = base.clone();
+    let mut k = 1;
+    while out.exists() {
+        k += 1;
+        out = PathBuf::from(format!("{}-{k}", base.display()));
+    }
+    out
+}
+
+fn write(out: &Path, name: &str, contents: &str) -> anyhow::Result<()> {
+    write_atomic(&out.join(name), contents.as_bytes())
+        .with_context(|| format!("cannot write {}", out.join(name).display()))
+}
+
+/// Positions and velocities in the requested output frame.
+fn state_for_output(sim: &Simulation, frame: Frame) -> LabState {
+    let lab = sim.lab_state();
+    match frame {
+        Frame::Lab => lab,
+        Frame::Container => {
+            let t = sim.time();
+            let (dy, dv) = (sim.container.y_b(t), sim.container.v_b(t));
+            LabState {
+                id: lab.id,
+                x: lab.x.iter().map(|p| p - Vec2::new(0.0, dy)).collect(),
+                v: lab.v.iter().map(|v| v - Vec2::new(0.0, dv)).collect(),
+            }
+        }
+    }
+}
+
+fn dump_frame(out: &mut String, sim: &Simulation, scene: &Scene) {
+    let s = state_for_output(sim, scene.output.frame);
+    let (lo, hi) =
+        s.x.iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.y), hi.max(p.y))
+            });
+    let bottom = if scene.output.frame == Frame::Lab {
+        sim.container.y_b(sim.time())
+    } else {
+        0.0
+    };
+    let frame = dump::Frame {
+        step: sim.step,
+        time: Some(sim.time()),
+        id: s.id,
+        x: s.x,
+        v: s.v,
+    };
+    dump::render(out, &frame, scene.width, (lo.min(bottom), hi + 0.5));
+}
+
+pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
+    prepare_out_dir(&opts.out, opts.force)?;
+    let out = opts.out.as_path();
+    write(out, "scene.toml", &scene.to_toml())?;
+    let state = initial_state(scene)?;
+    let mut sim = Simulation::new(
+        scene.law(),
+        scene.dissipation(),
+        scene.container(),
+        scene.frame,
+        scene.dt(),
+        state,
+    )?;
+    let o = &scene.output;
+    let mut obs = Observers {
+        density: DensityProfile::new(o.density_bin, o.phase_bins as usize, scene.width),
+        xs: surface::columns(scene.width, o.surface_bin),
+        profiles: Vec::new(),
+        thermo: Vec::new(),
+        snapshots: String::new(),
+        trajectory: String::new(),
+    };
+    let spc = scene.steps_per_cycle;
+    let sample_from = o.transient_cycles * spc;
+    let snapshot_from = scene.steps.saturating_sub(o.snapshot_cycles * spc);
+    let snapshot_every = spc / o.snapshots_per_cycle;
+
+    let bar = if opts.progress {
+        indicatif::ProgressBar::new(scene.steps)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {per_sec}, eta {eta}")
+            .expect("template"),
+    );
+
+    let mut last_energies = sim.energies();
+    let mut last_ledger = Ledger::default();
+    let mut window_start: Option<(Energies, Ledger, u64)> =
+        (sample_from == 0).then_some((last_energies, last_ledger, 0));
+    obs.thermo.push(thermo_row(
+        &sim,
+        &last_energies,
+        &last_energies,
+        &Ledger::default(),
+    ));
+    let mut last_good = sim.lab_state();
+    let started = Instant::now();
+    if o.dump_every > 0 {
+        dump_frame(&mut obs.trajectory, &sim, scene);
+    }
+
+    while sim.step < scene.steps {
+        if let Err(e) = sim.step() {
+            bar.abandon();
+            return Err(unstable(out, scene, &sim, &last_good, &obs, e));
+        }
+        let step = sim.step;
+        if step % 1000 == 0 {
+            bar.set_position(step);
+        }
+        let walls = sim.walls();
+        if step > sample_from && step % o.density_every == 0 {
+            obs.density.sample(sim.time(), &sim.x, walls.bottom);
+        }
+        if o.dump_every > 0 && step % o.dump_every == 0 {
+            dump_frame(&mut obs.trajectory, &sim, scene);
+        }
+        if o.snapshot_cycles > 0
+            && step >= snapshot_from
+            && (step - snapshot_from) % snapshot_every == 0
+        {
+            dump_frame(&mut obs.snapshots, &sim, scene);
+        }
+        if step % spc == 0 || step == scene.steps {
+            let e = sim.energies();
+            obs.thermo.push(thermo_row(
+                &sim,
+                &last_energies,
+                &e,
+                &sim.ledger.since(&last_ledger),
+            ));
+            last_energies = e;
+            last_ledger = sim.ledger;
+            last_good = sim.lab_state();
+            if step >= sample_from && step % spc == 0 {
+                if window_start.is_none() {
+                    window_start = Some((e, sim.ledger, step));
+                } else {
+                    obs.profiles.push(surface::height_profile(
+                        &sim.x,
+                        walls.bottom,
+                        scene.width,
+                        o.surface_bin,
+                    ));
+                }
+            }
+        }
+    }
+    bar.finish_and_clear();
+    let seconds = started.elapsed().as_secs_f64();
+
+    let wave = surface::dominant_wave(&obs.profiles, &obs.xs, scene.width);
+    let (corr_lag1, corr_lag2) = (
+        surface::lag_correlation(&obs.profiles, 1),
+        surface::lag_correlation(&obs.profiles, 2),
+    );
+    let (budget_rel, dissipated_per_cycle) = match window_start {
+        Some((e0, l0, s0)) if sim.step > s0 => {
+            let booked = sim.ledger.since(&l0);
+            let (_, rel) = budget_error(&e0, &sim.energies(), &booked);
+            (
+                rel,
+                booked.dissipated() / ((sim.step - s0) as f64 / spc as f64),
+            )
+        }
+        _ => (f64::NAN, f64::NAN),
+    };
+    let summary = Summary {
+        name: scene.name.clone(),
+        model: scene.model.name().to_string(),
+        n: scene.n,
+        steps: scene.steps,
+        cycles: scene.steps as f64 / spc as f64,
+        seed: scene.seed,
+        wave,
+        corr_lag1,
+        corr_lag2,
+        period_doubled: matches!((corr_lag1, corr_lag2), (Some(a), Some(b)) if a < 0.0 && b > 0.0),
+        sampled_cycles: obs.profiles.len(),
+        budget_error_rel: budget_rel,
+        dissipated_per_cycle,
+        wall_seconds: seconds,
+        atom_steps_per_second: scene.n as f64 * scene.steps as f64 / seconds,
+        neighbour_builds: sim.neighbours().builds(),
+        threads: rayon::current_num_threads(),
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        git_commit: env!("VIBROBED_GIT_COMMIT").to_string(),
+    };
+    write_outputs(out, scene, &sim, &obs, &summary)?;
+    Ok(summary)
+}
+
+fn thermo_row(sim: &Simulation, before: &Energies, e: &Energies, booked: &Ledger) -> ThermoRow {
+    let (miss, rel) = budget_error(before, e, booked);
+    ThermoRow {
+        cycle: sim.time(),
+        step: sim.step,
+        kinetic: e.kinetic,
+        pair: e.pair,
+        wall: e.wall,
+        gravity: e.gravity,
+        total: e.total(),
+        work_container: booked.work_container,
+        dissipated_pair_normal: booked.dissipated_pair_normal,
+        dissipated_pair_shear: booked.dissipated_pair_shear,
+        dissipated_wall: booked.dissipated_wall,
+        budget_error: miss,
+        budget_error_rel: rel,
+    }
+}
+
+fn thermo_csv(rows: &[ThermoRow]) -> anyhow::Result<String> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r)?;
+    }
+    Ok(String::from_utf8(w.into_inner()?)?)
+}
+
+fn surface_csv(obs: &Observers, first_cycle: u64) -> String {
+    let mut s = String::from("cycle,x,h\n");
+    for (c, h) in obs.profiles.iter().enumerate() {
+        for (x, h) in obs.xs.iter().zip(h) {
+            let _ = writeln!(s, "{},{x},{h}", first_cycle + c as u64);
+        }
+    }
+    s
+}
+
+fn write_outputs(
+    out: &Path,
+    scene: &Scene,
+    sim: &Simulation,
+    obs: &Observers,
+    summary: &Summary,
+) -> anyhow::Result<()> {
+    write(out, "thermo.csv", &thermo_csv(&obs.thermo)?)?;
+    write(out, "density.csv", &obs.density.to_csv())?;
+    let first_profile_cycle = scene.output.transient_cycles + 1;
+    write(out, "surface.csv", &surface_csv(obs, first_profile_cycle))?;
+    let mut fin = String::new();
+    dump_frame(&mut fin, sim, scene);
+    write(out, "final.lammpstrj", &fin)?;
+    if !obs.snapshots.is_empty() {
+        write(out, "snapshots.lammpstrj", &obs.snapshots)?;
+        let frames = dump::parse("snapshots", &obs.snapshots)?;
+        let bottom_at = |t: f64| {
+            if scene.output.frame == Frame::Lab {
+                sim.container.y_b(t)
+            } else {
+                0.0
+            }
+        };
+        write(
+            out,
+            "bed.svg",
+            &plot::bed_snapshots(&frames, scene.width, &bottom_at, &scene.name),
+        )?;
+    }
+    if !obs.trajectory.is_empty() {
+        write(out, "trajectory.lammpstrj", &obs.trajectory)?;
+    }
+    if let Some(last) = obs.profiles.last() {
+        let prev = obs
+            .profiles
+            .len()
+            .checked_sub(2)
+            .map(|i| obs.profiles[i].as_slice());
+        write(
+            out,
+            "surface.svg",
+            &plot::surface_profile(&obs.xs, last, prev, summary.wave, scene.width),
+        )?;
+    }
+    write(out, "summary.json", &serde_json::to_string_pretty(summary)?)?;
+    Ok(())
+}
+
+/// Stop an unstable run: keep the last good state (end of the last whole cycle)
+/// and the thermo so far, and say where and why.
+fn unstable(
+    out: &Path,
+    scene: &Scene,
+    sim: &Simulation,
+    last_good: &LabState,
+    obs: &Observers,
+    e: Unstable,
+) -> anyhow::Error {
+    let mut text = String::new();
+    let good_step = obs.thermo.last().map(|r| r.step).unwrap_or(0);
+    let frame = dump::Frame {
+        step: good_step,
+        time: Some(good_step as f64 * sim.dt),
+        id: last_good.id.clone(),
+        x: last_good.x.clone(),
+        v: last_good.v.clone(),
+    };
+    let (lo, hi) = frame
+        .x
+        .iter()
+        .fold((0.0f64, 0.0f64), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    dump::render(&mut text, &frame, scene.width, (lo - 1.0, hi + 1.0));
+    let saved = write(out, "last_good.lammpstrj", &text)
+        .and_then(|_| write(out, "thermo.csv", &thermo_csv(&obs.thermo)?));
+    let note = match saved {
+        Ok(()) => format!(
+            "the last good state (step {good_step}) is in {}",
+            out.join("last_good.lammpstrj").display()
+        ),
+        Err(w) => format!("the last good state could not be written: {w}"),
+    };
+    anyhow::anyhow!("{e}\n{note}")
+}
