@@ -122,7 +122,7 @@ pub struct Layer {
 impl Layer {
     /// Parse TOML text; `source_name` names it in errors.
     pub fn parse(source_name: &str, base: &Path, text: &str) -> Result<Layer, SceneError> {
-        let raw: RawScene = toml::from_str(text).map_err(|e| toml_error(source_name, &e))?;
+        let raw: RawScene = toml::from_str(text).map_err(|e| toml_error(source_name, text, &e))?;
         Ok(Layer {
             source_name: source_name.to_string(),
             base: base.to_path_buf(),
@@ -191,14 +191,25 @@ fn insert_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> Resu
     Ok(())
 }
 
-fn toml_error(source_name: &str, e: &toml::de::Error) -> SceneError {
-    // toml's message shows the line, the offending text and what was expected.
-    let key = e.message().split('`').nth(1).unwrap_or("-").to_string();
-    SceneError {
-        source_name: source_name.to_string(),
-        key,
-        message: e.to_string().trim().to_string(),
-    }
+/// A TOML error with the key it points at: the key on the error's line, inside
+/// the `[table]` above it; for an unknown key, the name in the message.
+fn toml_error(source_name: &str, text: &str, e: &toml::de::Error) -> SceneError {
+    let at = e.span().map(|s| s.start.min(text.len())).unwrap_or(0);
+    let line_start = text[..at].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[line_start..].lines().next().unwrap_or("");
+    let table = text[..line_start].lines().rev().find_map(|l| l.trim().strip_prefix('[').and_then(|l| l.strip_suffix(']'))).map(str::trim);
+    let unknown = e.message().strip_prefix("unknown field `").and_then(|m| m.split('`').next());
+    let key = match (unknown, line.split_once('=')) {
+        (Some(k), _) => k.to_string(),
+        (None, Some((k, _))) => k.trim().to_string(),
+        (None, None) => line.trim().trim_matches(['[', ']']).to_string(),
+    };
+    let key = match table {
+        Some(t) if !key.starts_with(t) && !key.is_empty() => format!("{t}.{key}"),
+        _ if key.is_empty() => "-".to_string(),
+        _ => key,
+    };
+    SceneError { source_name: source_name.to_string(), key, message: e.to_string().trim().to_string() }
 }
 
 /// How the initial state is made.
