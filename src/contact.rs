@@ -36,6 +36,55 @@ pub trait ContactLaw: Copy + Send + Sync + 'static {
     fn force(&self, r: f64) -> f64 {
         self.force_over_r(r * r) * r
     }
+
+    /// Everything one contact exerts on i: separation `r` = x_i - x_j (|r|^2 = r2 <
+    /// range^2), relative velocity `dv` = v_i - v_j. By default Eqs. (3), (4) as the
+    /// paper writes them, with |r|^2 only (no square root).
+    #[inline(always)]
+    fn contact(&self, r: Vec2, r2: f64, dv: Vec2, d: &Dissipation) -> Contact {
+        let repulsion = self.force_over_r(r2) * r;
+        let normal = d.normal(r, r2, dv);
+        let shear = d.shear(r, r2, dv);
+        Contact {
+            total: repulsion + normal + shear,
+            normal,
+            shear,
+        }
+    }
+}
+
+/// The force of one contact on a particle, with its dissipative parts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contact {
+    pub total: Vec2,
+    /// Eq. (3)
+    pub normal: Vec2,
+    /// Eq. (4)
+    pub shear: Vec2,
+}
+
+/// Eqs. (3), (4) for laws that need |r| anyway, in the arithmetic LAMMPS's pair
+/// granular uses: n = r/|r|, v_n = dv.n, v_t = dv - v_n n, and
+/// f = (F - gamma_n m v_n) n - gamma_s m v_t. The same formula, rounded the way the
+/// reference engine rounds it, so that the two trajectories drift apart more slowly.
+#[inline(always)]
+fn projected_contact(
+    push: impl Fn(f64) -> f64,
+    r: Vec2,
+    r2: f64,
+    dv: Vec2,
+    d: &Dissipation,
+) -> Contact {
+    let dist = r2.sqrt();
+    let n = r * (1.0 / dist);
+    let vn = dv.dot(&n);
+    let damp = -d.gamma_n * M * vn;
+    let shear = -d.gamma_s * M * (dv - vn * n);
+    Contact {
+        total: (push(D - dist) + damp) * n + shear,
+        normal: damp * n,
+        shear,
+    }
 }
 
 /// The paper's model, Eq. (2): phi = eps[(d/r)^12 - (d/r)^6 + 1/4] for r < r0 = 2^(1/6) d.
@@ -102,6 +151,18 @@ impl ContactLaw for Hertz {
         }
         3.75 * self.k * (D - r).sqrt()
     }
+    /// Eq. (10) written as k_N sqrt(R_eff delta) delta with R_eff = d/4, k_N = 5 k.
+    #[inline(always)]
+    fn contact(&self, r: Vec2, r2: f64, dv: Vec2, d: &Dissipation) -> Contact {
+        let kn = 2.5 * self.k / (0.25 * D).sqrt();
+        projected_contact(
+            |overlap| kn * (overlap * (0.25 * D)).sqrt() * overlap,
+            r,
+            r2,
+            dv,
+            d,
+        )
+    }
 }
 
 /// Linear spring: force k (d - r) for r < d, V = k (d - r)^2 / 2. With the same
@@ -128,6 +189,10 @@ impl ContactLaw for Hooke {
     }
     fn stiffness(&self, r: f64) -> f64 {
         if r >= D { 0.0 } else { self.k }
+    }
+    #[inline(always)]
+    fn contact(&self, r: Vec2, r2: f64, dv: Vec2, d: &Dissipation) -> Contact {
+        projected_contact(|overlap| self.k * overlap, r, r2, dv, d)
     }
 }
 
@@ -219,6 +284,138 @@ impl Model {
             Model::Hooke(l) => l.force(r),
         }
     }
+}
+
+/// Atom style of an engine's data file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AtomStyle {
+    /// id type x y z: point particles with a per-type mass.
+    Atomic,
+    /// id type diameter density x y z: finite discs (LAMMPS sphere, LIGGGHTS granular).
+    Sphere,
+}
+
+/// How a reference engine runs a contact law: the template fragment of the deck
+/// (in `lammps_inputs/`), its data style, and the values the fragment needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EngineLaw {
+    pub fragment: &'static str,
+    pub atom_style: AtomStyle,
+    /// Whether the engine's walls can move as A sin(2 pi t); if not, the deck
+    /// needs the container frame.
+    pub moving_walls: bool,
+    pub values: Vec<(&'static str, String)>,
+}
+
+/// A friction coefficient far beyond any force ratio in a bed, so the engines'
+/// Coulomb limit on the tangential damping force never binds.
+pub const NEVER_BINDING_MU: f64 = 1e12;
+
+/// A number as the engines read it back bit for bit (shortest round-trip form).
+pub fn engine_number(x: f64) -> String {
+    format!("{x:e}")
+}
+
+impl Model {
+    pub fn kind(&self) -> ModelKind {
+        match self {
+            Model::Wca(_) => ModelKind::Wca,
+            Model::Hertz(_) => ModelKind::Hertz,
+            Model::Hooke(_) => ModelKind::Hooke,
+        }
+    }
+
+    /// LAMMPS keywords for this law with the dissipation of Eqs. (3), (4).
+    pub fn lammps(&self, d: &Dissipation) -> Result<EngineLaw, String> {
+        let n = engine_number;
+        match self {
+            Model::Wca(_) => Ok(EngineLaw {
+                fragment: "lammps/law_wca.in",
+                atom_style: AtomStyle::Atomic,
+                moving_walls: true,
+                values: vec![
+                    ("r0", n(WCA_R0)),
+                    ("lj_epsilon", n(EPS / 4.0)),
+                    ("gamma_n", n(d.gamma_n * M)),
+                    ("gamma_s", n(d.gamma_s * M)),
+                ],
+            }),
+            Model::Hertz(Hertz { k }) => {
+                // LAMMPS: F = k_N sqrt(R_eff delta) delta. Eq. (10): F = (5/2) k delta^(3/2).
+                // R_eff = d/4 for two discs, d/2 for a disc on a flat wall.
+                let note = format!(
+                    "hertz: F = k_N sqrt(R_eff delta) delta = (5/2) k delta^(3/2) with k = {k}: k_N = (5/2) k / sqrt(d/4) for pairs, (5/2) k / sqrt(d/2) on walls."
+                );
+                granular(
+                    "hertz",
+                    2.5 * k / (0.25 * D).sqrt(),
+                    2.5 * k / (0.5 * D).sqrt(),
+                    note,
+                    d,
+                )
+            }
+            Model::Hooke(Hooke { k }) => granular(
+                "hooke",
+                *k,
+                *k,
+                format!("hooke: F = k_N delta with k_N = k = {k} for pairs and walls."),
+                d,
+            ),
+        }
+    }
+
+    /// LIGGGHTS keywords: only the linear spring-dashpot runs there exactly.
+    pub fn liggghts(&self, d: &Dissipation) -> Result<EngineLaw, String> {
+        match self {
+            Model::Hooke(Hooke { k }) => Ok(EngineLaw {
+                fragment: "liggghts/bed.in",
+                atom_style: AtomStyle::Sphere,
+                moving_walls: false,
+                values: vec![
+                    ("k", engine_number(*k)),
+                    ("gamma_n", engine_number(d.gamma_n * M)),
+                    ("gamma_s", engine_number(d.gamma_s * M)),
+                    ("mu", engine_number(NEVER_BINDING_MU)),
+                ],
+            }),
+            other => Err(format!(
+                "LIGGGHTS runs only the hooke law exactly (hooke/stiffness); this scene's model is {}",
+                other.kind().name()
+            )),
+        }
+    }
+}
+
+/// LAMMPS pair granular with constant damping: eta_n = gamma_n m, eta_t = x_t eta_n.
+fn granular(
+    normal: &str,
+    kn_pair: f64,
+    kn_wall: f64,
+    note: String,
+    d: &Dissipation,
+) -> Result<EngineLaw, String> {
+    let x_t = if d.gamma_n > 0.0 {
+        d.gamma_s / d.gamma_n
+    } else if d.gamma_s == 0.0 {
+        0.0
+    } else {
+        return Err("LAMMPS pair granular scales the tangential damping by the normal one (x_t = gamma_s/gamma_n): gamma_n = 0 with gamma_s > 0 cannot be written".into());
+    };
+    let n = engine_number;
+    Ok(EngineLaw {
+        fragment: "lammps/law_granular.in",
+        atom_style: AtomStyle::Sphere,
+        moving_walls: false,
+        values: vec![
+            ("normal", normal.to_string()),
+            ("normal_note", note),
+            ("kn_pair", n(kn_pair)),
+            ("kn_wall", n(kn_wall)),
+            ("gamma_n", n(d.gamma_n * M)),
+            ("x_t", n(x_t)),
+            ("mu", n(NEVER_BINDING_MU)),
+        ],
+    })
 }
 
 #[cfg(test)]

@@ -126,16 +126,16 @@ impl<L: ContactLaw> ForceField<L> {
         let rc2 = range * range;
         let diss = self.dissipation;
         let mut f = ParticleForce::default();
-        let mut repulsion = Vec2::zeros();
+        let mut pairs = Vec2::zeros();
         for &j in nl.of(i) {
             let j = j as usize;
             let r = xi - x[j];
             let r2 = r.norm_squared();
             if r2 < rc2 {
-                repulsion += self.law.force_over_r(r2) * r;
-                let dv = vi - v[j];
-                f.pair_normal += diss.normal(r, r2, dv);
-                f.pair_shear += diss.shear(r, r2, dv);
+                let c = self.law.contact(r, r2, vi - v[j], &diss);
+                pairs += c.total;
+                f.pair_normal += c.normal;
+                f.pair_shear += c.shear;
             }
         }
 
@@ -175,12 +175,8 @@ impl<L: ContactLaw> ForceField<L> {
                 }
             }
         }
-        f.total = repulsion
-            + f.pair_normal
-            + f.pair_shear
-            + f.wall_repulsion
-            + f.wall_dissipation
-            + Vec2::new(0.0, M * walls.body_accel);
+        f.total =
+            pairs + f.wall_repulsion + f.wall_dissipation + Vec2::new(0.0, M * walls.body_accel);
         if !(f.total.x.is_finite() && f.total.y.is_finite()) {
             return Err(Fault::NotFinite { index: i });
         }

@@ -11,12 +11,14 @@
 //! - [`observe`]: energy budget, density profile, surface profile, heap wavelength.
 //! - [`scene`]: the scene file, the one source of truth for a run.
 //! - [`initial`]: initial states (seeded lattice, LAMMPS data file).
+//! - [`engine`]: LAMMPS and LIGGGHTS: decks from a scene (templates in lammps_inputs/), runs, logs.
 //! - [`io`]: LAMMPS data and dump files, atomic file writes.
 //! - [`run`]: a whole run: simulation plus observables plus output files.
 //! - [`plot`]: SVG figures of the bed and of the surface profile.
 
 pub mod contact;
 pub mod container;
+pub mod engine;
 pub mod force;
 pub mod initial;
 pub mod integrator;
@@ -26,6 +28,7 @@ pub mod observe;
 pub mod plot;
 pub mod run;
 pub mod scene;
+pub mod xcheck;
 
 /// A 2D vector (positions, velocities, forces).
 pub type Vec2 = nalgebra::Vector2<f64>;

@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use vibrobed::engine::{DeckSettings, Engine, write_deck};
 use vibrobed::run::{RunOptions, default_out_dir, run};
 use vibrobed::scene::Scene;
 
@@ -34,6 +35,19 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         /// Overwrite results already in the output folder.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Write an engine deck (in.bed plus bed.data) for the scene's initial state.
+    Deck {
+        scene: Option<PathBuf>,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        #[arg(long, value_enum)]
+        engine: Engine,
+        #[arg(long)]
+        out: PathBuf,
+        /// Overwrite a deck already in the folder.
         #[arg(long)]
         force: bool,
     },
@@ -111,6 +125,41 @@ fn execute(command: Command) -> anyhow::Result<()> {
                 s.atom_steps_per_second, s.threads, s.wall_seconds
             );
             println!("files: {}", out.display());
+            Ok(())
+        }
+        Command::Deck {
+            scene,
+            set,
+            engine,
+            out,
+            force,
+        } => {
+            let scene = Scene::load(scene.as_deref(), &set)?;
+            if !force && (out.join("in.bed").exists() || out.join("bed.data").exists()) {
+                anyhow::bail!(
+                    "{} already holds a deck: choose another --out, or pass --force to overwrite it",
+                    out.display()
+                );
+            }
+            let state = vibrobed::initial::initial_state(&scene)?;
+            let deck = write_deck(
+                engine,
+                &scene,
+                &state,
+                &DeckSettings::for_scene(&scene),
+                &out,
+            )?;
+            println!(
+                "wrote {} and {}; run it with: {} -in in.bed (in {})",
+                deck.display(),
+                out.join("bed.data").display(),
+                if engine == Engine::Lammps {
+                    "lmp"
+                } else {
+                    "liggghts"
+                },
+                out.display()
+            );
             Ok(())
         }
         Command::Scene { scene, set } => {

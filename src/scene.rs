@@ -197,8 +197,15 @@ fn toml_error(source_name: &str, text: &str, e: &toml::de::Error) -> SceneError 
     let at = e.span().map(|s| s.start.min(text.len())).unwrap_or(0);
     let line_start = text[..at].rfind('\n').map_or(0, |i| i + 1);
     let line = text[line_start..].lines().next().unwrap_or("");
-    let table = text[..line_start].lines().rev().find_map(|l| l.trim().strip_prefix('[').and_then(|l| l.strip_suffix(']'))).map(str::trim);
-    let unknown = e.message().strip_prefix("unknown field `").and_then(|m| m.split('`').next());
+    let table = text[..line_start]
+        .lines()
+        .rev()
+        .find_map(|l| l.trim().strip_prefix('[').and_then(|l| l.strip_suffix(']')))
+        .map(str::trim);
+    let unknown = e
+        .message()
+        .strip_prefix("unknown field `")
+        .and_then(|m| m.split('`').next());
     let key = match (unknown, line.split_once('=')) {
         (Some(k), _) => k.to_string(),
         (None, Some((k, _))) => k.trim().to_string(),
@@ -209,7 +216,11 @@ fn toml_error(source_name: &str, text: &str, e: &toml::de::Error) -> SceneError 
         _ if key.is_empty() => "-".to_string(),
         _ => key,
     };
-    SceneError { source_name: source_name.to_string(), key, message: e.to_string().trim().to_string() }
+    SceneError {
+        source_name: source_name.to_string(),
+        key,
+        message: e.to_string().trim().to_string(),
+    }
 }
 
 /// How the initial state is made.

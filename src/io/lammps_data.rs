@@ -2,6 +2,7 @@
 //! state of a run, read exactly (17 significant digits round-trip every f64).
 
 use crate::Vec2;
+use crate::contact::AtomStyle;
 use crate::integrator::LabState;
 use crate::scene::MAX_N;
 use std::fmt::Write as _;
@@ -264,6 +265,18 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
 /// Render a state as a data file (atom style atomic, z = 0, unit mass), ids in
 /// the order given, every number to 17 significant digits.
 pub fn render(state: &LabState, xlo_xhi: (f64, f64), ylo_yhi: (f64, f64), title: &str) -> String {
+    render_style(state, xlo_xhi, ylo_yhi, title, AtomStyle::Atomic)
+}
+
+/// As [`render`], in the given atom style: `Sphere` writes discs of diameter d
+/// and density 1 (decks then set the mass to 1) and zero angular velocities.
+pub fn render_style(
+    state: &LabState,
+    xlo_xhi: (f64, f64),
+    ylo_yhi: (f64, f64),
+    title: &str,
+    style: AtomStyle,
+) -> String {
     let mut s = String::with_capacity(120 * state.x.len() + 400);
     let _ = writeln!(
         s,
@@ -275,13 +288,30 @@ pub fn render(state: &LabState, xlo_xhi: (f64, f64), ylo_yhi: (f64, f64), title:
         "{:.16e} {:.16e} xlo xhi\n{:.16e} {:.16e} ylo yhi\n-0.5 0.5 zlo zhi\n",
         xlo_xhi.0, xlo_xhi.1, ylo_yhi.0, ylo_yhi.1
     );
-    let _ = writeln!(s, "Masses\n\n1 1\n\nAtoms # atomic\n");
+    match style {
+        AtomStyle::Atomic => {
+            let _ = writeln!(s, "Masses\n\n1 1\n\nAtoms # atomic\n");
+        }
+        AtomStyle::Sphere => {
+            let _ = writeln!(s, "Atoms # sphere\n");
+        }
+    }
     for (id, p) in state.id.iter().zip(&state.x) {
-        let _ = writeln!(s, "{id} 1 {:.16e} {:.16e} 0", p.x, p.y);
+        let disc = if style == AtomStyle::Sphere {
+            "1 1 "
+        } else {
+            ""
+        };
+        let _ = writeln!(s, "{id} 1 {disc}{:.16e} {:.16e} 0", p.x, p.y);
     }
     let _ = writeln!(s, "\nVelocities\n");
     for (id, v) in state.id.iter().zip(&state.v) {
-        let _ = writeln!(s, "{id} {:.16e} {:.16e} 0", v.x, v.y);
+        let spin = if style == AtomStyle::Sphere {
+            " 0 0 0"
+        } else {
+            ""
+        };
+        let _ = writeln!(s, "{id} {:.16e} {:.16e} 0{spin}", v.x, v.y);
     }
     s
 }

@@ -1,0 +1,226 @@
+//! Trajectory exactness: native and engine runs from the same initial data,
+//! dumped every few steps, compared atom by atom.
+//!
+//! Collisions amplify roundoff exponentially, so a difference means nothing
+//! without a floor measured in the same run: the engine re-run from the same
+//! state with one coordinate moved by one ulp. Two codes that compute the same
+//! forces in a different order differ by about that floor; a code that computes
+//! something else departs from it.
+
+use crate::engine::{DeckSettings, Engine, run_engine, state_in_frame};
+use crate::integrator::SKIN;
+use crate::integrator::{LabState, Simulation};
+use crate::io::dump::Frame;
+use crate::scene::Scene;
+use anyhow::{Context, bail};
+use std::path::Path;
+
+/// Frames of a native run in the frame of integration (what an engine dumps).
+pub fn native_frames(
+    scene: &Scene,
+    lab: &LabState,
+    steps: u64,
+    every: u64,
+) -> anyhow::Result<Vec<Frame>> {
+    let mut sim = Simulation::new(
+        scene.law(),
+        scene.dissipation(),
+        scene.container(),
+        scene.frame,
+        scene.dt(),
+        lab.clone(),
+    )?;
+    let snap = |sim: &Simulation| Frame {
+        step: sim.step,
+        time: Some(sim.time()),
+        id: sim.id.clone(),
+        x: sim.x.clone(),
+        v: sim.v.clone(),
+    };
+    let mut frames = vec![snap(&sim)];
+    while sim.step < steps {
+        sim.step()?;
+        if sim.step % every == 0 {
+            frames.push(snap(&sim));
+        }
+    }
+    Ok(frames)
+}
+
+/// Largest distance between the same atom's positions in two frames.
+pub fn max_distance(a: &Frame, b: &Frame) -> anyhow::Result<f64> {
+    if a.id != b.id {
+        bail!(
+            "frames at steps {} and {} hold different atoms",
+            a.step,
+            b.step
+        );
+    }
+    Ok(a.x
+        .iter()
+        .zip(&b.x)
+        .map(|(p, q)| (p - q).norm())
+        .fold(0.0, f64::max))
+}
+
+/// Difference against step, for each pair of runs.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Exactness {
+    pub engine: String,
+    pub model: String,
+    pub frame: String,
+    pub steps: Vec<u64>,
+    /// max |x_native - x_engine|
+    pub native_vs_engine: Vec<f64>,
+    /// max |x_engine - x_engine(one ulp moved)|
+    pub floor: Vec<f64>,
+}
+
+impl Exactness {
+    /// The worst ratio of native-vs-engine to 100 x floor over the dumps after
+    /// step 0 (below 1 passes).
+    pub fn worst_floor_ratio(&self) -> f64 {
+        self.native_vs_engine
+            .iter()
+            .zip(&self.floor)
+            .skip(1)
+            .map(|(d, f)| d / (100.0 * f.max(f64::MIN_POSITIVE)))
+            .fold(0.0, f64::max)
+    }
+    pub fn last(&self) -> f64 {
+        *self.native_vs_engine.last().unwrap_or(&f64::NAN)
+    }
+}
+
+/// The atom with the most contacts (lowest index among equals): a one-ulp kick
+/// there enters the contact network at once, instead of rounding away or
+/// spreading slowly from a corner.
+pub fn most_contacted(lab: &LabState, range: f64) -> usize {
+    let mut nl = crate::neighbour::NeighbourList::new(range, 0.0);
+    if nl.build(&lab.x).is_err() {
+        return 0;
+    }
+    let contacts = |i: usize| {
+        nl.of(i)
+            .iter()
+            .filter(|&&j| (lab.x[i] - lab.x[j as usize]).norm() < range)
+            .count()
+    };
+    (0..lab.x.len())
+        .max_by_key(|&i| (contacts(i), std::cmp::Reverse(i)))
+        .unwrap_or(0)
+}
+
+/// The same state with one coordinate of the most contacted atom moved by one ulp.
+pub fn one_ulp_moved(lab: &LabState, range: f64) -> LabState {
+    let mut moved = lab.clone();
+    let i = most_contacted(lab, range);
+    moved.x[i].x = moved.x[i].x.next_up();
+    moved
+}
+
+/// Run native, engine and the one-ulp engine run from `lab` for `steps`, dumping every `every`.
+pub fn compare(
+    engine: Engine,
+    scene: &Scene,
+    lab: &LabState,
+    steps: u64,
+    every: u64,
+    dir: &Path,
+) -> anyhow::Result<Exactness> {
+    let settings = DeckSettings {
+        steps,
+        skin: SKIN,
+        dump_every: every,
+        thermo_every: every,
+    };
+    let reference = run_engine(engine, scene, lab, &settings, &dir.join("engine"))
+        .with_context(|| format!("{} run", engine.name()))?;
+    let moved = run_engine(
+        engine,
+        scene,
+        &one_ulp_moved(lab, scene.range()),
+        &settings,
+        &dir.join("engine_ulp"),
+    )
+    .with_context(|| format!("{} one-ulp run", engine.name()))?;
+    let native = native_frames(scene, lab, steps, every)?;
+    if native.len() != reference.frames.len() || moved.frames.len() != reference.frames.len() {
+        bail!(
+            "{} dumped {} frames, the native run {}",
+            engine.name(),
+            reference.frames.len(),
+            native.len()
+        );
+    }
+    // The engine's first frame must be the deck's initial state, bit for bit.
+    let start = state_in_frame(scene, lab);
+    if reference.frames[0].x != start.x || reference.frames[0].v != start.v {
+        bail!("{} did not read the initial state exactly", engine.name());
+    }
+    let mut out = Exactness {
+        engine: engine.name().to_string(),
+        model: scene.model.name().to_string(),
+        frame: format!("{:?}", scene.frame).to_lowercase(),
+        steps: Vec::new(),
+        native_vs_engine: Vec::new(),
+        floor: Vec::new(),
+    };
+    for ((n, e), m) in native.iter().zip(&reference.frames).zip(&moved.frames) {
+        if n.step != e.step {
+            bail!(
+                "step mismatch: native {} vs {} {}",
+                n.step,
+                engine.name(),
+                e.step
+            );
+        }
+        out.steps.push(n.step);
+        out.native_vs_engine.push(max_distance(n, e)?);
+        out.floor.push(max_distance(e, m)?);
+    }
+    Ok(out)
+}
+
+/// Same comparison between two engines (no native run): how far apart they are.
+pub fn compare_engines(
+    a: Engine,
+    b: Engine,
+    scene: &Scene,
+    lab: &LabState,
+    steps: u64,
+    every: u64,
+    dir: &Path,
+) -> anyhow::Result<Vec<(u64, f64)>> {
+    let settings = DeckSettings {
+        steps,
+        skin: SKIN,
+        dump_every: every,
+        thermo_every: every,
+    };
+    let ra = run_engine(a, scene, lab, &settings, &dir.join(a.name().to_lowercase()))?;
+    let rb = run_engine(b, scene, lab, &settings, &dir.join(b.name().to_lowercase()))?;
+    ra.frames
+        .iter()
+        .zip(&rb.frames)
+        .map(|(x, y)| Ok((x.step, max_distance(x, y)?)))
+        .collect()
+}
+
+/// An equilibrated bed: the scene's initial state run natively for `cycles`
+/// whole cycles, then taken as a new t = 0 state (the drive's phase is the same).
+pub fn equilibrated(scene: &Scene, cycles: u64) -> anyhow::Result<LabState> {
+    let lab = crate::initial::initial_state(scene)?;
+    let mut sim = Simulation::new(
+        scene.law(),
+        scene.dissipation(),
+        scene.container(),
+        scene.frame,
+        scene.dt(),
+        lab,
+    )?;
+    for _ in 0..cycles * scene.steps_per_cycle {
+        sim.step()?;
+    }
+    Ok(sim.lab_state())
+}
