@@ -45,11 +45,7 @@ pub trait ContactLaw: Copy + Send + Sync + 'static {
         let repulsion = self.force_over_r(r2) * r;
         let normal = d.normal(r, r2, dv);
         let shear = d.shear(r, r2, dv);
-        Contact {
-            total: repulsion + normal + shear,
-            normal,
-            shear,
-        }
+        Contact { total: repulsion + normal + shear, normal, shear }
     }
 }
 
@@ -68,23 +64,13 @@ pub struct Contact {
 /// f = (F - gamma_n m v_n) n - gamma_s m v_t. The same formula, rounded the way the
 /// reference engine rounds it, so that the two trajectories drift apart more slowly.
 #[inline(always)]
-fn projected_contact(
-    push: impl Fn(f64) -> f64,
-    r: Vec2,
-    r2: f64,
-    dv: Vec2,
-    d: &Dissipation,
-) -> Contact {
+fn projected_contact(push: impl Fn(f64) -> f64, r: Vec2, r2: f64, dv: Vec2, d: &Dissipation) -> Contact {
     let dist = r2.sqrt();
     let n = r * (1.0 / dist);
     let vn = dv.dot(&n);
     let damp = -d.gamma_n * M * vn;
     let shear = -d.gamma_s * M * (dv - vn * n);
-    Contact {
-        total: (push(D - dist) + damp) * n + shear,
-        normal: damp * n,
-        shear,
-    }
+    Contact { total: (push(D - dist) + damp) * n + shear, normal: damp * n, shear }
 }
 
 /// The paper's model, Eq. (2): phi = eps[(d/r)^12 - (d/r)^6 + 1/4] for r < r0 = 2^(1/6) d.
@@ -155,13 +141,7 @@ impl ContactLaw for Hertz {
     #[inline(always)]
     fn contact(&self, r: Vec2, r2: f64, dv: Vec2, d: &Dissipation) -> Contact {
         let kn = 2.5 * self.k / (0.25 * D).sqrt();
-        projected_contact(
-            |overlap| kn * (overlap * (0.25 * D)).sqrt() * overlap,
-            r,
-            r2,
-            dv,
-            d,
-        )
+        projected_contact(|overlap| kn * (overlap * (0.25 * D)).sqrt() * overlap, r, r2, dv, d)
     }
 }
 
@@ -333,12 +313,7 @@ impl Model {
                 fragment: "lammps/law_wca.in",
                 atom_style: AtomStyle::Atomic,
                 moving_walls: true,
-                values: vec![
-                    ("r0", n(WCA_R0)),
-                    ("lj_epsilon", n(EPS / 4.0)),
-                    ("gamma_n", n(d.gamma_n * M)),
-                    ("gamma_s", n(d.gamma_s * M)),
-                ],
+                values: vec![("r0", n(WCA_R0)), ("lj_epsilon", n(EPS / 4.0)), ("gamma_n", n(d.gamma_n * M)), ("gamma_s", n(d.gamma_s * M))],
             }),
             Model::Hertz(Hertz { k }) => {
                 // LAMMPS: F = k_N sqrt(R_eff delta) delta. Eq. (10): F = (5/2) k delta^(3/2).
@@ -346,21 +321,9 @@ impl Model {
                 let note = format!(
                     "hertz: F = k_N sqrt(R_eff delta) delta = (5/2) k delta^(3/2) with k = {k}: k_N = (5/2) k / sqrt(d/4) for pairs, (5/2) k / sqrt(d/2) on walls."
                 );
-                granular(
-                    "hertz",
-                    2.5 * k / (0.25 * D).sqrt(),
-                    2.5 * k / (0.5 * D).sqrt(),
-                    note,
-                    d,
-                )
+                granular("hertz", 2.5 * k / (0.25 * D).sqrt(), 2.5 * k / (0.5 * D).sqrt(), note, d)
             }
-            Model::Hooke(Hooke { k }) => granular(
-                "hooke",
-                *k,
-                *k,
-                format!("hooke: F = k_N delta with k_N = k = {k} for pairs and walls."),
-                d,
-            ),
+            Model::Hooke(Hooke { k }) => granular("hooke", *k, *k, format!("hooke: F = k_N delta with k_N = k = {k} for pairs and walls."), d),
         }
     }
 
@@ -378,22 +341,13 @@ impl Model {
                     ("mu", engine_number(NEVER_BINDING_MU)),
                 ],
             }),
-            other => Err(format!(
-                "LIGGGHTS runs only the hooke law exactly (hooke/stiffness); this scene's model is {}",
-                other.kind().name()
-            )),
+            other => Err(format!("LIGGGHTS runs only the hooke law exactly (hooke/stiffness); this scene's model is {}", other.kind().name())),
         }
     }
 }
 
 /// LAMMPS pair granular with constant damping: eta_n = gamma_n m, eta_t = x_t eta_n.
-fn granular(
-    normal: &str,
-    kn_pair: f64,
-    kn_wall: f64,
-    note: String,
-    d: &Dissipation,
-) -> Result<EngineLaw, String> {
+fn granular(normal: &str, kn_pair: f64, kn_wall: f64, note: String, d: &Dissipation) -> Result<EngineLaw, String> {
     let x_t = if d.gamma_n > 0.0 {
         d.gamma_s / d.gamma_n
     } else if d.gamma_s == 0.0 {
@@ -424,11 +378,7 @@ mod tests {
     use approx::assert_relative_eq;
 
     fn laws() -> Vec<Model> {
-        vec![
-            Model::Wca(Wca),
-            Model::Hertz(Hertz { k: 1.82e4 }),
-            Model::Hooke(Hooke { k: 2e4 }),
-        ]
+        vec![Model::Wca(Wca), Model::Hertz(Hertz { k: 1.82e4 }), Model::Hooke(Hooke { k: 2e4 })]
     }
 
     #[test]
@@ -442,11 +392,7 @@ mod tests {
         // r = 0.9: s6 = 1/0.9^6 = 1.881676423...
         let s6 = 1.0 / 0.531441;
         assert_relative_eq!(Wca.energy(0.9), s6 * s6 - s6 + 0.25, max_relative = 1e-14);
-        assert_relative_eq!(
-            Wca.force(0.9),
-            (12.0 * s6 * s6 - 6.0 * s6) / 0.9,
-            max_relative = 1e-14
-        );
+        assert_relative_eq!(Wca.force(0.9), (12.0 * s6 * s6 - 6.0 * s6) / 0.9, max_relative = 1e-14);
         // The paper's k = 1.82e4 is d2phi/dr2 at d_eff = 0.71 (Fig. 3 caption).
         assert_relative_eq!(Wca.stiffness(0.71), 1.82e4, max_relative = 5e-3);
     }
@@ -470,11 +416,7 @@ mod tests {
     #[test]
     fn force_is_minus_gradient_of_energy() {
         for law in laws() {
-            let lo = if matches!(law, Model::Wca(_)) {
-                0.8
-            } else {
-                0.9
-            };
+            let lo = if matches!(law, Model::Wca(_)) { 0.8 } else { 0.9 };
             for i in 0..40 {
                 let r = lo + (law.range() - lo) * (i as f64 + 0.5) / 40.0;
                 let h = 1e-6;
@@ -488,21 +430,14 @@ mod tests {
 
     #[test]
     fn dissipation_matches_equations_3_and_4() {
-        let diss = Dissipation {
-            gamma_n: 2.0,
-            gamma_s: 3.0,
-        };
+        let diss = Dissipation { gamma_n: 2.0, gamma_s: 3.0 };
         let r = Vec2::new(0.6, 0.8);
         let v = Vec2::new(1.0, -2.0);
         // rhat = (0.6, 0.8): v.rhat = -1.0; that = (-0.8, 0.6): v.that = -2.0.
         let fnorm = diss.normal(r, 1.0, v);
         assert_relative_eq!(fnorm, Vec2::new(2.0 * 0.6, 2.0 * 0.8), max_relative = 1e-15);
         let fs = diss.shear(r, 1.0, v);
-        assert_relative_eq!(
-            fs,
-            Vec2::new(3.0 * 2.0 * -0.8, 3.0 * 2.0 * 0.6),
-            max_relative = 1e-15
-        );
+        assert_relative_eq!(fs, Vec2::new(3.0 * 2.0 * -0.8, 3.0 * 2.0 * 0.6), max_relative = 1e-15);
         // Scaling r must not change the forces: they depend on the direction only.
         assert_relative_eq!(diss.normal(2.0 * r, 4.0, v), fnorm, max_relative = 1e-15);
         // Dissipation never adds energy: f . v <= 0.

@@ -63,16 +63,8 @@ impl Container {
 
     pub fn walls_at(&self, frame: Frame, t: f64) -> WallsAt {
         match frame {
-            Frame::Lab => WallsAt {
-                bottom: self.y_b(t),
-                velocity: self.v_b(t),
-                body_accel: -self.g_s,
-            },
-            Frame::Container => WallsAt {
-                bottom: 0.0,
-                velocity: 0.0,
-                body_accel: -self.g_s - self.a_b(t),
-            },
+            Frame::Lab => WallsAt { bottom: self.y_b(t), velocity: self.v_b(t), body_accel: -self.g_s },
+            Frame::Container => WallsAt { bottom: 0.0, velocity: 0.0, body_accel: -self.g_s - self.a_b(t) },
         }
     }
 
@@ -92,25 +84,13 @@ mod tests {
 
     #[test]
     fn drive_is_consistent() {
-        let c = Container {
-            width: 10.0,
-            amplitude: 1.2,
-            g_s: OMEGA * OMEGA,
-        };
+        let c = Container { width: 10.0, amplitude: 1.2, g_s: OMEGA * OMEGA };
         assert_relative_eq!(c.accel(), 1.2, max_relative = 1e-15);
         for i in 0..20 {
             let t = 0.137 * i as f64;
             let h = 1e-6;
-            assert_relative_eq!(
-                c.v_b(t),
-                (c.y_b(t + h) - c.y_b(t - h)) / (2.0 * h),
-                epsilon = 1e-6
-            );
-            assert_relative_eq!(
-                c.a_b(t),
-                (c.v_b(t + h) - c.v_b(t - h)) / (2.0 * h),
-                epsilon = 1e-5
-            );
+            assert_relative_eq!(c.v_b(t), (c.y_b(t + h) - c.y_b(t - h)) / (2.0 * h), epsilon = 1e-6);
+            assert_relative_eq!(c.a_b(t), (c.v_b(t + h) - c.v_b(t - h)) / (2.0 * h), epsilon = 1e-5);
             // Both frames agree on the relative quantities: the acceleration relative to
             // the bottom is the same.
             let lab = c.walls_at(Frame::Lab, t);

@@ -16,38 +16,16 @@ use std::process::Command;
 
 /// The deck templates, embedded so that the binary writes decks anywhere.
 const TEMPLATES: &[(&str, &str)] = &[
-    (
-        "lammps/bed.in",
-        include_str!("../lammps_inputs/lammps/bed.in"),
-    ),
-    (
-        "lammps/drive_lab.in",
-        include_str!("../lammps_inputs/lammps/drive_lab.in"),
-    ),
-    (
-        "lammps/drive_container.in",
-        include_str!("../lammps_inputs/lammps/drive_container.in"),
-    ),
-    (
-        "lammps/law_wca.in",
-        include_str!("../lammps_inputs/lammps/law_wca.in"),
-    ),
-    (
-        "lammps/law_granular.in",
-        include_str!("../lammps_inputs/lammps/law_granular.in"),
-    ),
-    (
-        "liggghts/bed.in",
-        include_str!("../lammps_inputs/liggghts/bed.in"),
-    ),
+    ("lammps/bed.in", include_str!("../lammps_inputs/lammps/bed.in")),
+    ("lammps/drive_lab.in", include_str!("../lammps_inputs/lammps/drive_lab.in")),
+    ("lammps/drive_container.in", include_str!("../lammps_inputs/lammps/drive_container.in")),
+    ("lammps/law_wca.in", include_str!("../lammps_inputs/lammps/law_wca.in")),
+    ("lammps/law_granular.in", include_str!("../lammps_inputs/lammps/law_granular.in")),
+    ("liggghts/bed.in", include_str!("../lammps_inputs/liggghts/bed.in")),
 ];
 
 fn template(name: &str) -> &'static str {
-    TEMPLATES
-        .iter()
-        .find(|(n, _)| *n == name)
-        .map(|(_, t)| *t)
-        .expect("every fragment a law names is embedded")
+    TEMPLATES.iter().find(|(n, _)| *n == name).map(|(_, t)| *t).expect("every fragment a law names is embedded")
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -76,22 +54,11 @@ impl Engine {
     pub fn binary(self) -> anyhow::Result<PathBuf> {
         if let Some(p) = std::env::var_os(self.env_var()) {
             let p = PathBuf::from(p);
-            return if p.is_file() {
-                Ok(p)
-            } else {
-                bail!("{} = {} is not a file", self.env_var(), p.display())
-            };
+            return if p.is_file() { Ok(p) } else { bail!("{} = {} is not a file", self.env_var(), p.display()) };
         }
         let candidates: Vec<PathBuf> = match self {
-            Engine::Lammps => vec![
-                Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/lmp"),
-                PathBuf::from(".venv/bin/lmp"),
-            ],
-            Engine::Liggghts => {
-                std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default())
-                    .map(|d| d.join("liggghts"))
-                    .collect()
-            }
+            Engine::Lammps => vec![Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/lmp"), PathBuf::from(".venv/bin/lmp")],
+            Engine::Liggghts => std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default()).map(|d| d.join("liggghts")).collect(),
         };
         candidates.into_iter().find(|p| p.is_file()).ok_or_else(|| {
             let what = match self {
@@ -106,10 +73,7 @@ impl Engine {
     pub fn version(self) -> anyhow::Result<String> {
         let out = Command::new(self.binary()?).arg("-h").output()?;
         let text = String::from_utf8_lossy(&out.stdout);
-        let line = text
-            .lines()
-            .find(|l| l.contains("Large-scale") || l.contains("LIGGGHTS (Version"))
-            .unwrap_or("unknown version");
+        let line = text.lines().find(|l| l.contains("Large-scale") || l.contains("LIGGGHTS (Version")).unwrap_or("unknown version");
         Ok(line.trim().to_string())
     }
 
@@ -134,17 +98,8 @@ pub struct DeckSettings {
 
 impl DeckSettings {
     pub fn for_scene(scene: &Scene) -> DeckSettings {
-        let dump_every = if scene.output.dump_every > 0 {
-            scene.output.dump_every
-        } else {
-            scene.steps_per_cycle
-        };
-        DeckSettings {
-            steps: scene.steps,
-            skin: SKIN,
-            dump_every,
-            thermo_every: 25.min(scene.steps_per_cycle),
-        }
+        let dump_every = if scene.output.dump_every > 0 { scene.output.dump_every } else { scene.steps_per_cycle };
+        DeckSettings { steps: scene.steps, skin: SKIN, dump_every, thermo_every: 25.min(scene.steps_per_cycle) }
     }
 }
 
@@ -156,10 +111,7 @@ pub fn render(text: &str, values: &[(&str, String)]) -> Result<String, String> {
         out.push_str(&rest[..at]);
         let end = rest[at..].find("}}").ok_or("unclosed {{ in a template")? + at;
         let key = &rest[at + 2..end];
-        let v = values
-            .iter()
-            .find(|(k, _)| *k == key)
-            .ok_or_else(|| format!("the template needs {{{{{key}}}}}, which nothing provides"))?;
+        let v = values.iter().find(|(k, _)| *k == key).ok_or_else(|| format!("the template needs {{{{{key}}}}}, which nothing provides"))?;
         out.push_str(&v.1);
         rest = &rest[end + 2..];
     }
@@ -172,27 +124,13 @@ pub fn state_in_frame(scene: &Scene, lab: &LabState) -> LabState {
     let (dy, dvy) = scene.container().to_lab(scene.frame, 0.0);
     LabState {
         id: lab.id.clone(),
-        x: lab
-            .x
-            .iter()
-            .map(|p| p - crate::Vec2::new(0.0, dy))
-            .collect(),
-        v: lab
-            .v
-            .iter()
-            .map(|v| v - crate::Vec2::new(0.0, dvy))
-            .collect(),
+        x: lab.x.iter().map(|p| p - crate::Vec2::new(0.0, dy)).collect(),
+        v: lab.v.iter().map(|v| v - crate::Vec2::new(0.0, dvy)).collect(),
     }
 }
 
 /// Write `in.bed` and `bed.data` for the engine into `dir`; returns the deck's path.
-pub fn write_deck(
-    engine: Engine,
-    scene: &Scene,
-    lab: &LabState,
-    settings: &DeckSettings,
-    dir: &Path,
-) -> anyhow::Result<PathBuf> {
+pub fn write_deck(engine: Engine, scene: &Scene, lab: &LabState, settings: &DeckSettings, dir: &Path) -> anyhow::Result<PathBuf> {
     let law = engine.law(scene).map_err(anyhow::Error::msg)?;
     if !law.moving_walls && scene.frame == Frame::Lab {
         bail!(
@@ -204,25 +142,13 @@ pub fn write_deck(
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let n = engine_number;
     let state = state_in_frame(scene, lab);
-    let (lo, hi) = state
-        .x
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(p.y), hi.max(p.y))
-        });
-    let y_box = (
-        (lo - scene.amplitude() - 2.0).min(-scene.amplitude() - 2.0),
-        hi + 2.0,
-    );
+    let (lo, hi) = state.x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    let y_box = ((lo - scene.amplitude() - 2.0).min(-scene.amplitude() - 2.0), hi + 2.0);
     let data = lammps_data::render_style(
         &state,
         (0.0, scene.width),
         y_box,
-        &format!(
-            "vibrobed scene {} ({} frame)",
-            scene.name,
-            frame_name(scene.frame)
-        ),
+        &format!("vibrobed scene {} ({} frame)", scene.name, frame_name(scene.frame)),
         law.atom_style,
     );
     crate::io::write_atomic(&dir.join("bed.data"), data.as_bytes())?;
@@ -231,23 +157,9 @@ pub fn write_deck(
         ("name", scene.name.clone()),
         ("model", scene.model.name().to_string()),
         ("frame", frame_name(scene.frame).to_string()),
-        (
-            "atom_style",
-            if law.atom_style == AtomStyle::Sphere {
-                "sphere".into()
-            } else {
-                "atomic".into()
-            },
-        ),
+        ("atom_style", if law.atom_style == AtomStyle::Sphere { "sphere".into() } else { "atomic".into() }),
         ("data_file", "bed.data".into()),
-        (
-            "mass",
-            if law.atom_style == AtomStyle::Sphere {
-                "set             type 1 mass 1.0".into()
-            } else {
-                "mass            1 1.0".into()
-            },
-        ),
+        ("mass", if law.atom_style == AtomStyle::Sphere { "set             type 1 mass 1.0".into() } else { "mass            1 1.0".into() }),
         ("dt", n(scene.dt())),
         ("skin", n(settings.skin)),
         ("amplitude", n(scene.amplitude())),
@@ -266,10 +178,7 @@ pub fn write_deck(
                 Frame::Container => template("lammps/drive_container.in"),
             };
             values.push(("drive", render(drive, &values).map_err(anyhow::Error::msg)?));
-            values.push((
-                "law",
-                render(template(law.fragment), &values).map_err(anyhow::Error::msg)?,
-            ));
+            values.push(("law", render(template(law.fragment), &values).map_err(anyhow::Error::msg)?));
             render(template("lammps/bed.in"), &values)
         }
         Engine::Liggghts => render(template(law.fragment), &values),
@@ -291,26 +200,15 @@ fn frame_name(f: Frame) -> &'static str {
 pub fn run_deck(engine: Engine, deck: &Path) -> anyhow::Result<()> {
     let dir = deck.parent().unwrap_or(Path::new("."));
     let out = Command::new(engine.binary()?)
-        .args([
-            "-in",
-            deck.file_name().unwrap().to_str().unwrap(),
-            "-log",
-            "log.txt",
-            "-screen",
-            "none",
-        ])
+        .args(["-in", deck.file_name().unwrap().to_str().unwrap(), "-log", "log.txt", "-screen", "none"])
         .current_dir(dir)
         .env("OMP_NUM_THREADS", "1")
         .output()
         .with_context(|| format!("cannot start {}", engine.name()))?;
     if !out.status.success() {
         let log = std::fs::read_to_string(dir.join("log.txt")).unwrap_or_default();
-        let err = log
-            .lines()
-            .chain(String::from_utf8_lossy(&out.stderr).lines())
-            .find(|l| l.contains("ERROR"))
-            .unwrap_or("no ERROR line")
-            .to_string();
+        let err =
+            log.lines().chain(String::from_utf8_lossy(&out.stderr).lines()).find(|l| l.contains("ERROR")).unwrap_or("no ERROR line").to_string();
         bail!("{} rejected {}: {err}", engine.name(), deck.display());
     }
     Ok(())
@@ -324,8 +222,10 @@ pub struct ThermoLog {
 }
 
 impl ThermoLog {
+    /// A column by name; `v_x` also finds `x` (LIGGGHTS drops the prefix of variables).
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
-        let c = self.columns.iter().position(|h| h == name)?;
+        let bare = name.strip_prefix("v_").unwrap_or(name);
+        let c = self.columns.iter().position(|h| h == name || h == bare)?;
         Some(self.rows.iter().map(|r| r[c]).collect())
     }
 }
@@ -333,10 +233,7 @@ impl ThermoLog {
 /// Parse the thermo block of a LAMMPS or LIGGGHTS log (the one after `run`).
 pub fn parse_log(text: &str) -> anyhow::Result<ThermoLog> {
     let mut lines = text.lines();
-    let header = lines
-        .by_ref()
-        .find(|l| l.trim_start().starts_with("Step "))
-        .context("no thermo header (a line starting with `Step`) in the log")?;
+    let header = lines.by_ref().find(|l| l.trim_start().starts_with("Step ")).context("no thermo header (a line starting with `Step`) in the log")?;
     let columns: Vec<String> = header.split_whitespace().map(str::to_string).collect();
     let mut rows = Vec::new();
     for l in lines {
@@ -344,11 +241,7 @@ pub fn parse_log(text: &str) -> anyhow::Result<ThermoLog> {
         if w.len() != columns.len() {
             break;
         }
-        match w
-            .iter()
-            .map(|x| x.parse::<f64>())
-            .collect::<Result<Vec<f64>, _>>()
-        {
+        match w.iter().map(|x| x.parse::<f64>()).collect::<Result<Vec<f64>, _>>() {
             Ok(r) => rows.push(r),
             Err(_) => break,
         }
@@ -367,22 +260,12 @@ pub struct EngineRun {
 
 pub fn read_run(dir: &Path) -> anyhow::Result<EngineRun> {
     let frames = dump::read(&dir.join("traj.dump"))?;
-    let log = std::fs::read_to_string(dir.join("log.txt"))
-        .with_context(|| format!("no log in {}", dir.display()))?;
-    Ok(EngineRun {
-        frames,
-        thermo: parse_log(&log)?,
-    })
+    let log = std::fs::read_to_string(dir.join("log.txt")).with_context(|| format!("no log in {}", dir.display()))?;
+    Ok(EngineRun { frames, thermo: parse_log(&log)? })
 }
 
 /// Write, run and read back a deck in `dir`.
-pub fn run_engine(
-    engine: Engine,
-    scene: &Scene,
-    lab: &LabState,
-    settings: &DeckSettings,
-    dir: &Path,
-) -> anyhow::Result<EngineRun> {
+pub fn run_engine(engine: Engine, scene: &Scene, lab: &LabState, settings: &DeckSettings, dir: &Path) -> anyhow::Result<EngineRun> {
     let deck = write_deck(engine, scene, lab, settings, dir)?;
     run_deck(engine, &deck)?;
     read_run(dir)
@@ -394,37 +277,18 @@ mod tests {
 
     #[test]
     fn render_fills_every_placeholder_or_says_which_is_missing() {
-        assert_eq!(
-            render("a {{x}} b {{y}}", &[("x", "1".into()), ("y", "2".into())]).unwrap(),
-            "a 1 b 2"
-        );
-        assert!(
-            render("a {{z}}", &[("x", "1".into())])
-                .unwrap_err()
-                .contains("{{z}}")
-        );
+        assert_eq!(render("a {{x}} b {{y}}", &[("x", "1".into()), ("y", "2".into())]).unwrap(), "a 1 b 2");
+        assert!(render("a {{z}}", &[("x", "1".into())]).unwrap_err().contains("{{z}}"));
     }
 
     #[test]
     fn every_fragment_a_law_names_is_embedded() {
         use crate::contact::{Dissipation, Hertz, Hooke, Model, Wca};
-        let d = Dissipation {
-            gamma_n: 2.0,
-            gamma_s: 2.0,
-        };
-        for m in [
-            Model::Wca(Wca),
-            Model::Hertz(Hertz { k: 1.0 }),
-            Model::Hooke(Hooke { k: 1.0 }),
-        ] {
+        let d = Dissipation { gamma_n: 2.0, gamma_s: 2.0 };
+        for m in [Model::Wca(Wca), Model::Hertz(Hertz { k: 1.0 }), Model::Hooke(Hooke { k: 1.0 })] {
             template(m.lammps(&d).unwrap().fragment);
         }
-        template(
-            Model::Hooke(Hooke { k: 1.0 })
-                .liggghts(&d)
-                .unwrap()
-                .fragment,
-        );
+        template(Model::Hooke(Hooke { k: 1.0 }).liggghts(&d).unwrap().fragment);
         assert!(Model::Wca(Wca).liggghts(&d).is_err());
     }
 

@@ -43,11 +43,7 @@ pub enum Wall {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Fault {
     /// The particle's centre is on or beyond a wall (distance <= 0).
-    ThroughWall {
-        index: usize,
-        wall: Wall,
-        distance: f64,
-    },
+    ThroughWall { index: usize, wall: Wall, distance: f64 },
     /// A position, velocity or force is NaN or infinite.
     NotFinite { index: usize },
 }
@@ -113,14 +109,7 @@ impl<L: ContactLaw> ForceField<L> {
     /// Force on particle i. `v` are the velocities the dissipation sees (the
     /// half-step velocities, as in LAMMPS's velocity Verlet).
     #[inline(always)]
-    pub fn on(
-        &self,
-        i: usize,
-        x: &[Vec2],
-        v: &[Vec2],
-        nl: &NeighbourList,
-        walls: &WallsAt,
-    ) -> Result<ParticleForce, Fault> {
+    pub fn on(&self, i: usize, x: &[Vec2], v: &[Vec2], nl: &NeighbourList, walls: &WallsAt) -> Result<ParticleForce, Fault> {
         let (xi, vi) = (x[i], v[i]);
         let range = self.law.range();
         let rc2 = range * range;
@@ -142,41 +131,26 @@ impl<L: ContactLaw> ForceField<L> {
         // Walls: the wall normal is along an axis, so Eqs. (3) and (4) reduce to the
         // normal and tangential components of the velocity relative to the wall.
         let rel = vi - Vec2::new(0.0, walls.velocity);
-        let distances = [
-            (Wall::Bottom, xi.y - walls.bottom),
-            (Wall::Left, xi.x),
-            (Wall::Right, self.width - xi.x),
-        ];
+        let distances = [(Wall::Bottom, xi.y - walls.bottom), (Wall::Left, xi.x), (Wall::Right, self.width - xi.x)];
         for (wall, distance) in distances {
             if !(distance > 0.0) {
-                return Err(if distance.is_finite() {
-                    Fault::ThroughWall {
-                        index: i,
-                        wall,
-                        distance,
-                    }
-                } else {
-                    Fault::NotFinite { index: i }
-                });
+                return Err(if distance.is_finite() { Fault::ThroughWall { index: i, wall, distance } } else { Fault::NotFinite { index: i } });
             }
             if distance < range {
                 let push = self.law.force(distance);
                 match wall {
                     Wall::Bottom => {
                         f.wall_repulsion.y += push;
-                        f.wall_dissipation +=
-                            Vec2::new(-diss.gamma_s * M * rel.x, -diss.gamma_n * M * rel.y);
+                        f.wall_dissipation += Vec2::new(-diss.gamma_s * M * rel.x, -diss.gamma_n * M * rel.y);
                     }
                     Wall::Left | Wall::Right => {
                         f.wall_repulsion.x += if wall == Wall::Left { push } else { -push };
-                        f.wall_dissipation +=
-                            Vec2::new(-diss.gamma_n * M * rel.x, -diss.gamma_s * M * rel.y);
+                        f.wall_dissipation += Vec2::new(-diss.gamma_n * M * rel.x, -diss.gamma_s * M * rel.y);
                     }
                 }
             }
         }
-        f.total =
-            pairs + f.wall_repulsion + f.wall_dissipation + Vec2::new(0.0, M * walls.body_accel);
+        f.total = pairs + f.wall_repulsion + f.wall_dissipation + Vec2::new(0.0, M * walls.body_accel);
         if !(f.total.x.is_finite() && f.total.y.is_finite()) {
             return Err(Fault::NotFinite { index: i });
         }
@@ -247,24 +221,13 @@ mod tests {
     use approx::assert_relative_eq;
 
     fn walls(bottom: f64, velocity: f64) -> WallsAt {
-        WallsAt {
-            bottom,
-            velocity,
-            body_accel: -3.0,
-        }
+        WallsAt { bottom, velocity, body_accel: -3.0 }
     }
 
     #[test]
     fn wall_forces_follow_the_pair_law_with_wall_distance_and_relative_velocity() {
-        let diss = Dissipation {
-            gamma_n: 2.0,
-            gamma_s: 5.0,
-        };
-        let field = ForceField {
-            law: Wca,
-            dissipation: diss,
-            width: 10.0,
-        };
+        let diss = Dissipation { gamma_n: 2.0, gamma_s: 5.0 };
+        let field = ForceField { law: Wca, dissipation: diss, width: 10.0 };
         let mut nl = NeighbourList::new(Wca.range(), 0.3);
         // Near the bottom (distance 0.95) and the left wall (distance 1.05), moving.
         let x = vec![Vec2::new(1.05, 0.5 + 0.95)];
@@ -275,54 +238,28 @@ mod tests {
         assert_relative_eq!(f.wall_repulsion.y, Wca.force(0.95), max_relative = 1e-15);
         assert_relative_eq!(f.wall_repulsion.x, Wca.force(1.05), max_relative = 1e-15);
         // Relative velocity (0.7, -1.9): bottom normal is y, left-wall normal is x.
-        assert_relative_eq!(
-            f.wall_dissipation.x,
-            -5.0 * 0.7 - 2.0 * 0.7,
-            max_relative = 1e-15
-        );
-        assert_relative_eq!(
-            f.wall_dissipation.y,
-            -2.0 * -1.9 - 5.0 * -1.9,
-            max_relative = 1e-15
-        );
-        assert_relative_eq!(
-            f.total.y,
-            f.wall_repulsion.y + f.wall_dissipation.y - 3.0,
-            max_relative = 1e-15
-        );
+        assert_relative_eq!(f.wall_dissipation.x, -5.0 * 0.7 - 2.0 * 0.7, max_relative = 1e-15);
+        assert_relative_eq!(f.wall_dissipation.y, -2.0 * -1.9 - 5.0 * -1.9, max_relative = 1e-15);
+        assert_relative_eq!(f.total.y, f.wall_repulsion.y + f.wall_dissipation.y - 3.0, max_relative = 1e-15);
         // Right wall pushes towards -x.
         let x = vec![Vec2::new(9.2, 5.0)];
         nl.build(&x).unwrap();
         let f = field.on(0, &x, &v, &nl, &w).unwrap();
-        assert_relative_eq!(
-            f.wall_repulsion.x,
-            -Wca.force(10.0 - 9.2),
-            max_relative = 1e-15
-        );
+        assert_relative_eq!(f.wall_repulsion.x, -Wca.force(10.0 - 9.2), max_relative = 1e-15);
         assert_eq!(f.wall_repulsion.y, 0.0);
     }
 
     #[test]
     fn pair_forces_are_equal_and_opposite_and_match_the_equations() {
-        let diss = Dissipation {
-            gamma_n: 2.0,
-            gamma_s: 3.0,
-        };
+        let diss = Dissipation { gamma_n: 2.0, gamma_s: 3.0 };
         let law = Hooke { k: 1000.0 };
-        let field = ForceField {
-            law,
-            dissipation: diss,
-            width: 100.0,
-        };
+        let field = ForceField { law, dissipation: diss, width: 100.0 };
         let x = vec![Vec2::new(50.0, 50.0), Vec2::new(50.6, 50.72)];
         let v = vec![Vec2::new(1.0, 0.0), Vec2::new(-0.5, 0.3)];
         let mut nl = NeighbourList::new(law.range(), 0.3);
         nl.build(&x).unwrap();
         let w = walls(0.0, 0.0);
-        let (f0, f1) = (
-            field.on(0, &x, &v, &nl, &w).unwrap(),
-            field.on(1, &x, &v, &nl, &w).unwrap(),
-        );
+        let (f0, f1) = (field.on(0, &x, &v, &nl, &w).unwrap(), field.on(1, &x, &v, &nl, &w).unwrap());
         assert_eq!(f0.pair_normal, -f1.pair_normal);
         assert_eq!(f0.pair_shear, -f1.pair_shear);
         // By hand: r_01 = (-0.6, -0.72), |r| = 0.937230..., v_01 = (1.5, -0.3).
@@ -330,46 +267,20 @@ mod tests {
         let rhat = r / r.norm();
         let that = Vec2::new(-rhat.y, rhat.x);
         let dv = Vec2::new(1.5, -0.3);
-        assert_relative_eq!(
-            f0.pair_normal,
-            -2.0 * dv.dot(&rhat) * rhat,
-            max_relative = 1e-14
-        );
-        assert_relative_eq!(
-            f0.pair_shear,
-            -3.0 * dv.dot(&that) * that,
-            max_relative = 1e-14
-        );
+        assert_relative_eq!(f0.pair_normal, -2.0 * dv.dot(&rhat) * rhat, max_relative = 1e-14);
+        assert_relative_eq!(f0.pair_shear, -3.0 * dv.dot(&that) * that, max_relative = 1e-14);
         let spring = law.force(r.norm()) * rhat;
-        assert_relative_eq!(
-            f0.total,
-            spring + f0.pair_normal + f0.pair_shear + Vec2::new(0.0, -3.0),
-            max_relative = 1e-13
-        );
+        assert_relative_eq!(f0.total, spring + f0.pair_normal + f0.pair_shear + Vec2::new(0.0, -3.0), max_relative = 1e-13);
     }
 
     #[test]
     fn a_particle_through_a_wall_is_a_fault() {
-        let field = ForceField {
-            law: Hooke { k: 10.0 },
-            dissipation: Dissipation {
-                gamma_n: 0.0,
-                gamma_s: 0.0,
-            },
-            width: 10.0,
-        };
+        let field = ForceField { law: Hooke { k: 10.0 }, dissipation: Dissipation { gamma_n: 0.0, gamma_s: 0.0 }, width: 10.0 };
         let x = vec![Vec2::new(5.0, -0.1)];
         let v = vec![Vec2::zeros()];
         let mut nl = NeighbourList::new(1.0, 0.3);
         nl.build(&x).unwrap();
         let err = field.on(0, &x, &v, &nl, &walls(0.0, 0.0)).unwrap_err();
-        assert!(matches!(
-            err,
-            Fault::ThroughWall {
-                index: 0,
-                wall: Wall::Bottom,
-                ..
-            }
-        ));
+        assert!(matches!(err, Fault::ThroughWall { index: 0, wall: Wall::Bottom, .. }));
     }
 }

@@ -36,13 +36,7 @@ impl Lattice {
         }
         let columns = (usable / spacing).floor() as usize + 1;
         let x0 = 0.5 * (width - (columns - 1) as f64 * spacing);
-        Ok(Lattice {
-            spacing,
-            jitter,
-            columns,
-            x0,
-            range,
-        })
+        Ok(Lattice { spacing, jitter, columns, x0, range })
     }
 
     pub fn generate(&self, n: usize, seed: u64) -> LabState {
@@ -53,26 +47,17 @@ impl Lattice {
                 let (row, col) = (i / self.columns, i % self.columns);
                 let jx = self.jitter * (2.0 * rng.random::<f64>() - 1.0);
                 let jy = self.jitter * (2.0 * rng.random::<f64>() - 1.0);
-                Vec2::new(
-                    self.x0 + col as f64 * self.spacing + jx,
-                    y0 + row as f64 * self.spacing + jy,
-                )
+                Vec2::new(self.x0 + col as f64 * self.spacing + jx, y0 + row as f64 * self.spacing + jy)
             })
             .collect();
-        LabState {
-            id: (1..=n as u64).collect(),
-            x,
-            v: vec![Vec2::zeros(); n],
-        }
+        LabState { id: (1..=n as u64).collect(), x, v: vec![Vec2::zeros(); n] }
     }
 }
 
 /// The scene's initial state, lab frame at t = 0.
 pub fn initial_state(scene: &Scene) -> anyhow::Result<LabState> {
     match &scene.initial {
-        Initial::Lattice => Ok(Lattice::new(scene.model, scene.width)
-            .map_err(anyhow::Error::msg)?
-            .generate(scene.n, scene.seed)),
+        Initial::Lattice => Ok(Lattice::new(scene.model, scene.width).map_err(anyhow::Error::msg)?.generate(scene.n, scene.seed)),
         Initial::LammpsData(path) => Ok(crate::io::lammps_data::read(path)?.state),
     }
 }

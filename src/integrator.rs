@@ -29,9 +29,7 @@ pub struct LabState {
 
 /// A run that can no longer go on: where and why.
 #[derive(Debug, Clone, thiserror::Error)]
-#[error(
-    "unstable at step {step} (t = {time:.6} cycles): particle {id} at ({x:.6}, {y:.6}) with velocity ({vx:.6}, {vy:.6}) (lab frame): {why}"
-)]
+#[error("unstable at step {step} (t = {time:.6} cycles): particle {id} at ({x:.6}, {y:.6}) with velocity ({vx:.6}, {vy:.6}) (lab frame): {why}")]
 pub struct Unstable {
     pub step: u64,
     pub time: f64,
@@ -75,14 +73,7 @@ macro_rules! with_law {
 
 impl Simulation {
     /// A simulation at t = 0 from a lab-frame state.
-    pub fn new(
-        model: Model,
-        dissipation: Dissipation,
-        container: Container,
-        frame: Frame,
-        dt: f64,
-        state: LabState,
-    ) -> Result<Simulation, Unstable> {
+    pub fn new(model: Model, dissipation: Dissipation, container: Container, frame: Frame, dt: f64, state: LabState) -> Result<Simulation, Unstable> {
         let (dy, dvy) = container.to_lab(frame, 0.0);
         let n = state.x.len();
         let mut sim = Simulation {
@@ -103,13 +94,7 @@ impl Simulation {
         };
         sim.nl.build(&sim.x).map_err(|e| sim.grid_error(e))?;
         // LAMMPS's setup: forces at t = 0 from the initial velocities; nothing booked.
-        sim.compute_forces(
-            0.0,
-            LedgerVelocities {
-                wall: 0.0,
-                container: 0.0,
-            },
-        )?;
+        sim.compute_forces(0.0, LedgerVelocities { wall: 0.0, container: 0.0 })?;
         Ok(sim)
     }
 
@@ -138,10 +123,7 @@ impl Simulation {
         let half = 0.5 * self.dt;
         let dt = self.dt;
         let t_mid = (self.step as f64 + 0.5) * dt;
-        let booked_at = LedgerVelocities {
-            wall: self.container.walls_at(self.frame, t_mid).velocity,
-            container: self.container.v_b(t_mid),
-        };
+        let booked_at = LedgerVelocities { wall: self.container.walls_at(self.frame, t_mid).velocity, container: self.container.v_b(t_mid) };
 
         // v += dt/2 f/m; x += dt v; book the first half kick with v_{n+1/2}.
         let x_ref = self.nl.reference();
@@ -158,16 +140,9 @@ impl Simulation {
                     v[k] += (half / M) * f[k].total;
                     x[k] += dt * v[k];
                     if !(x[k].x.is_finite() && x[k].y.is_finite()) {
-                        return Err(Fault::NotFinite {
-                            index: c * CHUNK + k,
-                        });
+                        return Err(Fault::NotFinite { index: c * CHUNK + k });
                     }
-                    p.add(&Powers::of(
-                        &f[k],
-                        v[k],
-                        booked_at.wall,
-                        booked_at.container,
-                    ));
+                    p.add(&Powers::of(&f[k], v[k], booked_at.wall, booked_at.container));
                     moved = moved.max((x[k] - x0[k]).norm_squared());
                 }
                 Ok((p, moved))
@@ -190,14 +165,11 @@ impl Simulation {
         self.ledger.book(half, &second_half);
 
         // v += dt/2 f/m
-        self.v
-            .par_chunks_mut(CHUNK)
-            .zip(self.forces.par_chunks(CHUNK))
-            .for_each(|(v, f)| {
-                for k in 0..v.len() {
-                    v[k] += (half / M) * f[k].total;
-                }
-            });
+        self.v.par_chunks_mut(CHUNK).zip(self.forces.par_chunks(CHUNK)).for_each(|(v, f)| {
+            for k in 0..v.len() {
+                v[k] += (half / M) * f[k].total;
+            }
+        });
         Ok(())
     }
 
@@ -211,27 +183,7 @@ impl Simulation {
 
     /// Energies of the current state, lab frame.
     pub fn energies(&self) -> Energies {
-        let t = self.time();
-        let (dy, dvy) = self.container.to_lab(self.frame, t);
-        let bottom = self.walls().bottom;
-        let (dissipation, width) = (self.dissipation, self.container.width);
-        let (pair, wall) = with_law!(self.model, law => ForceField { law, dissipation, width }.potential(&self.x, &self.nl, bottom));
-        let kinetic = self
-            .v
-            .iter()
-            .map(|v| 0.5 * M * (v.x * v.x + (v.y + dvy) * (v.y + dvy)))
-            .sum();
-        let gravity = self
-            .x
-            .iter()
-            .map(|x| M * self.container.g_s * (x.y + dy))
-            .sum();
-        Energies {
-            kinetic,
-            pair,
-            wall,
-            gravity,
-        }
+        energies_with(self.model, self.dissipation, self.container, self.frame, self.time(), &self.x, &self.v, &self.nl)
     }
 
     /// The current state in the lab frame.
@@ -256,10 +208,7 @@ impl Simulation {
                     Wall::Left => "left wall",
                     Wall::Right => "right wall",
                 };
-                format!(
-                    "its centre reached the {name} (distance {distance:.3e} d; the law's range is {:.4} d)",
-                    self.model.range()
-                )
+                format!("its centre reached the {name} (distance {distance:.3e} d; the law's range is {:.4} d)", self.model.range())
             }
             Fault::NotFinite { .. } => "its position, velocity or force is not finite".to_string(),
         };
@@ -297,4 +246,32 @@ impl Simulation {
             why: format!("{why}{overlap}"),
         }
     }
+}
+
+/// Energies (lab frame) of a state given in `frame` at time t, e.g. one read from an
+/// engine's dump: the same code the native run books its energies with.
+pub fn energies_of(model: Model, container: Container, frame: Frame, t: f64, x: &[Vec2], v: &[Vec2]) -> Result<Energies, GridTooLarge> {
+    let mut nl = NeighbourList::new(model.range(), 0.0);
+    nl.build(x)?;
+    Ok(energies_with(model, Dissipation { gamma_n: 0.0, gamma_s: 0.0 }, container, frame, t, x, v, &nl))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn energies_with(
+    model: Model,
+    dissipation: Dissipation,
+    container: Container,
+    frame: Frame,
+    t: f64,
+    x: &[Vec2],
+    v: &[Vec2],
+    nl: &NeighbourList,
+) -> Energies {
+    let (dy, dvy) = container.to_lab(frame, t);
+    let bottom = container.walls_at(frame, t).bottom;
+    let width = container.width;
+    let (pair, wall) = with_law!(model, law => ForceField { law, dissipation, width }.potential(x, nl, bottom));
+    let kinetic = v.iter().map(|v| 0.5 * M * (v.x * v.x + (v.y + dvy) * (v.y + dvy))).sum();
+    let gravity = x.iter().map(|x| M * container.g_s * (x.y + dy)).sum();
+    Energies { kinetic, pair, wall, gravity }
 }

@@ -7,13 +7,10 @@ use std::process::ExitCode;
 use vibrobed::engine::{DeckSettings, Engine, write_deck};
 use vibrobed::run::{RunOptions, default_out_dir, run};
 use vibrobed::scene::Scene;
+use vibrobed::xcheck::suite::{Suite, run_suite};
 
 #[derive(Parser)]
-#[command(
-    name = "vibrobed",
-    version,
-    about = "Vibrated granular beds after Aoki & Akiyama (1996), cross-checked against LAMMPS and LIGGGHTS"
-)]
+#[command(name = "vibrobed", version, about = "Vibrated granular beds after Aoki & Akiyama (1996), cross-checked against LAMMPS and LIGGGHTS")]
 struct Cli {
     /// Worker threads (default: all cores). Results are identical for any count.
     #[arg(long, global = true)]
@@ -51,6 +48,18 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Cross-check native against LAMMPS and LIGGGHTS; writes REPORT.md with its CSV
+    /// and figures, prints the agreement table, fails on any disagreement.
+    Xcheck {
+        #[arg(long, value_enum, default_value = "quick")]
+        suite: Suite,
+        /// Report folder (default: reference/xcheck-<suite> for full, runs/xcheck-quick-<time> for quick).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite a report already in the folder.
+        #[arg(long)]
+        force: bool,
+    },
     /// Print the resolved scene (defaults filled in) without running it.
     Scene {
         scene: Option<PathBuf>,
@@ -62,10 +71,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     if let Some(t) = cli.threads {
-        if let Err(e) = rayon::ThreadPoolBuilder::new()
-            .num_threads(t)
-            .build_global()
-        {
+        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(t).build_global() {
             eprintln!("error: cannot start {t} threads: {e}");
             return ExitCode::FAILURE;
         }
@@ -81,32 +87,16 @@ fn main() -> ExitCode {
 
 fn execute(command: Command) -> anyhow::Result<()> {
     match command {
-        Command::Run {
-            scene,
-            set,
-            out,
-            force,
-        } => {
+        Command::Run { scene, set, out, force } => {
             let scene = Scene::load(scene.as_deref(), &set)?;
             let out = out.unwrap_or_else(|| default_out_dir(&scene));
             let progress = std::io::stderr().is_terminal();
-            let s = run(
-                &scene,
-                &RunOptions {
-                    out: out.clone(),
-                    force,
-                    progress,
-                },
-            )?;
-            println!(
-                "{}: {} discs, {} model, {} steps ({:.1} cycles)",
-                s.name, s.n, s.model, s.steps, s.cycles
-            );
+            let s = run(&scene, &RunOptions { out: out.clone(), force, progress })?;
+            println!("{}: {} discs, {} model, {} steps ({:.1} cycles)", s.name, s.n, s.model, s.steps, s.cycles);
             match s.wave {
-                Some(w) => println!(
-                    "heaps: {:.2} (wavelength {:.2} d, contrast {:.2}) over {} cycles",
-                    w.heaps, w.wavelength, w.contrast, s.sampled_cycles
-                ),
+                Some(w) => {
+                    println!("heaps: {:.2} (wavelength {:.2} d, contrast {:.2}) over {} cycles", w.heaps, w.wavelength, w.contrast, s.sampled_cycles)
+                }
                 None => println!("heaps: none measured (no cycles sampled after the transient)"),
             }
             let f = |c: Option<f64>| c.map_or("n/a".to_string(), |c| format!("{c:+.2}"));
@@ -116,50 +106,42 @@ fn execute(command: Command) -> anyhow::Result<()> {
                 f(s.corr_lag1),
                 f(s.corr_lag2)
             );
-            println!(
-                "energy budget error: {:.2e} of the energy dissipated after the transient",
-                s.budget_error_rel
-            );
-            println!(
-                "speed: {:.3e} atom-steps/s on {} threads ({:.1} s)",
-                s.atom_steps_per_second, s.threads, s.wall_seconds
-            );
+            println!("energy budget error: {:.2e} of the energy dissipated after the transient", s.budget_error_rel);
+            println!("speed: {:.3e} atom-steps/s on {} threads ({:.1} s)", s.atom_steps_per_second, s.threads, s.wall_seconds);
             println!("files: {}", out.display());
             Ok(())
         }
-        Command::Deck {
-            scene,
-            set,
-            engine,
-            out,
-            force,
-        } => {
+        Command::Deck { scene, set, engine, out, force } => {
             let scene = Scene::load(scene.as_deref(), &set)?;
             if !force && (out.join("in.bed").exists() || out.join("bed.data").exists()) {
-                anyhow::bail!(
-                    "{} already holds a deck: choose another --out, or pass --force to overwrite it",
-                    out.display()
-                );
+                anyhow::bail!("{} already holds a deck: choose another --out, or pass --force to overwrite it", out.display());
             }
             let state = vibrobed::initial::initial_state(&scene)?;
-            let deck = write_deck(
-                engine,
-                &scene,
-                &state,
-                &DeckSettings::for_scene(&scene),
-                &out,
-            )?;
+            let deck = write_deck(engine, &scene, &state, &DeckSettings::for_scene(&scene), &out)?;
             println!(
                 "wrote {} and {}; run it with: {} -in in.bed (in {})",
                 deck.display(),
                 out.join("bed.data").display(),
-                if engine == Engine::Lammps {
-                    "lmp"
-                } else {
-                    "liggghts"
-                },
+                if engine == Engine::Lammps { "lmp" } else { "liggghts" },
                 out.display()
             );
+            Ok(())
+        }
+        Command::Xcheck { suite, out, force } => {
+            let out = out.unwrap_or_else(|| match suite {
+                Suite::Full => PathBuf::from("reference/xcheck-full"),
+                Suite::Quick => PathBuf::from(format!("runs/xcheck-quick-{}", chrono::Local::now().format("%Y%m%d-%H%M%S"))),
+            });
+            if out.join("REPORT.md").exists() && !force {
+                anyhow::bail!("{} already holds a report: choose another --out, or pass --force to overwrite it", out.display());
+            }
+            let outcome = run_suite(suite, &out)?;
+            println!("{}", outcome.table);
+            println!("report: {}", outcome.report.display());
+            if !outcome.failures.is_empty() {
+                anyhow::bail!("{} cross-check comparison(s) disagree:\n  {}", outcome.failures.len(), outcome.failures.join("\n  "));
+            }
+            println!("every comparison agrees");
             Ok(())
         }
         Command::Scene { scene, set } => {

@@ -13,9 +13,7 @@ use crate::Vec2;
 const MAX_CELLS_PER_PARTICLE: usize = 64;
 
 #[derive(Debug, thiserror::Error)]
-#[error(
-    "particle {index} at ({x:.6e}, {y:.6e}) is far outside the bed or not finite (a cell grid over it would need {cells:.3e} cells)"
-)]
+#[error("particle {index} at ({x:.6e}, {y:.6e}) is far outside the bed or not finite (a cell grid over it would need {cells:.3e} cells)")]
 pub struct GridTooLarge {
     pub index: usize,
     pub x: f64,
@@ -65,10 +63,7 @@ impl NeighbourList {
     /// True once some particle has moved more than skin/2 since the last build.
     pub fn needs_rebuild(&self, x: &[Vec2]) -> bool {
         let limit = 0.25 * self.skin * self.skin;
-        x.len() != self.x_ref.len()
-            || x.iter()
-                .zip(&self.x_ref)
-                .any(|(a, b)| (a - b).norm_squared() > limit)
+        x.len() != self.x_ref.len() || x.iter().zip(&self.x_ref).any(|(a, b)| (a - b).norm_squared() > limit)
     }
 
     /// Largest squared displacement allowed before a rebuild.
@@ -83,18 +78,10 @@ impl NeighbourList {
         let n = x.len();
         let reach = self.cutoff + self.skin;
         let reach2 = reach * reach;
-        let (mut lo, mut hi) = (
-            Vec2::new(f64::INFINITY, f64::INFINITY),
-            Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY),
-        );
+        let (mut lo, mut hi) = (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
         for (index, p) in x.iter().enumerate() {
             if !(p.x.is_finite() && p.y.is_finite()) {
-                return Err(GridTooLarge {
-                    index,
-                    x: p.x,
-                    y: p.y,
-                    cells: f64::INFINITY,
-                });
+                return Err(GridTooLarge { index, x: p.x, y: p.y, cells: f64::INFINITY });
             }
             lo = lo.inf(p);
             hi = hi.sup(p);
@@ -113,23 +100,11 @@ impl NeighbourList {
             let mut ys: Vec<f64> = x.iter().map(|p| p.y).collect();
             ys.sort_by(f64::total_cmp);
             let mid = ys[n / 2];
-            let (index, p) = x
-                .iter()
-                .enumerate()
-                .max_by(|a, b| (a.1.y - mid).abs().total_cmp(&(b.1.y - mid).abs()))
-                .unwrap();
-            return Err(GridTooLarge {
-                index,
-                x: p.x,
-                y: p.y,
-                cells: cells_f,
-            });
+            let (index, p) = x.iter().enumerate().max_by(|a, b| (a.1.y - mid).abs().total_cmp(&(b.1.y - mid).abs())).unwrap();
+            return Err(GridTooLarge { index, x: p.x, y: p.y, cells: cells_f });
         }
         let (cols, rows) = (cols_f as usize, rows_f as usize);
-        let inv = Vec2::new(
-            cols_f / span.x.max(f64::MIN_POSITIVE),
-            rows_f / span.y.max(f64::MIN_POSITIVE),
-        );
+        let inv = Vec2::new(cols_f / span.x.max(f64::MIN_POSITIVE), rows_f / span.y.max(f64::MIN_POSITIVE));
         let cell_of = |p: &Vec2| -> (usize, usize) {
             let cx = (((p.x - lo.x) * inv.x) as usize).min(cols - 1);
             let cy = (((p.y - lo.y) * inv.y) as usize).min(rows - 1);
@@ -165,9 +140,7 @@ impl NeighbourList {
             for ny in cy.saturating_sub(1)..(cy + 2).min(rows) {
                 for nx in cx.saturating_sub(1)..(cx + 2).min(cols) {
                     let c = ny * cols + nx;
-                    for &j in &self.cell_items
-                        [self.cell_start[c] as usize..self.cell_start[c + 1] as usize]
-                    {
+                    for &j in &self.cell_items[self.cell_start[c] as usize..self.cell_start[c + 1] as usize] {
                         if j as usize != i && (p - x[j as usize]).norm_squared() < reach2 {
                             self.neighbours.push(j);
                         }
@@ -187,8 +160,7 @@ impl NeighbourList {
         let c2 = self.cutoff * self.cutoff;
         for i in 0..x.len() {
             for j in 0..x.len() {
-                if i != j && (x[i] - x[j]).norm_squared() < c2 && !self.of(i).contains(&(j as u32))
-                {
+                if i != j && (x[i] - x[j]).norm_squared() < c2 && !self.of(i).contains(&(j as u32)) {
                     return Some((i, j));
                 }
             }
@@ -205,9 +177,7 @@ mod tests {
 
     fn random_state(n: usize, w: f64, h: f64, seed: u64) -> Vec<Vec2> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        (0..n)
-            .map(|_| Vec2::new(rng.random::<f64>() * w, rng.random::<f64>() * h))
-            .collect()
+        (0..n).map(|_| Vec2::new(rng.random::<f64>() * w, rng.random::<f64>() * h)).collect()
     }
 
     /// Every pair within the cutoff is listed, and only pairs within cutoff + skin.
@@ -217,25 +187,14 @@ mod tests {
         for i in 0..x.len() {
             for &j in nl.of(i) {
                 assert!((x[i] - x[j as usize]).norm() < reach);
-                assert!(
-                    nl.of(j as usize).contains(&(i as u32)),
-                    "list must be symmetric"
-                );
+                assert!(nl.of(j as usize).contains(&(i as u32)), "list must be symmetric");
             }
         }
     }
 
     #[test]
     fn random_states_match_brute_force() {
-        for (seed, (n, w, h)) in [
-            (400, 30.0, 30.0),
-            (1000, 20.0, 5.0),
-            (50, 3.0, 200.0),
-            (1, 1.0, 1.0),
-        ]
-        .into_iter()
-        .enumerate()
-        {
+        for (seed, (n, w, h)) in [(400, 30.0, 30.0), (1000, 20.0, 5.0), (50, 3.0, 200.0), (1, 1.0, 1.0)].into_iter().enumerate() {
             let x = random_state(n, w, h, seed as u64);
             let mut nl = NeighbourList::new(1.122, 0.3);
             nl.build(&x).unwrap();
@@ -252,10 +211,7 @@ mod tests {
         for row in 0..20 {
             for col in 0..40 {
                 let off = if row % 2 == 0 { 0.0 } else { 0.45 };
-                x.push(Vec2::new(
-                    col as f64 * 0.9 + off + 1e-3 * rng.random::<f64>(),
-                    row as f64 * 0.9 * 0.866 + 1e-3 * rng.random::<f64>(),
-                ));
+                x.push(Vec2::new(col as f64 * 0.9 + off + 1e-3 * rng.random::<f64>(), row as f64 * 0.9 * 0.866 + 1e-3 * rng.random::<f64>()));
             }
         }
         x.push(Vec2::new(1.422, 1.422));
@@ -263,15 +219,7 @@ mod tests {
         nl.build(&x).unwrap();
         assert_exact(&nl, &x);
         // Interior particles of a triangular packing at 0.9 d have 6 contacts within 1.122.
-        let contacts = (0..x.len())
-            .filter(|&i| {
-                nl.of(i)
-                    .iter()
-                    .filter(|&&j| (x[i] - x[j as usize]).norm() < 1.122)
-                    .count()
-                    == 6
-            })
-            .count();
+        let contacts = (0..x.len()).filter(|&i| nl.of(i).iter().filter(|&&j| (x[i] - x[j as usize]).norm() < 1.122).count() == 6).count();
         assert!(contacts > 600);
     }
 
@@ -311,11 +259,7 @@ mod tests {
     fn checker_detects_a_missing_pair() {
         // Prove the brute-force check can fail: build, then move two particles together
         // by more than the skin without rebuilding.
-        let mut x = vec![
-            Vec2::new(0.0, 0.0),
-            Vec2::new(5.0, 0.0),
-            Vec2::new(10.0, 0.0),
-        ];
+        let mut x = vec![Vec2::new(0.0, 0.0), Vec2::new(5.0, 0.0), Vec2::new(10.0, 0.0)];
         let mut nl = NeighbourList::new(1.0, 0.3);
         nl.build(&x).unwrap();
         x[1] = Vec2::new(0.5, 0.0);

@@ -100,17 +100,9 @@ pub fn prepare_out_dir(out: &Path, force: bool) -> anyhow::Result<()> {
         if !out.is_dir() {
             bail!("{} exists and is not a folder", out.display());
         }
-        let present: Vec<&str> = RESULT_FILES
-            .iter()
-            .copied()
-            .filter(|f| out.join(f).exists())
-            .collect();
+        let present: Vec<&str> = RESULT_FILES.iter().copied().filter(|f| out.join(f).exists()).collect();
         if !present.is_empty() && !force {
-            bail!(
-                "{} already holds results ({}): choose another --out, or pass --force to overwrite them",
-                out.display(),
-                present.join(", ")
-            );
+            bail!("{} already holds results ({}): choose another --out, or pass --force to overwrite them", out.display(), present.join(", "));
         }
     }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))
@@ -130,8 +122,7 @@ pub fn default_out_dir(scene: &Scene) -> PathBuf {
 }
 
 fn write(out: &Path, name: &str, contents: &str) -> anyhow::Result<()> {
-    write_atomic(&out.join(name), contents.as_bytes())
-        .with_context(|| format!("cannot write {}", out.join(name).display()))
+    write_atomic(&out.join(name), contents.as_bytes()).with_context(|| format!("cannot write {}", out.join(name).display()))
 }
 
 /// Positions and velocities in the requested output frame.
@@ -153,23 +144,9 @@ fn state_for_output(sim: &Simulation, frame: Frame) -> LabState {
 
 fn dump_frame(out: &mut String, sim: &Simulation, scene: &Scene) {
     let s = state_for_output(sim, scene.output.frame);
-    let (lo, hi) =
-        s.x.iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                (lo.min(p.y), hi.max(p.y))
-            });
-    let bottom = if scene.output.frame == Frame::Lab {
-        sim.container.y_b(sim.time())
-    } else {
-        0.0
-    };
-    let frame = dump::Frame {
-        step: sim.step,
-        time: Some(sim.time()),
-        id: s.id,
-        x: s.x,
-        v: s.v,
-    };
+    let (lo, hi) = s.x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    let bottom = if scene.output.frame == Frame::Lab { sim.container.y_b(sim.time()) } else { 0.0 };
+    let frame = dump::Frame { step: sim.step, time: Some(sim.time()), id: s.id, x: s.x, v: s.v };
     dump::render(out, &frame, scene.width, (lo.min(bottom), hi + 0.5));
 }
 
@@ -178,14 +155,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
     let out = opts.out.as_path();
     write(out, "scene.toml", &scene.to_toml())?;
     let state = initial_state(scene)?;
-    let mut sim = Simulation::new(
-        scene.law(),
-        scene.dissipation(),
-        scene.container(),
-        scene.frame,
-        scene.dt(),
-        state,
-    )?;
+    let mut sim = Simulation::new(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), state)?;
     let o = &scene.output;
     let mut obs = Observers {
         density: DensityProfile::new(o.density_bin, o.phase_bins as usize, scene.width),
@@ -200,26 +170,13 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
     let snapshot_from = scene.steps.saturating_sub(o.snapshot_cycles * spc);
     let snapshot_every = spc / o.snapshots_per_cycle;
 
-    let bar = if opts.progress {
-        indicatif::ProgressBar::new(scene.steps)
-    } else {
-        indicatif::ProgressBar::hidden()
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {per_sec}, eta {eta}")
-            .expect("template"),
-    );
+    let bar = if opts.progress { indicatif::ProgressBar::new(scene.steps) } else { indicatif::ProgressBar::hidden() };
+    bar.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {per_sec}, eta {eta}").expect("template"));
 
     let mut last_energies = sim.energies();
     let mut last_ledger = Ledger::default();
-    let mut window_start: Option<(Energies, Ledger, u64)> =
-        (sample_from == 0).then_some((last_energies, last_ledger, 0));
-    obs.thermo.push(thermo_row(
-        &sim,
-        &last_energies,
-        &last_energies,
-        &Ledger::default(),
-    ));
+    let mut window_start: Option<(Energies, Ledger, u64)> = (sample_from == 0).then_some((last_energies, last_ledger, 0));
+    obs.thermo.push(thermo_row(&sim, &last_energies, &last_energies, &Ledger::default()));
     let mut last_good = sim.lab_state();
     let started = Instant::now();
     if o.dump_every > 0 {
@@ -242,20 +199,12 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
         if o.dump_every > 0 && step % o.dump_every == 0 {
             dump_frame(&mut obs.trajectory, &sim, scene);
         }
-        if o.snapshot_cycles > 0
-            && step >= snapshot_from
-            && (step - snapshot_from) % snapshot_every == 0
-        {
+        if o.snapshot_cycles > 0 && step >= snapshot_from && (step - snapshot_from) % snapshot_every == 0 {
             dump_frame(&mut obs.snapshots, &sim, scene);
         }
         if step % spc == 0 || step == scene.steps {
             let e = sim.energies();
-            obs.thermo.push(thermo_row(
-                &sim,
-                &last_energies,
-                &e,
-                &sim.ledger.since(&last_ledger),
-            ));
+            obs.thermo.push(thermo_row(&sim, &last_energies, &e, &sim.ledger.since(&last_ledger)));
             last_energies = e;
             last_ledger = sim.ledger;
             last_good = sim.lab_state();
@@ -263,12 +212,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
                 if window_start.is_none() {
                     window_start = Some((e, sim.ledger, step));
                 } else {
-                    obs.profiles.push(surface::height_profile(
-                        &sim.x,
-                        walls.bottom,
-                        scene.width,
-                        o.surface_bin,
-                    ));
+                    obs.profiles.push(surface::height_profile(&sim.x, walls.bottom, scene.width, o.surface_bin));
                 }
             }
         }
@@ -277,18 +221,12 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
     let seconds = started.elapsed().as_secs_f64();
 
     let wave = surface::dominant_wave(&obs.profiles, &obs.xs, scene.width);
-    let (corr_lag1, corr_lag2) = (
-        surface::lag_correlation(&obs.profiles, 1),
-        surface::lag_correlation(&obs.profiles, 2),
-    );
+    let (corr_lag1, corr_lag2) = (surface::lag_correlation(&obs.profiles, 1), surface::lag_correlation(&obs.profiles, 2));
     let (budget_rel, dissipated_per_cycle) = match window_start {
         Some((e0, l0, s0)) if sim.step > s0 => {
             let booked = sim.ledger.since(&l0);
             let (_, rel) = budget_error(&e0, &sim.energies(), &booked);
-            (
-                rel,
-                booked.dissipated() / ((sim.step - s0) as f64 / spc as f64),
-            )
+            (rel, booked.dissipated() / ((sim.step - s0) as f64 / spc as f64))
         }
         _ => (f64::NAN, f64::NAN),
     };
@@ -354,13 +292,7 @@ fn surface_csv(obs: &Observers, first_cycle: u64) -> String {
     s
 }
 
-fn write_outputs(
-    out: &Path,
-    scene: &Scene,
-    sim: &Simulation,
-    obs: &Observers,
-    summary: &Summary,
-) -> anyhow::Result<()> {
+fn write_outputs(out: &Path, scene: &Scene, sim: &Simulation, obs: &Observers, summary: &Summary) -> anyhow::Result<()> {
     write(out, "thermo.csv", &thermo_csv(&obs.thermo)?)?;
     write(out, "density.csv", &obs.density.to_csv())?;
     let first_profile_cycle = scene.output.transient_cycles + 1;
@@ -372,32 +304,16 @@ fn write_outputs(
         write(out, "snapshots.lammpstrj", &obs.snapshots)?;
         let frames = dump::parse("snapshots", &obs.snapshots)?;
         let bottom_at = |t: f64| {
-            if scene.output.frame == Frame::Lab {
-                sim.container.y_b(t)
-            } else {
-                0.0
-            }
+            if scene.output.frame == Frame::Lab { sim.container.y_b(t) } else { 0.0 }
         };
-        write(
-            out,
-            "bed.svg",
-            &plot::bed_snapshots(&frames, scene.width, &bottom_at, &scene.name),
-        )?;
+        write(out, "bed.svg", &plot::bed_snapshots(&frames, scene.width, &bottom_at, &scene.name))?;
     }
     if !obs.trajectory.is_empty() {
         write(out, "trajectory.lammpstrj", &obs.trajectory)?;
     }
     if let Some(last) = obs.profiles.last() {
-        let prev = obs
-            .profiles
-            .len()
-            .checked_sub(2)
-            .map(|i| obs.profiles[i].as_slice());
-        write(
-            out,
-            "surface.svg",
-            &plot::surface_profile(&obs.xs, last, prev, summary.wave, scene.width),
-        )?;
+        let prev = obs.profiles.len().checked_sub(2).map(|i| obs.profiles[i].as_slice());
+        write(out, "surface.svg", &plot::surface_profile(&obs.xs, last, prev, summary.wave, scene.width))?;
     }
     write(out, "summary.json", &serde_json::to_string_pretty(summary)?)?;
     Ok(())
@@ -405,14 +321,7 @@ fn write_outputs(
 
 /// Stop an unstable run: keep the last good state (end of the last whole cycle)
 /// and the thermo so far, and say where and why.
-fn unstable(
-    out: &Path,
-    scene: &Scene,
-    sim: &Simulation,
-    last_good: &LabState,
-    obs: &Observers,
-    e: Unstable,
-) -> anyhow::Error {
+fn unstable(out: &Path, scene: &Scene, sim: &Simulation, last_good: &LabState, obs: &Observers, e: Unstable) -> anyhow::Error {
     let mut text = String::new();
     let good_step = obs.thermo.last().map(|r| r.step).unwrap_or(0);
     let frame = dump::Frame {
@@ -422,18 +331,11 @@ fn unstable(
         x: last_good.x.clone(),
         v: last_good.v.clone(),
     };
-    let (lo, hi) = frame
-        .x
-        .iter()
-        .fold((0.0f64, 0.0f64), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    let (lo, hi) = frame.x.iter().fold((0.0f64, 0.0f64), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
     dump::render(&mut text, &frame, scene.width, (lo - 1.0, hi + 1.0));
-    let saved = write(out, "last_good.lammpstrj", &text)
-        .and_then(|_| write(out, "thermo.csv", &thermo_csv(&obs.thermo)?));
+    let saved = write(out, "last_good.lammpstrj", &text).and_then(|_| write(out, "thermo.csv", &thermo_csv(&obs.thermo)?));
     let note = match saved {
-        Ok(()) => format!(
-            "the last good state (step {good_step}) is in {}",
-            out.join("last_good.lammpstrj").display()
-        ),
+        Ok(()) => format!("the last good state (step {good_step}) is in {}", out.join("last_good.lammpstrj").display()),
         Err(w) => format!("the last good state could not be written: {w}"),
     };
     anyhow::anyhow!("{e}\n{note}")

@@ -32,11 +32,7 @@ pub struct SceneError {
 }
 
 fn err(source_name: &str, key: &str, message: impl Into<String>) -> SceneError {
-    SceneError {
-        source_name: source_name.to_string(),
-        key: key.to_string(),
-        message: message.into(),
-    }
+    SceneError { source_name: source_name.to_string(), key: key.to_string(), message: message.into() }
 }
 
 /// One layer as written: every key optional, unknown keys rejected.
@@ -123,22 +119,16 @@ impl Layer {
     /// Parse TOML text; `source_name` names it in errors.
     pub fn parse(source_name: &str, base: &Path, text: &str) -> Result<Layer, SceneError> {
         let raw: RawScene = toml::from_str(text).map_err(|e| toml_error(source_name, text, &e))?;
-        Ok(Layer {
-            source_name: source_name.to_string(),
-            base: base.to_path_buf(),
-            raw,
-        })
+        Ok(Layer { source_name: source_name.to_string(), base: base.to_path_buf(), raw })
     }
 
     pub fn default_scene() -> Layer {
-        Layer::parse(DEFAULT_SOURCE, Path::new("."), DEFAULT_SCENE)
-            .expect("the embedded default scene parses")
+        Layer::parse(DEFAULT_SOURCE, Path::new("."), DEFAULT_SCENE).expect("the embedded default scene parses")
     }
 
     pub fn from_file(path: &Path) -> Result<Layer, SceneError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| err(&name, "-", format!("cannot read the scene file: {e}")))?;
+        let text = std::fs::read_to_string(path).map_err(|e| err(&name, "-", format!("cannot read the scene file: {e}")))?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Layer::parse(&name, &base, &text)
     }
@@ -149,9 +139,7 @@ impl Layer {
         let mut table = toml::Table::new();
         for set in sets {
             let source = format!("--set {set}");
-            let (key, value) = set
-                .split_once('=')
-                .ok_or_else(|| err(&source, set, "expected KEY=VALUE"))?;
+            let (key, value) = set.split_once('=').ok_or_else(|| err(&source, set, "expected KEY=VALUE"))?;
             let value = toml::from_str::<toml::Table>(&format!("v = {value}"))
                 .ok()
                 .and_then(|mut t| t.remove("v"))
@@ -160,18 +148,10 @@ impl Layer {
             // Check each override alone, so an error names the one that is wrong.
             let mut single = toml::Table::new();
             insert_dotted(&mut single, key, value).map_err(|m| err(&source, key, m))?;
-            toml::Value::Table(single)
-                .try_into::<RawScene>()
-                .map_err(|e| err(&source, key, e.to_string().trim().to_string()))?;
+            toml::Value::Table(single).try_into::<RawScene>().map_err(|e| err(&source, key, e.to_string().trim().to_string()))?;
         }
-        let raw = toml::Value::Table(table)
-            .try_into::<RawScene>()
-            .map_err(|e| err("--set", "-", e.to_string()))?;
-        Ok(Layer {
-            source_name: "--set".to_string(),
-            base: std::env::current_dir().unwrap_or_default(),
-            raw,
-        })
+        let raw = toml::Value::Table(table).try_into::<RawScene>().map_err(|e| err("--set", "-", e.to_string()))?;
+        Ok(Layer { source_name: "--set".to_string(), base: std::env::current_dir().unwrap_or_default(), raw })
     }
 }
 
@@ -181,11 +161,7 @@ fn insert_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> Resu
     let last = parts.pop().unwrap_or_default();
     let mut at = table;
     for part in parts {
-        at = at
-            .entry(part)
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
-            .as_table_mut()
-            .ok_or(format!("`{part}` is not a table"))?;
+        at = at.entry(part).or_insert_with(|| toml::Value::Table(toml::Table::new())).as_table_mut().ok_or(format!("`{part}` is not a table"))?;
     }
     at.insert(last.to_string(), value);
     Ok(())
@@ -197,15 +173,8 @@ fn toml_error(source_name: &str, text: &str, e: &toml::de::Error) -> SceneError 
     let at = e.span().map(|s| s.start.min(text.len())).unwrap_or(0);
     let line_start = text[..at].rfind('\n').map_or(0, |i| i + 1);
     let line = text[line_start..].lines().next().unwrap_or("");
-    let table = text[..line_start]
-        .lines()
-        .rev()
-        .find_map(|l| l.trim().strip_prefix('[').and_then(|l| l.strip_suffix(']')))
-        .map(str::trim);
-    let unknown = e
-        .message()
-        .strip_prefix("unknown field `")
-        .and_then(|m| m.split('`').next());
+    let table = text[..line_start].lines().rev().find_map(|l| l.trim().strip_prefix('[').and_then(|l| l.strip_suffix(']'))).map(str::trim);
+    let unknown = e.message().strip_prefix("unknown field `").and_then(|m| m.split('`').next());
     let key = match (unknown, line.split_once('=')) {
         (Some(k), _) => k.to_string(),
         (None, Some((k, _))) => k.trim().to_string(),
@@ -216,11 +185,7 @@ fn toml_error(source_name: &str, text: &str, e: &toml::de::Error) -> SceneError 
         _ if key.is_empty() => "-".to_string(),
         _ => key,
     };
-    SceneError {
-        source_name: source_name.to_string(),
-        key,
-        message: e.to_string().trim().to_string(),
-    }
+    SceneError { source_name: source_name.to_string(), key, message: e.to_string().trim().to_string() }
 }
 
 /// How the initial state is made.
@@ -276,62 +241,28 @@ pub struct Scene {
 }
 
 /// The last layer that sets a field, with that layer's name.
-fn pick<'a, T: Clone>(
-    layers: &'a [Layer],
-    get: impl Fn(&RawScene) -> Option<T>,
-) -> Option<(T, &'a str)> {
-    layers
-        .iter()
-        .rev()
-        .find_map(|l| get(&l.raw).map(|v| (v, l.source_name.as_str())))
+fn pick<'a, T: Clone>(layers: &'a [Layer], get: impl Fn(&RawScene) -> Option<T>) -> Option<(T, &'a str)> {
+    layers.iter().rev().find_map(|l| get(&l.raw).map(|v| (v, l.source_name.as_str())))
 }
 
-fn require<'a, T: Clone>(
-    layers: &'a [Layer],
-    key: &str,
-    get: impl Fn(&RawScene) -> Option<T>,
-) -> Result<(T, &'a str), SceneError> {
+fn require<'a, T: Clone>(layers: &'a [Layer], key: &str, get: impl Fn(&RawScene) -> Option<T>) -> Result<(T, &'a str), SceneError> {
     pick(layers, get).ok_or_else(|| err("scene", key, "is missing"))
 }
 
 fn finite(source: &str, key: &str, v: f64) -> Result<f64, SceneError> {
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(err(
-            source,
-            key,
-            format!("must be a finite number (got {v})"),
-        ))
-    }
+    if v.is_finite() { Ok(v) } else { Err(err(source, key, format!("must be a finite number (got {v})"))) }
 }
 
 fn non_negative(source: &str, key: &str, v: f64) -> Result<f64, SceneError> {
-    if finite(source, key, v)? >= 0.0 {
-        Ok(v)
-    } else {
-        Err(err(source, key, format!("must be >= 0 (got {v})")))
-    }
+    if finite(source, key, v)? >= 0.0 { Ok(v) } else { Err(err(source, key, format!("must be >= 0 (got {v})"))) }
 }
 
 fn positive(source: &str, key: &str, v: f64) -> Result<f64, SceneError> {
-    if finite(source, key, v)? > 0.0 {
-        Ok(v)
-    } else {
-        Err(err(source, key, format!("must be > 0 (got {v})")))
-    }
+    if finite(source, key, v)? > 0.0 { Ok(v) } else { Err(err(source, key, format!("must be > 0 (got {v})"))) }
 }
 
 fn in_range(source: &str, key: &str, v: u64, lo: u64, hi: u64) -> Result<u64, SceneError> {
-    if (lo..=hi).contains(&v) {
-        Ok(v)
-    } else {
-        Err(err(
-            source,
-            key,
-            format!("must be between {lo} and {hi} (got {v})"),
-        ))
-    }
+    if (lo..=hi).contains(&v) { Ok(v) } else { Err(err(source, key, format!("must be between {lo} and {hi} (got {v})"))) }
 }
 
 impl Scene {
@@ -377,20 +308,12 @@ impl Scene {
         let src = drive_layer.source_name.as_str();
         let drive = match (drive_layer.raw.amplitude, drive_layer.raw.accel) {
             (Some(_), Some(_)) => {
-                return Err(err(
-                    src,
-                    "amplitude",
-                    "and `accel` are both given: give exactly one (accel = A (2 pi)^2 / g_s)",
-                ));
+                return Err(err(src, "amplitude", "and `accel` are both given: give exactly one (accel = A (2 pi)^2 / g_s)"));
             }
             (Some(a), None) => Drive::Amplitude(non_negative(src, "amplitude", a)?),
             (None, Some(g)) => {
                 if g_s == 0.0 {
-                    return Err(err(
-                        src,
-                        "accel",
-                        "needs g_s > 0 (accel = A (2 pi)^2 / g_s); give `amplitude` instead",
-                    ));
+                    return Err(err(src, "accel", "needs g_s > 0 (accel = A (2 pi)^2 / g_s); give `amplitude` instead"));
                 }
                 Drive::Accel(non_negative(src, "accel", g)?)
             }
@@ -412,47 +335,24 @@ impl Scene {
         let init_layer = layers
             .iter()
             .rev()
-            .find(|l| {
-                l.raw
-                    .initial
-                    .as_ref()
-                    .is_some_and(|i| i.lattice.is_some() || i.lammps_data.is_some())
-            })
-            .ok_or_else(|| {
-                err(
-                    "scene",
-                    "initial",
-                    "is missing: set `lattice = true` or `lammps_data = \"FILE\"`",
-                )
-            })?;
+            .find(|l| l.raw.initial.as_ref().is_some_and(|i| i.lattice.is_some() || i.lammps_data.is_some()))
+            .ok_or_else(|| err("scene", "initial", "is missing: set `lattice = true` or `lammps_data = \"FILE\"`"))?;
         let raw_init = init_layer.raw.initial.clone().unwrap();
         let src = init_layer.source_name.as_str();
         let initial = match (raw_init.lattice, raw_init.lammps_data) {
             (Some(true), Some(_)) => {
-                return Err(err(
-                    src,
-                    "initial.lattice",
-                    "and `initial.lammps_data` are both given: choose one",
-                ));
+                return Err(err(src, "initial.lattice", "and `initial.lammps_data` are both given: choose one"));
             }
             (_, Some(p)) => {
                 let path = init_layer.base.join(&p);
                 if !path.is_file() {
-                    return Err(err(
-                        src,
-                        "initial.lammps_data",
-                        format!("no such file: {}", path.display()),
-                    ));
+                    return Err(err(src, "initial.lammps_data", format!("no such file: {}", path.display())));
                 }
                 Initial::LammpsData(std::path::absolute(&path).unwrap_or(path))
             }
             (Some(true), None) => Initial::Lattice,
             (Some(false), None) => {
-                return Err(err(
-                    src,
-                    "initial.lattice",
-                    "is false but no `initial.lammps_data` is given",
-                ));
+                return Err(err(src, "initial.lattice", "is false but no `initial.lammps_data` is given"));
             }
             (None, None) => unreachable!(),
         };
@@ -463,14 +363,9 @@ impl Scene {
         let n_explicit = layers.iter().skip(1).any(|l| l.raw.n.is_some());
         let n = match &initial {
             Initial::LammpsData(path) => {
-                let atoms = crate::io::lammps_data::atom_count(path)
-                    .map_err(|e| err(src, "initial.lammps_data", e.to_string()))?;
+                let atoms = crate::io::lammps_data::atom_count(path).map_err(|e| err(src, "initial.lammps_data", e.to_string()))?;
                 if n_explicit && atoms != n_given {
-                    return Err(err(
-                        n_src,
-                        "n",
-                        format!("is {n_given} but {} holds {atoms} atoms", path.display()),
-                    ));
+                    return Err(err(n_src, "n", format!("is {n_given} but {} holds {atoms} atoms", path.display())));
                 }
                 atoms
             }
@@ -478,89 +373,46 @@ impl Scene {
         };
         let n = in_range(n_src, "n", n, 1, MAX_N)? as usize;
         if initial == Initial::Lattice {
-            crate::initial::Lattice::new(model, width)
-                .map_err(|m| err(pick(layers, |r| r.width).unwrap().1, "width", m))?;
+            crate::initial::Lattice::new(model, width).map_err(|m| err(pick(layers, |r| r.width).unwrap().1, "width", m))?;
         }
 
-        let out = |get: &dyn Fn(&RawOutput) -> Option<f64>| {
-            pick(layers, |r| r.output.as_ref().and_then(get))
-        };
-        let outu = |get: &dyn Fn(&RawOutput) -> Option<u64>| {
-            pick(layers, |r| r.output.as_ref().and_then(get))
-        };
+        let out = |get: &dyn Fn(&RawOutput) -> Option<f64>| pick(layers, |r| r.output.as_ref().and_then(get));
+        let outu = |get: &dyn Fn(&RawOutput) -> Option<u64>| pick(layers, |r| r.output.as_ref().and_then(get));
         let cycles_total = steps / steps_per_cycle;
         let transient_cycles = match outu(&|o| o.transient_cycles) {
-            Some((t, src)) => in_range(
-                src,
-                "output.transient_cycles",
-                t,
-                0,
-                cycles_total.saturating_sub(1),
-            )?,
+            Some((t, src)) => in_range(src, "output.transient_cycles", t, 0, cycles_total.saturating_sub(1))?,
             None => cycles_total / 2,
         };
-        let (density_bin, src) = out(&|o| o.density_bin)
-            .ok_or_else(|| err("scene", "output.density_bin", "is missing"))?;
+        let (density_bin, src) = out(&|o| o.density_bin).ok_or_else(|| err("scene", "output.density_bin", "is missing"))?;
         let density_bin = positive(src, "output.density_bin", density_bin)?;
-        let (phase_bins, src) = outu(&|o| o.phase_bins)
-            .ok_or_else(|| err("scene", "output.phase_bins", "is missing"))?;
+        let (phase_bins, src) = outu(&|o| o.phase_bins).ok_or_else(|| err("scene", "output.phase_bins", "is missing"))?;
         let phase_bins = in_range(src, "output.phase_bins", phase_bins, 1, 1000)?;
-        let (density_every, src) = outu(&|o| o.density_every)
-            .ok_or_else(|| err("scene", "output.density_every", "is missing"))?;
-        let density_every = in_range(
-            src,
-            "output.density_every",
-            density_every,
-            1,
-            steps_per_cycle,
-        )?;
-        let (surface_bin, src) = out(&|o| o.surface_bin)
-            .ok_or_else(|| err("scene", "output.surface_bin", "is missing"))?;
+        let (density_every, src) = outu(&|o| o.density_every).ok_or_else(|| err("scene", "output.density_every", "is missing"))?;
+        let density_every = in_range(src, "output.density_every", density_every, 1, steps_per_cycle)?;
+        let (surface_bin, src) = out(&|o| o.surface_bin).ok_or_else(|| err("scene", "output.surface_bin", "is missing"))?;
         let surface_bin = positive(src, "output.surface_bin", surface_bin)?;
         if surface_bin > width {
-            return Err(err(
-                src,
-                "output.surface_bin",
-                format!("must not exceed the width {width} (got {surface_bin})"),
-            ));
+            return Err(err(src, "output.surface_bin", format!("must not exceed the width {width} (got {surface_bin})")));
         }
-        let (snapshot_cycles, src) = outu(&|o| o.snapshot_cycles)
-            .ok_or_else(|| err("scene", "output.snapshot_cycles", "is missing"))?;
+        let (snapshot_cycles, src) = outu(&|o| o.snapshot_cycles).ok_or_else(|| err("scene", "output.snapshot_cycles", "is missing"))?;
         // The default scene's two snapshot cycles shrink to fit a shorter run.
         let snapshot_cycles = if src == DEFAULT_SOURCE {
             snapshot_cycles.min(cycles_total)
         } else {
-            in_range(
-                src,
-                "output.snapshot_cycles",
-                snapshot_cycles,
-                0,
-                cycles_total,
-            )?
+            in_range(src, "output.snapshot_cycles", snapshot_cycles, 0, cycles_total)?
         };
-        let (snapshots_per_cycle, src) = outu(&|o| o.snapshots_per_cycle)
-            .ok_or_else(|| err("scene", "output.snapshots_per_cycle", "is missing"))?;
-        let snapshots_per_cycle = in_range(
-            src,
-            "output.snapshots_per_cycle",
-            snapshots_per_cycle,
-            1,
-            64,
-        )?;
+        let (snapshots_per_cycle, src) = outu(&|o| o.snapshots_per_cycle).ok_or_else(|| err("scene", "output.snapshots_per_cycle", "is missing"))?;
+        let snapshots_per_cycle = in_range(src, "output.snapshots_per_cycle", snapshots_per_cycle, 1, 64)?;
         if steps_per_cycle % snapshots_per_cycle != 0 {
             return Err(err(
                 src,
                 "output.snapshots_per_cycle",
-                format!(
-                    "must divide steps_per_cycle = {steps_per_cycle} (got {snapshots_per_cycle})"
-                ),
+                format!("must divide steps_per_cycle = {steps_per_cycle} (got {snapshots_per_cycle})"),
             ));
         }
-        let (dump_every, src) = outu(&|o| o.dump_every)
-            .ok_or_else(|| err("scene", "output.dump_every", "is missing"))?;
+        let (dump_every, src) = outu(&|o| o.dump_every).ok_or_else(|| err("scene", "output.dump_every", "is missing"))?;
         let dump_every = in_range(src, "output.dump_every", dump_every, 0, MAX_STEPS)?;
-        let (out_frame, _) = pick(layers, |r| r.output.as_ref().and_then(|o| o.frame))
-            .ok_or_else(|| err("scene", "output.frame", "is missing"))?;
+        let (out_frame, _) = pick(layers, |r| r.output.as_ref().and_then(|o| o.frame)).ok_or_else(|| err("scene", "output.frame", "is missing"))?;
 
         let scene = Scene {
             name,
@@ -607,17 +459,10 @@ impl Scene {
         self.steps / self.steps_per_cycle
     }
     pub fn container(&self) -> Container {
-        Container {
-            width: self.width,
-            amplitude: self.amplitude(),
-            g_s: self.g_s,
-        }
+        Container { width: self.width, amplitude: self.amplitude(), g_s: self.g_s }
     }
     pub fn dissipation(&self) -> Dissipation {
-        Dissipation {
-            gamma_n: self.gamma_n,
-            gamma_s: self.gamma_s,
-        }
+        Dissipation { gamma_n: self.gamma_n, gamma_s: self.gamma_s }
     }
     pub fn law(&self) -> crate::contact::Model {
         crate::contact::Model::new(self.model, self.k)
@@ -647,14 +492,8 @@ impl Scene {
             seed: Some(self.seed),
             frame: Some(self.frame),
             initial: Some(match &self.initial {
-                Initial::Lattice => RawInitial {
-                    lattice: Some(true),
-                    lammps_data: None,
-                },
-                Initial::LammpsData(p) => RawInitial {
-                    lattice: None,
-                    lammps_data: Some(p.clone()),
-                },
+                Initial::Lattice => RawInitial { lattice: Some(true), lammps_data: None },
+                Initial::LammpsData(p) => RawInitial { lattice: None, lammps_data: Some(p.clone()) },
             }),
             output: Some(RawOutput {
                 transient_cycles: Some(self.output.transient_cycles),
@@ -671,11 +510,7 @@ impl Scene {
         let accel_note = format!(
             "# resolved scene; A = {} d, Gamma = A (2 pi)^2 / g_s = {}, g_s = {} (2 pi)^2, dt = 1/{} cycle\n",
             self.amplitude(),
-            if self.g_s > 0.0 {
-                self.container().accel()
-            } else {
-                f64::INFINITY
-            },
+            if self.g_s > 0.0 { self.container().accel() } else { f64::INFINITY },
             self.g_s / (OMEGA * OMEGA),
             self.steps_per_cycle
         );
@@ -696,10 +531,7 @@ mod tests {
     use super::*;
 
     fn with(text: &str) -> Result<Scene, SceneError> {
-        Scene::resolve(&[
-            Layer::default_scene(),
-            Layer::parse("test.toml", Path::new("."), text)?,
-        ])
+        Scene::resolve(&[Layer::default_scene(), Layer::parse("test.toml", Path::new("."), text)?])
     }
 
     #[test]
@@ -715,11 +547,7 @@ mod tests {
 
     #[test]
     fn resolved_scene_reads_back_identically() {
-        for text in [
-            "accel = 2.5\ncycles = 7",
-            "steps = 1234\nmodel = \"hooke\"\nframe = \"container\"",
-            "",
-        ] {
+        for text in ["accel = 2.5\ncycles = 7", "steps = 1234\nmodel = \"hooke\"\nframe = \"container\"", ""] {
             let s = with(text).unwrap();
             let again = with(&s.to_toml()).unwrap();
             assert_eq!(s, again);
@@ -734,25 +562,11 @@ mod tests {
 
     #[test]
     fn overrides_win_and_replace_the_drive() {
-        let layers = [
-            Layer::default_scene(),
-            Layer::from_overrides(&[
-                "cycles=3".into(),
-                "accel=2".into(),
-                "output.phase_bins=4".into(),
-            ])
-            .unwrap(),
-        ];
+        let layers = [Layer::default_scene(), Layer::from_overrides(&["cycles=3".into(), "accel=2".into(), "output.phase_bins=4".into()]).unwrap()];
         let s = Scene::resolve(&layers).unwrap();
-        assert_eq!(
-            (s.steps, s.output.phase_bins, s.drive),
-            (7500, 4, Drive::Accel(2.0))
-        );
+        assert_eq!((s.steps, s.output.phase_bins, s.drive), (7500, 4, Drive::Accel(2.0)));
         let e = Layer::from_overrides(&["cycle=3".into()]).unwrap_err();
-        assert_eq!(
-            (e.source_name.as_str(), e.key.as_str()),
-            ("--set cycle=3", "cycle")
-        );
+        assert_eq!((e.source_name.as_str(), e.key.as_str()), ("--set cycle=3", "cycle"));
         assert!(e.message.contains("unknown field"), "{e}");
     }
 
@@ -766,16 +580,8 @@ mod tests {
             ("width = 1.5", "width", "too narrow"),
             ("amplitude = 1.0\naccel = 2.0", "amplitude", "both"),
             ("steps_per_cycle = 2", "steps_per_cycle", "between"),
-            (
-                "[initial]\nlammps_data = \"/no/such/file.data\"",
-                "initial.lammps_data",
-                "no such file",
-            ),
-            (
-                "[output]\nsnapshots_per_cycle = 3",
-                "output.snapshots_per_cycle",
-                "divide",
-            ),
+            ("[initial]\nlammps_data = \"/no/such/file.data\"", "initial.lammps_data", "no such file"),
+            ("[output]\nsnapshots_per_cycle = 3", "output.snapshots_per_cycle", "divide"),
         ];
         for (text, key, says) in cases {
             let e = with(text).unwrap_err();

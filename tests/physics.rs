@@ -11,11 +11,7 @@ use vibrobed::integrator::{LabState, Simulation};
 use vibrobed::observe::energy::budget_error;
 
 fn laws() -> [Model; 3] {
-    [
-        Model::Wca(Wca),
-        Model::Hertz(Hertz { k: 1.82e4 }),
-        Model::Hooke(Hooke { k: 1.82e4 }),
-    ]
+    [Model::Wca(Wca), Model::Hertz(Hertz { k: 1.82e4 }), Model::Hooke(Hooke { k: 1.82e4 })]
 }
 
 /// What a two-disc collision produces: relative velocity after separation and
@@ -47,14 +43,8 @@ fn reference(law: &Model, d: &Dissipation, r0: Vec2, v0: Vec2, dt: f64) -> Outco
     let (mut t, mut t_in, mut t_out) = (0.0, None, None);
     while t_out.is_none() {
         let (k1r, k1v) = (v, accel(law, d, r, v));
-        let (k2r, k2v) = (
-            v + 0.5 * h * k1v,
-            accel(law, d, r + 0.5 * h * k1r, v + 0.5 * h * k1v),
-        );
-        let (k3r, k3v) = (
-            v + 0.5 * h * k2v,
-            accel(law, d, r + 0.5 * h * k2r, v + 0.5 * h * k2v),
-        );
+        let (k2r, k2v) = (v + 0.5 * h * k1v, accel(law, d, r + 0.5 * h * k1r, v + 0.5 * h * k1v));
+        let (k3r, k3v) = (v + 0.5 * h * k2v, accel(law, d, r + 0.5 * h * k2r, v + 0.5 * h * k2v));
         let (k4r, k4v) = (v + h * k3v, accel(law, d, r + h * k3r, v + h * k3v));
         let r_new = r + h / 6.0 * (k1r + 2.0 * k2r + 2.0 * k3r + k4r);
         let v_new = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
@@ -70,25 +60,14 @@ fn reference(law: &Model, d: &Dissipation, r0: Vec2, v0: Vec2, dt: f64) -> Outco
         t += h;
         assert!(t < 10.0, "reference collision never ended");
     }
-    Outcome {
-        v_out: v,
-        contact_time: t_out.unwrap() - t_in.unwrap(),
-    }
+    Outcome { v_out: v, contact_time: t_out.unwrap() - t_in.unwrap() }
 }
 
 /// The same collision run by the simulator, far from every wall, without gravity.
 fn simulated(law: &Model, d: &Dissipation, r0: Vec2, v0: Vec2, dt: f64) -> Outcome {
     let c = Vec2::new(50.0, 50.0);
-    let state = LabState {
-        id: vec![1, 2],
-        x: vec![c + 0.5 * r0, c - 0.5 * r0],
-        v: vec![0.5 * v0, -0.5 * v0],
-    };
-    let container = Container {
-        width: 100.0,
-        amplitude: 0.0,
-        g_s: 0.0,
-    };
+    let state = LabState { id: vec![1, 2], x: vec![c + 0.5 * r0, c - 0.5 * r0], v: vec![0.5 * v0, -0.5 * v0] };
+    let container = Container { width: 100.0, amplitude: 0.0, g_s: 0.0 };
     let mut sim = Simulation::new(*law, *d, container, Frame::Lab, dt, state).unwrap();
     let range = law.range();
     let (mut t_in, mut t_out) = (None, None);
@@ -106,10 +85,7 @@ fn simulated(law: &Model, d: &Dissipation, r0: Vec2, v0: Vec2, dt: f64) -> Outco
         prev = now;
         assert!(t < 10.0);
     }
-    Outcome {
-        v_out: sim.v[0] - sim.v[1],
-        contact_time: t_out.unwrap() - t_in.unwrap(),
-    }
+    Outcome { v_out: sim.v[0] - sim.v[1], contact_time: t_out.unwrap() - t_in.unwrap() }
 }
 
 /// Errors of the simulated collision at dt, dt/2, dt/4 against the reference.
@@ -120,10 +96,7 @@ fn collision_errors(law: &Model, d: &Dissipation, r0: Vec2, v0: Vec2) -> Vec<(f6
         .iter()
         .map(|k| {
             let s = simulated(law, d, r0, v0, dt / k);
-            (
-                (s.v_out - reference.v_out).norm() / v0.norm(),
-                (s.contact_time - reference.contact_time).abs() / reference.contact_time,
-            )
+            ((s.v_out - reference.v_out).norm() / v0.norm(), (s.contact_time - reference.contact_time).abs() / reference.contact_time)
         })
         .collect()
 }
@@ -136,11 +109,7 @@ fn assert_converges(label: &str, errors: &[(f64, f64)]) {
     // with dt but not monotonically.
     for (k, (dv, dtc)) in errors.iter().enumerate() {
         let bound = 6.0 / 2500.0 / (1 << k) as f64;
-        assert!(
-            *dv < bound && *dtc < bound,
-            "{label}: error beyond {bound:.1e} at dt/{}: {errors:?}",
-            1 << k
-        );
+        assert!(*dv < bound && *dtc < bound, "{label}: error beyond {bound:.1e} at dt/{}: {errors:?}", 1 << k);
     }
 }
 
@@ -150,32 +119,20 @@ fn assert_converges(label: &str, errors: &[(f64, f64)]) {
 fn assert_sensitive(law: &Model, d: &Dissipation, r0: Vec2, v0: Vec2) {
     let dt = 1.0 / 10000.0;
     let exact = reference(law, d, r0, v0, dt);
-    let mut wrongs = vec![Dissipation {
-        gamma_n: 1.1 * d.gamma_n,
-        ..*d
-    }];
+    let mut wrongs = vec![Dissipation { gamma_n: 1.1 * d.gamma_n, ..*d }];
     if r0.y != 0.0 {
-        wrongs.push(Dissipation {
-            gamma_s: 1.1 * d.gamma_s,
-            ..*d
-        });
+        wrongs.push(Dissipation { gamma_s: 1.1 * d.gamma_s, ..*d });
     }
     for wrong in wrongs {
         let s = simulated(law, &wrong, r0, v0, dt);
         let dv = (s.v_out - exact.v_out).norm() / v0.norm();
-        assert!(
-            dv > 2.0 * 6.0 / 10000.0,
-            "{law:?}: a 10% wrong dissipation {wrong:?} gives only {dv:.2e}"
-        );
+        assert!(dv > 2.0 * 6.0 / 10000.0, "{law:?}: a 10% wrong dissipation {wrong:?} gives only {dv:.2e}");
     }
 }
 
 #[test]
 fn head_on_collisions_match_a_high_accuracy_integration() {
-    let d = Dissipation {
-        gamma_n: 2.0,
-        gamma_s: 2.0,
-    };
+    let d = Dissipation { gamma_n: 2.0, gamma_s: 2.0 };
     for law in laws() {
         let r0 = Vec2::new(law.range() + 0.05, 0.0);
         let v0 = Vec2::new(-4.0, 0.0);
@@ -184,19 +141,13 @@ fn head_on_collisions_match_a_high_accuracy_integration() {
         assert_sensitive(&law, &d, r0, v0);
         // Restitution is below one and the outgoing velocity is along the line of centres.
         let s = simulated(&law, &d, r0, v0, 1.0 / 2500.0);
-        assert!(
-            s.v_out.x > 0.0 && s.v_out.x < 4.0 && s.v_out.y.abs() < 1e-12,
-            "{s:?}"
-        );
+        assert!(s.v_out.x > 0.0 && s.v_out.x < 4.0 && s.v_out.y.abs() < 1e-12, "{s:?}");
     }
 }
 
 #[test]
 fn oblique_collisions_match_a_high_accuracy_integration() {
-    let d = Dissipation {
-        gamma_n: 2.0,
-        gamma_s: 6.0,
-    };
+    let d = Dissipation { gamma_n: 2.0, gamma_s: 6.0 };
     for law in laws() {
         let r0 = Vec2::new(law.range() + 0.05, 0.45);
         let v0 = Vec2::new(-6.0, 0.0);
@@ -205,48 +156,27 @@ fn oblique_collisions_match_a_high_accuracy_integration() {
         assert_sensitive(&law, &d, r0, v0);
         // Shear dissipation (Eq. 4) makes the collision lose tangential momentum:
         // turning gamma_s off changes the outcome.
-        let free = simulated(
-            &law,
-            &Dissipation { gamma_s: 0.0, ..d },
-            r0,
-            v0,
-            1.0 / 2500.0,
-        );
+        let free = simulated(&law, &Dissipation { gamma_s: 0.0, ..d }, r0, v0, 1.0 / 2500.0);
         let damped = simulated(&law, &d, r0, v0, 1.0 / 2500.0);
         assert!((free.v_out - damped.v_out).norm() > 1e-3, "{law:?}");
     }
 }
 
 /// A bed from the lattice, in a small container.
-fn bed(
-    law: Model,
-    d: Dissipation,
-    amplitude: f64,
-    n: usize,
-    width: f64,
-    dt: f64,
-    frame: Frame,
-) -> Simulation {
+fn bed(law: Model, d: Dissipation, amplitude: f64, n: usize, width: f64, dt: f64, frame: Frame) -> Simulation {
     let kind = match law {
         Model::Wca(_) => vibrobed::contact::ModelKind::Wca,
         Model::Hertz(_) => vibrobed::contact::ModelKind::Hertz,
         Model::Hooke(_) => vibrobed::contact::ModelKind::Hooke,
     };
     let state = Lattice::new(kind, width).unwrap().generate(n, 3);
-    let container = Container {
-        width,
-        amplitude,
-        g_s: TAU * TAU,
-    };
+    let container = Container { width, amplitude, g_s: TAU * TAU };
     Simulation::new(law, d, container, frame, dt, state).unwrap()
 }
 
 #[test]
 fn energy_is_conserved_to_second_order_without_dissipation_or_drive() {
-    let still = Dissipation {
-        gamma_n: 0.0,
-        gamma_s: 0.0,
-    };
+    let still = Dissipation { gamma_n: 0.0, gamma_s: 0.0 };
     for law in laws() {
         let drift = |spc: u64| {
             let mut sim = bed(law, still, 0.0, 120, 12.0, 1.0 / spc as f64, Frame::Lab);
@@ -265,10 +195,7 @@ fn energy_is_conserved_to_second_order_without_dissipation_or_drive() {
             worst / kinetic
         };
         let (a, b) = (drift(2500), drift(5000));
-        println!(
-            "{law:?}: max |E - E0| / max KE = {a:.3e} (dt = 1/2500), {b:.3e} (1/5000), ratio {:.2}",
-            a / b
-        );
+        println!("{law:?}: max |E - E0| / max KE = {a:.3e} (dt = 1/2500), {b:.3e} (1/5000), ratio {:.2}", a / b);
         assert!(a < 1e-3, "{law:?}: energy error {a}");
         assert!(a / b > 3.0, "{law:?}: not second order: {a} then {b}");
     }
@@ -276,10 +203,7 @@ fn energy_is_conserved_to_second_order_without_dissipation_or_drive() {
 
 #[test]
 fn energy_budget_closes_to_second_order_with_dissipation_and_drive() {
-    let d = Dissipation {
-        gamma_n: 2.0,
-        gamma_s: 2.0,
-    };
+    let d = Dissipation { gamma_n: 2.0, gamma_s: 2.0 };
     for frame in [Frame::Lab, Frame::Container] {
         for law in laws() {
             let closure = |spc: u64| {
@@ -292,21 +216,14 @@ fn energy_budget_closes_to_second_order_with_dissipation_and_drive() {
                     sim.step().unwrap();
                 }
                 let booked = sim.ledger.since(&l0);
-                assert!(
-                    booked.dissipated_pair_normal > 0.0
-                        && booked.dissipated_pair_shear > 0.0
-                        && booked.dissipated_wall > 0.0
-                );
+                assert!(booked.dissipated_pair_normal > 0.0 && booked.dissipated_pair_shear > 0.0 && booked.dissipated_wall > 0.0);
                 assert!(booked.work_container > 0.0, "the drive feeds the bed");
                 budget_error(&e0, &sim.energies(), &booked).1
             };
             let (a, b) = (closure(2500), closure(5000));
             println!("{frame:?} {law:?}: budget error {a:.3e} (dt = 1/2500), {b:.3e} (1/5000)");
             assert!(a < 2e-3, "{frame:?} {law:?}: budget error {a}");
-            assert!(
-                a / b > 2.5,
-                "{frame:?} {law:?}: budget error is not O(dt^2): {a} then {b}"
-            );
+            assert!(a / b > 2.5, "{frame:?} {law:?}: budget error is not O(dt^2): {a} then {b}");
         }
     }
 }
@@ -315,25 +232,16 @@ fn energy_budget_closes_to_second_order_with_dissipation_and_drive() {
 fn the_neighbour_list_never_misses_a_contact_in_a_driven_bed() {
     // A violent, dense bed: every step, the list must hold every pair within range
     // (checked by brute force), through many rebuilds.
-    let d = Dissipation {
-        gamma_n: 2.0,
-        gamma_s: 2.0,
-    };
+    let d = Dissipation { gamma_n: 2.0, gamma_s: 2.0 };
     for law in laws() {
         let mut sim = bed(law, d, 2.0, 150, 12.0, 1.0 / 2500.0, Frame::Lab);
         for step in 0..1500 {
             sim.step().unwrap();
             if let Some((i, j)) = sim.neighbours().missing_pair(&sim.x) {
-                panic!(
-                    "{law:?}: step {step}: pair ({i}, {j}) at {} is not listed",
-                    (sim.x[i] - sim.x[j]).norm()
-                );
+                panic!("{law:?}: step {step}: pair ({i}, {j}) at {} is not listed", (sim.x[i] - sim.x[j]).norm());
             }
         }
-        assert!(
-            sim.neighbours().builds() > 10,
-            "the test must exercise rebuilds"
-        );
+        assert!(sim.neighbours().builds() > 10, "the test must exercise rebuilds");
     }
 }
 
@@ -343,22 +251,7 @@ fn lab_and_container_frames_integrate_the_same_motion() {
     // dissipation they differ by O(dt^2). With it, by O(dt): in the lab frame the
     // wall dissipation sees v_{n+1/2} - v_b(t_{n+1}), in the container frame in effect
     // v_{n+1/2} - v_b(t_{n+1/2}), the same half-step lag the dissipation has anyway.
-    for (d, order) in [
-        (
-            Dissipation {
-                gamma_n: 0.0,
-                gamma_s: 0.0,
-            },
-            2.0,
-        ),
-        (
-            Dissipation {
-                gamma_n: 2.0,
-                gamma_s: 2.0,
-            },
-            1.0,
-        ),
-    ] {
+    for (d, order) in [(Dissipation { gamma_n: 0.0, gamma_s: 0.0 }, 2.0), (Dissipation { gamma_n: 2.0, gamma_s: 2.0 }, 1.0)] {
         for law in laws() {
             let gap = |spc: u64| {
                 let mut lab = bed(law, d, 1.2, 60, 10.0, 1.0 / spc as f64, Frame::Lab);
@@ -368,21 +261,13 @@ fn lab_and_container_frames_integrate_the_same_motion() {
                     cf.step().unwrap();
                 }
                 let (a, b) = (lab.lab_state(), cf.lab_state());
-                a.x.iter()
-                    .zip(&b.x)
-                    .map(|(p, q)| (p - q).norm())
-                    .fold(0.0, f64::max)
+                a.x.iter().zip(&b.x).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max)
             };
             let (a, b, c) = (gap(2500), gap(5000), gap(10000));
             let observed = (a / c).log2() / 2.0;
-            println!(
-                "{law:?} {d:?}: frames differ by {a:.3e}, {b:.3e}, {c:.3e} at dt = 1/2500, 1/5000, 1/10000: order {observed:.2}"
-            );
+            println!("{law:?} {d:?}: frames differ by {a:.3e}, {b:.3e}, {c:.3e} at dt = 1/2500, 1/5000, 1/10000: order {observed:.2}");
             assert!(a < 1e-5 && c > 0.0, "{law:?}: frames differ by {a}");
-            assert!(
-                (observed - order).abs() < 0.35,
-                "{law:?} {d:?}: order {observed}, expected {order}"
-            );
+            assert!((observed - order).abs() < 0.35, "{law:?} {d:?}: order {observed}, expected {order}");
         }
     }
 }
@@ -390,24 +275,10 @@ fn lab_and_container_frames_integrate_the_same_motion() {
 #[test]
 fn results_are_bit_identical_for_one_and_two_threads() {
     let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
             // More particles than one parallel chunk, so two threads really split the work.
-            let mut sim = bed(
-                Model::Wca(Wca),
-                Dissipation {
-                    gamma_n: 2.0,
-                    gamma_s: 2.0,
-                },
-                1.2,
-                1100,
-                60.0,
-                1.0 / 2500.0,
-                Frame::Lab,
-            );
+            let mut sim = bed(Model::Wca(Wca), Dissipation { gamma_n: 2.0, gamma_s: 2.0 }, 1.2, 1100, 60.0, 1.0 / 2500.0, Frame::Lab);
             for _ in 0..2500 {
                 sim.step().unwrap();
             }
@@ -423,75 +294,27 @@ fn results_are_bit_identical_for_one_and_two_threads() {
 #[test]
 fn a_particle_that_reaches_a_wall_stops_the_run_with_where_and_why() {
     // A hooke disc thrown at the bottom far too fast for its stiffness goes through it.
-    let state = LabState {
-        id: vec![7],
-        x: vec![Vec2::new(5.0, 3.0)],
-        v: vec![Vec2::new(0.0, -4000.0)],
-    };
-    let container = Container {
-        width: 10.0,
-        amplitude: 0.0,
-        g_s: 1.0,
-    };
-    let mut sim = Simulation::new(
-        Model::Hooke(Hooke { k: 100.0 }),
-        Dissipation {
-            gamma_n: 0.0,
-            gamma_s: 0.0,
-        },
-        container,
-        Frame::Lab,
-        1e-4,
-        state,
-    )
-    .unwrap();
-    let err = (0..1000)
-        .find_map(|_| sim.step().err())
-        .expect("the disc must reach the bottom");
+    let state = LabState { id: vec![7], x: vec![Vec2::new(5.0, 3.0)], v: vec![Vec2::new(0.0, -4000.0)] };
+    let container = Container { width: 10.0, amplitude: 0.0, g_s: 1.0 };
+    let mut sim =
+        Simulation::new(Model::Hooke(Hooke { k: 100.0 }), Dissipation { gamma_n: 0.0, gamma_s: 0.0 }, container, Frame::Lab, 1e-4, state).unwrap();
+    let err = (0..1000).find_map(|_| sim.step().err()).expect("the disc must reach the bottom");
     let msg = err.to_string();
     assert_eq!(err.id, 7);
-    assert!(
-        msg.contains("particle 7") && msg.contains("bottom") && msg.contains("step"),
-        "{msg}"
-    );
+    assert!(msg.contains("particle 7") && msg.contains("bottom") && msg.contains("step"), "{msg}");
 }
 
 #[test]
 fn wca_wall_force_is_the_pair_law_at_the_wall_distance() {
     // One disc resting on the bottom: at equilibrium the wall's WCA force balances gravity,
     // phi'(r) = g_s, so the rest height solves Wca.force(r) = g_s.
-    let state = LabState {
-        id: vec![1],
-        x: vec![Vec2::new(5.0, 1.0)],
-        v: vec![Vec2::zeros()],
-    };
-    let container = Container {
-        width: 10.0,
-        amplitude: 0.0,
-        g_s: TAU * TAU,
-    };
-    let mut sim = Simulation::new(
-        Model::Wca(Wca),
-        Dissipation {
-            gamma_n: 20.0,
-            gamma_s: 20.0,
-        },
-        container,
-        Frame::Lab,
-        1.0 / 2500.0,
-        state,
-    )
-    .unwrap();
+    let state = LabState { id: vec![1], x: vec![Vec2::new(5.0, 1.0)], v: vec![Vec2::zeros()] };
+    let container = Container { width: 10.0, amplitude: 0.0, g_s: TAU * TAU };
+    let mut sim = Simulation::new(Model::Wca(Wca), Dissipation { gamma_n: 20.0, gamma_s: 20.0 }, container, Frame::Lab, 1.0 / 2500.0, state).unwrap();
     for _ in 0..5000 {
         sim.step().unwrap();
     }
     let r = sim.x[0].y;
-    assert!(
-        (Wca.force(r) - TAU * TAU).abs() < 1e-6 * TAU * TAU,
-        "rest height {r}"
-    );
-    assert!(
-        r < 1.0 && r > 0.85,
-        "F(d) = 6 < g_s, so the disc rests at r < d: {r}"
-    );
+    assert!((Wca.force(r) - TAU * TAU).abs() < 1e-6 * TAU * TAU, "rest height {r}");
+    assert!(r < 1.0 && r > 0.85, "F(d) = 6 < g_s, so the disc rests at r < d: {r}");
 }

@@ -11,16 +11,9 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum DataError {
     #[error("{file}: cannot read: {source}")]
-    Io {
-        file: PathBuf,
-        source: std::io::Error,
-    },
+    Io { file: PathBuf, source: std::io::Error },
     #[error("{file}:{line}: {message}")]
-    Bad {
-        file: PathBuf,
-        line: usize,
-        message: String,
-    },
+    Bad { file: PathBuf, line: usize, message: String },
 }
 
 /// A data file's contents: the state and the box it declares.
@@ -37,30 +30,17 @@ pub fn atom_count(path: &Path) -> Result<u64, DataError> {
 }
 
 pub fn read(path: &Path) -> Result<Data, DataError> {
-    let text = std::fs::read_to_string(path).map_err(|source| DataError::Io {
-        file: path.to_path_buf(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|source| DataError::Io { file: path.to_path_buf(), source })?;
     parse(path, &text)
 }
 
 pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
-    let bad = |line: usize, message: String| DataError::Bad {
-        file: path.to_path_buf(),
-        line,
-        message,
-    };
+    let bad = |line: usize, message: String| DataError::Bad { file: path.to_path_buf(), line, message };
     let lines: Vec<(usize, &str)> = text.lines().enumerate().map(|(i, l)| (i + 1, l)).collect();
     let strip = |l: &str| l.split('#').next().unwrap_or("").trim().to_string();
     let num = |line: usize, s: &str, what: &str| -> Result<f64, DataError> {
-        let v: f64 = s
-            .parse()
-            .map_err(|_| bad(line, format!("{what} `{s}` is not a number")))?;
-        if v.is_finite() {
-            Ok(v)
-        } else {
-            Err(bad(line, format!("{what} `{s}` is not finite")))
-        }
+        let v: f64 = s.parse().map_err(|_| bad(line, format!("{what} `{s}` is not a number")))?;
+        if v.is_finite() { Ok(v) } else { Err(bad(line, format!("{what} `{s}` is not finite"))) }
     };
     let mut atoms: Option<usize> = None;
     let mut xb = None;
@@ -76,22 +56,14 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
         }
         let w: Vec<&str> = l.split_whitespace().collect();
         if w.len() == 2 && w[1] == "atoms" {
-            let count: u64 = w[0]
-                .parse()
-                .map_err(|_| bad(ln, format!("atom count `{}` is not a whole number", w[0])))?;
+            let count: u64 = w[0].parse().map_err(|_| bad(ln, format!("atom count `{}` is not a whole number", w[0])))?;
             if count == 0 || count > MAX_N {
-                return Err(bad(
-                    ln,
-                    format!("atom count {count} is outside 1..={MAX_N}"),
-                ));
+                return Err(bad(ln, format!("atom count {count} is outside 1..={MAX_N}")));
             }
             atoms = Some(count as usize);
         } else if w.len() == 3 && w[1] == "atom" && w[2] == "types" {
             if w[0] != "1" {
-                return Err(bad(
-                    ln,
-                    format!("{} atom types: vibrobed beds have exactly one", w[0]),
-                ));
+                return Err(bad(ln, format!("{} atom types: vibrobed beds have exactly one", w[0])));
             }
         } else if w.len() == 4 && w[2] == "xlo" {
             xb = Some((num(ln, w[0], "xlo")?, num(ln, w[1], "xhi")?));
@@ -133,27 +105,16 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
             "Masses" => 1,
             "Atoms" | "Velocities" => n,
             _ => {
-                return Err(bad(
-                    ln,
-                    format!(
-                        "section `{keyword}` is not supported (expected Masses, Atoms, Velocities)"
-                    ),
-                ));
+                return Err(bad(ln, format!("section `{keyword}` is not supported (expected Masses, Atoms, Velocities)")));
             }
         };
         if keyword == "Atoms" && !style.is_empty() && style != "atomic" {
-            return Err(bad(
-                ln,
-                format!("atom style `{style}`: only atom style atomic is read"),
-            ));
+            return Err(bad(ln, format!("atom style `{style}`: only atom style atomic is read")));
         }
         let mut got = 0;
         while got < rows {
             let Some(&(ln, raw)) = lines.get(at) else {
-                return Err(bad(
-                    lines.len(),
-                    format!("section {keyword} ends after {got} of {rows} lines"),
-                ));
+                return Err(bad(lines.len(), format!("section {keyword} ends after {got} of {rows} lines")));
             };
             at += 1;
             let l = strip(raw);
@@ -161,41 +122,27 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
                 if got == 0 {
                     continue;
                 }
-                return Err(bad(
-                    ln,
-                    format!("section {keyword} has {got} lines; the header says {rows}"),
-                ));
+                return Err(bad(ln, format!("section {keyword} has {got} lines; the header says {rows}")));
             }
             let w: Vec<&str> = l.split_whitespace().collect();
             let id = |s: &str| -> Result<usize, DataError> {
-                let id: usize = s
-                    .parse()
-                    .map_err(|_| bad(ln, format!("atom id `{s}` is not a whole number")))?;
+                let id: usize = s.parse().map_err(|_| bad(ln, format!("atom id `{s}` is not a whole number")))?;
                 if id == 0 || id > n {
-                    return Err(bad(
-                        ln,
-                        format!("atom id {id} is outside 1..={n} (ids must be 1..N)"),
-                    ));
+                    return Err(bad(ln, format!("atom id {id} is outside 1..={n} (ids must be 1..N)")));
                 }
                 Ok(id - 1)
             };
             match keyword.as_str() {
                 "Masses" => {
                     if w.len() != 2 || num(ln, w[1], "mass")? != 1.0 {
-                        return Err(bad(
-                            ln,
-                            format!("mass line `{l}`: the bed's unit mass is 1"),
-                        ));
+                        return Err(bad(ln, format!("mass line `{l}`: the bed's unit mass is 1")));
                     }
                 }
                 "Atoms" => {
                     if w.len() != 5 && w.len() != 8 {
                         return Err(bad(
                             ln,
-                            format!(
-                                "atom line has {} columns; atom style atomic has 5 (id type x y z) or 8 (with image flags)",
-                                w.len()
-                            ),
+                            format!("atom line has {} columns; atom style atomic has 5 (id type x y z) or 8 (with image flags)", w.len()),
                         ));
                     }
                     let i = id(w[0])?;
@@ -204,10 +151,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
                     }
                     let mut p = Vec2::new(num(ln, w[2], "x")?, num(ln, w[3], "y")?);
                     if w.len() == 8 {
-                        let image = |s: &str| {
-                            s.parse::<i64>()
-                                .map_err(|_| bad(ln, format!("image flag `{s}` is not an integer")))
-                        };
+                        let image = |s: &str| s.parse::<i64>().map_err(|_| bad(ln, format!("image flag `{s}` is not an integer")));
                         p.x += image(w[5])? as f64 * (xhi - xlo);
                         p.y += image(w[6])? as f64 * (yhi - ylo);
                     }
@@ -215,13 +159,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
                 }
                 _ => {
                     if w.len() != 4 {
-                        return Err(bad(
-                            ln,
-                            format!(
-                                "velocity line has {} columns; expected 4 (id vx vy vz)",
-                                w.len()
-                            ),
-                        ));
+                        return Err(bad(ln, format!("velocity line has {} columns; expected 4 (id vx vy vz)", w.len())));
                     }
                     let i = id(w[0])?;
                     if v[i].is_some() {
@@ -237,29 +175,15 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
     if !seen_atoms {
         return Err(bad(lines.len(), "no Atoms section".into()));
     }
-    let x: Vec<Vec2> = x
-        .into_iter()
-        .map(|p| p.expect("every id seen once in a full section"))
-        .collect();
+    let x: Vec<Vec2> = x.into_iter().map(|p| p.expect("every id seen once in a full section")).collect();
     let v = match v.iter().position(Option::is_none) {
         Some(0) if v.iter().all(Option::is_none) => {
-            return Err(bad(
-                lines.len(),
-                "no Velocities section: the initial state needs velocities".into(),
-            ));
+            return Err(bad(lines.len(), "no Velocities section: the initial state needs velocities".into()));
         }
         Some(i) => return Err(bad(lines.len(), format!("no velocity for atom {}", i + 1))),
         None => v.into_iter().map(Option::unwrap).collect(),
     };
-    Ok(Data {
-        state: LabState {
-            id: (1..=n as u64).collect(),
-            x,
-            v,
-        },
-        xlo_xhi: (xlo, xhi),
-        ylo_yhi: (ylo, yhi),
-    })
+    Ok(Data { state: LabState { id: (1..=n as u64).collect(), x, v }, xlo_xhi: (xlo, xhi), ylo_yhi: (ylo, yhi) })
 }
 
 /// Render a state as a data file (atom style atomic, z = 0, unit mass), ids in
@@ -270,24 +194,10 @@ pub fn render(state: &LabState, xlo_xhi: (f64, f64), ylo_yhi: (f64, f64), title:
 
 /// As [`render`], in the given atom style: `Sphere` writes discs of diameter d
 /// and density 1 (decks then set the mass to 1) and zero angular velocities.
-pub fn render_style(
-    state: &LabState,
-    xlo_xhi: (f64, f64),
-    ylo_yhi: (f64, f64),
-    title: &str,
-    style: AtomStyle,
-) -> String {
+pub fn render_style(state: &LabState, xlo_xhi: (f64, f64), ylo_yhi: (f64, f64), title: &str, style: AtomStyle) -> String {
     let mut s = String::with_capacity(120 * state.x.len() + 400);
-    let _ = writeln!(
-        s,
-        "LAMMPS data file: {title}\n\n{} atoms\n1 atom types\n",
-        state.x.len()
-    );
-    let _ = writeln!(
-        s,
-        "{:.16e} {:.16e} xlo xhi\n{:.16e} {:.16e} ylo yhi\n-0.5 0.5 zlo zhi\n",
-        xlo_xhi.0, xlo_xhi.1, ylo_yhi.0, ylo_yhi.1
-    );
+    let _ = writeln!(s, "LAMMPS data file: {title}\n\n{} atoms\n1 atom types\n", state.x.len());
+    let _ = writeln!(s, "{:.16e} {:.16e} xlo xhi\n{:.16e} {:.16e} ylo yhi\n-0.5 0.5 zlo zhi\n", xlo_xhi.0, xlo_xhi.1, ylo_yhi.0, ylo_yhi.1);
     match style {
         AtomStyle::Atomic => {
             let _ = writeln!(s, "Masses\n\n1 1\n\nAtoms # atomic\n");
@@ -297,20 +207,12 @@ pub fn render_style(
         }
     }
     for (id, p) in state.id.iter().zip(&state.x) {
-        let disc = if style == AtomStyle::Sphere {
-            "1 1 "
-        } else {
-            ""
-        };
+        let disc = if style == AtomStyle::Sphere { "1 1 " } else { "" };
         let _ = writeln!(s, "{id} 1 {disc}{:.16e} {:.16e} 0", p.x, p.y);
     }
     let _ = writeln!(s, "\nVelocities\n");
     for (id, v) in state.id.iter().zip(&state.v) {
-        let spin = if style == AtomStyle::Sphere {
-            " 0 0 0"
-        } else {
-            ""
-        };
+        let spin = if style == AtomStyle::Sphere { " 0 0 0" } else { "" };
         let _ = writeln!(s, "{id} {:.16e} {:.16e} 0{spin}", v.x, v.y);
     }
     s
@@ -323,16 +225,8 @@ mod tests {
     fn state() -> LabState {
         LabState {
             id: vec![1, 2, 3],
-            x: vec![
-                Vec2::new(0.1, 1.0 / 3.0),
-                Vec2::new(5.0, 2.0_f64.sqrt()),
-                Vec2::new(9.9, 1e-300),
-            ],
-            v: vec![
-                Vec2::new(-1.0 / 7.0, 0.0),
-                Vec2::new(3.0, -4.5),
-                Vec2::new(std::f64::consts::PI, 1e10),
-            ],
+            x: vec![Vec2::new(0.1, 1.0 / 3.0), Vec2::new(5.0, 2.0_f64.sqrt()), Vec2::new(9.9, 1e-300)],
+            v: vec![Vec2::new(-1.0 / 7.0, 0.0), Vec2::new(3.0, -4.5), Vec2::new(std::f64::consts::PI, 1e10)],
         }
     }
 
@@ -359,24 +253,15 @@ mod tests {
         let cases = [
             (good.replace("3 atoms", "4 atoms"), "section Atoms"),
             (good.replace("3 atoms", "1000000000000 atoms"), "outside"),
-            (
-                good.replace("2 1 5.0000000000000000e0", "2 1 five"),
-                "not a number",
-            ),
+            (good.replace("2 1 5.0000000000000000e0", "2 1 five"), "not a number"),
             (good.replace("\nVelocities\n", "\n"), "outside any section"),
-            (
-                good.replace("Atoms # atomic", "Atoms # sphere"),
-                "atom style",
-            ),
+            (good.replace("Atoms # atomic", "Atoms # sphere"), "atom style"),
             (good.replace("3 1 9.9", "2 1 9.9"), "twice"),
             (good.replace("1 1\n\nAtoms", "1 2.5\n\nAtoms"), "unit mass"),
         ];
         for (text, says) in cases {
             let e = parse(Path::new("bad.data"), &text).unwrap_err().to_string();
-            assert!(
-                e.starts_with("bad.data:") && e.contains(says),
-                "{says}: {e}"
-            );
+            assert!(e.starts_with("bad.data:") && e.contains(says), "{says}: {e}");
         }
     }
 }

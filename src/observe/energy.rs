@@ -72,12 +72,7 @@ impl Energies {
 /// How far a stretch of the run is from closing its budget:
 /// |dE - (W_in - D)|, and that relative to D (or to |W_in| when nothing dissipates).
 pub fn budget_error(before: &Energies, after: &Energies, booked: &Ledger) -> (f64, f64) {
-    let miss =
-        ((after.total() - before.total()) - (booked.work_container - booked.dissipated())).abs();
-    let scale = if booked.dissipated() > 0.0 {
-        booked.dissipated()
-    } else {
-        booked.work_container.abs()
-    };
+    let miss = ((after.total() - before.total()) - (booked.work_container - booked.dissipated())).abs();
+    let scale = if booked.dissipated() > 0.0 { booked.dissipated() } else { booked.work_container.abs() };
     (miss, if scale > 0.0 { miss / scale } else { f64::NAN })
 }

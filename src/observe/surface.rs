@@ -126,11 +126,7 @@ pub fn dominant_wave(profiles: &[Vec<f64>], xs: &[f64], width: f64) -> Option<Wa
     let q = 0.5 * (a + b);
     let s = score(q);
     let (q, s) = if s >= best.1 { (q, s) } else { best };
-    Some(Wave {
-        wavelength: width / q,
-        heaps: q,
-        contrast: s,
-    })
+    Some(Wave { wavelength: width / q, heaps: q, contrast: s })
 }
 
 /// Mean Pearson correlation of profile n with profile n + lag. For f/2 waves
@@ -148,19 +144,10 @@ pub fn lag_correlation(profiles: &[Vec<f64>], lag: usize) -> Option<f64> {
             saa += (x - ma) * (x - ma);
             sbb += (y - mb) * (y - mb);
         }
-        if saa > 0.0 && sbb > 0.0 {
-            sab / (saa * sbb).sqrt()
-        } else {
-            0.0
-        }
+        if saa > 0.0 && sbb > 0.0 { sab / (saa * sbb).sqrt() } else { 0.0 }
     };
     let pairs = profiles.len() - lag;
-    Some(
-        (0..pairs)
-            .map(|i| corr(&profiles[i], &profiles[i + lag]))
-            .sum::<f64>()
-            / pairs as f64,
-    )
+    Some((0..pairs).map(|i| corr(&profiles[i], &profiles[i + lag])).sum::<f64>() / pairs as f64)
 }
 
 #[cfg(test)]
@@ -179,10 +166,7 @@ mod tests {
             .map(|c| {
                 let sign = if c % 2 == 0 { 1.0 } else { -1.0 };
                 xs.iter()
-                    .map(|x| {
-                        10.0 + sign * 2.0 * (std::f64::consts::TAU * 5.5 * x / width + 0.3).cos()
-                            + 0.5 * (rng.random::<f64>() - 0.5)
-                    })
+                    .map(|x| 10.0 + sign * 2.0 * (std::f64::consts::TAU * 5.5 * x / width + 0.3).cos() + 0.5 * (rng.random::<f64>() - 0.5))
                     .collect()
             })
             .collect();
@@ -198,9 +182,7 @@ mod tests {
     fn a_flat_noisy_bed_has_no_contrast() {
         let xs = columns(150.0, 2.0);
         let mut rng = ChaCha8Rng::seed_from_u64(2);
-        let profiles: Vec<Vec<f64>> = (0..10)
-            .map(|_| xs.iter().map(|_| 10.0 + rng.random::<f64>()).collect())
-            .collect();
+        let profiles: Vec<Vec<f64>> = (0..10).map(|_| xs.iter().map(|_| 10.0 + rng.random::<f64>()).collect()).collect();
         let wave = dominant_wave(&profiles, &xs, 150.0).unwrap();
         assert!(wave.contrast < 0.3, "{wave:?}");
         assert!(lag_correlation(&profiles, 1).unwrap().abs() < 0.2);
@@ -209,9 +191,7 @@ mod tests {
     #[test]
     fn height_profile_ignores_flyers_and_finds_the_top() {
         // A column of particles 0.5 apart from the bottom up to y = 5, plus a flyer at 12.
-        let mut x: Vec<Vec2> = (0..10)
-            .map(|i| Vec2::new(1.0, 1.0 + 0.5 * i as f64))
-            .collect();
+        let mut x: Vec<Vec2> = (0..10).map(|i| Vec2::new(1.0, 1.0 + 0.5 * i as f64)).collect();
         x.push(Vec2::new(1.5, 12.0));
         x.push(Vec2::new(3.0, 1.0));
         let h = height_profile(&x, 1.0, 4.0, 2.0);

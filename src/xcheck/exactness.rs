@@ -15,52 +15,12 @@ use crate::scene::Scene;
 use anyhow::{Context, bail};
 use std::path::Path;
 
-/// Frames of a native run in the frame of integration (what an engine dumps).
-pub fn native_frames(
-    scene: &Scene,
-    lab: &LabState,
-    steps: u64,
-    every: u64,
-) -> anyhow::Result<Vec<Frame>> {
-    let mut sim = Simulation::new(
-        scene.law(),
-        scene.dissipation(),
-        scene.container(),
-        scene.frame,
-        scene.dt(),
-        lab.clone(),
-    )?;
-    let snap = |sim: &Simulation| Frame {
-        step: sim.step,
-        time: Some(sim.time()),
-        id: sim.id.clone(),
-        x: sim.x.clone(),
-        v: sim.v.clone(),
-    };
-    let mut frames = vec![snap(&sim)];
-    while sim.step < steps {
-        sim.step()?;
-        if sim.step % every == 0 {
-            frames.push(snap(&sim));
-        }
-    }
-    Ok(frames)
-}
-
 /// Largest distance between the same atom's positions in two frames.
 pub fn max_distance(a: &Frame, b: &Frame) -> anyhow::Result<f64> {
     if a.id != b.id {
-        bail!(
-            "frames at steps {} and {} hold different atoms",
-            a.step,
-            b.step
-        );
+        bail!("frames at steps {} and {} hold different atoms", a.step, b.step);
     }
-    Ok(a.x
-        .iter()
-        .zip(&b.x)
-        .map(|(p, q)| (p - q).norm())
-        .fold(0.0, f64::max))
+    Ok(a.x.iter().zip(&b.x).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max))
 }
 
 /// Difference against step, for each pair of runs.
@@ -80,12 +40,7 @@ impl Exactness {
     /// The worst ratio of native-vs-engine to 100 x floor over the dumps after
     /// step 0 (below 1 passes).
     pub fn worst_floor_ratio(&self) -> f64 {
-        self.native_vs_engine
-            .iter()
-            .zip(&self.floor)
-            .skip(1)
-            .map(|(d, f)| d / (100.0 * f.max(f64::MIN_POSITIVE)))
-            .fold(0.0, f64::max)
+        self.native_vs_engine.iter().zip(&self.floor).skip(1).map(|(d, f)| d / (100.0 * f.max(f64::MIN_POSITIVE))).fold(0.0, f64::max)
     }
     pub fn last(&self) -> f64 {
         *self.native_vs_engine.last().unwrap_or(&f64::NAN)
@@ -100,15 +55,8 @@ pub fn most_contacted(lab: &LabState, range: f64) -> usize {
     if nl.build(&lab.x).is_err() {
         return 0;
     }
-    let contacts = |i: usize| {
-        nl.of(i)
-            .iter()
-            .filter(|&&j| (lab.x[i] - lab.x[j as usize]).norm() < range)
-            .count()
-    };
-    (0..lab.x.len())
-        .max_by_key(|&i| (contacts(i), std::cmp::Reverse(i)))
-        .unwrap_or(0)
+    let contacts = |i: usize| nl.of(i).iter().filter(|&&j| (lab.x[i] - lab.x[j as usize]).norm() < range).count();
+    (0..lab.x.len()).max_by_key(|&i| (contacts(i), std::cmp::Reverse(i))).unwrap_or(0)
 }
 
 /// The same state with one coordinate of the most contacted atom moved by one ulp.
@@ -120,38 +68,28 @@ pub fn one_ulp_moved(lab: &LabState, range: f64) -> LabState {
 }
 
 /// Run native, engine and the one-ulp engine run from `lab` for `steps`, dumping every `every`.
-pub fn compare(
+pub fn compare(engine: Engine, scene: &Scene, lab: &LabState, steps: u64, every: u64, dir: &Path) -> anyhow::Result<Exactness> {
+    compare_scenes(engine, scene, scene, lab, steps, every, dir)
+}
+
+/// As [`compare`], with the engine given its own scene (to prove that the check
+/// sees a wrong parameter).
+pub fn compare_scenes(
     engine: Engine,
     scene: &Scene,
+    engine_scene: &Scene,
     lab: &LabState,
     steps: u64,
     every: u64,
     dir: &Path,
 ) -> anyhow::Result<Exactness> {
-    let settings = DeckSettings {
-        steps,
-        skin: SKIN,
-        dump_every: every,
-        thermo_every: every,
-    };
-    let reference = run_engine(engine, scene, lab, &settings, &dir.join("engine"))
-        .with_context(|| format!("{} run", engine.name()))?;
-    let moved = run_engine(
-        engine,
-        scene,
-        &one_ulp_moved(lab, scene.range()),
-        &settings,
-        &dir.join("engine_ulp"),
-    )
-    .with_context(|| format!("{} one-ulp run", engine.name()))?;
-    let native = native_frames(scene, lab, steps, every)?;
+    let settings = DeckSettings { steps, skin: SKIN, dump_every: every, thermo_every: every };
+    let reference = run_engine(engine, engine_scene, lab, &settings, &dir.join("engine")).with_context(|| format!("{} run", engine.name()))?;
+    let moved = run_engine(engine, engine_scene, &one_ulp_moved(lab, scene.range()), &settings, &dir.join("engine_ulp"))
+        .with_context(|| format!("{} one-ulp run", engine.name()))?;
+    let native = super::native_run(scene, lab, &settings)?.frames;
     if native.len() != reference.frames.len() || moved.frames.len() != reference.frames.len() {
-        bail!(
-            "{} dumped {} frames, the native run {}",
-            engine.name(),
-            reference.frames.len(),
-            native.len()
-        );
+        bail!("{} dumped {} frames, the native run {}", engine.name(), reference.frames.len(), native.len());
     }
     // The engine's first frame must be the deck's initial state, bit for bit.
     let start = state_in_frame(scene, lab);
@@ -168,12 +106,7 @@ pub fn compare(
     };
     for ((n, e), m) in native.iter().zip(&reference.frames).zip(&moved.frames) {
         if n.step != e.step {
-            bail!(
-                "step mismatch: native {} vs {} {}",
-                n.step,
-                engine.name(),
-                e.step
-            );
+            bail!("step mismatch: native {} vs {} {}", n.step, engine.name(), e.step);
         }
         out.steps.push(n.step);
         out.native_vs_engine.push(max_distance(n, e)?);
@@ -183,42 +116,18 @@ pub fn compare(
 }
 
 /// Same comparison between two engines (no native run): how far apart they are.
-pub fn compare_engines(
-    a: Engine,
-    b: Engine,
-    scene: &Scene,
-    lab: &LabState,
-    steps: u64,
-    every: u64,
-    dir: &Path,
-) -> anyhow::Result<Vec<(u64, f64)>> {
-    let settings = DeckSettings {
-        steps,
-        skin: SKIN,
-        dump_every: every,
-        thermo_every: every,
-    };
+pub fn compare_engines(a: Engine, b: Engine, scene: &Scene, lab: &LabState, steps: u64, every: u64, dir: &Path) -> anyhow::Result<Vec<(u64, f64)>> {
+    let settings = DeckSettings { steps, skin: SKIN, dump_every: every, thermo_every: every };
     let ra = run_engine(a, scene, lab, &settings, &dir.join(a.name().to_lowercase()))?;
     let rb = run_engine(b, scene, lab, &settings, &dir.join(b.name().to_lowercase()))?;
-    ra.frames
-        .iter()
-        .zip(&rb.frames)
-        .map(|(x, y)| Ok((x.step, max_distance(x, y)?)))
-        .collect()
+    ra.frames.iter().zip(&rb.frames).map(|(x, y)| Ok((x.step, max_distance(x, y)?))).collect()
 }
 
 /// An equilibrated bed: the scene's initial state run natively for `cycles`
 /// whole cycles, then taken as a new t = 0 state (the drive's phase is the same).
 pub fn equilibrated(scene: &Scene, cycles: u64) -> anyhow::Result<LabState> {
     let lab = crate::initial::initial_state(scene)?;
-    let mut sim = Simulation::new(
-        scene.law(),
-        scene.dissipation(),
-        scene.container(),
-        scene.frame,
-        scene.dt(),
-        lab,
-    )?;
+    let mut sim = Simulation::new(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), lab)?;
     for _ in 0..cycles * scene.steps_per_cycle {
         sim.step()?;
     }

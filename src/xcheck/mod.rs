@@ -1,4 +1,41 @@
 //! The cross-check: native against LAMMPS and LIGGGHTS on the same scenes.
 //! - [`exactness`]: trajectories from the same state against the one-ulp floor.
+//! - [`statistics`]: ensembles over seeds of profiles, energies and dissipation.
+//! - [`suite`]: the quick and full suites, their verdicts and their report.
+//!
+//! Native runs are turned into the same [`EngineRun`] an engine leaves (dumped
+//! frames, a thermo table), so every observable is computed by one piece of code.
 
 pub mod exactness;
+pub mod statistics;
+pub mod suite;
+
+use crate::engine::{DeckSettings, EngineRun, ThermoLog};
+use crate::integrator::{LabState, Simulation};
+use crate::io::dump::Frame;
+use crate::scene::Scene;
+
+/// The native simulator run as a deck would run it: frames every `dump_every`
+/// steps (frame of integration), and step, t, vcm_x, vcm_y every `thermo_every`.
+pub fn native_run(scene: &Scene, lab: &LabState, settings: &DeckSettings) -> anyhow::Result<EngineRun> {
+    let mut sim = Simulation::new(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), lab.clone())?;
+    let snap = |sim: &Simulation| Frame { step: sim.step, time: Some(sim.time()), id: sim.id.clone(), x: sim.x.clone(), v: sim.v.clone() };
+    let vcm = |sim: &Simulation| {
+        let n = sim.len() as f64;
+        let s = sim.v.iter().fold(crate::Vec2::zeros(), |a, v| a + v) / n;
+        vec![sim.step as f64, sim.time(), s.x, s.y]
+    };
+    let mut frames = vec![snap(&sim)];
+    let mut rows = vec![vcm(&sim)];
+    while sim.step < settings.steps {
+        sim.step()?;
+        if sim.step % settings.dump_every == 0 {
+            frames.push(snap(&sim));
+        }
+        if sim.step % settings.thermo_every == 0 {
+            rows.push(vcm(&sim));
+        }
+    }
+    let columns = ["Step", "v_t", "v_vcmx", "v_vcmy"].iter().map(|c| c.to_string()).collect();
+    Ok(EngineRun { frames, thermo: ThermoLog { columns, rows } })
+}

@@ -1,0 +1,171 @@
+//! The cross-check harness against the real engines (LAMMPS 22 Jul 2025 from the
+//! project's venv, LIGGGHTS 3.8.0 from Debian). Nothing here is skipped: without
+//! an engine these tests fail with the install command.
+
+use std::path::Path;
+use vibrobed::engine::{DeckSettings, Engine, parse_log, run_deck, run_engine, write_deck};
+use vibrobed::integrator::SKIN;
+use vibrobed::scene::Scene;
+use vibrobed::xcheck::exactness::{compare, compare_scenes, equilibrated};
+use vibrobed::xcheck::{native_run, statistics};
+
+fn scene(sets: &[&str]) -> Scene {
+    let mut all = vec!["n=300".to_string(), "width=40".to_string(), "cycles=1".to_string()];
+    all.extend(sets.iter().map(|s| s.to_string()));
+    Scene::load(None, &all).unwrap()
+}
+
+fn deck_text(engine: Engine, sc: &Scene, dir: &Path) -> String {
+    let lab = vibrobed::initial::initial_state(sc).unwrap();
+    let deck = write_deck(engine, sc, &lab, &DeckSettings::for_scene(sc), dir).unwrap();
+    std::fs::read_to_string(deck).unwrap()
+}
+
+#[test]
+fn decks_carry_the_scene_in_each_engines_words() {
+    let dir = tempfile::tempdir().unwrap();
+    let wca = deck_text(Engine::Lammps, &scene(&["gamma_n=3", "gamma_s=1.5"]), &dir.path().join("wca"));
+    for must in [
+        "atom_style      atomic",
+        "pair_style      hybrid/overlay lj/cut 1.122462048309373e0 dpd/ext/tstat 0.0 0.0 1.122462048309373e0",
+        "pair_coeff      * * lj/cut 2.5e-1 1.0",
+        "pair_coeff      * * dpd/ext/tstat 3e0 1.5e0 0.0 0.0",
+        "pair_modify     pair lj/cut shift yes",
+        "wall/lj126 xlo EDGE 2.5e-1 1.0 1.122462048309373e0",
+        "ylo v_yb",
+        "variable        yb equal 1.2e0*sin(2.0*PI*v_t)",
+        "fix             gravity all gravity 3.947841760435743e1 vector 0 -1 0",
+        "-v_bot*1.5e0*vx-(v_lft+v_rgt)*3e0*vx",
+        "timestep        4e-4",
+        "fix             integrate all nve",
+        "run             2500",
+    ] {
+        assert!(wca.contains(must), "wca deck lacks `{must}`:\n{wca}");
+    }
+    // Hertz, Eq. (10): k_N = (5/2) k / sqrt(R_eff), R_eff = 1/4 for pairs, 1/2 on walls.
+    let hertz = deck_text(Engine::Lammps, &scene(&["model=hertz", "frame=container", "k=1e4"]), &dir.path().join("hertz"));
+    for must in [
+        "atom_style      sphere",
+        "set             type 1 mass 1.0",
+        "pair_coeff      * * hertz 5e4 2e0 tangential linear_nohistory 1e0 1e12 damping velocity",
+        "hertz 3.535533905932737e4",
+        "yplane 0.5 NULL",
+        "xplane 0.5 3.95e1",
+        "variable        g_eff equal 3.947841760435743e1-(2.0*PI)^2*1.2e0*sin(2.0*PI*v_t)",
+    ] {
+        assert!(hertz.contains(must), "hertz deck lacks `{must}`:\n{hertz}");
+    }
+    let lig = deck_text(Engine::Liggghts, &scene(&["model=hooke", "frame=container", "k=2e4", "gamma_s=3"]), &dir.path().join("lig"));
+    for must in [
+        "hooke/stiffness tangential no_history absolute_damping on",
+        "kn peratomtypepair 1 2e4",
+        "gamman_abs peratomtypepair 1 2e0",
+        "gammat_abs peratomtypepair 1 3e0",
+        "gammat peratomtypepair 1 3e0",
+        "primitive type 1 yplane 0.5",
+        "coefficientFriction peratomtypepair 1 1e12",
+    ] {
+        assert!(lig.contains(must), "LIGGGHTS deck lacks `{must}`:\n{lig}");
+    }
+    // What an engine cannot run is refused with the reason.
+    let lab = vibrobed::initial::initial_state(&scene(&["model=hooke"])).unwrap();
+    let e = write_deck(Engine::Lammps, &scene(&["model=hooke"]), &lab, &DeckSettings::for_scene(&scene(&[])), dir.path()).unwrap_err().to_string();
+    assert!(e.contains("frame = \"container\""), "{e}");
+    let e =
+        write_deck(Engine::Liggghts, &scene(&["frame=container"]), &lab, &DeckSettings::for_scene(&scene(&[])), dir.path()).unwrap_err().to_string();
+    assert!(e.contains("only the hooke law"), "{e}");
+}
+
+#[test]
+fn a_deck_the_engine_rejects_is_an_error_with_its_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scene(&[]);
+    let lab = vibrobed::initial::initial_state(&sc).unwrap();
+    let deck = write_deck(Engine::Lammps, &sc, &lab, &DeckSettings::for_scene(&sc), dir.path()).unwrap();
+    let text = std::fs::read_to_string(&deck).unwrap().replace("pair_modify     pair lj/cut shift yes", "pair_modify     pair lj/cut shift sideways");
+    std::fs::write(&deck, text).unwrap();
+    let e = run_deck(Engine::Lammps, &deck).unwrap_err().to_string();
+    assert!(e.contains("LAMMPS rejected") && e.contains("ERROR"), "{e}");
+}
+
+#[test]
+fn a_missing_engine_names_the_install_script_or_the_variable() {
+    // Run in a child so the environment change stays local.
+    if std::env::var("VIBROBED_TEST_MISSING").is_ok() {
+        let e = Engine::Lammps.binary().unwrap_err().to_string();
+        assert!(e.contains("VIBROBED_LMP"), "{e}");
+        return;
+    }
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", "a_missing_engine_names_the_install_script_or_the_variable"])
+        .env("VIBROBED_TEST_MISSING", "1")
+        .env("VIBROBED_LMP", "/nonexistent/lmp")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stdout));
+}
+
+#[test]
+fn engine_output_is_parsed_and_starts_from_the_deck_state_exactly() {
+    let dir = tempfile::tempdir().unwrap();
+    for (engine, sets) in [(Engine::Lammps, vec!["frame=lab"]), (Engine::Liggghts, vec!["model=hooke", "frame=container"])] {
+        let sc = scene(&sets);
+        let lab = vibrobed::initial::initial_state(&sc).unwrap();
+        let settings = DeckSettings { steps: 500, skin: SKIN, dump_every: 100, thermo_every: 25 };
+        let run = run_engine(engine, &sc, &lab, &settings, &dir.path().join(engine.name())).unwrap();
+        assert_eq!(run.frames.len(), 6);
+        assert_eq!(run.frames[5].step, 500);
+        assert_eq!(run.frames[0].x, vibrobed::engine::state_in_frame(&sc, &lab).x);
+        assert_eq!(run.thermo.rows.len(), 21);
+        let t = run.thermo.column("v_t").unwrap();
+        assert!((t[20] - 500.0 * sc.dt()).abs() < 1e-12);
+        assert!(run.thermo.column("v_vcmy").is_some());
+        // The log parser reads the real log as it is on disk.
+        let log = std::fs::read_to_string(dir.path().join(engine.name()).join("log.txt")).unwrap();
+        assert_eq!(parse_log(&log).unwrap(), run.thermo);
+    }
+}
+
+#[test]
+fn a_ten_percent_wrong_gamma_s_fails_the_exactness_check() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scene(&["frame=lab"]);
+    let lab = equilibrated(&sc, 3).unwrap();
+    let right = compare(Engine::Lammps, &sc, &lab, 1000, 100, &dir.path().join("right")).unwrap();
+    assert!(right.worst_floor_ratio() <= 1.0, "{right:?}");
+    let mut wrong_scene = sc.clone();
+    wrong_scene.gamma_s *= 1.1;
+    let wrong = compare_scenes(Engine::Lammps, &sc, &wrong_scene, &lab, 1000, 100, &dir.path().join("wrong")).unwrap();
+    println!(
+        "right: worst {:.3}, wrong gamma_s: worst {:.3e}, after 1000 steps {:.2e}",
+        right.worst_floor_ratio(),
+        wrong.worst_floor_ratio(),
+        wrong.last()
+    );
+    assert!(wrong.worst_floor_ratio() > 100.0, "{wrong:?}");
+}
+
+#[test]
+fn the_container_work_from_the_momentum_balance_matches_the_native_ledger() {
+    // D = W_in - dE with W_in from the centre-of-mass velocity every 25 steps (what
+    // the engines report) against the ledger's exact booking, in both frames.
+    for frame in ["lab", "container"] {
+        let sc =
+            Scene::load(None, &["n=300".into(), "width=40".into(), "cycles=4".into(), "output.transient_cycles=1".into(), format!("frame={frame}")])
+                .unwrap();
+        let lab = vibrobed::initial::initial_state(&sc).unwrap();
+        let run = native_run(&sc, &lab, &DeckSettings { steps: sc.steps, skin: SKIN, dump_every: 125, thermo_every: 25 }).unwrap();
+        let observed = statistics::observe(&sc, &run).unwrap().dissipated_per_cycle;
+        let mut sim = vibrobed::integrator::Simulation::new(sc.law(), sc.dissipation(), sc.container(), sc.frame, sc.dt(), lab).unwrap();
+        for _ in 0..sc.steps_per_cycle {
+            sim.step().unwrap();
+        }
+        let before = sim.ledger;
+        for _ in sc.steps_per_cycle..sc.steps {
+            sim.step().unwrap();
+        }
+        let ledger = sim.ledger.since(&before).dissipated() / 3.0;
+        println!("{frame}: momentum balance {observed:.6e}, ledger {ledger:.6e}");
+        assert!(((observed - ledger) / ledger).abs() < 2e-3, "{frame}: {observed} vs {ledger}");
+    }
+}
