@@ -37,6 +37,13 @@ pub trait ContactLaw: Copy + Send + Sync + 'static {
         self.force_over_r(r * r) * r
     }
 
+    /// A wall at centre-to-wall `distance` (< range) with inward normal `e`, for a
+    /// particle moving at `rel` relative to it. By default the paper's form.
+    #[inline(always)]
+    fn wall(&self, distance: f64, e: Vec2, rel: Vec2, d: &Dissipation) -> WallContact {
+        paper_wall(self.force(distance), e, rel.dot(&e), rel, d)
+    }
+
     /// Everything one contact exerts on i: separation `r` = x_i - x_j (|r|^2 = r2 <
     /// range^2), relative velocity `dv` = v_i - v_j. By default Eqs. (3), (4) as the
     /// paper writes them, with |r|^2 only (no square root).
@@ -47,6 +54,38 @@ pub trait ContactLaw: Copy + Send + Sync + 'static {
         let shear = d.shear(r, r2, dv);
         Contact { total: repulsion + normal + shear, normal, shear }
     }
+}
+
+/// The force of a wall on a particle, and its dissipative part (Eqs. 3, 4).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallContact {
+    pub total: Vec2,
+    pub dissipation: Vec2,
+}
+
+/// The paper's wall: the law at the centre-to-wall distance along the wall's
+/// inward normal `e` (an axis), and Eqs. (3), (4) with the velocity `rel`
+/// relative to the wall, whose normal part is `vn = rel.e`.
+#[inline(always)]
+fn paper_wall(push: f64, e: Vec2, vn: f64, rel: Vec2, d: &Dissipation) -> WallContact {
+    let dissipation = (-d.gamma_n * M * vn) * e - d.gamma_s * M * (rel - vn * e);
+    WallContact { total: push * e + dissipation, dissipation }
+}
+
+/// A wall in the arithmetic of LAMMPS's and LIGGGHTS's granular walls: a plane
+/// d/2 inside the container wall touching a disc of radius R = d/2, so
+/// dy = distance - R, r = |dy|, delta = R - r = d - distance, n = dy / r, and
+/// f = (F(delta) - gamma_n m v_n) n e - gamma_s m v_t.
+#[inline(always)]
+fn granular_wall(push: impl Fn(f64) -> f64, distance: f64, e: Vec2, vn: f64, rel: Vec2, d: &Dissipation) -> WallContact {
+    let radius = 0.5 * D;
+    let dy = distance - radius;
+    let r = (dy * dy).sqrt();
+    let n = dy * (1.0 / r);
+    let v_n = vn * n;
+    let damp = -d.gamma_n * M * v_n;
+    let shear = -d.gamma_s * M * (rel - (v_n * n) * e);
+    WallContact { total: ((push(radius - r) + damp) * n) * e + shear, dissipation: (damp * n) * e + shear }
 }
 
 /// The force of one contact on a particle, with its dissipative parts.
@@ -81,16 +120,20 @@ pub struct Wca;
 /// r0 = 2^(1/6) d, the range of Eq. (2).
 pub const WCA_R0: f64 = 1.122_462_048_309_373; // 2^(1/6)
 
+// The WCA arithmetic below takes d = eps = 1 (the reduced units) to save divisions.
+const _: () = assert!(D == 1.0 && EPS == 1.0);
+
 impl ContactLaw for Wca {
     fn range(&self) -> f64 {
         WCA_R0 * D
     }
-    /// Eq. (1) applied to Eq. (2): f = eps (12 (d/r)^12 - 6 (d/r)^6) / r^2 * r_vec.
+    /// Eq. (1) applied to Eq. (2): f = eps (12 (d/r)^12 - 6 (d/r)^6) / r^2 * r_vec,
+    /// with d = eps = 1 as LAMMPS's lj/cut computes it (one reciprocal).
     #[inline(always)]
     fn force_over_r(&self, r2: f64) -> f64 {
-        let s2 = D * D / r2;
+        let s2 = 1.0 / r2;
         let s6 = s2 * s2 * s2;
-        EPS * (12.0 * s6 * s6 - 6.0 * s6) / r2
+        s6 * (12.0 * s6 - 6.0) * s2
     }
     fn energy(&self, r: f64) -> f64 {
         if r >= self.range() {
@@ -105,6 +148,25 @@ impl ContactLaw for Wca {
         }
         let s6 = (D / r).powi(6);
         EPS * (156.0 * s6 * s6 - 42.0 * s6) / (r * r)
+    }
+    /// Eq. (2) at the wall distance as LAMMPS's wall/lj126 computes it, Eqs. (3), (4)
+    /// as the paper writes them (as the deck's addforce does).
+    #[inline(always)]
+    fn wall(&self, distance: f64, e: Vec2, rel: Vec2, d: &Dissipation) -> WallContact {
+        let rinv = 1.0 / distance;
+        let r2inv = rinv * rinv;
+        let r6inv = r2inv * r2inv * r2inv;
+        paper_wall(r6inv * (12.0 * r6inv - 6.0) * rinv, e, rel.dot(&e), rel, d)
+    }
+    /// Eqs. (2)-(4) with the one reciprocal 1/r^2 they all need.
+    #[inline(always)]
+    fn contact(&self, r: Vec2, r2: f64, dv: Vec2, d: &Dissipation) -> Contact {
+        let s2 = 1.0 / r2;
+        let s6 = s2 * s2 * s2;
+        let t = Vec2::new(-r.y, r.x);
+        let normal = (-d.gamma_n * M * dv.dot(&r) * s2) * r;
+        let shear = (-d.gamma_s * M * dv.dot(&t) * s2) * t;
+        Contact { total: (s6 * (12.0 * s6 - 6.0) * s2) * r + normal + shear, normal, shear }
     }
 }
 
@@ -143,6 +205,12 @@ impl ContactLaw for Hertz {
         let kn = 2.5 * self.k / (0.25 * D).sqrt();
         projected_contact(|overlap| kn * (overlap * (0.25 * D)).sqrt() * overlap, r, r2, dv, d)
     }
+    /// On a wall R_eff = d/2: k_N = (5/2) k / sqrt(d/2).
+    #[inline(always)]
+    fn wall(&self, distance: f64, e: Vec2, rel: Vec2, d: &Dissipation) -> WallContact {
+        let kn = 2.5 * self.k / (0.5 * D).sqrt();
+        granular_wall(|overlap| kn * (overlap * (0.5 * D)).sqrt() * overlap, distance, e, rel.dot(&e), rel, d)
+    }
 }
 
 /// Linear spring: force k (d - r) for r < d, V = k (d - r)^2 / 2. With the same
@@ -173,6 +241,10 @@ impl ContactLaw for Hooke {
     #[inline(always)]
     fn contact(&self, r: Vec2, r2: f64, dv: Vec2, d: &Dissipation) -> Contact {
         projected_contact(|overlap| self.k * overlap, r, r2, dv, d)
+    }
+    #[inline(always)]
+    fn wall(&self, distance: f64, e: Vec2, rel: Vec2, d: &Dissipation) -> WallContact {
+        granular_wall(|overlap| self.k * overlap, distance, e, rel.dot(&e), rel, d)
     }
 }
 

@@ -198,13 +198,40 @@ fn frame_name(f: Frame) -> &'static str {
 
 /// Run the deck in its folder; on failure, the engine's ERROR line.
 pub fn run_deck(engine: Engine, deck: &Path) -> anyhow::Result<()> {
+    run_deck_with(engine, deck, &Launch::default())
+}
+
+/// How to start an engine beyond `-in deck`: extra arguments (e.g. `-sf omp -pk omp 2`),
+/// OpenMP threads, and MPI ranks (through the venv's mpirun).
+#[derive(Clone, Debug)]
+pub struct Launch {
+    pub args: Vec<String>,
+    pub omp_threads: usize,
+    pub mpi_ranks: usize,
+}
+
+impl Default for Launch {
+    fn default() -> Launch {
+        Launch { args: Vec::new(), omp_threads: 1, mpi_ranks: 1 }
+    }
+}
+
+pub fn run_deck_with(engine: Engine, deck: &Path, launch: &Launch) -> anyhow::Result<()> {
     let dir = deck.parent().unwrap_or(Path::new("."));
-    let out = Command::new(engine.binary()?)
-        .args(["-in", deck.file_name().unwrap().to_str().unwrap(), "-log", "log.txt", "-screen", "none"])
+    let bin = engine.binary()?;
+    let mut cmd = if launch.mpi_ranks > 1 {
+        let mpirun = bin.with_file_name("mpirun");
+        let mut c = Command::new(&mpirun);
+        c.args(["-np", &launch.mpi_ranks.to_string()]).arg(&bin);
+        c
+    } else {
+        Command::new(&bin)
+    };
+    cmd.args(["-in", deck.file_name().unwrap().to_str().unwrap(), "-log", "log.txt", "-screen", "none"])
+        .args(&launch.args)
         .current_dir(dir)
-        .env("OMP_NUM_THREADS", "1")
-        .output()
-        .with_context(|| format!("cannot start {}", engine.name()))?;
+        .env("OMP_NUM_THREADS", launch.omp_threads.to_string());
+    let out = cmd.output().with_context(|| format!("cannot start {}", engine.name()))?;
     if !out.status.success() {
         let log = std::fs::read_to_string(dir.join("log.txt")).unwrap_or_default();
         let err =
@@ -212,6 +239,11 @@ pub fn run_deck(engine: Engine, deck: &Path) -> anyhow::Result<()> {
         bail!("{} rejected {}: {err}", engine.name(), deck.display());
     }
     Ok(())
+}
+
+/// The engine's own timing of its run loop: "Loop time of T on P procs for S steps".
+pub fn loop_time(log: &str) -> Option<f64> {
+    log.lines().find_map(|l| l.strip_prefix("Loop time of ")?.split_whitespace().next()?.parse().ok())
 }
 
 /// Rows of a thermo block in an engine log: step, t, vcm_x, vcm_y (and the rest).

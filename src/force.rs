@@ -8,7 +8,7 @@
 //! order, so the result does not depend on how particles are spread over threads.
 
 use crate::Vec2;
-use crate::contact::{ContactLaw, Dissipation, M};
+use crate::contact::{Contact, ContactLaw, Dissipation, M};
 use crate::container::WallsAt;
 use crate::neighbour::NeighbourList;
 use rayon::prelude::*;
@@ -25,9 +25,9 @@ pub struct ParticleForce {
     pub pair_normal: Vec2,
     /// Eq. (4) summed over contacts.
     pub pair_shear: Vec2,
-    /// Repulsion of the walls.
-    pub wall_repulsion: Vec2,
-    /// Eqs. (3), (4) against the walls.
+    /// Everything the walls exert.
+    pub wall_total: Vec2,
+    /// Its dissipative part, Eqs. (3), (4) against the walls.
     pub wall_dissipation: Vec2,
 }
 
@@ -77,7 +77,7 @@ impl Powers {
             pair_normal: f.pair_normal.dot(&v),
             pair_shear: f.pair_shear.dot(&v),
             wall_dissipation: f.wall_dissipation.dot(&rel),
-            container: (f.wall_repulsion.y + f.wall_dissipation.y) * container_velocity,
+            container: f.wall_total.y * container_velocity,
         }
     }
     #[inline(always)]
@@ -106,51 +106,69 @@ pub struct ForceField<L: ContactLaw> {
 }
 
 impl<L: ContactLaw> ForceField<L> {
-    /// Force on particle i. `v` are the velocities the dissipation sees (the
-    /// half-step velocities, as in LAMMPS's velocity Verlet).
-    #[inline(always)]
-    pub fn on(&self, i: usize, x: &[Vec2], v: &[Vec2], nl: &NeighbourList, walls: &WallsAt) -> Result<ParticleForce, Fault> {
-        let (xi, vi) = (x[i], v[i]);
+    /// Pair forces by Newton's third law over the half neighbour list: each contact
+    /// is evaluated once and added to i, subtracted from j. The particles are split
+    /// into [`PAIR_HALVES`] fixed sets of chunks, each summing into its own buffer,
+    /// and the buffers are added in order, so the result is the same for any thread count.
+    fn pair_sums(&self, x: &[Vec2], v: &[Vec2], nl: &NeighbourList, buffers: &mut PairBuffers) {
+        let n = x.len();
         let range = self.law.range();
         let rc2 = range * range;
         let diss = self.dissipation;
-        let mut f = ParticleForce::default();
-        let mut pairs = Vec2::zeros();
-        for &j in nl.of(i) {
-            let j = j as usize;
-            let r = xi - x[j];
-            let r2 = r.norm_squared();
-            if r2 < rc2 {
-                let c = self.law.contact(r, r2, vi - v[j], &diss);
-                pairs += c.total;
-                f.pair_normal += c.normal;
-                f.pair_shear += c.shear;
+        buffers.halves.resize_with(PAIR_HALVES, Vec::new);
+        buffers.halves.par_iter_mut().enumerate().for_each(|(h, buf)| {
+            buf.clear();
+            buf.resize(n, PairSum::default());
+            // Range h takes every PAIR_HALVES-th chunk, so that both ranges hold deep
+            // and shallow layers alike (particle order follows the initial layers).
+            let mine = (0..n.div_ceil(CHUNK)).filter(|c| c % PAIR_HALVES == h).flat_map(|c| c * CHUNK..((c + 1) * CHUNK).min(n));
+            for i in mine {
+                let (xi, vi) = (x[i], v[i]);
+                let mut acc = PairSum::default();
+                for &j in nl.of(i) {
+                    let j = j as usize;
+                    let r = xi - x[j];
+                    let r2 = r.norm_squared();
+                    if r2 < rc2 {
+                        let c = self.law.contact(r, r2, vi - v[j], &diss);
+                        acc.add(&c, 1.0);
+                        buf[j].add(&c, -1.0);
+                    }
+                }
+                buf[i].add_sum(&acc);
             }
-        }
+        });
+    }
 
-        // Walls: the wall normal is along an axis, so Eqs. (3) and (4) reduce to the
-        // normal and tangential components of the velocity relative to the wall.
+    /// Force on particle i from its pair sum, the three walls and the body force.
+    /// `v` are the velocities the dissipation sees (the half-step velocities, as in
+    /// LAMMPS's velocity Verlet).
+    #[inline(always)]
+    pub fn finish(&self, i: usize, pair: &PairSum, x: &[Vec2], vi: Vec2, walls: &WallsAt) -> Result<ParticleForce, Fault> {
+        let xi = x[i];
+        let range = self.law.range();
+        let diss = self.dissipation;
+        let mut f = ParticleForce { pair_normal: pair.normal, pair_shear: pair.shear, ..ParticleForce::default() };
+
+        // Walls: the same law at the centre-to-wall distance, with the velocity
+        // relative to the walls (which all move with the bottom).
         let rel = vi - Vec2::new(0.0, walls.velocity);
-        let distances = [(Wall::Bottom, xi.y - walls.bottom), (Wall::Left, xi.x), (Wall::Right, self.width - xi.x)];
-        for (wall, distance) in distances {
+        let sides = [
+            (Wall::Bottom, xi.y - walls.bottom, Vec2::new(0.0, 1.0)),
+            (Wall::Left, xi.x, Vec2::new(1.0, 0.0)),
+            (Wall::Right, self.width - xi.x, Vec2::new(-1.0, 0.0)),
+        ];
+        for (wall, distance, inward) in sides {
             if !(distance > 0.0) {
                 return Err(if distance.is_finite() { Fault::ThroughWall { index: i, wall, distance } } else { Fault::NotFinite { index: i } });
             }
             if distance < range {
-                let push = self.law.force(distance);
-                match wall {
-                    Wall::Bottom => {
-                        f.wall_repulsion.y += push;
-                        f.wall_dissipation += Vec2::new(-diss.gamma_s * M * rel.x, -diss.gamma_n * M * rel.y);
-                    }
-                    Wall::Left | Wall::Right => {
-                        f.wall_repulsion.x += if wall == Wall::Left { push } else { -push };
-                        f.wall_dissipation += Vec2::new(-diss.gamma_n * M * rel.x, -diss.gamma_s * M * rel.y);
-                    }
-                }
+                let w = self.law.wall(distance, inward, rel, &diss);
+                f.wall_total += w.total;
+                f.wall_dissipation += w.dissipation;
             }
         }
-        f.total = pairs + f.wall_repulsion + f.wall_dissipation + Vec2::new(0.0, M * walls.body_accel);
+        f.total = pair.total + f.wall_total + Vec2::new(0.0, M * walls.body_accel);
         if !(f.total.x.is_finite() && f.total.y.is_finite()) {
             return Err(Fault::NotFinite { index: i });
         }
@@ -158,33 +176,47 @@ impl<L: ContactLaw> ForceField<L> {
     }
 
     /// Forces on all particles into `out`; returns the ledger powers with the new
-    /// forces and the current velocities.
+    /// forces and the current velocities. With `kick = Some(h)`, each particle's
+    /// velocity then takes its half kick v += h f / m in the same pass (the pair
+    /// forces are complete by then, and nothing else reads that velocity).
+    #[allow(clippy::too_many_arguments)]
     pub fn compute(
         &self,
         x: &[Vec2],
-        v: &[Vec2],
+        v: &mut [Vec2],
         nl: &NeighbourList,
         walls: &WallsAt,
         ledger: LedgerVelocities,
+        kick: Option<f64>,
         out: &mut [ParticleForce],
-        partial: &mut Vec<Result<Powers, Fault>>,
+        scratch: &mut Scratch,
     ) -> Result<Powers, Fault> {
+        self.pair_sums(x, v, nl, &mut scratch.pairs);
+        let halves = &scratch.pairs.halves;
         out.par_chunks_mut(CHUNK)
+            .zip(v.par_chunks_mut(CHUNK))
             .enumerate()
-            .map(|(c, chunk)| {
+            .map(|(c, (chunk, vs))| {
                 let mut p = Powers::default();
                 for (k, slot) in chunk.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
-                    *slot = self.on(i, x, v, nl, walls)?;
-                    p.add(&Powers::of(slot, v[i], ledger.wall, ledger.container));
+                    let mut pair = halves[0][i];
+                    for h in &halves[1..] {
+                        pair.add_sum(&h[i]);
+                    }
+                    *slot = self.finish(i, &pair, x, vs[k], walls)?;
+                    p.add(&Powers::of(slot, vs[k], ledger.wall, ledger.container));
+                    if let Some(h) = kick {
+                        vs[k] += (h / M) * slot.total;
+                    }
                 }
                 Ok(p)
             })
-            .collect_into_vec(partial);
-        sum_in_order(partial)
+            .collect_into_vec(&mut scratch.partial);
+        sum_in_order(&scratch.partial)
     }
 
-    /// Potential energy of the contacts: pairs (each counted once) and walls.
+    /// Potential energy of the contacts: pairs (each once, from the half list) and walls.
     pub fn potential(&self, x: &[Vec2], nl: &NeighbourList, bottom: f64) -> (f64, f64) {
         let range = self.law.range();
         let mut pairs = 0.0;
@@ -193,7 +225,7 @@ impl<L: ContactLaw> ForceField<L> {
             for &j in nl.of(i) {
                 let r = (xi - x[j as usize]).norm();
                 if r < range {
-                    pairs += 0.5 * self.law.energy(r);
+                    pairs += self.law.energy(r);
                 }
             }
             for distance in [xi.y - bottom, xi.x, self.width - xi.x] {
@@ -201,6 +233,52 @@ impl<L: ContactLaw> ForceField<L> {
             }
         }
         (pairs, walls)
+    }
+}
+
+/// Fixed number of particle ranges the pair loop is split into (see `pair_sums`):
+/// at most this many threads share the pair loop.
+pub const PAIR_HALVES: usize = 2;
+
+/// The pair forces on one particle, summed.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairSum {
+    pub total: Vec2,
+    pub normal: Vec2,
+    pub shear: Vec2,
+}
+
+impl PairSum {
+    #[inline(always)]
+    fn add(&mut self, c: &Contact, sign: f64) {
+        self.total += sign * c.total;
+        self.normal += sign * c.normal;
+        self.shear += sign * c.shear;
+    }
+    #[inline(always)]
+    fn add_sum(&mut self, o: &PairSum) {
+        self.total += o.total;
+        self.normal += o.normal;
+        self.shear += o.shear;
+    }
+}
+
+/// Per-range pair buffers.
+#[derive(Default)]
+pub struct PairBuffers {
+    halves: Vec<Vec<PairSum>>,
+}
+
+/// Working memory of the force computation, kept between steps.
+#[derive(Default)]
+pub struct Scratch {
+    pub pairs: PairBuffers,
+    pub partial: Vec<Result<Powers, Fault>>,
+}
+
+impl Scratch {
+    pub fn memory_bytes(&self) -> usize {
+        self.pairs.halves.iter().map(|h| h.capacity() * std::mem::size_of::<PairSum>()).sum()
     }
 }
 
@@ -224,29 +302,35 @@ mod tests {
         WallsAt { bottom, velocity, body_accel: -3.0 }
     }
 
+    /// Forces on every particle, through the full computation.
+    fn forces<L: ContactLaw>(field: &ForceField<L>, x: &[Vec2], v: &[Vec2], w: &WallsAt) -> Result<Vec<ParticleForce>, Fault> {
+        let mut nl = NeighbourList::new(field.law.range(), 0.3);
+        nl.build(x).unwrap();
+        let mut out = vec![ParticleForce::default(); x.len()];
+        field.compute(x, &mut v.to_vec(), &nl, w, LedgerVelocities { wall: 0.0, container: 0.0 }, None, &mut out, &mut Scratch::default())?;
+        Ok(out)
+    }
+
     #[test]
     fn wall_forces_follow_the_pair_law_with_wall_distance_and_relative_velocity() {
         let diss = Dissipation { gamma_n: 2.0, gamma_s: 5.0 };
         let field = ForceField { law: Wca, dissipation: diss, width: 10.0 };
-        let mut nl = NeighbourList::new(Wca.range(), 0.3);
         // Near the bottom (distance 0.95) and the left wall (distance 1.05), moving.
         let x = vec![Vec2::new(1.05, 0.5 + 0.95)];
         let v = vec![Vec2::new(0.7, -0.4)];
-        nl.build(&x).unwrap();
         let w = walls(0.5, 1.5);
-        let f = field.on(0, &x, &v, &nl, &w).unwrap();
-        assert_relative_eq!(f.wall_repulsion.y, Wca.force(0.95), max_relative = 1e-15);
-        assert_relative_eq!(f.wall_repulsion.x, Wca.force(1.05), max_relative = 1e-15);
+        let f = forces(&field, &x, &v, &w).unwrap()[0];
+        assert_relative_eq!(f.wall_total.y - f.wall_dissipation.y, Wca.force(0.95), max_relative = 1e-14);
+        assert_relative_eq!(f.wall_total.x - f.wall_dissipation.x, Wca.force(1.05), max_relative = 1e-14);
         // Relative velocity (0.7, -1.9): bottom normal is y, left-wall normal is x.
         assert_relative_eq!(f.wall_dissipation.x, -5.0 * 0.7 - 2.0 * 0.7, max_relative = 1e-15);
         assert_relative_eq!(f.wall_dissipation.y, -2.0 * -1.9 - 5.0 * -1.9, max_relative = 1e-15);
-        assert_relative_eq!(f.total.y, f.wall_repulsion.y + f.wall_dissipation.y - 3.0, max_relative = 1e-15);
+        assert_relative_eq!(f.total.y, f.wall_total.y - 3.0, max_relative = 1e-15);
         // Right wall pushes towards -x.
         let x = vec![Vec2::new(9.2, 5.0)];
-        nl.build(&x).unwrap();
-        let f = field.on(0, &x, &v, &nl, &w).unwrap();
-        assert_relative_eq!(f.wall_repulsion.x, -Wca.force(10.0 - 9.2), max_relative = 1e-15);
-        assert_eq!(f.wall_repulsion.y, 0.0);
+        let f = forces(&field, &x, &v, &w).unwrap()[0];
+        assert_relative_eq!(f.wall_total.x - f.wall_dissipation.x, -Wca.force(10.0 - 9.2), max_relative = 1e-14);
+        assert_eq!(f.wall_total.y - f.wall_dissipation.y, 0.0);
     }
 
     #[test]
@@ -256,10 +340,9 @@ mod tests {
         let field = ForceField { law, dissipation: diss, width: 100.0 };
         let x = vec![Vec2::new(50.0, 50.0), Vec2::new(50.6, 50.72)];
         let v = vec![Vec2::new(1.0, 0.0), Vec2::new(-0.5, 0.3)];
-        let mut nl = NeighbourList::new(law.range(), 0.3);
-        nl.build(&x).unwrap();
         let w = walls(0.0, 0.0);
-        let (f0, f1) = (field.on(0, &x, &v, &nl, &w).unwrap(), field.on(1, &x, &v, &nl, &w).unwrap());
+        let f = forces(&field, &x, &v, &w).unwrap();
+        let (f0, f1) = (f[0], f[1]);
         assert_eq!(f0.pair_normal, -f1.pair_normal);
         assert_eq!(f0.pair_shear, -f1.pair_shear);
         // By hand: r_01 = (-0.6, -0.72), |r| = 0.937230..., v_01 = (1.5, -0.3).
@@ -274,13 +357,29 @@ mod tests {
     }
 
     #[test]
+    fn granular_walls_are_the_paper_wall_in_the_engines_arithmetic() {
+        fn check<L: ContactLaw>(law: L) {
+            let diss = Dissipation { gamma_n: 2.0, gamma_s: 5.0 };
+            // Bottom at 0.5, distance 0.96; left wall distance 0.93; walls moving at 1.5.
+            let x = vec![Vec2::new(0.93, 0.5 + 0.96)];
+            let v = vec![Vec2::new(0.7, -0.4)];
+            let f = forces(&ForceField { law, dissipation: diss, width: 10.0 }, &x, &v, &walls(0.5, 1.5)).unwrap()[0];
+            let rel = Vec2::new(0.7, -1.9);
+            let expect = Vec2::new(law.force(0.93), law.force(0.96)) - 7.0 * rel;
+            assert_relative_eq!(f.wall_total, expect, max_relative = 1e-12);
+            assert_relative_eq!(f.wall_dissipation, -7.0 * rel, max_relative = 1e-12);
+        }
+        check(Hooke { k: 2e4 });
+        check(crate::contact::Hertz { k: 2e4 });
+        check(Wca);
+    }
+
+    #[test]
     fn a_particle_through_a_wall_is_a_fault() {
         let field = ForceField { law: Hooke { k: 10.0 }, dissipation: Dissipation { gamma_n: 0.0, gamma_s: 0.0 }, width: 10.0 };
         let x = vec![Vec2::new(5.0, -0.1)];
         let v = vec![Vec2::zeros()];
-        let mut nl = NeighbourList::new(1.0, 0.3);
-        nl.build(&x).unwrap();
-        let err = field.on(0, &x, &v, &nl, &walls(0.0, 0.0)).unwrap_err();
+        let err = forces(&field, &x, &v, &walls(0.0, 0.0)).unwrap_err();
         assert!(matches!(err, Fault::ThroughWall { index: 0, wall: Wall::Bottom, .. }));
     }
 }

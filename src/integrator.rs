@@ -10,7 +10,7 @@
 use crate::Vec2;
 use crate::contact::{Dissipation, M, Model};
 use crate::container::{Container, Frame, WallsAt};
-use crate::force::{CHUNK, Fault, ForceField, LedgerVelocities, ParticleForce, Powers, Wall};
+use crate::force::{CHUNK, Fault, ForceField, LedgerVelocities, ParticleForce, Powers, Scratch, Wall};
 use crate::neighbour::{GridTooLarge, NeighbourList};
 use crate::observe::energy::{Energies, Ledger};
 use rayon::prelude::*;
@@ -55,8 +55,19 @@ pub struct Simulation {
     forces: Vec<ParticleForce>,
     nl: NeighbourList,
     pub ledger: Ledger,
-    force_partial: Vec<Result<Powers, Fault>>,
+    scratch: Scratch,
     kick_partial: Vec<Result<(Powers, f64), Fault>>,
+    /// Where the time goes, when asked for (`profile = Some(..)`).
+    pub profile: Option<Timings>,
+}
+
+/// Time spent in each part of the step.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct Timings {
+    pub kick_drift: std::time::Duration,
+    pub neighbours: std::time::Duration,
+    /// Forces, the second half kick and its booking.
+    pub forces: std::time::Duration,
 }
 
 /// Runs `$body` with `$law` bound to the concrete contact law of `$model`, so the
@@ -89,12 +100,13 @@ impl Simulation {
             forces: vec![ParticleForce::default(); n],
             nl: NeighbourList::new(model.range(), SKIN),
             ledger: Ledger::default(),
-            force_partial: Vec::new(),
+            scratch: Scratch::default(),
             kick_partial: Vec::new(),
+            profile: None,
         };
         sim.nl.build(&sim.x).map_err(|e| sim.grid_error(e))?;
         // LAMMPS's setup: forces at t = 0 from the initial velocities; nothing booked.
-        sim.compute_forces(0.0, LedgerVelocities { wall: 0.0, container: 0.0 })?;
+        sim.compute_forces(0.0, LedgerVelocities { wall: 0.0, container: 0.0 }, None)?;
         Ok(sim)
     }
 
@@ -125,6 +137,7 @@ impl Simulation {
         let t_mid = (self.step as f64 + 0.5) * dt;
         let booked_at = LedgerVelocities { wall: self.container.walls_at(self.frame, t_mid).velocity, container: self.container.v_b(t_mid) };
 
+        let clock = std::time::Instant::now();
         // v += dt/2 f/m; x += dt v; book the first half kick with v_{n+1/2}.
         let x_ref = self.nl.reference();
         self.x
@@ -156,28 +169,41 @@ impl Simulation {
             moved = moved.max(m);
         }
         self.step += 1;
+        let t1 = std::time::Instant::now();
 
         if moved > self.nl.displacement_limit2() {
             self.nl.build(&self.x).map_err(|e| self.grid_error(e))?;
         }
-        let second_half = self.compute_forces(self.time(), booked_at)?;
+        let t2 = std::time::Instant::now();
+        // f = F(x, v_{n+1/2}, t), booked with v_{n+1/2}, then v += dt/2 f/m.
+        let second_half = self.compute_forces(self.time(), booked_at, Some(half))?;
+        let t3 = std::time::Instant::now();
         self.ledger.book(half, &first_half);
         self.ledger.book(half, &second_half);
 
-        // v += dt/2 f/m
-        self.v.par_chunks_mut(CHUNK).zip(self.forces.par_chunks(CHUNK)).for_each(|(v, f)| {
-            for k in 0..v.len() {
-                v[k] += (half / M) * f[k].total;
-            }
-        });
+        if let Some(p) = &mut self.profile {
+            p.kick_drift += t1 - clock;
+            p.neighbours += t2 - t1;
+            p.forces += t3 - t2;
+        }
         Ok(())
     }
 
-    fn compute_forces(&mut self, t: f64, booked_at: LedgerVelocities) -> Result<Powers, Unstable> {
+    /// Bytes held by the simulation's arrays (state, forces, neighbour list).
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.id.capacity() * size_of::<u64>()
+            + (self.x.capacity() + self.v.capacity()) * size_of::<Vec2>()
+            + self.forces.capacity() * size_of::<ParticleForce>()
+            + self.nl.memory_bytes()
+            + self.scratch.memory_bytes()
+    }
+
+    fn compute_forces(&mut self, t: f64, booked_at: LedgerVelocities, kick: Option<f64>) -> Result<Powers, Unstable> {
         let walls = self.container.walls_at(self.frame, t);
         let (dissipation, width) = (self.dissipation, self.container.width);
         let result = with_law!(self.model, law => ForceField { law, dissipation, width }.compute(
-            &self.x, &self.v, &self.nl, &walls, booked_at, &mut self.forces, &mut self.force_partial));
+            &self.x, &mut self.v, &self.nl, &walls, booked_at, kick, &mut self.forces, &mut self.scratch));
         result.map_err(|f| self.fault(f))
     }
 

@@ -14,8 +14,10 @@
 //! - [`engine`]: LAMMPS and LIGGGHTS: decks from a scene (templates in lammps_inputs/), runs, logs.
 //! - [`io`]: LAMMPS data and dump files, atomic file writes.
 //! - [`run`]: a whole run: simulation plus observables plus output files.
+//! - [`bench`]: the speed benchmark against LAMMPS.
 //! - [`plot`]: SVG figures of the bed and of the surface profile.
 
+pub mod bench;
 pub mod contact;
 pub mod container;
 pub mod engine;

@@ -60,6 +60,21 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Speed: native against LAMMPS on the same deck (1 and 2 threads), cost against N,
+    /// where the time goes. Prints the figures and appends them to reference/bench.csv.
+    Bench {
+        scene: Option<PathBuf>,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Cycles timed per configuration.
+        #[arg(long, default_value_t = 2)]
+        cycles: u64,
+        /// Particle counts for the scaling table.
+        #[arg(long, value_delimiter = ',', default_value = "300,1470,10000,100000")]
+        scaling: Vec<usize>,
+        #[arg(long, default_value = "reference/bench.csv")]
+        history: PathBuf,
+    },
     /// Print the resolved scene (defaults filled in) without running it.
     Scene {
         scene: Option<PathBuf>,
@@ -142,6 +157,12 @@ fn execute(command: Command) -> anyhow::Result<()> {
                 anyhow::bail!("{} cross-check comparison(s) disagree:\n  {}", outcome.failures.len(), outcome.failures.join("\n  "));
             }
             println!("every comparison agrees");
+            Ok(())
+        }
+        Command::Bench { scene, set, cycles, scaling, history } => {
+            let scene = Scene::load(scene.as_deref(), &set)?;
+            let work = tempfile::tempdir()?;
+            print!("{}", vibrobed::bench::bench(&scene, cycles, &scaling, &history, work.path())?);
             Ok(())
         }
         Command::Scene { scene, set } => {

@@ -1,12 +1,13 @@
 //! Neighbour search: a Verlet list (range + skin) built from a cell grid, so the
-//! cost of a build is linear in N. The list is "full": every pair appears in the
-//! lists of both partners, so each particle sums its own forces in a fixed order
-//! (no scattered writes, identical bits for any thread count).
+//! cost of a build is linear in N. The list is a half list: each pair appears
+//! once, in the list of one of its two particles.
 //!
 //! The list stays valid while no particle has moved more than skin/2 since the
 //! build: then no pair can have closed in by more than the skin.
 
 use crate::Vec2;
+use crate::force::CHUNK;
+use rayon::prelude::*;
 
 /// Largest grid a build may allocate, in cells per particle (plus a constant).
 /// A grid beyond this means a particle has flown far from the bed.
@@ -32,6 +33,7 @@ pub struct NeighbourList {
     builds: u64,
     cell_start: Vec<u32>,
     cell_items: Vec<u32>,
+    fill: Vec<u32>,
 }
 
 impl NeighbourList {
@@ -45,7 +47,14 @@ impl NeighbourList {
             builds: 0,
             cell_start: Vec::new(),
             cell_items: Vec::new(),
+            fill: Vec::new(),
         }
+    }
+
+    pub fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        (self.start.capacity() + self.neighbours.capacity() + self.cell_start.capacity() + self.cell_items.capacity()) * size_of::<u32>()
+            + self.x_ref.capacity() * size_of::<Vec2>()
     }
 
     pub fn cutoff(&self) -> f64 {
@@ -123,31 +132,59 @@ impl NeighbourList {
         }
         self.cell_items.clear();
         self.cell_items.resize(n, 0);
-        let mut fill = self.cell_start.clone();
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.cell_start);
         for (i, p) in x.iter().enumerate() {
             let (cx, cy) = cell_of(p);
             let c = cy * cols + cx;
-            self.cell_items[fill[c] as usize] = i as u32;
-            fill[c] += 1;
+            self.cell_items[self.fill[c] as usize] = i as u32;
+            self.fill[c] += 1;
         }
 
+        // Each chunk of particles finds its neighbours on its own; the chunks' lists
+        // are joined in order, so the list is the same for any number of threads.
+        let (cell_start, cell_items) = (&self.cell_start, &self.cell_items);
+        let parts: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let (mut found, mut ends) = (Vec::with_capacity(12 * CHUNK), Vec::with_capacity(CHUNK));
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let p = &x[i];
+                    let (cx, cy) = cell_of(p);
+                    // Half the stencil: later particles of i's own cell, then the
+                    // cells E, NE, N, NW. Each pair is met exactly once.
+                    let own = cy * cols + cx;
+                    let own_items = &cell_items[cell_start[own] as usize..cell_start[own + 1] as usize];
+                    let after = own_items.iter().position(|&j| j as usize == i).map_or(own_items.len(), |k| k + 1);
+                    let mut scan = |cell: usize, from: usize| {
+                        for &j in &cell_items[cell_start[cell] as usize + from..cell_start[cell + 1] as usize] {
+                            if (p - x[j as usize]).norm_squared() < reach2 {
+                                found.push(j);
+                            }
+                        }
+                    };
+                    scan(own, after);
+                    if cx + 1 < cols {
+                        scan(own + 1, 0);
+                    }
+                    if cy + 1 < rows {
+                        for nx in cx.saturating_sub(1)..(cx + 2).min(cols) {
+                            scan((cy + 1) * cols + nx, 0);
+                        }
+                    }
+                    ends.push(found.len() as u32);
+                }
+                (found, ends)
+            })
+            .collect();
         self.start.clear();
         self.start.reserve(n + 1);
         self.start.push(0);
         self.neighbours.clear();
-        for (i, p) in x.iter().enumerate() {
-            let (cx, cy) = cell_of(p);
-            for ny in cy.saturating_sub(1)..(cy + 2).min(rows) {
-                for nx in cx.saturating_sub(1)..(cx + 2).min(cols) {
-                    let c = ny * cols + nx;
-                    for &j in &self.cell_items[self.cell_start[c] as usize..self.cell_start[c + 1] as usize] {
-                        if j as usize != i && (p - x[j as usize]).norm_squared() < reach2 {
-                            self.neighbours.push(j);
-                        }
-                    }
-                }
-            }
-            self.start.push(self.neighbours.len() as u32);
+        for (found, ends) in parts {
+            let base = self.neighbours.len() as u32;
+            self.start.extend(ends.iter().map(|e| base + e));
+            self.neighbours.extend_from_slice(&found);
         }
         self.x_ref.clear();
         self.x_ref.extend_from_slice(x);
@@ -155,12 +192,27 @@ impl NeighbourList {
         Ok(())
     }
 
+    /// Contacts (pairs closer than the cutoff) of every particle.
+    pub fn contact_counts(&self, x: &[Vec2]) -> Vec<usize> {
+        let c2 = self.cutoff * self.cutoff;
+        let mut counts = vec![0; x.len()];
+        for i in 0..x.len() {
+            for &j in self.of(i) {
+                if (x[i] - x[j as usize]).norm_squared() < c2 {
+                    counts[i] += 1;
+                    counts[j as usize] += 1;
+                }
+            }
+        }
+        counts
+    }
+
     /// Brute force check: the first pair closer than the cutoff that the list lacks.
     pub fn missing_pair(&self, x: &[Vec2]) -> Option<(usize, usize)> {
         let c2 = self.cutoff * self.cutoff;
         for i in 0..x.len() {
-            for j in 0..x.len() {
-                if i != j && (x[i] - x[j]).norm_squared() < c2 && !self.of(i).contains(&(j as u32)) {
+            for j in i + 1..x.len() {
+                if (x[i] - x[j]).norm_squared() < c2 && !self.of(i).contains(&(j as u32)) && !self.of(j).contains(&(i as u32)) {
                     return Some((i, j));
                 }
             }
@@ -180,14 +232,17 @@ mod tests {
         (0..n).map(|_| Vec2::new(rng.random::<f64>() * w, rng.random::<f64>() * h)).collect()
     }
 
-    /// Every pair within the cutoff is listed, and only pairs within cutoff + skin.
+    /// Every pair within the cutoff is listed, each pair exactly once, and only
+    /// pairs within cutoff + skin are listed.
     fn assert_exact(nl: &NeighbourList, x: &[Vec2]) {
         assert_eq!(nl.missing_pair(x), None);
         let reach = nl.cutoff + nl.skin;
+        let mut seen = std::collections::HashSet::new();
         for i in 0..x.len() {
             for &j in nl.of(i) {
                 assert!((x[i] - x[j as usize]).norm() < reach);
-                assert!(nl.of(j as usize).contains(&(i as u32)), "list must be symmetric");
+                assert!(j as usize != i);
+                assert!(seen.insert((i.min(j as usize), i.max(j as usize))), "pair ({i}, {j}) listed twice");
             }
         }
     }
@@ -219,8 +274,10 @@ mod tests {
         nl.build(&x).unwrap();
         assert_exact(&nl, &x);
         // Interior particles of a triangular packing at 0.9 d have 6 contacts within 1.122.
-        let contacts = (0..x.len()).filter(|&i| nl.of(i).iter().filter(|&&j| (x[i] - x[j as usize]).norm() < 1.122).count() == 6).count();
-        assert!(contacts > 600);
+        let mut full = NeighbourList::new(1.122, 0.3);
+        full.build(&x).unwrap();
+        let six = full.contact_counts(&x).iter().filter(|&&c| c == 6).count();
+        assert!(six > 600, "{six}");
     }
 
     #[test]

@@ -55,8 +55,8 @@ pub fn most_contacted(lab: &LabState, range: f64) -> usize {
     if nl.build(&lab.x).is_err() {
         return 0;
     }
-    let contacts = |i: usize| nl.of(i).iter().filter(|&&j| (lab.x[i] - lab.x[j as usize]).norm() < range).count();
-    (0..lab.x.len()).max_by_key(|&i| (contacts(i), std::cmp::Reverse(i))).unwrap_or(0)
+    let contacts = nl.contact_counts(&lab.x);
+    (0..lab.x.len()).max_by_key(|&i| (contacts[i], std::cmp::Reverse(i))).unwrap_or(0)
 }
 
 /// The same state with one coordinate of the most contacted atom moved by one ulp.

@@ -17,7 +17,7 @@ use crate::observe::density::DensityProfile;
 use crate::observe::surface;
 use crate::scene::{Drive, Scene};
 use anyhow::{Context, bail};
-use statrs::distribution::{ContinuousCDF, Normal};
+use statrs::distribution::{ContinuousCDF, StudentsT};
 
 /// What one run (native or engine) shows.
 #[derive(Debug, Clone)]
@@ -147,13 +147,15 @@ pub fn free_cooling_loss(cooling: &Scene, run: &EngineRun) -> anyhow::Result<f64
 pub struct Estimate {
     pub mean: f64,
     pub se: f64,
+    /// Number of samples (seeds).
+    pub n: usize,
 }
 
 pub fn estimate(xs: &[f64]) -> Estimate {
     let n = xs.len() as f64;
     let mean = xs.iter().sum::<f64>() / n;
     let var = if xs.len() > 1 { xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { f64::NAN };
-    Estimate { mean, se: (var / n).sqrt() }
+    Estimate { mean, se: (var / n).sqrt(), n: xs.len() }
 }
 
 /// One metric compared between two ensembles.
@@ -170,35 +172,48 @@ pub struct Comparison {
     pub agree: bool,
 }
 
-/// z of a difference of two estimates; bins both ensembles never reach are skipped.
-fn z(a: &Estimate, b: &Estimate) -> Option<f64> {
-    let se = (a.se * a.se + b.se * b.se).sqrt();
+/// Welch's t of a difference of two estimates and its degrees of freedom
+/// (Welch-Satterthwaite); bins both ensembles never reach are skipped.
+fn welch(a: &Estimate, b: &Estimate) -> Option<(f64, f64)> {
+    let (va, vb) = (a.se * a.se, b.se * b.se);
+    let se = (va + vb).sqrt();
     if !(a.mean.is_finite() && b.mean.is_finite()) {
         return None;
     }
     if se > 0.0 {
-        Some((a.mean - b.mean).abs() / se)
+        let dof = (va + vb).powi(2) / (va * va / (a.n as f64 - 1.0) + vb * vb / (b.n as f64 - 1.0));
+        Some(((a.mean - b.mean).abs() / se, dof))
     } else if a.mean == b.mean {
         None
     } else {
-        Some(f64::INFINITY)
+        Some((f64::INFINITY, 1e6))
     }
 }
 
-/// Compare per-bin estimates: the family of bins passes when its largest |z| is
-/// within the two-sided Bonferroni bound for a family-wise false alarm rate of 1 %
-/// (3.0 standard errors for a single number; 4.06 for 200 bins).
-pub fn compare(metric: &str, native: Vec<Estimate>, engine: Vec<Estimate>) -> Comparison {
-    let zs: Vec<f64> = native.iter().zip(&engine).filter_map(|(a, b)| z(a, b)).collect();
-    let k = zs.len().max(1) as f64;
-    let alpha = if k == 1.0 { 0.0027 } else { 0.01 };
-    let threshold = Normal::standard().inverse_cdf(1.0 - alpha / (2.0 * k));
-    let worst_z = zs.iter().copied().fold(0.0, f64::max);
-    let tolerance = if k == 1.0 {
-        "|difference| <= 3 standard errors of the difference (SE over seeds)".to_string()
-    } else {
-        format!("every bin: |difference| <= {threshold:.2} SE (Bonferroni over {k} bins, family-wise 1 %)")
+/// Compare per-bin estimates. Each bin's difference is a Welch t-test (the
+/// standard errors come from few seeds, so the statistic has Student's tails);
+/// the family passes when no bin is beyond the two-sided Bonferroni bound for
+/// false-alarm rate `alpha` shared by all its bins. The reported bound is that of
+/// the worst bin.
+pub fn compare(metric: &str, native: Vec<Estimate>, engine: Vec<Estimate>, alpha: f64) -> Comparison {
+    let tests: Vec<(f64, f64)> = native.iter().zip(&engine).filter_map(|(a, b)| welch(a, b)).collect();
+    let k = tests.len().max(1) as f64;
+    // The two-sided quantile of Student's t at 1 - alpha/(2k), by bisection on its
+    // CDF (statrs's own inverse does not always converge for fractional dof).
+    let bound = |dof: f64| {
+        let Ok(t) = StudentsT::new(0.0, 1.0, dof.clamp(1.0, 1e6)) else { return f64::INFINITY };
+        let target = 1.0 - alpha / (2.0 * k);
+        let (mut lo, mut hi) = (0.0, 1e6);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if t.cdf(mid) < target { lo = mid } else { hi = mid }
+        }
+        hi
     };
+    // The worst bin is the one furthest beyond its own bound.
+    let (worst_z, threshold) =
+        tests.iter().map(|&(t, dof)| (t, bound(dof))).max_by(|a, b| (a.0 / a.1).total_cmp(&(b.0 / b.1))).unwrap_or((0.0, bound(1e6)));
+    let tolerance = format!("Welch t per bin within the two-sided Bonferroni bound over {k} bin(s) at false-alarm rate {alpha:.1e}");
     Comparison { metric: metric.to_string(), tolerance, native, engine, worst_z, threshold, agree: worst_z <= threshold }
 }
 
@@ -210,7 +225,7 @@ pub const MIN_COUNTS_PER_SEED: f64 = 10.0;
 /// least [`MIN_COUNTS_PER_SEED`] discs in the bin; per phase, the sparser bins (the
 /// tail above the bed, the air gap below it) are pooled into one bin, so they are
 /// compared too, with counts large enough for the test to mean something.
-pub fn compare_density(a: &[RunObservables], b: &[RunObservables], height_bins: usize) -> Comparison {
+pub fn compare_density(a: &[RunObservables], b: &[RunObservables], height_bins: usize, alpha: f64) -> Comparison {
     let d0 = &a[0].density;
     let per_bin = |r: &RunObservables, p: usize, bin: usize| r.density.rho(p, bin);
     let counts = |runs: &[RunObservables], p: usize, bin: usize| {
@@ -228,7 +243,7 @@ pub fn compare_density(a: &[RunObservables], b: &[RunObservables], height_bins: 
         na.push(estimate(&a.iter().map(pooled).collect::<Vec<_>>()));
         nb.push(estimate(&b.iter().map(pooled).collect::<Vec<_>>()));
     }
-    let mut c = compare("rho(y, phase)", na, nb);
+    let mut c = compare("rho(y, phase)", na, nb, alpha);
     c.tolerance = format!("{}; bins a seed expects fewer than {MIN_COUNTS_PER_SEED} discs in are pooled per phase", c.tolerance);
     c
 }
@@ -272,12 +287,17 @@ mod tests {
         let a = estimate(&[1.0, 2.0, 3.0, 4.0]);
         assert!((a.mean - 2.5).abs() < 1e-15);
         assert!((a.se - (5.0f64 / 3.0 / 4.0).sqrt()).abs() < 1e-15);
-        let same = compare("x", vec![a], vec![estimate(&[1.5, 2.5, 3.5, 2.5])]);
-        assert!(same.agree && (same.threshold - 3.0).abs() < 0.01);
-        let far = compare("x", vec![a], vec![estimate(&[11.0, 12.0, 13.0, 14.0])]);
+        let same = compare("x", vec![a], vec![estimate(&[1.5, 2.5, 3.5, 2.5])], 0.01);
+        assert!(same.agree);
+        let far = compare("x", vec![a], vec![estimate(&[11.0, 12.0, 13.0, 14.0])], 0.01);
         assert!(!far.agree);
-        // 200 bins: the bound rises to 4.06 standard errors.
-        let many = compare("p", vec![a; 200], vec![a; 200]);
-        assert!((many.threshold - 4.056).abs() < 0.005, "{}", many.threshold);
+        // Two ensembles of 8 with equal spread: Welch's dof is 14, and the bound for
+        // one bin at 1 % is Student's 0.995 quantile, 2.98 (a normal would say 2.58).
+        let e8 = estimate(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]);
+        let one = compare("x", vec![e8], vec![e8], 0.01);
+        assert!((one.threshold - 2.977).abs() < 0.01, "{}", one.threshold);
+        // 200 bins share the rate: the bound rises.
+        let many = compare("p", vec![e8; 200], vec![e8; 200], 0.01);
+        assert!(many.threshold > 5.0, "{}", many.threshold);
     }
 }

@@ -1,0 +1,170 @@
+//! The speed benchmark: native and LAMMPS on the same deck from the same state,
+//! side by side in one process, at one and two threads; then native throughput
+//! and memory against N, and where the time goes. Figures are printed and a row
+//! per configuration is appended to a CSV, so the history of speed is kept.
+
+use crate::engine::{DeckSettings, Engine, Launch, loop_time, run_deck_with, write_deck};
+use crate::integrator::{LabState, SKIN, Simulation, Timings};
+use crate::scene::Scene;
+use anyhow::Context;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+/// Repeats of each timed configuration.
+const REPEATS: usize = 3;
+
+#[derive(Debug, Clone)]
+pub struct Measurement {
+    pub code: String,
+    pub config: String,
+    pub threads: usize,
+    pub n: usize,
+    pub steps: u64,
+    pub seconds: f64,
+}
+
+impl Measurement {
+    pub fn rate(&self) -> f64 {
+        self.n as f64 * self.steps as f64 / self.seconds
+    }
+}
+
+/// Native run of `steps` from `lab` on a pool of `threads`; returns the seconds
+/// of the step loop (with the energy ledger, as a run books it) and the profile.
+pub fn time_native(scene: &Scene, lab: &LabState, steps: u64, threads: usize) -> anyhow::Result<(f64, Timings, usize)> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    pool.install(|| {
+        let mut sim = Simulation::new(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), lab.clone())?;
+        sim.profile = Some(Timings::default());
+        let t = Instant::now();
+        for _ in 0..steps {
+            sim.step()?;
+        }
+        let seconds = t.elapsed().as_secs_f64();
+        Ok((seconds, sim.profile.unwrap_or_default(), sim.memory_bytes()))
+    })
+}
+
+/// LAMMPS's own loop time for the same deck under a launch configuration.
+pub fn time_lammps(scene: &Scene, lab: &LabState, steps: u64, launch: &Launch, dir: &Path) -> anyhow::Result<f64> {
+    let settings = DeckSettings { steps, skin: SKIN, dump_every: steps, thermo_every: steps };
+    let deck = write_deck(Engine::Lammps, scene, lab, &settings, dir)?;
+    run_deck_with(Engine::Lammps, &deck, launch)?;
+    let log = std::fs::read_to_string(dir.join("log.txt"))?;
+    loop_time(&log).context("no `Loop time` in the LAMMPS log")
+}
+
+/// The whole benchmark; returns the report text and appends to `history_csv`.
+pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, work: &Path) -> anyhow::Result<String> {
+    let mut out = String::new();
+    let lab = crate::xcheck::exactness::equilibrated(scene, 5)?;
+    let steps = cycles * scene.steps_per_cycle;
+    let n = scene.n;
+    let mut rows = Vec::new();
+    // Best of REPEATS for every configuration of both codes: the machine is shared,
+    // and the fastest repeat is the one least disturbed.
+    let best_of = |f: &mut dyn FnMut() -> anyhow::Result<f64>| -> anyhow::Result<f64> {
+        let mut best = f64::INFINITY;
+        for _ in 0..REPEATS {
+            best = best.min(f()?);
+        }
+        Ok(best)
+    };
+    for threads in [1, 2] {
+        let seconds = best_of(&mut || Ok(time_native(scene, &lab, steps, threads)?.0))?;
+        rows.push(Measurement { code: "vibrobed".into(), config: format!("native, {threads} thread(s)"), threads, n, steps, seconds });
+    }
+    let configs: [(&str, usize, Launch); 4] = [
+        ("plain, 1 process", 1, Launch::default()),
+        (
+            "OPENMP styles, 1 thread",
+            1,
+            Launch { args: vec!["-sf".into(), "omp".into(), "-pk".into(), "omp".into(), "1".into()], ..Launch::default() },
+        ),
+        (
+            "OPENMP styles, 2 threads",
+            2,
+            Launch { args: vec!["-sf".into(), "omp".into(), "-pk".into(), "omp".into(), "2".into()], omp_threads: 2, mpi_ranks: 1 },
+        ),
+        ("MPI, 2 processes", 2, Launch { mpi_ranks: 2, ..Launch::default() }),
+    ];
+    for (i, (config, threads, launch)) in configs.iter().enumerate() {
+        let seconds = best_of(&mut || time_lammps(scene, &lab, steps, launch, &work.join(format!("lammps-{i}"))))?;
+        rows.push(Measurement { code: "LAMMPS".into(), config: config.to_string(), threads: *threads, n, steps, seconds });
+    }
+    let best = |code: &str, threads: usize| rows.iter().filter(|r| r.code == code && r.threads == threads).map(Measurement::rate).fold(0.0, f64::max);
+    let _ = writeln!(
+        out,
+        "Bed: {} ({} discs, {} model, W = {}), {} steps from an equilibrated state, same deck for both codes; best of {REPEATS} repeats each. LAMMPS times are its own loop times.\n",
+        scene.name,
+        n,
+        scene.model.name(),
+        scene.width,
+        steps
+    );
+    let _ = writeln!(out, "| code | configuration | threads | atom-steps/s | seconds |\n|---|---|---|---|---|");
+    for r in &rows {
+        let _ = writeln!(out, "| {} | {} | {} | {:.3e} | {:.2} |", r.code, r.config, r.threads, r.rate(), r.seconds);
+    }
+    let (r1, r2) = (best("vibrobed", 1) / best("LAMMPS", 1), best("vibrobed", 2) / best("LAMMPS", 2));
+    let _ = writeln!(out, "\nRatio, one thread (native / best LAMMPS on one thread): **{r1:.1}x**");
+    let _ = writeln!(out, "Ratio, two threads (native / best LAMMPS on two threads): **{r2:.1}x**\n");
+
+    // Where the time goes, one thread.
+    let (seconds, p, _) = time_native(scene, &lab, steps, 1)?;
+    let part = |d: std::time::Duration| 100.0 * d.as_secs_f64() / seconds;
+    let _ = writeln!(
+        out,
+        "Native time per part of the step (one thread): forces with the final kick {:.0} %, kick + drift with the first ledger half {:.0} %, neighbour list {:.0} %.\n",
+        part(p.forces),
+        part(p.kick_drift),
+        part(p.neighbours)
+    );
+
+    // Cost against N: widen the bed at the Fig. 1 depth (N / W = 9.8).
+    let _ = writeln!(out, "| N | W | atom-steps/s, 1 thread | atom-steps/s, 2 threads | bytes per disc |\n|---|---|---|---|---|");
+    for &m in scaling {
+        let mut s = scene.clone();
+        s.n = m;
+        s.width = (m as f64 / 9.8).max(10.0);
+        let lab = crate::xcheck::exactness::equilibrated(&s, 1)?;
+        let steps = (3_000_000 / m as u64).clamp(200, 5000);
+        let bytes = time_native(&s, &lab, steps, 1)?.2;
+        let a = best_of(&mut || Ok(time_native(&s, &lab, steps, 1)?.0))?;
+        let b = best_of(&mut || Ok(time_native(&s, &lab, steps, 2)?.0))?;
+        let _ = writeln!(
+            out,
+            "| {m} | {:.0} | {:.3e} | {:.3e} | {:.0} |",
+            s.width,
+            m as f64 * steps as f64 / a,
+            m as f64 * steps as f64 / b,
+            bytes as f64 / m as f64
+        );
+    }
+
+    let new = !history_csv.exists();
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(history_csv)?;
+    if new {
+        writeln!(f, "date,git,machine_cores,lammps,code,configuration,threads,n,steps,atom_steps_per_second")?;
+    }
+    let date = chrono::Local::now().format("%Y-%m-%d %H:%M").to_string();
+    let cores = std::thread::available_parallelism().map(|c| c.get()).unwrap_or(1);
+    let lammps = Engine::Lammps.version().unwrap_or_default().replace(',', " ");
+    for r in &rows {
+        writeln!(
+            f,
+            "{date},{},{cores},{lammps},{},{},{},{},{},{:.0}",
+            env!("VIBROBED_GIT_COMMIT"),
+            r.code,
+            r.config,
+            r.threads,
+            r.n,
+            r.steps,
+            r.rate()
+        )?;
+    }
+    let _ = writeln!(out, "\nMachine: {cores} cores; {lammps}; vibrobed git {}. History: {}", env!("VIBROBED_GIT_COMMIT"), history_csv.display());
+    Ok(out)
+}
