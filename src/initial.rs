@@ -2,7 +2,7 @@
 //! read from a LAMMPS data file.
 
 use crate::Vec2;
-use crate::contact::{ModelKind, WCA_R0};
+use crate::contact::ModelKind;
 use crate::integrator::LabState;
 use crate::scene::{Initial, Scene};
 use rand::{RngExt, SeedableRng};
@@ -23,7 +23,8 @@ pub struct Lattice {
 
 impl Lattice {
     pub fn new(model: ModelKind, width: f64) -> Result<Lattice, String> {
-        let range = if model == ModelKind::Wca { WCA_R0 } else { 1.0 };
+        // The range does not depend on the stiffness.
+        let range = crate::contact::Model::new(model, 1.0).range();
         let spacing = 1.1 * range;
         let jitter = 0.04 * range;
         let usable = width - 2.0 * (range + jitter);

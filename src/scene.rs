@@ -5,7 +5,7 @@
 //! default scene (`scenes/fig1.toml`), the scene file, then `--set KEY=VALUE`
 //! overrides. Every error names the layer (file or `--set`) and the key.
 
-use crate::contact::{Dissipation, ModelKind, WCA_R0};
+use crate::contact::{Dissipation, ModelKind};
 use crate::container::{Container, Frame, OMEGA};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -519,10 +519,7 @@ impl Scene {
 
     /// Interaction range of the scene's law: where contacts and walls begin.
     pub fn range(&self) -> f64 {
-        match self.model {
-            ModelKind::Wca => WCA_R0,
-            ModelKind::Hertz | ModelKind::Hooke => 1.0,
-        }
+        self.law().range()
     }
 }
 

@@ -10,7 +10,7 @@ pub mod exactness;
 pub mod statistics;
 pub mod suite;
 
-use crate::engine::{DeckSettings, EngineRun, ThermoLog};
+use crate::engine::{DeckSettings, Engine, EngineRun, ThermoLog, run_engine};
 use crate::integrator::{LabState, Simulation};
 use crate::io::dump::Frame;
 use crate::scene::Scene;
@@ -38,4 +38,12 @@ pub fn native_run(scene: &Scene, lab: &LabState, settings: &DeckSettings) -> any
     }
     let columns = ["Step", "v_t", "v_vcmx", "v_vcmy"].iter().map(|c| c.to_string()).collect();
     Ok(EngineRun { frames, thermo: ThermoLog { columns, rows } })
+}
+
+/// Run a scene in an engine (its deck in `dir`), or natively when `engine` is None.
+pub fn run_code(engine: Option<Engine>, scene: &Scene, lab: &LabState, settings: &DeckSettings, dir: &std::path::Path) -> anyhow::Result<EngineRun> {
+    match engine {
+        Some(e) => run_engine(e, scene, lab, settings, dir),
+        None => native_run(scene, lab, settings),
+    }
 }

@@ -2,9 +2,9 @@
 //! verdicts, and the report (Markdown beside the CSV behind every number and figure).
 
 use super::exactness::{self, Exactness, equilibrated, max_distance};
-use super::native_run;
+use super::run_code;
 use super::statistics::{self, Comparison, Ensemble, RunObservables};
-use crate::engine::{DeckSettings, Engine, EngineRun, run_engine};
+use crate::engine::{DeckSettings, Engine, EngineRun};
 use crate::integrator::{LabState, SKIN};
 use crate::scene::Scene;
 use anyhow::Context;
@@ -276,10 +276,7 @@ fn engines_section(md: &mut String, table: &mut String, failures: &mut Vec<Strin
             .par_iter()
             .map(|(name, engine, state, skin)| {
                 let s = DeckSettings { skin: *skin, ..settings.clone() };
-                match engine {
-                    Some(e) => run_engine(*e, &sc, state, &s, &dir.join(name)),
-                    None => native_run(&sc, state, &s),
-                }
+                run_code(*engine, &sc, state, &s, &dir.join(name))
             })
             .collect::<anyhow::Result<_>>()?;
         let d = |a: usize, b: usize, k: usize| max_distance(&results[a].frames[k], &results[b].frames[k]);
@@ -309,10 +306,7 @@ fn engines_section(md: &mut String, table: &mut String, failures: &mut Vec<Strin
             .enumerate()
             .map(|(k, (e, skin))| {
                 let st = DeckSettings { skin: *skin, ..settings.clone() };
-                match e {
-                    Some(e) => run_engine(*e, &s, &lab, &st, &dir.join(format!("{}-{k}", e.name().to_lowercase()))),
-                    None => native_run(&s, &lab, &st),
-                }
+                run_code(*e, &s, &lab, &st, &dir.join(format!("run-{k}")))
             })
             .collect::<anyhow::Result<_>>()?;
         let mean_log = |a: usize, b: usize| -> anyhow::Result<f64> {
@@ -393,16 +387,10 @@ fn ensemble_runs(engine: Option<Engine>, sc: &Scene, seeds: u64, dir: &Path) -> 
             s.seed = seed;
             let lab = crate::initial::initial_state(&s)?;
             let seed_dir = dir.join(format!("{name}-seed{seed}"));
-            let run = match engine {
-                Some(e) => run_engine(e, &s, &lab, &settings, &seed_dir.join("driven"))?,
-                None => native_run(&s, &lab, &settings)?,
-            };
+            let run = run_code(engine, &s, &lab, &settings, &seed_dir.join("driven"))?;
             let obs = statistics::observe(&s, &run)?;
             let start = statistics::free_cooling_start(&s, &run)?;
-            let cool = match engine {
-                Some(e) => run_engine(e, &cooling, &start, &cooling_settings, &seed_dir.join("cooling"))?,
-                None => native_run(&cooling, &start, &cooling_settings)?,
-            };
+            let cool = run_code(engine, &cooling, &start, &cooling_settings, &seed_dir.join("cooling"))?;
             Ok((obs, statistics::free_cooling_loss(&cooling, &cool)?))
         })
         .collect::<anyhow::Result<_>>()?;
@@ -481,10 +469,8 @@ fn wide_bed(
                 let mut s = sc.clone();
                 s.seed = seed;
                 let lab = crate::initial::initial_state(&s)?;
-                let run = match engine {
-                    Some(e) => run_engine(e, &s, &lab, &settings, &out.join("runs").join(format!("fig1-{}-seed{seed}", e.name().to_lowercase())))?,
-                    None => native_run(&s, &lab, &settings)?,
-                };
+                let name = engine.map_or("native".to_string(), |e| e.name().to_lowercase());
+                let run = run_code(engine, &s, &lab, &settings, &out.join("runs").join(format!("fig1-{name}-seed{seed}")))?;
                 let frames: Vec<_> = run.frames.iter().filter(|f| f.step > s.output.transient_cycles * s.steps_per_cycle).collect();
                 let profiles: Vec<Vec<f64>> = frames
                     .iter()
