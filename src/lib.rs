@@ -14,6 +14,7 @@
 //! - [`engine`]: LAMMPS and LIGGGHTS: decks from a scene (templates in lammps_inputs/), runs, logs.
 //! - [`io`]: LAMMPS data and dump files, atomic file writes.
 //! - [`run`]: a whole run: simulation plus observables plus output files.
+//! - [`sweep`]: grids of runs, in parallel across runs, resumable, one CSV row per run.
 //! - [`bench`]: the speed benchmark against LAMMPS.
 //! - [`plot`]: SVG figures of the bed and of the surface profile.
 
@@ -30,6 +31,7 @@ pub mod observe;
 pub mod plot;
 pub mod run;
 pub mod scene;
+pub mod sweep;
 pub mod xcheck;
 
 /// A 2D vector (positions, velocities, forces).

@@ -75,6 +75,21 @@ enum Command {
         #[arg(long, default_value = "reference/bench.csv")]
         history: PathBuf,
     },
+    /// Run a grid of scenes (SWEEP.toml), several runs at a time; one row per run
+    /// is appended to OUT/results.csv as it finishes. Run it again to finish an
+    /// interrupted sweep: only what is missing runs.
+    Sweep {
+        sweep: PathBuf,
+        /// Output folder (default: runs/sweep-<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Runs at a time (default: one per core).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+        jobs: Option<u64>,
+        /// Print the planned runs and what is already done, and run nothing.
+        #[arg(long)]
+        plan: bool,
+    },
     /// Print the resolved scene (defaults filled in) without running it.
     Scene {
         scene: Option<PathBuf>,
@@ -108,7 +123,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             let progress = std::io::stderr().is_terminal();
             let s = run(&scene, &RunOptions { out: out.clone(), force, progress })?;
             println!("{}: {} discs, {} model, {} steps ({:.1} cycles)", s.name, s.n, s.model, s.steps, s.cycles);
-            match s.wave {
+            match s.waves.wave {
                 Some(w) => {
                     println!("heaps: {:.2} (wavelength {:.2} d, contrast {:.2}) over {} cycles", w.heaps, w.wavelength, w.contrast, s.sampled_cycles)
                 }
@@ -117,9 +132,9 @@ fn execute(command: Command) -> anyhow::Result<()> {
             let f = |c: Option<f64>| c.map_or("n/a".to_string(), |c| format!("{c:+.2}"));
             println!(
                 "period doubling: {} (h(x) correlation {} at one cycle, {} at two)",
-                if s.period_doubled { "yes, f/2" } else { "no" },
-                f(s.corr_lag1),
-                f(s.corr_lag2)
+                if s.waves.period_doubled { "yes, f/2" } else { "no" },
+                f(s.waves.corr_lag1),
+                f(s.waves.corr_lag2)
             );
             println!("energy budget error: {:.2e} of the energy dissipated after the transient", s.budget_error_rel);
             println!("speed: {:.3e} atom-steps/s on {} threads ({:.1} s)", s.atom_steps_per_second, s.threads, s.wall_seconds);
@@ -163,6 +178,26 @@ fn execute(command: Command) -> anyhow::Result<()> {
             let scene = Scene::load(scene.as_deref(), &set)?;
             let work = tempfile::tempdir()?;
             print!("{}", vibrobed::bench::bench(&scene, cycles, &scaling, &history, work.path())?);
+            Ok(())
+        }
+        Command::Sweep { sweep, out, jobs, plan: only_plan } => {
+            let plan = vibrobed::sweep::Sweep::load(&sweep)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("sweep-{}", plan.name)));
+            if only_plan {
+                let done = vibrobed::sweep::done_ids(&plan, &out)?;
+                for r in &plan.runs {
+                    println!("{} {}", if done.contains(&r.id) { "done   " } else { "pending" }, r.id);
+                }
+                println!("{}: {} runs, {} done, into {}", plan.name, plan.runs.len(), done.len(), out.display());
+                return Ok(());
+            }
+            let jobs = jobs.map_or_else(rayon::current_num_threads, |j| j as usize);
+            let progress = std::io::stderr().is_terminal();
+            let o = vibrobed::sweep::run_sweep(&plan, &vibrobed::sweep::SweepOptions { out, jobs, progress })?;
+            println!("{}: {} runs done now, {} already done; results in {}", plan.name, o.ran, o.skipped, o.results.display());
+            if !o.errors.is_empty() {
+                anyhow::bail!("{} run(s) failed (run the sweep again to retry them):\n  {}", o.errors.len(), o.errors.join("\n  "));
+            }
             Ok(())
         }
         Command::Scene { scene, set } => {

@@ -7,7 +7,7 @@ use crate::integrator::{LabState, Simulation, Unstable};
 use crate::io::{dump, write_atomic};
 use crate::observe::density::DensityProfile;
 use crate::observe::energy::{Energies, Ledger, budget_error};
-use crate::observe::surface::{self, Wave};
+use crate::observe::surface::{self, WaveReading};
 use crate::scene::Scene;
 use crate::{Vec2, plot};
 use anyhow::{Context, bail};
@@ -65,17 +65,19 @@ pub struct Summary {
     pub steps: u64,
     pub cycles: f64,
     pub seed: u64,
-    pub wave: Option<Wave>,
-    /// Mean correlation of h(x) between cycles n and n+1 (negative for f/2 waves).
-    pub corr_lag1: Option<f64>,
-    /// ... and between n and n+2 (positive).
-    pub corr_lag2: Option<f64>,
-    pub period_doubled: bool,
+    /// Heaps, wavelength and period doubling from h(x) at phase 0 after the transient.
+    #[serde(flatten)]
+    pub waves: WaveReading,
     pub sampled_cycles: usize,
     /// |dE - (W_in - D)| / D over the cycles after the transient.
     pub budget_error_rel: f64,
     /// Mean energy dissipated per cycle after the transient.
     pub dissipated_per_cycle: f64,
+    /// Mean kinetic energy per disc after the transient (lab frame, all phases),
+    /// the E_k of the effective core diameter phi(d_eff) = E_k (paper, ref. 10).
+    pub kinetic_per_disc: f64,
+    /// ... and of the velocities relative to the bed's centre of mass.
+    pub kinetic_per_disc_relative: f64,
     pub wall_seconds: f64,
     pub atom_steps_per_second: f64,
     pub neighbour_builds: u64,
@@ -90,6 +92,9 @@ struct Observers {
     xs: Vec<f64>,
     profiles: Vec<Vec<f64>>,
     thermo: Vec<ThermoRow>,
+    /// Sums over the density samples of the kinetic energy per disc (lab frame,
+    /// and relative to the centre of mass), and the sample count.
+    kinetic: (f64, f64, u64),
     snapshots: String,
     trajectory: String,
 }
@@ -162,6 +167,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
         xs: surface::columns(scene.width, o.surface_bin),
         profiles: Vec::new(),
         thermo: Vec::new(),
+        kinetic: (0.0, 0.0, 0),
         snapshots: String::new(),
         trajectory: String::new(),
     };
@@ -195,6 +201,8 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
         let walls = sim.walls();
         if step > sample_from && step % o.density_every == 0 {
             obs.density.sample(sim.time(), &sim.x, walls.bottom);
+            let (lab, relative) = kinetic_per_disc(&sim);
+            obs.kinetic = (obs.kinetic.0 + lab, obs.kinetic.1 + relative, obs.kinetic.2 + 1);
         }
         if o.dump_every > 0 && step % o.dump_every == 0 {
             dump_frame(&mut obs.trajectory, &sim, scene);
@@ -220,8 +228,8 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
     bar.finish_and_clear();
     let seconds = started.elapsed().as_secs_f64();
 
-    let wave = surface::dominant_wave(&obs.profiles, &obs.xs, scene.width);
-    let (corr_lag1, corr_lag2) = (surface::lag_correlation(&obs.profiles, 1), surface::lag_correlation(&obs.profiles, 2));
+    let waves = WaveReading::of(&obs.profiles, &obs.xs, scene.width);
+    let kinetic_samples = obs.kinetic.2.max(1) as f64;
     let (budget_rel, dissipated_per_cycle) = match window_start {
         Some((e0, l0, s0)) if sim.step > s0 => {
             let booked = sim.ledger.since(&l0);
@@ -237,13 +245,12 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
         steps: scene.steps,
         cycles: scene.steps as f64 / spc as f64,
         seed: scene.seed,
-        wave,
-        corr_lag1,
-        corr_lag2,
-        period_doubled: matches!((corr_lag1, corr_lag2), (Some(a), Some(b)) if a < 0.0 && b > 0.0),
+        waves,
         sampled_cycles: obs.profiles.len(),
         budget_error_rel: budget_rel,
         dissipated_per_cycle,
+        kinetic_per_disc: obs.kinetic.0 / kinetic_samples,
+        kinetic_per_disc_relative: obs.kinetic.1 / kinetic_samples,
         wall_seconds: seconds,
         atom_steps_per_second: scene.n as f64 * scene.steps as f64 / seconds,
         neighbour_builds: sim.neighbours().builds(),
@@ -253,6 +260,15 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
     };
     write_outputs(out, scene, &sim, &obs, &summary)?;
     Ok(summary)
+}
+
+/// Kinetic energy per disc in the lab frame, and relative to the centre of mass.
+fn kinetic_per_disc(sim: &Simulation) -> (f64, f64) {
+    let shift = Vec2::new(0.0, sim.container.to_lab(sim.frame, sim.time()).1);
+    let n = sim.len() as f64;
+    let vcm = sim.v.iter().fold(Vec2::zeros(), |a, v| a + v) / n;
+    let (lab, relative) = sim.v.iter().fold((0.0, 0.0), |(l, r), v| (l + (v + shift).norm_squared(), r + (v - vcm).norm_squared()));
+    (0.5 * crate::contact::M * lab / n, 0.5 * crate::contact::M * relative / n)
 }
 
 fn thermo_row(sim: &Simulation, before: &Energies, e: &Energies, booked: &Ledger) -> ThermoRow {
@@ -313,7 +329,7 @@ fn write_outputs(out: &Path, scene: &Scene, sim: &Simulation, obs: &Observers, s
     }
     if let Some(last) = obs.profiles.last() {
         let prev = obs.profiles.len().checked_sub(2).map(|i| obs.profiles[i].as_slice());
-        write(out, "surface.svg", &plot::surface_profile(&obs.xs, last, prev, summary.wave, scene.width))?;
+        write(out, "surface.svg", &plot::surface_profile(&obs.xs, last, prev, summary.waves.wave, scene.width))?;
     }
     write(out, "summary.json", &serde_json::to_string_pretty(summary)?)?;
     Ok(())
@@ -338,5 +354,13 @@ fn unstable(out: &Path, scene: &Scene, sim: &Simulation, last_good: &LabState, o
         Ok(()) => format!("the last good state (step {good_step}) is in {}", out.join("last_good.lammpstrj").display()),
         Err(w) => format!("the last good state could not be written: {w}"),
     };
-    anyhow::anyhow!("{e}\n{note}")
+    RunUnstable { unstable: e, note }.into()
+}
+
+/// A run stopped because it went unstable (a sweep records these as such).
+#[derive(Debug, thiserror::Error)]
+#[error("{unstable}\n{note}")]
+pub struct RunUnstable {
+    pub unstable: Unstable,
+    pub note: String,
 }

@@ -122,6 +122,16 @@ impl Layer {
         Ok(Layer { source_name: source_name.to_string(), base: base.to_path_buf(), raw })
     }
 
+    /// A layer from a TOML table (a sweep's `[set]`, or one point of its grid).
+    pub fn from_table(source_name: &str, base: &Path, table: toml::Table) -> Result<Layer, SceneError> {
+        let raw = toml::Value::Table(table).try_into::<RawScene>().map_err(|e| {
+            let message = e.to_string().trim().to_string();
+            let key = message.strip_prefix("unknown field `").and_then(|m| m.split('`').next()).unwrap_or("-").to_string();
+            err(source_name, &key, message)
+        })?;
+        Ok(Layer { source_name: source_name.to_string(), base: base.to_path_buf(), raw })
+    }
+
     pub fn default_scene() -> Layer {
         Layer::parse(DEFAULT_SOURCE, Path::new("."), DEFAULT_SCENE).expect("the embedded default scene parses")
     }
@@ -156,7 +166,7 @@ impl Layer {
 }
 
 /// Set `a.b.c = value` in a TOML table, making the tables on the way.
-fn insert_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), String> {
+pub(crate) fn insert_dotted(table: &mut toml::Table, key: &str, value: toml::Value) -> Result<(), String> {
     let mut parts: Vec<&str> = key.trim().split('.').collect();
     let last = parts.pop().unwrap_or_default();
     let mut at = table;

@@ -9,16 +9,16 @@ fn default_scene_forms_f2_heaps_like_fig1() {
     let dir = tempfile::tempdir().unwrap();
     let scene = Scene::default_scene();
     let s = run(&scene, &RunOptions { out: dir.path().join("fig1"), force: false, progress: false }).unwrap();
-    let wave = s.wave.expect("profiles were sampled");
+    let wave = s.waves.wave.expect("profiles were sampled");
     println!(
         "Fig. 1 bed: {:.2} heaps, lambda {:.2}, contrast {:.2}, correlations {:?} {:?}",
-        wave.heaps, wave.wavelength, wave.contrast, s.corr_lag1, s.corr_lag2
+        wave.heaps, wave.wavelength, wave.contrast, s.waves.corr_lag1, s.waves.corr_lag2
     );
     assert!((5.0..=7.0).contains(&wave.heaps), "{wave:?}");
     assert!(wave.contrast > 0.3, "the heaps must stand out of the noise: {wave:?}");
     // Period two cycles: the surface is anti-correlated with itself one cycle on,
     // correlated two cycles on.
-    assert!(s.period_doubled);
-    assert!(s.corr_lag1.unwrap() < -0.3 && s.corr_lag2.unwrap() > 0.3, "{s:?}");
+    assert!(s.waves.period_doubled);
+    assert!(s.waves.corr_lag1.unwrap() < -0.3 && s.waves.corr_lag2.unwrap() > 0.3, "{s:?}");
     assert!(s.budget_error_rel < 1e-3, "{s:?}");
 }

@@ -150,6 +150,30 @@ pub fn lag_correlation(profiles: &[Vec<f64>], lag: usize) -> Option<f64> {
     Some((0..pairs).map(|i| corr(&profiles[i], &profiles[i + lag])).sum::<f64>() / pairs as f64)
 }
 
+/// What the heaps on a run's profiles (one per cycle, same phase) show.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct WaveReading {
+    pub wave: Option<Wave>,
+    /// Mean correlation of h(x) between cycles n and n+1 (negative for f/2 waves).
+    pub corr_lag1: Option<f64>,
+    /// ... and between n and n+2 (positive).
+    pub corr_lag2: Option<f64>,
+    /// The pattern repeats every two cycles and not every one: f/2 waves.
+    pub period_doubled: bool,
+}
+
+impl WaveReading {
+    pub fn of(profiles: &[Vec<f64>], xs: &[f64], width: f64) -> WaveReading {
+        let (corr_lag1, corr_lag2) = (lag_correlation(profiles, 1), lag_correlation(profiles, 2));
+        WaveReading {
+            wave: dominant_wave(profiles, xs, width),
+            corr_lag1,
+            corr_lag2,
+            period_doubled: matches!((corr_lag1, corr_lag2), (Some(a), Some(b)) if a < 0.0 && b > 0.0),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
