@@ -10,6 +10,7 @@
 //! - [`integrator`]: the velocity-Verlet time step and the simulation state.
 //! - [`observe`]: energy budget, density profile, surface profile, heap wavelength.
 //! - [`scene`]: the scene file, the one source of truth for a run.
+//! - [`stability`]: the largest stable time step of a scene's contacts.
 //! - [`initial`]: initial states (seeded lattice, LAMMPS data file).
 //! - [`engine`]: LAMMPS and LIGGGHTS: decks from a scene (templates in lammps_inputs/), runs, logs.
 //! - [`io`]: LAMMPS data and dump files, atomic file writes.
@@ -31,6 +32,7 @@ pub mod observe;
 pub mod plot;
 pub mod run;
 pub mod scene;
+pub mod stability;
 pub mod sweep;
 pub mod xcheck;
 

@@ -34,6 +34,9 @@ enum Command {
         /// Overwrite results already in the output folder.
         #[arg(long)]
         force: bool,
+        /// Run even when dt exceeds the scene's stability bound.
+        #[arg(long)]
+        allow_unstable_dt: bool,
     },
     /// Write an engine deck (in.bed plus bed.data) for the scene's initial state.
     Deck {
@@ -117,11 +120,11 @@ fn main() -> ExitCode {
 
 fn execute(command: Command) -> anyhow::Result<()> {
     match command {
-        Command::Run { scene, set, out, force } => {
+        Command::Run { scene, set, out, force, allow_unstable_dt } => {
             let scene = Scene::load(scene.as_deref(), &set)?;
             let out = out.unwrap_or_else(|| default_out_dir(&scene));
             let progress = std::io::stderr().is_terminal();
-            let s = run(&scene, &RunOptions { out: out.clone(), force, progress })?;
+            let s = run(&scene, &RunOptions { out: out.clone(), force, progress, allow_unstable_dt })?;
             println!("{}: {} discs, {} model, {} steps ({:.1} cycles)", s.name, s.n, s.model, s.steps, s.cycles);
             match s.waves.wave {
                 Some(w) => {

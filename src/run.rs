@@ -8,7 +8,8 @@ use crate::io::{dump, write_atomic};
 use crate::observe::density::DensityProfile;
 use crate::observe::energy::{Energies, Ledger, budget_error};
 use crate::observe::surface::{self, WaveReading};
-use crate::scene::Scene;
+use crate::scene::{Initial, Scene};
+use crate::stability::{self, StepBound};
 use crate::{Vec2, plot};
 use anyhow::{Context, bail};
 use serde::Serialize;
@@ -37,6 +38,15 @@ pub struct RunOptions {
     pub force: bool,
     /// Show a progress bar (only drawn on a terminal).
     pub progress: bool,
+    /// Run even when dt exceeds the scene's stability bound.
+    pub allow_unstable_dt: bool,
+}
+
+impl RunOptions {
+    /// Into `out`, which must not hold results; no progress bar; dt checked.
+    pub fn new(out: impl Into<PathBuf>) -> RunOptions {
+        RunOptions { out: out.into(), force: false, progress: false, allow_unstable_dt: false }
+    }
 }
 
 /// One row of thermo.csv: the state at the end of a cycle and what the cycle booked.
@@ -69,6 +79,8 @@ pub struct Summary {
     #[serde(flatten)]
     pub waves: WaveReading,
     pub sampled_cycles: usize,
+    /// The scene's stability bound on dt (see `stability`).
+    pub dt_bound: StepBound,
     /// |dE - (W_in - D)| / D over the cycles after the transient.
     pub budget_error_rel: f64,
     /// Mean energy dissipated per cycle after the transient.
@@ -160,6 +172,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
     let out = opts.out.as_path();
     write(out, "scene.toml", &scene.to_toml())?;
     let state = initial_state(scene)?;
+    let dt_bound = check_time_step(scene, &state, opts.allow_unstable_dt)?;
     let mut sim = Simulation::new(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), state)?;
     let o = &scene.output;
     let mut obs = Observers {
@@ -247,6 +260,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
         seed: scene.seed,
         waves,
         sampled_cycles: obs.profiles.len(),
+        dt_bound,
         budget_error_rel: budget_rel,
         dissipated_per_cycle,
         kinetic_per_disc: obs.kinetic.0 / kinetic_samples,
@@ -260,6 +274,62 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
     };
     write_outputs(out, scene, &sim, &obs, &summary)?;
     Ok(summary)
+}
+
+/// Refuse a dt beyond the scene's stability bound unless allowed; the bound.
+fn check_time_step(scene: &Scene, state: &LabState, allow: bool) -> anyhow::Result<StepBound> {
+    let b = stability::scene_bound(scene, state).map_err(anyhow::Error::msg)?;
+    if let (Some(deep), Initial::LammpsData(file)) = (b.initial, &scene.initial) {
+        let law = scene.law();
+        let what = match deep.b {
+            Some(other) => format!("atoms {} and {other} start {:.4} d apart", deep.a, deep.distance),
+            None => format!("atom {} starts {:.4} d from a wall", deep.a, deep.distance),
+        };
+        if (scene.dt() > b.dt_max && !allow) || !law.energy(deep.distance).is_finite() {
+            bail!(
+                "{}: {what}, deeper than any impact or load of the scene reaches (V = {:.4e}, V'' = {:.4e}); \
+                 at dt = {:.4e} the run would explode (stable only for dt < {:.4e}): relax the state first \
+                 (for instance LAMMPS `minimize` with the same law), or set steps_per_cycle >= {}",
+                file.display(),
+                law.energy(deep.distance),
+                law.stiffness(deep.distance),
+                scene.dt(),
+                b.dt_max,
+                (1.0 / b.dt_max).ceil() as u64
+            );
+        }
+    }
+    if scene.dt() > b.dt_max && !allow {
+        bail!(
+            "`steps_per_cycle` = {} gives dt = {:.4e} cycle, beyond the stability bound dt < {:.4e} set by the {} {} \
+             (impact at {:.1} d/cycle reaching r = {:.4} d from a disc and {:.4} d from a wall; load {:.3e} carried at r = {:.4} d): \
+             set steps_per_cycle >= {}, or pass --allow-unstable-dt to run anyway",
+            scene.steps_per_cycle,
+            scene.dt(),
+            b.dt_max,
+            scene.model.name(),
+            b.mode.describe(),
+            b.impact_speed,
+            b.closest_pair,
+            b.closest_wall,
+            b.load,
+            b.loaded,
+            (1.0 / b.dt_max).ceil() as u64
+        );
+    }
+    if b.omega * scene.dt() > stability::ACCURATE_OMEGA_DT {
+        eprintln!(
+            "warning: omega dt = {:.2} for the {} ({}): stable, but the energy budget may close only to ~{:.0e} of the dissipation; \
+             steps_per_cycle >= {} keeps omega dt <= {}",
+            b.omega * scene.dt(),
+            b.mode.describe(),
+            scene.model.name(),
+            0.025 * (b.omega * scene.dt()).powi(2),
+            (b.omega / stability::ACCURATE_OMEGA_DT).ceil() as u64,
+            stability::ACCURATE_OMEGA_DT
+        );
+    }
+    Ok(b)
 }
 
 /// Kinetic energy per disc in the lab frame, and relative to the centre of mass.

@@ -378,7 +378,9 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
             bar.inc(1);
             bar.set_message(run.id.clone());
             let heaps = row.heaps.map_or("-".to_string(), |h| format!("{h:.2}"));
-            bar.println(format!("{} {}: {} heaps {heaps}, {:.1} s", sweep.name, run.id, row.status, row.wall_seconds));
+            let line = format!("{} {}: {} heaps {heaps}, {:.1} s", sweep.name, run.id, row.status, row.wall_seconds);
+            // A hidden bar swallows its lines; logs still get one line per run.
+            if opts.progress { bar.println(line) } else { println!("{line}") }
         }
         Ok(())
     })?;
@@ -390,7 +392,7 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
 fn execute(engine: Option<Engine>, run_plan: &PlannedRun, dir: &Path) -> ResultRow {
     let started = Instant::now();
     let result = match engine {
-        None => run(&run_plan.scene, &RunOptions { out: dir.to_path_buf(), force: true, progress: false }).map(|s| {
+        None => run(&run_plan.scene, &RunOptions { force: true, ..RunOptions::new(dir) }).map(|s| {
             let mut row = ResultRow::new(&run_plan.id, None, "ok", s.wall_seconds, String::new()).with_waves(&s.waves);
             row.budget_error_rel = Some(s.budget_error_rel);
             row.kinetic_per_disc = Some(s.kinetic_per_disc);

@@ -8,7 +8,7 @@ use vibrobed::scene::Scene;
 fn default_scene_forms_f2_heaps_like_fig1() {
     let dir = tempfile::tempdir().unwrap();
     let scene = Scene::default_scene();
-    let s = run(&scene, &RunOptions { out: dir.path().join("fig1"), force: false, progress: false }).unwrap();
+    let s = run(&scene, &RunOptions::new(dir.path().join("fig1"))).unwrap();
     let wave = s.waves.wave.expect("profiles were sampled");
     println!(
         "Fig. 1 bed: {:.2} heaps, lambda {:.2}, contrast {:.2}, correlations {:?} {:?}",

@@ -1,0 +1,183 @@
+//! Hard cases: scenes that must stay stable at the paper's dt = 1/2500, the time-step
+//! bound against the real integrator, deep initial overlaps, and runs that do go
+//! unstable.
+//!
+//! Stable means: the run finishes (no NaN, no centre on or through a wall: the
+//! simulator stops on either), every disc ends inside the container, and the
+//! energy budget closes every cycle to `BUDGET_PER_CYCLE` of the energy that
+//! passes through the contacts in that cycle: the dissipation plus the kinetic
+//! energy at the cycle's start and end. (Relative to the dissipation alone, as
+//! thermo.csv reports it, a weakly damped disc bouncing at 50 d/cycle shows 1e-2:
+//! its O((omega dt)^2) ledger error is set by the impact energy, ~100 times the
+//! little it dissipates. The paper's bed closes to ~3e-4 of its dissipation.)
+
+use std::path::Path;
+use vibrobed::Vec2;
+use vibrobed::contact::{Dissipation, Hooke, Model};
+use vibrobed::container::{Container, Frame, OMEGA};
+use vibrobed::integrator::{LabState, Simulation};
+use vibrobed::io::{dump, lammps_data};
+use vibrobed::run::{RunOptions, run};
+use vibrobed::scene::Scene;
+use vibrobed::stability::{mode_bound, scene_bound};
+
+const BUDGET_PER_CYCLE: f64 = 1e-2;
+
+fn scene(sets: &[&str]) -> Scene {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    Scene::load(None, &sets).unwrap()
+}
+
+/// Run and check the three conditions of stability; returns the worst cycle's budget error.
+fn assert_stable(scene: &Scene, dir: &Path) -> f64 {
+    let out = dir.join("run");
+    let summary = run(scene, &RunOptions::new(&out)).unwrap_or_else(|e| panic!("{}: {e:#}", scene.name));
+    let last = dump::read(&out.join("final.lammpstrj")).unwrap().pop().unwrap();
+    let bottom = scene.container().y_b(last.time.unwrap());
+    for (id, p) in last.id.iter().zip(&last.x) {
+        assert!(p.x > 0.0 && p.x < scene.width && p.y > bottom, "{}: disc {id} ends outside the container at {p:?}", scene.name);
+    }
+    let mut reader = csv::Reader::from_path(out.join("thermo.csv")).unwrap();
+    let head = reader.headers().unwrap().clone();
+    let col = |name: &str| head.iter().position(|h| h == name).unwrap();
+    let rows: Vec<csv::StringRecord> = reader.records().map(|r| r.unwrap()).collect();
+    let value = |r: &csv::StringRecord, name: &str| r[col(name)].parse::<f64>().unwrap();
+    let worst = rows
+        .windows(2)
+        .map(|w| {
+            let dissipated: f64 = ["dissipated_pair_normal", "dissipated_pair_shear", "dissipated_wall"].iter().map(|c| value(&w[1], c)).sum();
+            let through = dissipated + value(&w[0], "kinetic") + value(&w[1], "kinetic");
+            value(&w[1], "budget_error").abs() / through
+        })
+        .fold(0.0, f64::max);
+    assert!(worst < BUDGET_PER_CYCLE, "{}: budget error {worst:.2e} in a cycle ({summary:?})", scene.name);
+    worst
+}
+
+#[test]
+fn a_disc_thrown_at_the_bottom_at_50_d_per_cycle_bounces_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let state = LabState { id: vec![1, 2], x: vec![Vec2::new(5.0, 6.0), Vec2::new(8.0, 0.9)], v: vec![Vec2::new(3.0, -50.0), Vec2::zeros()] };
+    std::fs::write(dir.path().join("thrown.data"), lammps_data::render(&state, (0.0, 10.0), (-2.0, 20.0), "thrown")).unwrap();
+    for model in ["wca", "hertz", "hooke"] {
+        let data = format!("initial.lammps_data={}", dir.path().join("thrown.data").display());
+        let s = scene(&["width=10", "cycles=2", "gamma_n=0.5", "gamma_s=0.5", &format!("model={model}"), &data]);
+        let sub = dir.path().join(model);
+        let worst = assert_stable(&s, &sub);
+        println!("thrown disc, {model}: worst budget error {worst:.2e}");
+    }
+}
+
+#[test]
+fn a_bed_driven_at_gamma_6_stays_stable() {
+    let dir = tempfile::tempdir().unwrap();
+    let worst = assert_stable(&scene(&["n=300", "width=40", "accel=6", "cycles=5"]), dir.path());
+    println!("Gamma = 6: worst budget error {worst:.2e}");
+}
+
+#[test]
+fn twenty_layers_under_three_g_with_gamma_20_stay_stable() {
+    let dir = tempfile::tempdir().unwrap();
+    let g = format!("g_s={}", 3.0 * OMEGA * OMEGA);
+    let worst = assert_stable(&scene(&["n=800", "width=40", &g, "gamma_n=20", "gamma_s=20", "cycles=5"]), dir.path());
+    println!("20 layers at 3 g, gamma 20: worst budget error {worst:.2e}");
+}
+
+/// The stiffest k at which `admits` holds for this bed's bound at dt = 1/2500.
+fn stiffest_k(model: &str, admits: impl Fn(&vibrobed::stability::StepBound, f64) -> bool) -> f64 {
+    let (mut lo, mut hi) = (1e2f64, 1e10f64);
+    for _ in 0..60 {
+        let k = (lo * hi).sqrt();
+        let s = scene(&["n=300", "width=40", &format!("model={model}"), &format!("k={k}")]);
+        let b = scene_bound(&s, &vibrobed::initial::initial_state(&s).unwrap()).unwrap();
+        if admits(&b, s.dt()) { lo = k } else { hi = k }
+    }
+    lo
+}
+
+fn bed(model: &str, k: f64) -> Scene {
+    scene(&["n=300", "width=40", "cycles=3", &format!("model={model}"), &format!("k={k}")])
+}
+
+/// The stiffest scene each law may run without a warning (omega dt <= 0.6) meets
+/// every condition, budget included.
+#[test]
+fn hertz_and_hooke_at_the_stiffest_accurate_k_stay_stable() {
+    let dir = tempfile::tempdir().unwrap();
+    for model in ["hertz", "hooke"] {
+        let k = stiffest_k(model, |b, dt| b.omega * dt <= vibrobed::stability::ACCURATE_OMEGA_DT && b.dt_max > dt);
+        let worst = assert_stable(&bed(model, k), &dir.path().join(model));
+        println!("{model} at k = {k:.3e}: worst budget error {worst:.2e}");
+    }
+}
+
+/// At the edge of the stability bound a run is inaccurate but must not blow up;
+/// one step beyond it is refused.
+#[test]
+fn hertz_and_hooke_at_the_edge_of_the_bound_do_not_blow_up_and_beyond_it_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    for model in ["hertz", "hooke"] {
+        let k = stiffest_k(model, |b, dt| b.dt_max > dt);
+        let s = bed(model, k);
+        let out = dir.path().join(model);
+        let summary = run(&s, &RunOptions::new(&out)).unwrap_or_else(|e| panic!("{model} at k = {k:.3e}: {e:#}"));
+        println!("{model} at the edge, k = {k:.3e}: budget error {:.2e} of the dissipation", summary.budget_error_rel);
+        let e = run(&bed(model, 1.1 * k), &RunOptions::new(dir.path().join(format!("{model}-over")))).unwrap_err();
+        assert!(e.to_string().contains("--allow-unstable-dt"), "{e}");
+    }
+}
+
+/// A disc resting on the bottom wall is the wall's normal mode alone: the bound of
+/// `stability` must be where the real integrator turns unstable.
+#[test]
+fn the_time_step_bound_is_where_the_integrator_turns_unstable() {
+    let k = 1e6;
+    for gamma_n in [0.0, 100.0] {
+        let dt_max = mode_bound(k, gamma_n);
+        // Largest displacement from rest over the last 500 of 3000 steps, over the
+        // start's; beyond 4 the disc has left the contact and bounces.
+        let growth = |dt: f64| {
+            let container = Container { width: 10.0, amplitude: 0.0, g_s: OMEGA * OMEGA };
+            // Rest overlap g/k = 4e-5 d; a 1e-5 d start keeps the contact closed (linear).
+            let rest = 1.0 - container.g_s / k;
+            let state = LabState { id: vec![1], x: vec![Vec2::new(5.0, rest - 1e-5)], v: vec![Vec2::zeros()] };
+            let d = Dissipation { gamma_n, gamma_s: 0.0 };
+            let mut sim = Simulation::new(Model::Hooke(Hooke { k }), d, container, Frame::Lab, dt, state).unwrap();
+            let mut peak = 0.0f64;
+            for i in 0..3000 {
+                if sim.step().is_err() {
+                    return f64::INFINITY;
+                }
+                if i >= 2500 {
+                    peak = peak.max((sim.x[0].y - rest).abs());
+                }
+            }
+            peak / 1e-5
+        };
+        let (below, above) = (growth(0.95 * dt_max), growth(1.05 * dt_max));
+        println!("gamma_n = {gamma_n}: displacement grows {below:.2e} times at 0.95 dt_max, {above:.2e} at 1.05 dt_max");
+        assert!(below <= 1.01, "stable below the bound: {below}");
+        assert!(above > 4.0, "unstable above the bound: {above}");
+    }
+}
+
+#[test]
+fn a_deeply_overlapping_data_file_is_refused_with_the_atoms_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let state = LabState { id: vec![2, 1], x: vec![Vec2::new(5.0, 3.0), Vec2::new(5.3, 3.0)], v: vec![Vec2::zeros(); 2] };
+    let data = dir.path().join("squashed.data");
+    std::fs::write(&data, lammps_data::render(&state, (0.0, 10.0), (-2.0, 20.0), "squashed")).unwrap();
+    let s = scene(&["width=10", "cycles=1", &format!("initial.lammps_data={}", data.display())]);
+    let e = run(&s, &RunOptions::new(dir.path().join("r"))).unwrap_err().to_string();
+    assert!(
+        e.contains("squashed.data")
+            && (e.contains("atoms 2 and 1") || e.contains("atoms 1 and 2"))
+            && e.contains("start 0.3000 d apart")
+            && e.contains("relax"),
+        "{e}"
+    );
+    // The same pair 0.9 d apart is an ordinary start.
+    let state = LabState { x: vec![Vec2::new(5.0, 3.0), Vec2::new(5.9, 3.0)], ..state };
+    std::fs::write(&data, lammps_data::render(&state, (0.0, 10.0), (-2.0, 20.0), "fine")).unwrap();
+    assert_stable(&s, &dir.path().join("fine"));
+}
