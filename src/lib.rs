@@ -16,6 +16,7 @@
 //! - [`io`]: LAMMPS data and dump files, atomic file writes.
 //! - [`run`]: a whole run: simulation plus observables plus output files.
 //! - [`sweep`]: grids of runs, in parallel across runs, resumable, one CSV row per run.
+//! - [`paper`]: the reproduction report of the paper's figures from the committed sweeps.
 //! - [`bench`]: the speed benchmark against LAMMPS.
 //! - [`plot`]: SVG figures of the bed and of the surface profile.
 
@@ -29,6 +30,7 @@ pub mod integrator;
 pub mod io;
 pub mod neighbour;
 pub mod observe;
+pub mod paper;
 pub mod plot;
 pub mod run;
 pub mod scene;

@@ -93,6 +93,20 @@ enum Command {
         #[arg(long)]
         plan: bool,
     },
+    /// Reproduce the paper: run what is missing of the sweeps in sweeps/paper/ (long:
+    /// hours on two cores) and write REPORT.md with its CSVs and PNG plots.
+    Paper {
+        #[arg(long, default_value = "sweeps/paper")]
+        sweeps: PathBuf,
+        #[arg(long, default_value = "reference/paper")]
+        out: PathBuf,
+        /// Runs at a time (default: one per core).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+        jobs: Option<u64>,
+        /// Write the report from the results already there; run nothing.
+        #[arg(long)]
+        report_only: bool,
+    },
     /// Print the resolved scene (defaults filled in) without running it.
     Scene {
         scene: Option<PathBuf>,
@@ -201,6 +215,13 @@ fn execute(command: Command) -> anyhow::Result<()> {
             if !o.errors.is_empty() {
                 anyhow::bail!("{} run(s) failed (run the sweep again to retry them):\n  {}", o.errors.len(), o.errors.join("\n  "));
             }
+            Ok(())
+        }
+        Command::Paper { sweeps, out, jobs, report_only } => {
+            let jobs = jobs.map_or_else(rayon::current_num_threads, |j| j as usize);
+            let progress = std::io::stderr().is_terminal();
+            let report = vibrobed::paper::paper(&vibrobed::paper::PaperOptions { sweeps, out, jobs, progress, run: !report_only })?;
+            println!("report: {}", report.display());
             Ok(())
         }
         Command::Scene { scene, set } => {

@@ -1,20 +1,119 @@
-//! Figures as SVG: the bed at its dumped phases (like the paper's Fig. 1) and the
-//! surface profile h(x) with the fitted wave.
+//! Figures: the bed at its dumped phases (like the paper's Fig. 1), the surface
+//! profile h(x) with the fitted wave, the cross-check curves (SVG), and the
+//! report's charts (PNG).
+//!
+//! Text needs a font: plotters lays text out with a TrueType font registered at
+//! run time, `VIBROBED_FONT` or DejaVu Sans from the system (Debian's
+//! fonts-dejavu-core). Without one, figures are skipped with a warning.
 
 use crate::io::dump::Frame;
 use crate::observe::surface::Wave;
+use plotters::coord::Shift;
 use plotters::prelude::*;
+use std::path::Path;
+use std::sync::OnceLock;
+
+const FONT_PATHS: &[&str] = &[
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
+];
+
+/// Register the font text is drawn with, once; Err says why figures cannot be drawn.
+pub fn ready() -> Result<(), String> {
+    static FONT: OnceLock<Result<(), String>> = OnceLock::new();
+    FONT.get_or_init(|| {
+        let from_env = std::env::var_os("VIBROBED_FONT").map(std::path::PathBuf::from);
+        let path = from_env
+            .clone()
+            .or_else(|| FONT_PATHS.iter().map(std::path::PathBuf::from).find(|p| p.is_file()))
+            .ok_or_else(|| format!("no TrueType font found (looked in {}); set VIBROBED_FONT to a .ttf file", FONT_PATHS.join(", ")))?;
+        let bytes = std::fs::read(&path).map_err(|e| format!("cannot read the font {}: {e}", path.display()))?;
+        // plotters keeps fonts for the life of the process.
+        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+        for style in [FontStyle::Normal, FontStyle::Bold] {
+            plotters::style::register_font("sans-serif", style, bytes).map_err(|_| format!("{} is not a TrueType font", path.display()))?;
+        }
+        Ok(())
+    })
+    .clone()
+}
+
+/// Draw into a PNG file.
+pub fn png(path: &Path, size: (u32, u32), draw: impl FnOnce(&DrawingArea<BitMapBackend, Shift>)) -> anyhow::Result<()> {
+    ready().map_err(anyhow::Error::msg)?;
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    draw(&root);
+    root.present().map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
+    Ok(())
+}
+
+/// One set of points (with error bars) or a line on an x-y chart.
+pub struct Series {
+    pub label: String,
+    pub colour: RGBColor,
+    /// (x, y, half-width of the error bar)
+    pub points: Vec<(f64, f64, f64)>,
+    /// Drawn as a line (thin when `thin`) rather than as points.
+    pub line: bool,
+    pub thin: bool,
+}
+
+/// An x-y chart of series, with a legend.
+pub fn xy_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str, axes: (&str, &str), x: (f64, f64), y: (f64, f64), series: &[Series]) {
+    let Ok(mut chart) = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)
+    else {
+        return;
+    };
+    chart.configure_mesh().x_desc(axes.0).y_desc(axes.1).draw().ok();
+    for s in series {
+        let c = s.colour;
+        let drawn = if s.line {
+            let style = if s.thin { c.stroke_width(1) } else { c.stroke_width(2) };
+            chart.draw_series(LineSeries::new(s.points.iter().map(|p| (p.0, p.1)), style)).ok()
+        } else {
+            chart.draw_series(s.points.iter().map(|p| PathElement::new(vec![(p.0, p.1 - p.2), (p.0, p.1 + p.2)], c.stroke_width(1)))).ok();
+            chart.draw_series(s.points.iter().map(|p| Circle::new((p.0, p.1), 4, c.filled()))).ok()
+        };
+        if let Some(a) = drawn {
+            a.label(s.label.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
+        }
+    }
+    chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).position(SeriesLabelPosition::UpperLeft).draw().ok();
+}
 
 const PANEL_H: u32 = 150;
 const WIDTH_PX: u32 = 1200;
 
-/// One panel per frame, stacked, each labelled with its phase in units of pi.
+/// Size of the bed figure for this many frames.
+pub fn bed_size(frames: usize) -> (u32, u32) {
+    (WIDTH_PX, PANEL_H * frames as u32 + 40)
+}
+
+/// The bed figure as SVG.
 pub fn bed_snapshots(frames: &[Frame], width: f64, bottom_at: &dyn Fn(f64) -> f64, title: &str) -> String {
+    // Without a font the text is left out (ready() has said why).
+    ready().ok();
     let mut svg = String::new();
     {
-        let h = PANEL_H * frames.len() as u32 + 40;
-        let root = SVGBackend::with_string(&mut svg, (WIDTH_PX, h)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, bed_size(frames.len())).into_drawing_area();
         root.fill(&WHITE).ok();
+        draw_bed(&root, frames, width, bottom_at, title);
+        root.present().ok();
+    }
+    svg
+}
+
+/// One panel per frame, stacked, each labelled with its phase in units of pi.
+pub fn draw_bed<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, frames: &[Frame], width: f64, bottom_at: &dyn Fn(f64) -> f64, title: &str) {
+    {
         let (head, body) = root.split_vertically(40);
         head.titled(&format!("{title}: bed at the last dumped phases"), ("sans-serif", 20)).ok();
         let panels = body.split_evenly((frames.len().max(1), 1));
@@ -38,14 +137,14 @@ pub fn bed_snapshots(frames: &[Frame], width: f64, bottom_at: &dyn Fn(f64) -> f6
             chart.draw_series(f.x.iter().map(|p| Circle::new((p.x, p.y), r, BLUE.mix(0.7).filled()))).ok();
             chart.draw_series(LineSeries::new([(0.0, bottom), (width, bottom)], BLACK.stroke_width(2))).ok();
         }
-        root.present().ok();
     }
-    svg
 }
 
 /// h(x) of the last sampled cycle (and the one before, dashed), with the fitted
 /// wavelength in the caption.
 pub fn surface_profile(xs: &[f64], last: &[f64], previous: Option<&[f64]>, wave: Option<Wave>, width: f64) -> String {
+    // Without a font the text is left out (ready() has said why).
+    ready().ok();
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (WIDTH_PX, 400)).into_drawing_area();
@@ -85,6 +184,8 @@ const COLOURS: [RGBColor; 6] = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
 /// Distance against step on a log scale: native vs engine (solid) and the
 /// one-ulp floor (dashed look: thin) for each comparison.
 pub fn difference_curves(curves: &[crate::xcheck::suite::Curve]) -> String {
+    // Without a font the text is left out (ready() has said why).
+    ready().ok();
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (WIDTH_PX, 600)).into_drawing_area();
@@ -125,6 +226,8 @@ pub fn density_overlay(
     bin: f64,
     engine_name: &str,
 ) -> String {
+    // Without a font the text is left out (ready() has said why).
+    ready().ok();
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (WIDTH_PX, 700)).into_drawing_area();

@@ -386,8 +386,11 @@ fn write_outputs(out: &Path, scene: &Scene, sim: &Simulation, obs: &Observers, s
     let mut fin = String::new();
     dump_frame(&mut fin, sim, scene);
     write(out, "final.lammpstrj", &fin)?;
+    let figures = plot::ready().map_err(|e| eprintln!("warning: figures skipped: {e}")).is_ok();
     if !obs.snapshots.is_empty() {
         write(out, "snapshots.lammpstrj", &obs.snapshots)?;
+    }
+    if !obs.snapshots.is_empty() && figures {
         let frames = dump::parse("snapshots", &obs.snapshots)?;
         let bottom_at = |t: f64| {
             if scene.output.frame == Frame::Lab { sim.container.y_b(t) } else { 0.0 }
@@ -397,7 +400,7 @@ fn write_outputs(out: &Path, scene: &Scene, sim: &Simulation, obs: &Observers, s
     if !obs.trajectory.is_empty() {
         write(out, "trajectory.lammpstrj", &obs.trajectory)?;
     }
-    if let Some(last) = obs.profiles.last() {
+    if let Some(last) = obs.profiles.last().filter(|_| figures) {
         let prev = obs.profiles.len().checked_sub(2).map(|i| obs.profiles[i].as_slice());
         write(out, "surface.svg", &plot::surface_profile(&obs.xs, last, prev, summary.waves.wave, scene.width))?;
     }

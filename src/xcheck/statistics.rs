@@ -190,6 +190,18 @@ fn welch(a: &Estimate, b: &Estimate) -> Option<(f64, f64)> {
     }
 }
 
+/// The quantile of Student's t at probability `p` > 1/2, by bisection on its CDF
+/// (statrs's own inverse does not always converge for fractional dof).
+pub fn student_t_quantile(p: f64, dof: f64) -> f64 {
+    let Ok(t) = StudentsT::new(0.0, 1.0, dof.clamp(1.0, 1e6)) else { return f64::INFINITY };
+    let (mut lo, mut hi) = (0.0, 1e6);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if t.cdf(mid) < p { lo = mid } else { hi = mid }
+    }
+    hi
+}
+
 /// Compare per-bin estimates. Each bin's difference is a Welch t-test (the
 /// standard errors come from few seeds, so the statistic has Student's tails);
 /// the family passes when no bin is beyond the two-sided Bonferroni bound for
@@ -198,18 +210,8 @@ fn welch(a: &Estimate, b: &Estimate) -> Option<(f64, f64)> {
 pub fn compare(metric: &str, native: Vec<Estimate>, engine: Vec<Estimate>, alpha: f64) -> Comparison {
     let tests: Vec<(f64, f64)> = native.iter().zip(&engine).filter_map(|(a, b)| welch(a, b)).collect();
     let k = tests.len().max(1) as f64;
-    // The two-sided quantile of Student's t at 1 - alpha/(2k), by bisection on its
-    // CDF (statrs's own inverse does not always converge for fractional dof).
-    let bound = |dof: f64| {
-        let Ok(t) = StudentsT::new(0.0, 1.0, dof.clamp(1.0, 1e6)) else { return f64::INFINITY };
-        let target = 1.0 - alpha / (2.0 * k);
-        let (mut lo, mut hi) = (0.0, 1e6);
-        for _ in 0..200 {
-            let mid = 0.5 * (lo + hi);
-            if t.cdf(mid) < target { lo = mid } else { hi = mid }
-        }
-        hi
-    };
+    // The two-sided quantile of Student's t at 1 - alpha/(2k).
+    let bound = |dof: f64| student_t_quantile(1.0 - alpha / (2.0 * k), dof);
     // The worst bin is the one furthest beyond its own bound.
     let (worst_z, threshold) =
         tests.iter().map(|&(t, dof)| (t, bound(dof))).max_by(|a, b| (a.0 / a.1).total_cmp(&(b.0 / b.1))).unwrap_or((0.0, bound(1e6)));
