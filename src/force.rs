@@ -18,7 +18,7 @@ use rayon::prelude::*;
 pub const CHUNK: usize = 256;
 
 /// The force on one particle, and its parts by cause.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ParticleForce {
     pub total: Vec2,
     /// Eq. (3) summed over contacts.

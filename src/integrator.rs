@@ -20,7 +20,7 @@ use rayon::prelude::*;
 pub const SKIN: f64 = 0.3;
 
 /// Positions and velocities with particle ids, in the lab frame.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LabState {
     pub id: Vec<u64>,
     pub x: Vec<Vec2>,
@@ -59,6 +59,21 @@ pub struct Simulation {
     kick_partial: Vec<Result<(Powers, f64), Fault>>,
     /// Where the time goes, when asked for (`profile = Some(..)`).
     pub profile: Option<Timings>,
+}
+
+/// Everything a simulation carries from one step to the next, for checkpoints.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SimState {
+    pub step: u64,
+    pub id: Vec<u64>,
+    pub x: Vec<Vec2>,
+    pub v: Vec<Vec2>,
+    /// The forces of the last step, which the next half kick applies.
+    forces: Vec<ParticleForce>,
+    /// The neighbour list's reference positions and build count.
+    nl_reference: Vec<Vec2>,
+    nl_builds: u64,
+    pub ledger: Ledger,
 }
 
 /// Time spent in each part of the step.
@@ -187,6 +202,54 @@ impl Simulation {
             p.forces += t3 - t2;
         }
         Ok(())
+    }
+
+    /// The state to continue from, bit for bit.
+    pub fn state(&self) -> SimState {
+        SimState {
+            step: self.step,
+            id: self.id.clone(),
+            x: self.x.clone(),
+            v: self.v.clone(),
+            forces: self.forces.clone(),
+            nl_reference: self.nl.reference().to_vec(),
+            nl_builds: self.nl.builds(),
+            ledger: self.ledger,
+        }
+    }
+
+    /// A simulation continuing from `state` exactly as it would have gone on.
+    pub fn resume(
+        model: Model,
+        dissipation: Dissipation,
+        container: Container,
+        frame: Frame,
+        dt: f64,
+        state: SimState,
+    ) -> Result<Simulation, Unstable> {
+        let n = state.x.len();
+        let mut sim = Simulation {
+            model,
+            dissipation,
+            container,
+            frame,
+            dt,
+            step: state.step,
+            id: state.id,
+            x: state.x,
+            v: state.v,
+            forces: state.forces,
+            nl: NeighbourList::new(model.range(), SKIN),
+            ledger: state.ledger,
+            scratch: Scratch::default(),
+            kick_partial: Vec::new(),
+            profile: None,
+        };
+        if sim.forces.len() != n || sim.v.len() != n || sim.id.len() != n || state.nl_reference.len() != n {
+            return Err(sim.unstable(0, "the checkpoint's arrays disagree in length".to_string()));
+        }
+        sim.nl.restore(&state.nl_reference, state.nl_builds).map_err(|e| sim.grid_error(e))?;
+        Ok(sim)
     }
 
     /// Bytes held by the simulation's arrays (state, forces, neighbour list).

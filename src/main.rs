@@ -21,16 +21,24 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a scene (the embedded Fig. 1 bed when none is given).
+    /// Run a scene (the embedded Fig. 1 bed when none is given). Ctrl-C saves a
+    /// checkpoint; --resume DIR goes on from it, bit for bit.
     Run {
         /// Scene file (TOML).
+        #[arg(conflicts_with = "resume")]
         scene: Option<PathBuf>,
         /// Override a scene key: --set cycles=2 --set initial.lammps_data=x.data
-        #[arg(long = "set", value_name = "KEY=VALUE")]
+        #[arg(long = "set", value_name = "KEY=VALUE", conflicts_with = "resume")]
         set: Vec<String>,
         /// Output folder (default: a new folder under runs/).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "resume")]
         out: Option<PathBuf>,
+        /// Go on with the interrupted run in DIR from its checkpoint.
+        #[arg(long, value_name = "DIR")]
+        resume: Option<PathBuf>,
+        /// Cycles between checkpoints (0: only on Ctrl-C).
+        #[arg(long, default_value_t = 10)]
+        checkpoint_every: u64,
         /// Overwrite results already in the output folder.
         #[arg(long)]
         force: bool,
@@ -134,11 +142,22 @@ fn main() -> ExitCode {
 
 fn execute(command: Command) -> anyhow::Result<()> {
     match command {
-        Command::Run { scene, set, out, force, allow_unstable_dt } => {
-            let scene = Scene::load(scene.as_deref(), &set)?;
-            let out = out.unwrap_or_else(|| default_out_dir(&scene));
+        Command::Run { scene, set, out, resume, checkpoint_every, force, allow_unstable_dt } => {
+            // Ctrl-C: the run saves a checkpoint at the end of the step and stops.
+            ctrlc::set_handler(|| vibrobed::run::INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed))?;
             let progress = std::io::stderr().is_terminal();
-            let s = run(&scene, &RunOptions { out: out.clone(), force, progress, allow_unstable_dt })?;
+            let (s, out) = match resume {
+                Some(dir) => {
+                    let opts = RunOptions { out: dir.clone(), force: true, progress, allow_unstable_dt, checkpoint_cycles: checkpoint_every };
+                    (vibrobed::run::resume(&dir, &opts)?, dir)
+                }
+                None => {
+                    let scene = Scene::load(scene.as_deref(), &set)?;
+                    let out = out.unwrap_or_else(|| default_out_dir(&scene));
+                    let opts = RunOptions { out: out.clone(), force, progress, allow_unstable_dt, checkpoint_cycles: checkpoint_every };
+                    (run(&scene, &opts)?, out)
+                }
+            };
             println!("{}: {} discs, {} model, {} steps ({:.1} cycles)", s.name, s.n, s.model, s.steps, s.cycles);
             match s.waves.wave {
                 Some(w) => {

@@ -64,6 +64,14 @@ impl NeighbourList {
         self.builds
     }
 
+    /// The list as it was: built from its reference positions (the build is
+    /// deterministic, so the pair order, and with it every sum, is the same).
+    pub fn restore(&mut self, x_ref: &[Vec2], builds: u64) -> Result<(), GridTooLarge> {
+        self.build(x_ref)?;
+        self.builds = builds;
+        Ok(())
+    }
+
     #[inline(always)]
     pub fn of(&self, i: usize) -> &[u32] {
         &self.neighbours[self.start[i] as usize..self.start[i + 1] as usize]

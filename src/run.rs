@@ -3,7 +3,7 @@
 
 use crate::container::Frame;
 use crate::initial::initial_state;
-use crate::integrator::{LabState, Simulation, Unstable};
+use crate::integrator::{LabState, SimState, Simulation, Unstable};
 use crate::io::{dump, write_atomic};
 use crate::observe::density::DensityProfile;
 use crate::observe::energy::{Energies, Ledger, budget_error};
@@ -12,9 +12,10 @@ use crate::scene::{Initial, Scene};
 use crate::stability::{self, StepBound};
 use crate::{Vec2, plot};
 use anyhow::{Context, bail};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// Files a run writes; a folder holding any of them holds results.
@@ -28,6 +29,7 @@ pub const RESULT_FILES: &[&str] = &[
     "snapshots.lammpstrj",
     "trajectory.lammpstrj",
     "last_good.lammpstrj",
+    CHECKPOINT,
     "bed.svg",
     "surface.svg",
 ];
@@ -40,17 +42,19 @@ pub struct RunOptions {
     pub progress: bool,
     /// Run even when dt exceeds the scene's stability bound.
     pub allow_unstable_dt: bool,
+    /// Cycles between checkpoints (0: only on Ctrl-C).
+    pub checkpoint_cycles: u64,
 }
 
 impl RunOptions {
     /// Into `out`, which must not hold results; no progress bar; dt checked.
     pub fn new(out: impl Into<PathBuf>) -> RunOptions {
-        RunOptions { out: out.into(), force: false, progress: false, allow_unstable_dt: false }
+        RunOptions { out: out.into(), force: false, progress: false, allow_unstable_dt: false, checkpoint_cycles: 0 }
     }
 }
 
 /// One row of thermo.csv: the state at the end of a cycle and what the cycle booked.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ThermoRow {
     pub cycle: f64,
     pub step: u64,
@@ -99,6 +103,7 @@ pub struct Summary {
 }
 
 /// Everything sampled during a run.
+#[derive(Serialize, Deserialize)]
 struct Observers {
     density: DensityProfile,
     xs: Vec<f64>,
@@ -167,13 +172,39 @@ fn dump_frame(out: &mut String, sim: &Simulation, scene: &Scene) {
     dump::render(out, &frame, scene.width, (lo.min(bottom), hi + 0.5));
 }
 
+/// Set by Ctrl-C: the run writes a checkpoint and stops.
+pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// The checkpoint file in a run's folder: binary (postcard), so that every f64,
+/// NaN included, comes back with the same bits.
+pub const CHECKPOINT: &str = "checkpoint.bin";
+const CHECKPOINT_FORMAT: &str = "vibrobed checkpoint 1";
+
+/// Everything a run in flight carries, so that a resumed run goes on bit for bit.
+#[derive(Serialize, Deserialize)]
+struct Progress {
+    /// `CHECKPOINT_FORMAT`.
+    format: String,
+    /// The resolved scene it belongs to, as in scene.toml.
+    scene: String,
+    sim: SimState,
+    obs: Observers,
+    last_energies: Energies,
+    last_ledger: Ledger,
+    window_start: Option<(Energies, Ledger, u64)>,
+    last_good: LabState,
+    dt_bound: StepBound,
+    /// Wall time spent before this stretch.
+    seconds: f64,
+}
+
 pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
     prepare_out_dir(&opts.out, opts.force)?;
     let out = opts.out.as_path();
     write(out, "scene.toml", &scene.to_toml())?;
     let state = initial_state(scene)?;
     let dt_bound = check_time_step(scene, &state, opts.allow_unstable_dt)?;
-    let mut sim = Simulation::new(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), state)?;
+    let sim = Simulation::new(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), state)?;
     let o = &scene.output;
     let mut obs = Observers {
         density: DensityProfile::new(o.density_bin, o.phase_bins as usize, scene.width),
@@ -184,33 +215,79 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
         snapshots: String::new(),
         trajectory: String::new(),
     };
+    let last_energies = sim.energies();
+    let window_start = (o.transient_cycles == 0).then_some((last_energies, Ledger::default(), 0));
+    obs.thermo.push(thermo_row(&sim, &last_energies, &last_energies, &Ledger::default()));
+    if o.dump_every > 0 {
+        dump_frame(&mut obs.trajectory, &sim, scene);
+    }
+    let progress = Progress {
+        format: CHECKPOINT_FORMAT.to_string(),
+        scene: scene.to_toml(),
+        sim: sim.state(),
+        obs,
+        last_energies,
+        last_ledger: Ledger::default(),
+        window_start,
+        last_good: sim.lab_state(),
+        dt_bound,
+        seconds: 0.0,
+    };
+    drive(scene, opts, sim, progress)
+}
+
+/// Go on with the run whose folder is `dir`, from its last checkpoint, into the
+/// same folder; the result is the one the uninterrupted run would have written.
+pub fn resume(dir: &Path, opts: &RunOptions) -> anyhow::Result<Summary> {
+    let path = dir.join(CHECKPOINT);
+    let bytes = std::fs::read(&path).with_context(|| format!("{}: no checkpoint to resume from", path.display()))?;
+    let progress: Progress = postcard::from_bytes(&bytes)
+        .ok()
+        .filter(|p: &Progress| p.format == CHECKPOINT_FORMAT)
+        .with_context(|| format!("{}: not a checkpoint of this version of vibrobed ({CHECKPOINT_FORMAT})", path.display()))?;
+    let scene = Scene::load(Some(&dir.join("scene.toml")), &[])?;
+    if scene.to_toml() != progress.scene {
+        bail!("{}: the checkpoint belongs to another scene than {}", path.display(), dir.join("scene.toml").display());
+    }
+    if progress.sim.x.len() != scene.n {
+        bail!("{}: the checkpoint holds {} discs, the scene {}", path.display(), progress.sim.x.len(), scene.n);
+    }
+    let sim = Simulation::resume(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), progress.sim.clone())?;
+    drive(&scene, &RunOptions { out: dir.to_path_buf(), ..*opts }, sim, progress)
+}
+
+fn save(out: &Path, sim: &Simulation, p: &mut Progress, seconds: f64) -> anyhow::Result<()> {
+    p.sim = sim.state();
+    p.seconds = seconds;
+    let bytes = postcard::to_stdvec(p)?;
+    write_atomic(&out.join(CHECKPOINT), &bytes).with_context(|| format!("cannot write {}", out.join(CHECKPOINT).display()))
+}
+
+/// Step the run to its end from where `p` left it, sampling and checkpointing.
+fn drive(scene: &Scene, opts: &RunOptions, mut sim: Simulation, mut p: Progress) -> anyhow::Result<Summary> {
+    let out = opts.out.as_path();
+    let o = &scene.output;
     let spc = scene.steps_per_cycle;
     let sample_from = o.transient_cycles * spc;
     let snapshot_from = scene.steps.saturating_sub(o.snapshot_cycles * spc);
     let snapshot_every = spc / o.snapshots_per_cycle;
+    let checkpoint_every = opts.checkpoint_cycles * spc;
 
     let bar = if opts.progress { indicatif::ProgressBar::new(scene.steps) } else { indicatif::ProgressBar::hidden() };
     bar.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {per_sec}, eta {eta}").expect("template"));
-
-    let mut last_energies = sim.energies();
-    let mut last_ledger = Ledger::default();
-    let mut window_start: Option<(Energies, Ledger, u64)> = (sample_from == 0).then_some((last_energies, last_ledger, 0));
-    obs.thermo.push(thermo_row(&sim, &last_energies, &last_energies, &Ledger::default()));
-    let mut last_good = sim.lab_state();
-    let started = Instant::now();
-    if o.dump_every > 0 {
-        dump_frame(&mut obs.trajectory, &sim, scene);
-    }
+    bar.set_position(sim.step);
+    let (started, before) = (Instant::now(), p.seconds);
 
     while sim.step < scene.steps {
         if let Err(e) = sim.step() {
             bar.abandon();
-            return Err(unstable(out, scene, &sim, &last_good, &obs, e));
+            return Err(unstable(out, scene, &sim, &p.last_good, &p.obs, e));
         }
         let step = sim.step;
         if step % 1000 == 0 {
             bar.set_position(step);
         }
+        let obs = &mut p.obs;
         let walls = sim.walls();
         if step > sample_from && step % o.density_every == 0 {
             obs.density.sample(sim.time(), &sim.x, walls.bottom);
@@ -225,25 +302,39 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
         }
         if step % spc == 0 || step == scene.steps {
             let e = sim.energies();
-            obs.thermo.push(thermo_row(&sim, &last_energies, &e, &sim.ledger.since(&last_ledger)));
-            last_energies = e;
-            last_ledger = sim.ledger;
-            last_good = sim.lab_state();
+            obs.thermo.push(thermo_row(&sim, &p.last_energies, &e, &sim.ledger.since(&p.last_ledger)));
+            p.last_energies = e;
+            p.last_ledger = sim.ledger;
+            p.last_good = sim.lab_state();
             if step >= sample_from && step % spc == 0 {
-                if window_start.is_none() {
-                    window_start = Some((e, sim.ledger, step));
+                if p.window_start.is_none() {
+                    p.window_start = Some((e, sim.ledger, step));
                 } else {
                     obs.profiles.push(surface::height_profile(&sim.x, walls.bottom, scene.width, o.surface_bin));
                 }
             }
         }
+        let interrupted = INTERRUPTED.load(Ordering::Relaxed);
+        if (checkpoint_every > 0 && step % checkpoint_every == 0 && step < scene.steps) || interrupted {
+            save(out, &sim, &mut p, before + started.elapsed().as_secs_f64())?;
+        }
+        if interrupted {
+            bar.abandon();
+            bail!(
+                "interrupted at step {step} of {}: the state is saved in {}; go on with: vibrobed run --resume {}",
+                scene.steps,
+                out.join(CHECKPOINT).display(),
+                out.display()
+            );
+        }
     }
     bar.finish_and_clear();
-    let seconds = started.elapsed().as_secs_f64();
+    let seconds = before + started.elapsed().as_secs_f64();
+    let obs = &p.obs;
 
     let waves = WaveReading::of(&obs.profiles, &obs.xs, scene.width);
     let kinetic_samples = obs.kinetic.2.max(1) as f64;
-    let (budget_rel, dissipated_per_cycle) = match window_start {
+    let (budget_rel, dissipated_per_cycle) = match p.window_start {
         Some((e0, l0, s0)) if sim.step > s0 => {
             let booked = sim.ledger.since(&l0);
             let (_, rel) = budget_error(&e0, &sim.energies(), &booked);
@@ -260,7 +351,7 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
         seed: scene.seed,
         waves,
         sampled_cycles: obs.profiles.len(),
-        dt_bound,
+        dt_bound: p.dt_bound,
         budget_error_rel: budget_rel,
         dissipated_per_cycle,
         kinetic_per_disc: obs.kinetic.0 / kinetic_samples,
@@ -272,7 +363,9 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
         version: env!("CARGO_PKG_VERSION").to_string(),
         git_commit: env!("VIBROBED_GIT_COMMIT").to_string(),
     };
-    write_outputs(out, scene, &sim, &obs, &summary)?;
+    write_outputs(out, scene, &sim, obs, &summary)?;
+    // The run is complete: its checkpoint has nothing left to resume.
+    let _ = std::fs::remove_file(out.join(CHECKPOINT));
     Ok(summary)
 }
 

@@ -47,7 +47,7 @@ pub const NEIGHBOURS: f64 = 6.0;
 pub const ACCURATE_OMEGA_DT: f64 = 0.6;
 
 /// Which dissipation and stiffness set the bound.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Mode {
     PairImpact,
     WallImpact,
@@ -69,7 +69,7 @@ impl Mode {
 }
 
 /// The bound and what it was computed from.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StepBound {
     pub dt_max: f64,
     pub mode: Mode,
@@ -94,7 +94,7 @@ pub struct StepBound {
 }
 
 /// The deepest contact of a state.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Deepest {
     pub distance: f64,
     /// Particle ids; `b` is None for a wall contact.

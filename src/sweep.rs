@@ -8,6 +8,7 @@
 //! name = "fig2-accel"
 //! scene = "../scenes/fig2.toml"   # optional; relative to this file
 //! engine = "native"               # native | lammps | liggghts
+//! allow_unstable_dt = false       # run points beyond the dt bound (recorded if unstable)
 //! [set]                           # any scene keys, fixed for every run
 //! accel = 1.2
 //! [[axis]]                        # the grid is the product of the axes
@@ -26,7 +27,7 @@ use crate::engine::{DeckSettings, Engine, run_engine};
 use crate::initial::initial_state;
 use crate::io::write_atomic;
 use crate::observe::surface::{self, WaveReading};
-use crate::run::{RunOptions, RunUnstable, run};
+use crate::run::{RunOptions, RunUnstable, resume, run};
 use crate::scene::{Layer, Scene, SceneError, insert_dotted};
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
@@ -44,6 +45,10 @@ struct RawSweep {
     name: String,
     scene: Option<PathBuf>,
     engine: Option<String>,
+    /// Run points whose dt is beyond the stability bound (they may go unstable,
+    /// and are recorded so).
+    #[serde(default)]
+    allow_unstable_dt: bool,
     set: Option<toml::Table>,
     #[serde(default)]
     axis: Vec<RawAxis>,
@@ -72,6 +77,7 @@ pub struct Sweep {
     pub name: String,
     /// Native (None) or an engine.
     pub engine: Option<Engine>,
+    pub allow_unstable_dt: bool,
     /// One column name per axis: its keys joined by `+`, with the unit.
     pub columns: Vec<String>,
     pub runs: Vec<PlannedRun>,
@@ -185,7 +191,7 @@ impl Sweep {
             all.push(point);
             runs.push(PlannedRun { id, labels, scene: Scene::resolve(&all)? });
         }
-        Ok(Sweep { name: raw.name, engine, columns, runs })
+        Ok(Sweep { name: raw.name, engine, allow_unstable_dt: raw.allow_unstable_dt, columns, runs })
     }
 }
 
@@ -225,7 +231,8 @@ impl ResultRow {
             kinetic_per_disc: None,
             kinetic_per_disc_relative: None,
             wall_seconds: seconds,
-            message,
+            // One line per row, for readers that split on lines.
+            message: message.replace('\n', "; "),
         }
     }
 
@@ -354,13 +361,13 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
         for _ in 0..jobs {
             let tx = tx.clone();
             let (next, pending, out) = (&next, &pending, &opts.out);
-            let engine = sweep.engine;
+            let (engine, allow) = (sweep.engine, sweep.allow_unstable_dt);
             scope.spawn(move || {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(inner).build().expect("a worker pool starts");
                 loop {
                     let i = next.fetch_add(1, Ordering::SeqCst);
                     let Some(run) = pending.get(i) else { break };
-                    let row = pool.install(|| execute(engine, run, &out.join("runs").join(&run.id)));
+                    let row = pool.install(|| execute(engine, allow, run, &out.join("runs").join(&run.id)));
                     if tx.send((i, row)).is_err() {
                         break;
                     }
@@ -388,11 +395,24 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
     Ok(SweepOutcome { ran: pending.len(), skipped, errors, results })
 }
 
+/// Cycles between the checkpoints of a sweep's native runs.
+const SWEEP_CHECKPOINT_CYCLES: u64 = 10;
+
+fn scene_matches(dir: &Path, scene: &Scene) -> bool {
+    std::fs::read_to_string(dir.join("scene.toml")).is_ok_and(|t| t == scene.to_toml())
+}
+
 /// Run one point; every failure becomes a row.
-fn execute(engine: Option<Engine>, run_plan: &PlannedRun, dir: &Path) -> ResultRow {
+fn execute(engine: Option<Engine>, allow_unstable_dt: bool, run_plan: &PlannedRun, dir: &Path) -> ResultRow {
     let started = Instant::now();
     let result = match engine {
-        None => run(&run_plan.scene, &RunOptions { force: true, ..RunOptions::new(dir) }).map(|s| {
+        // A run cut short goes on from its checkpoint (same bits as a whole run).
+        None => {
+            let opts = RunOptions { force: true, allow_unstable_dt, checkpoint_cycles: SWEEP_CHECKPOINT_CYCLES, ..RunOptions::new(dir) };
+            let resumable = dir.join(crate::run::CHECKPOINT).is_file() && scene_matches(dir, &run_plan.scene);
+            if resumable { resume(dir, &opts) } else { run(&run_plan.scene, &opts) }
+        }
+        .map(|s| {
             let mut row = ResultRow::new(&run_plan.id, None, "ok", s.wall_seconds, String::new()).with_waves(&s.waves);
             row.budget_error_rel = Some(s.budget_error_rel);
             row.kinetic_per_disc = Some(s.kinetic_per_disc);

@@ -140,3 +140,133 @@ fn bad_overrides_name_the_override() {
     }
     assert!(!dir.path().join("r").exists(), "nothing is written for a bad scene");
 }
+
+/// Wait until `path` exists (the run has written its first checkpoint).
+fn wait_for(path: &std::path::Path) {
+    let t0 = std::time::Instant::now();
+    while !path.exists() {
+        assert!(t0.elapsed().as_secs() < 120, "{} never appeared", path.display());
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+const RESUMED_BED: &[&str] = &["--set", "cycles=30", "--set", "n=600", "--set", "width=60", "--checkpoint-every", "1"];
+const RESULTS_COMPARED: &[&str] = &["thermo.csv", "density.csv", "surface.csv", "final.lammpstrj", "snapshots.lammpstrj"];
+
+fn assert_same_results(a: &std::path::Path, b: &std::path::Path) {
+    for f in RESULTS_COMPARED {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        assert!(x == y, "{f} differs between the whole run and the resumed one");
+    }
+    assert!(!b.join("checkpoint.bin").exists(), "a finished run leaves no checkpoint");
+}
+
+#[test]
+fn a_killed_run_resumes_bit_identically() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = vibrobed(&[&["run", "--out", "whole"], RESUMED_BED].concat(), dir.path());
+    assert!(whole.status.success(), "{}", String::from_utf8_lossy(&whole.stderr));
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_vibrobed"))
+        .args([&["run", "--out", "cut"], RESUMED_BED].concat())
+        .current_dir(dir.path())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_for(&dir.path().join("cut/checkpoint.bin"));
+    child.kill().unwrap(); // SIGKILL: no chance to save anything more
+    child.wait().unwrap();
+    assert!(!dir.path().join("cut/summary.json").exists(), "the run must be cut before its end for the test to mean anything");
+    let resumed = vibrobed(&["run", "--resume", "cut"], dir.path());
+    assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
+    assert_same_results(&dir.path().join("whole"), &dir.path().join("cut"));
+}
+
+#[test]
+fn ctrl_c_saves_a_checkpoint_and_says_how_to_go_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_vibrobed"))
+        .args([&["run", "--out", "cut"], RESUMED_BED].concat())
+        .current_dir(dir.path())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for(&dir.path().join("cut/checkpoint.bin"));
+    let kill = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("interrupted at step") && err.contains("--resume cut"), "{err}");
+    let resumed = vibrobed(&["run", "--resume", "cut"], dir.path());
+    assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
+    let whole = vibrobed(&[&["run", "--out", "whole"], RESUMED_BED].concat(), dir.path());
+    assert!(whole.status.success());
+    assert_same_results(&dir.path().join("whole"), &dir.path().join("cut"));
+}
+
+#[test]
+fn resume_refuses_a_folder_without_a_good_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = vibrobed(&["run", "--resume", "nowhere"], dir.path());
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("no checkpoint to resume from"));
+    std::fs::create_dir(dir.path().join("junk")).unwrap();
+    std::fs::write(dir.path().join("junk/checkpoint.bin"), b"not a checkpoint").unwrap();
+    std::fs::write(dir.path().join("junk/scene.toml"), "").unwrap();
+    let o = vibrobed(&["run", "--resume", "junk"], dir.path());
+    assert!(
+        !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("not a checkpoint of this version"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn a_sweep_records_every_run_and_an_interrupted_one_does_only_what_is_missing() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = "name = \"t\"\nallow_unstable_dt = true\n[set]\nn = 100\nwidth = 20.0\ncycles = 2\n[set.output]\ndensity_every = 5\n\
+                 [[axis]]\nkeys = [\"steps_per_cycle\"]\nvalues = [2500, 20]\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1, 2, 3]\n";
+    std::fs::write(dir.path().join("t.toml"), sweep).unwrap();
+    let o = vibrobed(&["sweep", "t.toml", "--out", "s", "--jobs", "2"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("6 runs done now, 0 already done"), "{}", text(&o));
+    let results = dir.path().join("s/results.csv");
+    let full = std::fs::read_to_string(&results).unwrap();
+    let rows: Vec<&str> = full.lines().skip(1).collect();
+    assert_eq!(rows.len(), 6);
+    // dt = 1/20 cycle is far beyond the bound: those runs go unstable and say so.
+    assert_eq!(rows.iter().filter(|r| r.contains(",unstable,")).count(), 3, "{full}");
+    assert_eq!(rows.iter().filter(|r| r.contains(",ok,")).count(), 3, "{full}");
+    // An interruption: one row lost and the last one torn in half.
+    let mut cut: Vec<String> = full.lines().map(str::to_string).collect();
+    cut.remove(2);
+    let last = cut.pop().unwrap();
+    cut.push(last[..last.len() / 2].to_string());
+    std::fs::write(&results, cut.join("\n")).unwrap();
+    let o = vibrobed(&["sweep", "t.toml", "--out", "s"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("2 runs done now, 4 already done"), "{}", text(&o));
+    let again = std::fs::read_to_string(&results).unwrap();
+    let mut a: Vec<&str> = full.lines().map(|l| l.rsplit_once(',').unwrap().0).collect();
+    let mut b: Vec<&str> = again.lines().map(|l| l.rsplit_once(',').unwrap().0).collect();
+    // Same rows (wall times aside, which are the last columns before the message).
+    let strip = |v: &mut Vec<&str>| {
+        for l in v.iter_mut() {
+            *l = l.rsplit_once(',').map_or(*l, |x| x.0);
+        }
+        v.sort();
+    };
+    strip(&mut a);
+    strip(&mut b);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn a_sweep_file_with_a_bad_value_is_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("bad.toml"), "name = \"t\"\n[[axis]]\nkeys = [\"n\"]\nvalues = [100, 1000000000000]\n").unwrap();
+    let o = vibrobed(&["sweep", "bad.toml", "--out", "s"], dir.path());
+    assert!(!o.status.success());
+    assert!(text(&o).contains("bad.toml") && text(&o).contains("`n`") && text(&o).contains("between 1 and"), "{}", text(&o));
+    assert!(!dir.path().join("s").exists(), "nothing ran");
+}

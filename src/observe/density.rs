@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 /// must not grow the profile without bound).
 const MAX_BINS: usize = 20_000;
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct DensityProfile {
     pub bin: f64,
     pub width: f64,

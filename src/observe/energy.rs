@@ -11,10 +11,10 @@
 //! the budget, and what is left is the error of the conservative forces, O(dt^2).
 
 use crate::force::Powers;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Running totals since the start of the run.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Ledger {
     /// Work done by the container (all three walls) on the particles.
     pub work_container: f64,
@@ -49,7 +49,7 @@ impl Ledger {
 }
 
 /// Energies of a state, lab frame.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Energies {
     pub kinetic: f64,
     /// Pair potential, Eq. (2) or (10), each pair once.
