@@ -17,12 +17,14 @@
 //! - [`run`]: a whole run: simulation plus observables plus output files.
 //! - [`sweep`]: grids of runs, in parallel across runs, resumable, one CSV row per run.
 //! - [`paper`]: the reproduction report of the paper's figures from the committed sweeps.
+//! - [`convergence`]: speed against error: dt convergence per law, stable dt, wall time per error.
 //! - [`bench`]: the speed benchmark against LAMMPS.
 //! - [`plot`]: SVG figures of the bed and of the surface profile.
 
 pub mod bench;
 pub mod contact;
 pub mod container;
+pub mod convergence;
 pub mod engine;
 pub mod force;
 pub mod initial;

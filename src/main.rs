@@ -78,11 +78,11 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
         /// Cycles timed per configuration.
-        #[arg(long, default_value_t = 2)]
+        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=1000))]
         cycles: u64,
         /// Particle counts for the scaling table.
-        #[arg(long, value_delimiter = ',', default_value = "300,1470,10000,100000")]
-        scaling: Vec<usize>,
+        #[arg(long, value_delimiter = ',', default_value = "300,1470,10000,100000", value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
+        scaling: Vec<u64>,
         #[arg(long, default_value = "reference/bench.csv")]
         history: PathBuf,
     },
@@ -114,6 +114,18 @@ enum Command {
         /// Write the report from the results already there; run nothing.
         #[arg(long)]
         report_only: bool,
+    },
+    /// Speed against error: time-step convergence of each law, the largest stable
+    /// dt, and wall time against error for native and LAMMPS (minutes).
+    Convergence {
+        #[arg(long, default_value = "reference/convergence")]
+        out: PathBuf,
+        /// Leave LAMMPS out (native columns only).
+        #[arg(long)]
+        no_lammps: bool,
+        /// Overwrite a report already in the folder.
+        #[arg(long)]
+        force: bool,
     },
     /// Print the resolved scene (defaults filled in) without running it.
     Scene {
@@ -213,6 +225,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
         Command::Bench { scene, set, cycles, scaling, history } => {
             let scene = Scene::load(scene.as_deref(), &set)?;
             let work = tempfile::tempdir()?;
+            let scaling: Vec<usize> = scaling.into_iter().map(|n| n as usize).collect();
             print!("{}", vibrobed::bench::bench(&scene, cycles, &scaling, &history, work.path())?);
             Ok(())
         }
@@ -241,6 +254,13 @@ fn execute(command: Command) -> anyhow::Result<()> {
             let progress = std::io::stderr().is_terminal();
             let report = vibrobed::paper::paper(&vibrobed::paper::PaperOptions { sweeps, out, jobs, progress, run: !report_only })?;
             println!("report: {}", report.display());
+            Ok(())
+        }
+        Command::Convergence { out, no_lammps, force } => {
+            if out.join("REPORT.md").exists() && !force {
+                anyhow::bail!("{} already holds a report: choose another --out, or pass --force to overwrite it", out.display());
+            }
+            print!("{}", vibrobed::convergence::convergence(&out, !no_lammps)?);
             Ok(())
         }
         Command::Scene { scene, set } => {

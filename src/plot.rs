@@ -181,6 +181,11 @@ pub fn surface_profile(xs: &[f64], last: &[f64], previous: Option<&[f64]>, wave:
 
 const COLOURS: [RGBColor; 6] = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
 
+/// The k-th colour of the figures' palette.
+pub fn palette(k: usize) -> RGBColor {
+    COLOURS[k % COLOURS.len()]
+}
+
 /// Distance against step on a log scale: native vs engine (solid) and the
 /// one-ulp floor (dashed look: thin) for each comparison.
 pub fn difference_curves(curves: &[crate::xcheck::suite::Curve]) -> String {

@@ -199,11 +199,12 @@ struct Progress {
 }
 
 pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
+    // Everything that can refuse the scene comes before anything is written.
+    let state = initial_state(scene)?;
+    let dt_bound = check_time_step(scene, &state, opts.allow_unstable_dt)?;
     prepare_out_dir(&opts.out, opts.force)?;
     let out = opts.out.as_path();
     write(out, "scene.toml", &scene.to_toml())?;
-    let state = initial_state(scene)?;
-    let dt_bound = check_time_step(scene, &state, opts.allow_unstable_dt)?;
     let sim = Simulation::new(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), state)?;
     let o = &scene.output;
     let mut obs = Observers {
@@ -369,8 +370,23 @@ fn drive(scene: &Scene, opts: &RunOptions, mut sim: Simulation, mut p: Progress)
     Ok(summary)
 }
 
-/// Refuse a dt beyond the scene's stability bound unless allowed; the bound.
+/// Refuse a dt beyond the scene's stability bound unless allowed, and a start
+/// with a disc outside the container; the bound.
 fn check_time_step(scene: &Scene, state: &LabState, allow: bool) -> anyhow::Result<StepBound> {
+    let bottom = scene.container().y_b(0.0);
+    if let Some((id, p)) = state.id.iter().zip(&state.x).find(|(_, p)| !(p.x > 0.0 && p.x < scene.width && p.y > bottom)) {
+        let source = match &scene.initial {
+            Initial::LammpsData(file) => file.display().to_string(),
+            Initial::Lattice => "the lattice".to_string(),
+        };
+        bail!(
+            "{source}: atom {id} starts at ({}, {}), outside the container (0 < x < W = {}, y > the bottom at {bottom}): \
+             the container's walls are the paper's, at x = 0, x = W and y = y_b(t)",
+            p.x,
+            p.y,
+            scene.width
+        );
+    }
     let b = stability::scene_bound(scene, state).map_err(anyhow::Error::msg)?;
     if let (Some(deep), Initial::LammpsData(file)) = (b.initial, &scene.initial) {
         let law = scene.law();

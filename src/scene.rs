@@ -325,7 +325,11 @@ impl Scene {
                 if g_s == 0.0 {
                     return Err(err(src, "accel", "needs g_s > 0 (accel = A (2 pi)^2 / g_s); give `amplitude` instead"));
                 }
-                Drive::Accel(non_negative(src, "accel", g)?)
+                let accel = non_negative(src, "accel", g)?;
+                if !(accel * g_s / (OMEGA * OMEGA)).is_finite() {
+                    return Err(err(src, "accel", format!("gives an infinite amplitude A = accel g_s / (2 pi)^2 (got accel = {g})")));
+                }
+                Drive::Accel(accel)
             }
             (None, None) => unreachable!(),
         };

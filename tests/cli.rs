@@ -113,8 +113,9 @@ fn bad_scene_files_get_clear_errors_naming_file_and_key() {
         };
         let (key, says) = (expect("# expect-key:"), expect("# expect:"));
         let file = path.to_str().unwrap();
-        for args in [vec!["scene", file], vec!["run", file, "--out", "/nonexistent/never-written"]] {
-            let o = vibrobed(&args, &bad);
+        let dir = tempfile::tempdir().unwrap();
+        for args in [vec!["scene", file], vec!["run", file, "--out", "r"]] {
+            let o = vibrobed(&args, dir.path());
             let msg = String::from_utf8_lossy(&o.stderr);
             assert_eq!(o.status.code(), Some(1), "{}: {msg}", path.display());
             assert!(!msg.contains("panicked"), "{}: {msg}", path.display());
@@ -122,6 +123,7 @@ fn bad_scene_files_get_clear_errors_naming_file_and_key() {
             assert!(msg.contains(&format!("`{key}`")), "{}: error does not name `{key}`: {msg}", path.display());
             assert!(msg.contains(&says), "{}: error does not say `{says}`: {msg}", path.display());
         }
+        assert!(!dir.path().join("r").exists(), "{}: nothing is written for a bad scene", path.display());
         checked += 1;
     }
     assert!(checked >= 12);
@@ -269,4 +271,54 @@ fn a_sweep_file_with_a_bad_value_is_refused_before_anything_runs() {
     assert!(!o.status.success());
     assert!(text(&o).contains("bad.toml") && text(&o).contains("`n`") && text(&o).contains("between 1 and"), "{}", text(&o));
     assert!(!dir.path().join("s").exists(), "nothing ran");
+}
+
+/// Every way the command line refuses: the exit code, the words, no panic, and
+/// nothing written where nothing should be.
+#[test]
+fn every_cli_error_path_says_what_is_wrong_without_panicking() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("a-file"), "").unwrap();
+    std::fs::create_dir_all(d.join("has-report")).unwrap();
+    std::fs::write(d.join("has-report/REPORT.md"), "mine").unwrap();
+    std::fs::create_dir_all(d.join("has-deck")).unwrap();
+    std::fs::write(d.join("has-deck/in.bed"), "mine").unwrap();
+    std::fs::create_dir_all(d.join("other-sweep")).unwrap();
+    std::fs::write(d.join("other-sweep/results.csv"), "a,b\n1,2\n").unwrap();
+    std::fs::write(d.join("s.toml"), "name = \"s\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 1\n").unwrap();
+    let cases: &[(&[&str], i32, &str)] = &[
+        (&[], 2, "Usage"),
+        (&["frobnicate"], 2, "unrecognized subcommand"),
+        (&["run", "--threads", "many"], 2, "invalid value"),
+        (&["run", "--resume", "x", "--set", "n=3"], 2, "cannot be used with"),
+        (&["run", "nosuch.toml"], 1, "cannot read the scene file"),
+        (&["run", "--out", "a-file"], 1, "exists and is not a folder"),
+        (&["run", "--set", "steps_per_cycle=100", "--out", "r"], 1, "--allow-unstable-dt"),
+        (&["scene", "--set", "width=-1"], 1, "`width`: must be > 0"),
+        (&["deck", "--engine", "liggghts", "--out", "dk"], 1, "LIGGGHTS runs only the hooke law"),
+        (&["deck", "--engine", "lammps", "--out", "has-deck"], 1, "already holds a deck"),
+        (&["deck", "--engine", "gromacs", "--out", "dk2"], 2, "invalid value"),
+        (&["xcheck", "--out", "has-report"], 1, "already holds a report"),
+        (&["xcheck", "--suite", "huge"], 2, "invalid value"),
+        (&["convergence", "--out", "has-report"], 1, "already holds a report"),
+        (&["sweep", "nosuch.toml"], 1, "cannot read the sweep file"),
+        (&["sweep", "s.toml", "--jobs", "0"], 2, "0 is not in 1..=1024"),
+        (&["sweep", "s.toml", "--out", "other-sweep"], 1, "choose another --out"),
+        (&["paper", "--sweeps", "nowhere", "--out", "p"], 1, "cannot read the sweep file"),
+        (&["bench", "--scaling", "0"], 2, "0 is not in 1..=10000000"),
+        (&["bench", "--cycles", "0"], 2, "0 is not in 1..=1000"),
+    ];
+    for (args, code, says) in cases {
+        let o = vibrobed(args, d);
+        let msg = text(&o);
+        assert_eq!(o.status.code(), Some(*code), "{args:?}: {msg}");
+        assert!(msg.contains(says), "{args:?}: expected `{says}` in: {msg}");
+        assert!(!msg.contains("panicked"), "{args:?}: {msg}");
+    }
+    assert_eq!(std::fs::read_to_string(d.join("has-report/REPORT.md")).unwrap(), "mine");
+    assert_eq!(std::fs::read_to_string(d.join("has-deck/in.bed")).unwrap(), "mine");
+    for never in ["r", "dk", "dk2", "p"] {
+        assert!(!d.join(never).exists(), "{never} was written by a refused command");
+    }
 }

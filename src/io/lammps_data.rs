@@ -146,6 +146,9 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
                         ));
                     }
                     let i = id(w[0])?;
+                    if w[1] != "1" {
+                        return Err(bad(ln, format!("atom {} has type `{}`: vibrobed beds have one atom type, 1", i + 1, w[1])));
+                    }
                     if x[i].is_some() {
                         return Err(bad(ln, format!("atom id {} appears twice", i + 1)));
                     }

@@ -1,0 +1,300 @@
+//! Speed against error: time-step convergence per contact law, the largest
+//! stable dt against the bound of `stability`, and the wall time each code needs
+//! for a given error (native and LAMMPS on the same axes).
+//!
+//! For each law, from one equilibrated bed (N = 300, W = 40, 3 cycles):
+//! - positions after a short horizon (0.02 cycle, short enough that chaos does not
+//!   amplify the error) against a run at dt / 16 of the finest dt;
+//! - the energy budget |dE - (W_in - D)| / D over one cycle;
+//! - rho(y, phase) and the heap wavelength over 20 cycles of a wider bed
+//!   (N = 600, W = 80) against the finest dt, beside the same distance between two
+//!   seeds at the finest dt (the statistical floor: below it, dt is not what limits);
+//! - the largest dt that runs 2 cycles without blowing up (bisection on
+//!   steps_per_cycle), beside the bound the simulator refuses beyond.
+//! The wall time per cycle of the Fig. 1 bed at each dt is the measured throughput
+//! of each code at dt = 1/2500 scaled by the step count; LAMMPS's error is that of
+//! its own run of the same horizon from the same state.
+
+use crate::engine::{DeckSettings, Engine, loop_time, run_engine};
+use crate::integrator::{LabState, SKIN, Simulation};
+use crate::io::dump::Frame;
+use crate::observe::density::DensityProfile;
+use crate::observe::energy::budget_error;
+use crate::observe::surface;
+use crate::plot::{self, Series};
+use crate::scene::Scene;
+use crate::xcheck::exactness::{equilibrated, max_distance};
+use anyhow::Context;
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+/// Steps per cycle compared (dt = 1/500 ... 1/20000).
+pub const STEPS_PER_CYCLE: &[u64] = &[500, 1000, 2500, 5000, 10000, 20000];
+/// The position reference runs at the finest dt / 16.
+const REFERENCE_FACTOR: u64 = 16;
+const HORIZON: f64 = 0.02;
+const PROFILE_CYCLES: u64 = 20;
+const PROFILE_TRANSIENT: u64 = 5;
+
+/// The laws, each with the scene keys that set it up and the frame LAMMPS runs it in.
+const LAWS: &[(&str, &[&str])] = &[
+    ("wca", &["model=wca", "frame=lab"]),
+    ("hertz (k = 1.82e4, gamma = 5)", &["model=hertz", "k=1.82e4", "gamma_n=5", "gamma_s=5", "frame=container"]),
+    ("hooke (k = 1.82e4)", &["model=hooke", "k=1.82e4", "frame=container"]),
+];
+
+fn scene(base: &[&str], more: &[String]) -> anyhow::Result<Scene> {
+    let sets: Vec<String> = base.iter().map(|s| s.to_string()).chain(more.iter().cloned()).collect();
+    Ok(Scene::load(None, &sets)?)
+}
+
+fn with_dt(s: &Scene, spc: u64) -> Scene {
+    let mut s = s.clone();
+    s.steps = s.steps / s.steps_per_cycle * spc;
+    s.steps_per_cycle = spc;
+    s
+}
+
+fn simulate(s: &Scene, lab: &LabState, steps: u64) -> anyhow::Result<Simulation> {
+    let mut sim = Simulation::new(s.law(), s.dissipation(), s.container(), s.frame, s.dt(), lab.clone())?;
+    for _ in 0..steps {
+        sim.step()?;
+    }
+    Ok(sim)
+}
+
+fn frame_of(sim: &Simulation) -> Frame {
+    Frame { step: sim.step, time: Some(sim.time()), id: sim.id.clone(), x: sim.x.clone(), v: sim.v.clone() }
+}
+
+/// rho(y, phase) and h(x) profiles of a run of `PROFILE_CYCLES` cycles.
+fn profiles(s: &Scene) -> anyhow::Result<(DensityProfile, Option<f64>)> {
+    let lab = crate::initial::initial_state(s)?;
+    let mut sim = Simulation::new(s.law(), s.dissipation(), s.container(), s.frame, s.dt(), lab)?;
+    let spc = s.steps_per_cycle;
+    let mut rho = DensityProfile::new(s.output.density_bin, s.output.phase_bins as usize, s.width);
+    let mut hs = Vec::new();
+    // Sample at the same 100 phases of the cycle whatever dt is.
+    let every = spc / 100;
+    while sim.step < PROFILE_CYCLES * spc {
+        sim.step()?;
+        if sim.step > PROFILE_TRANSIENT * spc && sim.step % every == 0 {
+            rho.sample(sim.time(), &sim.x, sim.walls().bottom);
+        }
+        if sim.step > PROFILE_TRANSIENT * spc && sim.step % spc == 0 {
+            hs.push(surface::height_profile(&sim.x, sim.walls().bottom, s.width, s.output.surface_bin));
+        }
+    }
+    let xs = surface::columns(s.width, s.output.surface_bin);
+    Ok((rho, surface::dominant_wave(&hs, &xs, s.width).map(|w| w.wavelength)))
+}
+
+/// Sum |rho_a - rho_b| over all bins, over the sum of rho_b.
+fn density_distance(a: &DensityProfile, b: &DensityProfile) -> f64 {
+    let bins = a.height_bins().max(b.height_bins());
+    let (mut diff, mut total) = (0.0, 0.0);
+    for p in 0..a.phase_bins() {
+        for k in 0..bins {
+            diff += (a.rho(p, k) - b.rho(p, k)).abs();
+            total += b.rho(p, k);
+        }
+    }
+    diff / total
+}
+
+/// Does the bed run `cycles` cycles at this dt without blowing up?
+fn stable(s: &Scene, lab: &LabState, spc: u64, cycles: u64) -> bool {
+    let s = with_dt(s, spc);
+    simulate(&s, lab, cycles * spc).is_ok()
+}
+
+/// Least-squares slope of log(error) against log(dt): the order of convergence.
+fn order(points: &[(f64, f64)]) -> f64 {
+    let pts: Vec<(f64, f64)> = points.iter().filter(|p| p.1 > 0.0 && p.1.is_finite()).map(|p| (p.0.ln(), p.1.ln())).collect();
+    let n = pts.len() as f64;
+    if pts.len() < 2 {
+        return f64::NAN;
+    }
+    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+    pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>() / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>()
+}
+
+/// The whole report into `out` (REPORT.md, convergence.csv, pareto.png).
+pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
+    std::fs::create_dir_all(out)?;
+    let mut md = String::new();
+    let mut csv = String::from(
+        "law,steps_per_cycle,dt,position_error,lammps_position_error,budget_error,density_distance,wavelength,native_s_per_cycle,lammps_s_per_cycle\n",
+    );
+    let _ = writeln!(
+        md,
+        "# Speed against error\n\nRegenerated by `vibrobed convergence` (vibrobed {}, commit `{}`). How each quantity is measured is in \
+         `src/convergence.rs`'s header. Wall time per cycle is for the Fig. 1 bed (N = 1470), from each code's throughput at dt = 1/2500 on one thread, \
+         times the steps per cycle.\n",
+        env!("CARGO_PKG_VERSION"),
+        env!("VIBROBED_GIT_COMMIT")
+    );
+    let work = tempfile::tempdir()?;
+    let mut pareto = Vec::new();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    for (k, (law, sets)) in LAWS.iter().enumerate() {
+        let small = scene(sets, &["n=300".into(), "width=40".into(), "cycles=1".into()])?;
+        let start = equilibrated(&small, 3)?;
+        // Positions: reference at dt / 16 of the finest.
+        let fine = STEPS_PER_CYCLE.last().unwrap() * REFERENCE_FACTOR;
+        let reference = frame_of(&simulate(&with_dt(&small, fine), &start, (HORIZON * fine as f64).round() as u64)?);
+        // Throughputs of the Fig. 1 bed at 1/2500 on one thread, native and LAMMPS.
+        let fig1 = scene(sets, &["cycles=1".into()])?;
+        let fig1_start = equilibrated(&fig1, 1)?;
+        let timed = fig1.steps_per_cycle;
+        let native_rate = pool.install(|| -> anyhow::Result<f64> {
+            let mut sim = Simulation::new(fig1.law(), fig1.dissipation(), fig1.container(), fig1.frame, fig1.dt(), fig1_start.clone())?;
+            let t = Instant::now();
+            for _ in 0..timed {
+                sim.step()?;
+            }
+            Ok(fig1.n as f64 * timed as f64 / t.elapsed().as_secs_f64())
+        })?;
+        let lammps_rate = if lammps {
+            let settings = DeckSettings { steps: timed, skin: SKIN, dump_every: timed, thermo_every: timed };
+            let dir = work.path().join(format!("rate{k}"));
+            run_engine(Engine::Lammps, &fig1, &fig1_start, &settings, &dir)?;
+            let log = std::fs::read_to_string(dir.join("log.txt"))?;
+            Some(fig1.n as f64 * timed as f64 / loop_time(&log).context("no Loop time in the LAMMPS log")?)
+        } else {
+            None
+        };
+        // Profiles: every dt, plus a second seed at the finest for the floor.
+        let wide = |spc: u64, seed: u64| {
+            scene(
+                sets,
+                &["n=600".into(), "width=80".into(), format!("cycles={PROFILE_CYCLES}"), format!("steps_per_cycle={spc}"), format!("seed={seed}")],
+            )
+        };
+        let finest = *STEPS_PER_CYCLE.last().unwrap();
+        let (rho_ref, lambda_ref) = profiles(&wide(finest, 1)?)?;
+        let (rho_other, lambda_other) = profiles(&wide(finest, 2)?)?;
+        let floor_rho = density_distance(&rho_other, &rho_ref);
+
+        let _ = writeln!(
+            md,
+            "## {law}\n\n| dt | position error (native) | position error (LAMMPS) | budget error / D | rho distance | lambda / d | s per cycle native | s per cycle LAMMPS |\n|---|---|---|---|---|---|---|---|"
+        );
+        let mut rows = Vec::new();
+        for &spc in STEPS_PER_CYCLE {
+            let s = with_dt(&small, spc);
+            let steps = (HORIZON * spc as f64).round() as u64;
+            let native_err = max_distance(&frame_of(&simulate(&s, &start, steps)?), &reference)?;
+            let lammps_err = if lammps {
+                let settings = DeckSettings { steps, skin: SKIN, dump_every: steps, thermo_every: steps };
+                let run = run_engine(Engine::Lammps, &s, &start, &settings, &work.path().join(format!("{k}-{spc}")))?;
+                Some(max_distance(run.frames.last().context("no frames")?, &reference)?)
+            } else {
+                None
+            };
+            // Budget over one cycle.
+            let sim0 = Simulation::new(s.law(), s.dissipation(), s.container(), s.frame, s.dt(), start.clone())?;
+            let e0 = sim0.energies();
+            let sim1 = simulate(&s, &start, spc)?;
+            let (_, budget) = budget_error(&e0, &sim1.energies(), &sim1.ledger);
+            let (rho, lambda) = if spc == finest { (rho_ref.clone(), lambda_ref) } else { profiles(&wide(spc, 1)?)? };
+            let dist = density_distance(&rho, &rho_ref);
+            let s_native = fig1.n as f64 * spc as f64 / native_rate;
+            let s_lammps = lammps_rate.map(|r| fig1.n as f64 * spc as f64 / r);
+            let opt = |v: Option<f64>, f: &dyn Fn(f64) -> String| v.map_or("-".to_string(), f);
+            let _ = writeln!(
+                md,
+                "| 1/{spc} | {native_err:.2e} | {} | {budget:.2e} | {dist:.3} | {} | {s_native:.2} | {} |",
+                opt(lammps_err, &|e| format!("{e:.2e}")),
+                opt(lambda, &|l| format!("{l:.1}")),
+                opt(s_lammps, &|t| format!("{t:.2}"))
+            );
+            let _ = writeln!(
+                csv,
+                "{law},{spc},{},{native_err},{},{budget},{dist},{},{s_native},{}",
+                1.0 / spc as f64,
+                lammps_err.unwrap_or(f64::NAN),
+                lambda.unwrap_or(f64::NAN),
+                s_lammps.unwrap_or(f64::NAN)
+            );
+            rows.push((1.0 / spc as f64, native_err, lammps_err, budget, s_native, s_lammps));
+        }
+        let _ = writeln!(
+            md,
+            "\nOrder of convergence (slope of log error against log dt): positions {:.2}, budget {:.2}. \
+             Statistical floor of the profiles (two seeds at dt = 1/{finest}): rho distance {floor_rho:.3}, lambda {} against {}.\n",
+            order(&rows.iter().map(|r| (r.0, r.1)).collect::<Vec<_>>()),
+            order(&rows.iter().map(|r| (r.0, r.3)).collect::<Vec<_>>()),
+            lambda_ref.map_or("-".into(), |l| format!("{l:.1}")),
+            lambda_other.map_or("-".into(), |l| format!("{l:.1}")),
+        );
+        // For a target error: the cheapest dt of each code that reaches it.
+        let _ = writeln!(md, "| target position error | native: s per cycle | LAMMPS: s per cycle |\n|---|---|---|");
+        for target in [1e-4, 1e-6, 1e-8] {
+            let need = |err: &dyn Fn(&(f64, f64, Option<f64>, f64, f64, Option<f64>)) -> Option<f64>,
+                        time: &dyn Fn(&(f64, f64, Option<f64>, f64, f64, Option<f64>)) -> Option<f64>| {
+                rows.iter().filter(|r| err(r).is_some_and(|e| e <= target)).filter_map(time).fold(f64::INFINITY, f64::min)
+            };
+            let show = |t: f64| if t.is_finite() { format!("{t:.2}") } else { "not reached".into() };
+            let _ = writeln!(md, "| {target:.0e} | {} | {} |", show(need(&|r| Some(r.1), &|r| Some(r.4))), show(need(&|r| r.2, &|r| r.5)));
+        }
+        // The largest dt that does not blow up, against the refusal bound.
+        // lo: a coarse step that blows up, hi: a fine one that does not.
+        let (mut lo, mut hi) = (10u64, 2500u64);
+        let edge = if stable(&small, &start, lo, 2) {
+            format!("stable even at dt = 1/{lo}")
+        } else if !stable(&small, &start, hi, 2) {
+            format!("unstable even at dt = 1/{hi}")
+        } else {
+            while hi as f64 / lo as f64 > 1.02 {
+                let mid = ((lo as f64 * hi as f64).sqrt()) as u64;
+                if stable(&small, &start, mid, 2) { hi = mid } else { lo = mid }
+            }
+            format!("about 1/{hi} (unstable at 1/{lo})")
+        };
+        let bound = crate::stability::scene_bound(&small, &start).map_err(anyhow::Error::msg)?;
+        let _ = writeln!(
+            md,
+            "\nLargest dt that runs 2 cycles of this bed without blowing up: {edge}; the simulator refuses dt beyond \
+             {:.2e} = 1/{:.0} (limited by the {}), {:.1} times smaller than 1/{hi}.\n",
+            bound.dt_max,
+            1.0 / bound.dt_max,
+            bound.mode.describe(),
+            (1.0 / hi as f64) / bound.dt_max
+        );
+        let pick = |f: &dyn Fn(&(f64, f64, Option<f64>, f64, f64, Option<f64>)) -> Option<(f64, f64)>| {
+            rows.iter().filter_map(f).map(|(x, y)| (x.log10(), y.log10(), 0.0)).collect()
+        };
+        pareto.push(Series {
+            label: format!("{law}: native"),
+            colour: plot::palette(k),
+            points: pick(&|r| Some((r.4, r.1))),
+            line: true,
+            thin: false,
+        });
+        if lammps {
+            pareto.push(Series {
+                label: format!("{law}: LAMMPS"),
+                colour: plot::palette(k),
+                points: pick(&|r| r.5.zip(r.2)),
+                line: true,
+                thin: true,
+            });
+        }
+    }
+    crate::io::write_atomic(&out.join("convergence.csv"), csv.as_bytes())?;
+    plot::png(&out.join("pareto.png"), (1000, 650), |a| {
+        plot::xy_chart(
+            a,
+            "wall time per cycle of the Fig. 1 bed against position error (log10; thin: LAMMPS)",
+            ("log10 seconds per cycle", "log10 max position error / d"),
+            (-2.5, 1.5),
+            (-16.0, 0.0),
+            &pareto,
+        )
+    })?;
+    let _ = writeln!(md, "![wall time against error, native and LAMMPS](pareto.png)\n");
+    crate::io::write_atomic(&out.join("REPORT.md"), md.as_bytes())?;
+    Ok(md)
+}
