@@ -334,9 +334,44 @@ fn csv_line(fields: &[String]) -> anyhow::Result<Vec<u8>> {
     Ok(w.into_inner()?)
 }
 
+/// One sweep at a time per folder: `sweep.lock` holds the owner's pid and goes
+/// when the sweep ends. A lock whose process is gone is stale and taken over.
+struct Lock(PathBuf);
+
+impl Lock {
+    fn take(out: &Path) -> anyhow::Result<Lock> {
+        let path = out.join("sweep.lock");
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut f) => {
+                    write!(f, "{}", std::process::id())?;
+                    return Ok(Lock(path));
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let pid = std::fs::read_to_string(&path).unwrap_or_default();
+                    let alive = !pid.trim().is_empty() && Path::new("/proc").join(pid.trim()).exists();
+                    if alive {
+                        bail!("another sweep (process {}) is writing into {}: wait for it, or stop it first", pid.trim(), out.display());
+                    }
+                    std::fs::remove_file(&path)?;
+                }
+                Err(e) => return Err(e).with_context(|| format!("cannot create {}", path.display())),
+            }
+        }
+        bail!("cannot take {}", path.display())
+    }
+}
+
+impl Drop for Lock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
 /// Run what is missing of a sweep into `opts.out`.
 pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutcome> {
     std::fs::create_dir_all(opts.out.join("runs")).with_context(|| format!("cannot create {}", opts.out.display()))?;
+    let _lock = Lock::take(&opts.out)?;
     let done = done_rows(sweep, &opts.out)?;
     // Rewrite the file with only complete rows, so appends start on a clean line.
     let mut text = csv_line(&header(sweep))?;

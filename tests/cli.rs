@@ -322,3 +322,19 @@ fn every_cli_error_path_says_what_is_wrong_without_panicking() {
         assert!(!d.join(never).exists(), "{never} was written by a refused command");
     }
 }
+
+#[test]
+fn two_sweeps_never_write_into_the_same_folder_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("s.toml"), "name = \"s\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 1\n").unwrap();
+    std::fs::create_dir_all(dir.path().join("out")).unwrap();
+    // A live process (this test) holds the lock.
+    std::fs::write(dir.path().join("out/sweep.lock"), std::process::id().to_string()).unwrap();
+    let o = vibrobed(&["sweep", "s.toml", "--out", "out"], dir.path());
+    assert!(!o.status.success() && text(&o).contains("another sweep"), "{}", text(&o));
+    // A lock left by a process that is gone is taken over, and released at the end.
+    std::fs::write(dir.path().join("out/sweep.lock"), "999999999").unwrap();
+    let o = vibrobed(&["sweep", "s.toml", "--out", "out"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(!dir.path().join("out/sweep.lock").exists());
+}
