@@ -102,27 +102,44 @@ impl Simulation {
     pub fn new(model: Model, dissipation: Dissipation, container: Container, frame: Frame, dt: f64, state: LabState) -> Result<Simulation, Unstable> {
         let (dy, dvy) = container.to_lab(frame, 0.0);
         let n = state.x.len();
-        let mut sim = Simulation {
+        let x: Vec<Vec2> = state.x.iter().map(|p| p - Vec2::new(0.0, dy)).collect();
+        let v = state.v.iter().map(|p| p - Vec2::new(0.0, dvy)).collect();
+        let start = SimState {
+            step: 0,
+            id: state.id,
+            x,
+            v,
+            forces: vec![ParticleForce::default(); n],
+            nl_reference: Vec::new(),
+            nl_builds: 0,
+            ledger: Ledger::default(),
+        };
+        let mut sim = Simulation::assemble(model, dissipation, container, frame, dt, start);
+        sim.nl.build(&sim.x).map_err(|e| sim.grid_error(e))?;
+        // LAMMPS's setup: forces at t = 0 from the initial velocities; nothing booked.
+        sim.compute_forces(0.0, LedgerVelocities { wall: 0.0, container: 0.0 }, None)?;
+        Ok(sim)
+    }
+
+    /// The simulation holding `state`, with an empty neighbour list.
+    fn assemble(model: Model, dissipation: Dissipation, container: Container, frame: Frame, dt: f64, state: SimState) -> Simulation {
+        Simulation {
             model,
             dissipation,
             container,
             frame,
             dt,
-            step: 0,
+            step: state.step,
             id: state.id,
-            x: state.x.iter().map(|p| p - Vec2::new(0.0, dy)).collect(),
-            v: state.v.iter().map(|p| p - Vec2::new(0.0, dvy)).collect(),
-            forces: vec![ParticleForce::default(); n],
+            x: state.x,
+            v: state.v,
+            forces: state.forces,
             nl: NeighbourList::new(model.range(), SKIN),
-            ledger: Ledger::default(),
+            ledger: state.ledger,
             scratch: Scratch::default(),
             kick_partial: Vec::new(),
             profile: None,
-        };
-        sim.nl.build(&sim.x).map_err(|e| sim.grid_error(e))?;
-        // LAMMPS's setup: forces at t = 0 from the initial velocities; nothing booked.
-        sim.compute_forces(0.0, LedgerVelocities { wall: 0.0, container: 0.0 }, None)?;
-        Ok(sim)
+        }
     }
 
     pub fn time(&self) -> f64 {
@@ -228,27 +245,21 @@ impl Simulation {
         state: SimState,
     ) -> Result<Simulation, Unstable> {
         let n = state.x.len();
-        let mut sim = Simulation {
-            model,
-            dissipation,
-            container,
-            frame,
-            dt,
-            step: state.step,
-            id: state.id,
-            x: state.x,
-            v: state.v,
-            forces: state.forces,
-            nl: NeighbourList::new(model.range(), SKIN),
-            ledger: state.ledger,
-            scratch: Scratch::default(),
-            kick_partial: Vec::new(),
-            profile: None,
-        };
-        if sim.forces.len() != n || sim.v.len() != n || sim.id.len() != n || state.nl_reference.len() != n {
-            return Err(sim.unstable(0, "the checkpoint's arrays disagree in length".to_string()));
+        let (reference, builds) = (state.nl_reference.clone(), state.nl_builds);
+        let mut sim = Simulation::assemble(model, dissipation, container, frame, dt, state);
+        if n == 0 || sim.forces.len() != n || sim.v.len() != n || sim.id.len() != n || reference.len() != n {
+            return Err(Unstable {
+                step: sim.step,
+                time: sim.time(),
+                id: 0,
+                x: 0.0,
+                y: 0.0,
+                vx: 0.0,
+                vy: 0.0,
+                why: "the checkpoint's arrays disagree in length".into(),
+            });
         }
-        sim.nl.restore(&state.nl_reference, state.nl_builds).map_err(|e| sim.grid_error(e))?;
+        sim.nl.restore(&reference, builds).map_err(|e| sim.grid_error(e))?;
         Ok(sim)
     }
 

@@ -22,7 +22,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The sweeps of the report, in the order they run.
-pub const SWEEPS: &[&str] = &["fig1-native", "fig2-accel", "fig2-amplitude", "fig2-lammps", "fig1-lammps", "nowave", "fig3-hertz", "onset", "depth"];
+pub const SWEEPS: &[&str] =
+    &["fig1-native", "fig2-accel", "fig2-amplitude", "fig2-lammps", "fig1-lammps", "nowave", "nowave-lammps", "fig3-hertz", "onset", "depth"];
 
 /// Fraction of h(x)'s variance the wave must explain.
 pub const WAVE_CONTRAST: f64 = 0.3;
@@ -99,6 +100,14 @@ fn read_rows(out: &Path, sweep: &str) -> Option<Vec<Row>> {
     let rows: Vec<Row> =
         r.records().filter_map(Result::ok).map(|rec| Row(head.iter().map(str::to_string).zip(rec.iter().map(str::to_string)).collect())).collect();
     (!rows.is_empty()).then_some(rows)
+}
+
+/// The values a column takes, in order.
+fn distinct(rows: &[Row], col: &str) -> Vec<f64> {
+    let mut v: Vec<f64> = rows.iter().filter_map(|r| r.f(col)).collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
 }
 
 const GAMMA: &str = "gamma_n+gamma_s";
@@ -312,6 +321,20 @@ fn surface_profiles(path: &Path) -> anyhow::Result<(Vec<f64>, Vec<Vec<f64>>)> {
     Ok((xs, by_cycle.into_values().map(|v| v.into_iter().map(|p| p.1).collect()).collect()))
 }
 
+/// Profiles at the end of every cycle from an engine run's dump, as the native run
+/// takes them (h(x) from the container bottom).
+fn dump_profiles(dir: &Path) -> anyhow::Result<(Vec<f64>, Vec<Vec<f64>>)> {
+    let scene = Scene::load(Some(&dir.join("scene.toml")), &[])?;
+    let frames = dump::read(&dir.join("traj.dump"))?;
+    let (spc, c) = (scene.steps_per_cycle, scene.container());
+    let profiles = frames
+        .iter()
+        .filter(|f| f.step > 0 && f.step % spc == 0)
+        .map(|f| surface::height_profile(&f.x, c.walls_at(scene.frame, f.step as f64 * scene.dt()).bottom, scene.width, scene.output.surface_bin))
+        .collect();
+    Ok((surface::columns(scene.width, scene.output.surface_bin), profiles))
+}
+
 impl Report {
     fn build(out: &Path) -> anyhow::Result<Report> {
         let mut s = String::new();
@@ -340,6 +363,16 @@ impl Report {
 
     fn missing(s: &mut String, sweep: &str) {
         let _ = writeln!(s, "*Not measured yet: `{sweep}` has no results (run `vibrobed paper`).*\n");
+    }
+
+    /// A section's heading and preamble, and the rows of its sweep (None, said so, when it has none).
+    fn section(s: &mut String, out: &Path, sweep: &str, heading: &str) -> Option<Vec<Row>> {
+        let _ = writeln!(s, "{heading}\n");
+        let rows = read_rows(out, sweep);
+        if rows.is_none() {
+            Self::missing(s, sweep);
+        }
+        rows
     }
 
     fn fig1(s: &mut String, out: &Path) -> anyhow::Result<()> {
@@ -458,7 +491,7 @@ impl Report {
         let _ = writeln!(
             s,
             "## Fig. 2: lambda against g_s, and which drive was held fixed\n\n\
-             N = 1960, W = 200, 100 cycles, gamma_n = gamma_s = 2 (I), 4 (II), 6 (III), g_s from 0.5 to 2.5 (2 pi)^2, two seeds per point. \
+             N = 1960, W = 200, 100 cycles, gamma_n = gamma_s = 2 (I), 4 (II), 6 (III), g_s from 0.5 to 2.5 (2 pi)^2 (seeds per point in the tables). \
              The paper says only that Fig. 2 is \"near the threshold vibration acceleration\". Two readings were run: **Gamma held** at Fig. 1's \
              A (2 pi)^2 / g_s = 1.2 (so A = 1.2 g_s / (2 pi)^2), and **A held** at Fig. 1's 1.2 (so Gamma = 1.2 / (g_s / (2 pi)^2)). \
              Case I is fitted without its last two points (g_s >= {PAPER_UNSTABLE_I}), as in the paper, and with them.\n"
@@ -633,12 +666,12 @@ impl Report {
     }
 
     fn fig3(s: &mut String, out: &Path, accel: Option<&Reading>) -> anyhow::Result<()> {
-        let _ = writeln!(
+        let Some(rows) = Self::section(
             s,
-            "## Fig. 3: the standard model (Eq. 10)\n\nV = k (d - r)^(5/2), k = 1.82e4, gamma_n = gamma_s = 5 and 10, on the Fig. 2 bed with Gamma held at 1.2.\n"
-        );
-        let Some(rows) = read_rows(out, "fig3-hertz") else {
-            Self::missing(s, "fig3-hertz");
+            out,
+            "fig3-hertz",
+            "## Fig. 3: the standard model (Eq. 10)\n\nV = k (d - r)^(5/2), k = 1.82e4, gamma_n = gamma_s = 5 and 10, on the Fig. 2 bed with Gamma held at 1.2.",
+        ) else {
             return Ok(());
         };
         let r = reading(&rows, None);
@@ -696,85 +729,107 @@ impl Report {
     }
 
     fn nowave(s: &mut String, out: &Path) -> anyhow::Result<()> {
-        let _ = writeln!(
+        let Some(rows) = Self::section(
             s,
+            out,
+            "nowave",
             "## The no-wave cases\n\nThe Fig. 1 bed for 100 cycles with every cycle kept. Over windows of 10 cycles: the wave contrast and the \
-             one-cycle correlation of h(x) (negative when the pattern alternates, the period-doubling indicator). The paper: no waves for \
-             gamma_n = gamma_s = 1 and for gamma_n = 4, gamma_s = 0; heaps that appear and do not last for gamma_n = 0.4, gamma_s = 0.\n"
-        );
-        let Some(rows) = read_rows(out, "nowave") else {
-            Self::missing(s, "nowave");
+             one-cycle correlation of h(x) (negative when the pattern alternates, the period-doubling indicator); the peak over 2-cycle windows \
+             catches heaps that last only a few cycles. The paper: no waves for gamma_n = gamma_s = 1 and for gamma_n = 4, gamma_s = 0; heaps that \
+             appear and do not last for gamma_n = 0.4, gamma_s = 0. The two no-shear cases were also run by LAMMPS (seed 1).",
+        ) else {
             return Ok(());
         };
         const WINDOW: usize = 10;
-        let mut csv = String::from("case,seed,window_start_cycle,contrast,corr_lag1\n");
+        let mut csv = String::from("engine,case,seed,window_start_cycle,contrast,corr_lag1\n");
         let mut series = Vec::new();
         let mut cases: BTreeMap<String, Vec<(bool, f64)>> = BTreeMap::new();
         let _ = writeln!(
             s,
-            "| gamma_n, gamma_s | seed | contrast per window (cycles 1-10, 11-20, ...) | peak | last 50 cycles: contrast, corr. 1, 2 | waves at the end |\n|---|---|---|---|---|---|"
+            "| engine | gamma_n, gamma_s | seed | contrast per window (cycles 1-10, 11-20, ...) | peak, 2-cycle windows | last 50 cycles: contrast, corr. 1, 2 | waves at the end |\n|---|---|---|---|---|---|---|"
         );
-        for (k, r) in rows.iter().enumerate() {
+        let lammps = read_rows(out, "nowave-lammps").unwrap_or_default();
+        let all = rows.iter().map(|r| ("native", r)).chain(lammps.iter().map(|r| ("LAMMPS", r)));
+        for (k, (engine, r)) in all.enumerate() {
             let case = r.0.get(GAMMA).cloned().unwrap_or_default();
-            let seed = r.0.get("seed").cloned().unwrap_or_default();
-            let (xs, profiles) = surface_profiles(&out.join("nowave/runs").join(r.id()).join("surface.csv"))?;
+            let seed = r.0.get("seed").cloned().unwrap_or_else(|| "1".into());
+            let (xs, profiles) = if engine == "native" {
+                surface_profiles(&out.join("nowave/runs").join(r.id()).join("surface.csv"))?
+            } else {
+                dump_profiles(&out.join("nowave-lammps/runs").join(r.id()))?
+            };
             let width = xs.last().map_or(150.0, |x| x + xs[0]);
+            let contrast = |chunk: &[Vec<f64>]| surface::dominant_wave(chunk, &xs, width).map_or(f64::NAN, |w| w.contrast);
             let mut contrasts = Vec::new();
             for (w, chunk) in profiles.chunks(WINDOW).enumerate() {
-                let c = surface::dominant_wave(chunk, &xs, width).map_or(f64::NAN, |w| w.contrast);
                 let c1 = surface::lag_correlation(chunk, 1).unwrap_or(f64::NAN);
-                let _ = writeln!(csv, "{case},{seed},{},{c},{c1}", w * WINDOW + 1);
-                contrasts.push(((w * WINDOW + WINDOW / 2) as f64, c, 0.0));
+                let _ = writeln!(csv, "{engine},{case},{seed},{},{},{c1}", w * WINDOW + 1, contrast(chunk));
+                contrasts.push(((w * WINDOW + WINDOW / 2) as f64, contrast(chunk), 0.0));
             }
+            let peak = profiles.chunks(2).map(contrast).fold(0.0, f64::max);
             let last = surface::WaveReading::of(&profiles[profiles.len().saturating_sub(50)..], &xs, width);
             let lc = last.wave.map_or(f64::NAN, |w| w.contrast);
-            let waves = lc >= WAVE_CONTRAST && last.period_doubled;
-            let peak = contrasts.iter().map(|c| c.1).fold(0.0, f64::max);
-            cases.entry(case.clone()).or_default().push((waves, peak));
+            let waves = lc >= WAVE_CONTRAST && last.period_doubled && last.wave.is_some_and(|w| w.heaps >= MIN_HEAPS);
+            if engine == "native" {
+                cases.entry(case.clone()).or_default().push((waves, peak));
+            }
             let _ = writeln!(
                 s,
-                "| {case} | {seed} | {} | {peak:.2} | {lc:.2}, {:+.2}, {:+.2} | {} |",
+                "| {engine} | {case} | {seed} | {} | {peak:.2} | {lc:.2}, {:+.2}, {:+.2} | {} |",
                 contrasts.iter().map(|c| format!("{:.2}", c.1)).collect::<Vec<_>>().join(" "),
                 last.corr_lag1.unwrap_or(f64::NAN),
                 last.corr_lag2.unwrap_or(f64::NAN),
                 if waves { "yes" } else { "no" }
             );
             let colour = [BLUE, RED, GREEN, MAGENTA, BLACK][(k / 2) % 5];
-            series.push(Series { label: format!("gamma_n, gamma_s = {case}, seed {seed}"), colour, points: contrasts, line: true, thin: k % 2 == 1 });
+            series.push(Series {
+                label: format!("{engine}: gamma_n, gamma_s = {case}, seed {seed}"),
+                colour,
+                points: contrasts,
+                line: true,
+                thin: k % 2 == 1,
+            });
         }
         crate::io::write_atomic(&out.join("nowave_series.csv"), csv.as_bytes())?;
-        let _ = writeln!(s, "\n| gamma_n, gamma_s | paper | measured | verdict |\n|---|---|---|---|");
+        // The noise floor of the 2-cycle peak: the case the paper and this project agree has no waves.
+        let floor = cases.get("1.0+1.0").map_or(f64::NAN, |v| v.iter().map(|r| r.1).fold(0.0, f64::max));
+        let _ = writeln!(s, "\n| gamma_n, gamma_s | paper | measured (native) | verdict |\n|---|---|---|---|");
         for (case, runs) in &cases {
             let ends = runs.iter().filter(|r| r.0).count();
             let peak = runs.iter().map(|r| r.1).fold(0.0, f64::max);
             let (paper, ok) = match case.as_str() {
                 "2.0+2.0" => ("waves (Fig. 1)", ends == runs.len()),
-                "0.4+0.0" => ("heaps appear, do not last", ends == 0 && peak >= WAVE_CONTRAST),
+                "0.4+0.0" => ("heaps appear, do not last", ends == 0 && peak > floor),
                 _ => ("no waves", ends == 0),
             };
-            let measured = format!("waves at the end in {ends}/{} seeds; peak window contrast {peak:.2}", runs.len());
+            let measured = format!("waves at the end in {ends}/{} seeds; peak 2-cycle contrast {peak:.2} (no-wave floor {floor:.2})", runs.len());
             let _ = writeln!(s, "| {case} | {paper} | {measured} | {} |", if ok { "**agrees**" } else { "**disagrees**" });
         }
         let _ = writeln!(s);
         plot::png(&out.join("nowave_contrast.png"), (1100, 520), |a| {
-            plot::xy_chart(a, "wave contrast over 10-cycle windows (thin: seed 2)", ("cycle", "contrast"), (0.0, 100.0), (0.0, 1.0), &series)
+            plot::xy_chart(
+                a,
+                "wave contrast over 10-cycle windows (thin: second seed or run)",
+                ("cycle", "contrast"),
+                (0.0, 100.0),
+                (0.0, 1.0),
+                &series,
+            )
         })?;
         let _ = writeln!(s, "![wave contrast over time for the no-wave cases](nowave_contrast.png)\n");
         Ok(())
     }
 
     fn onset(s: &mut String, out: &Path) -> anyhow::Result<()> {
-        let _ = writeln!(
+        let Some(rows) = Self::section(
             s,
-            "## Beyond the paper: the wave onset in Gamma\n\nThe Fig. 2 bed, 60 cycles, one seed: waves (contrast) at each Gamma = A (2 pi)^2 / g_s.\n"
-        );
-        let Some(rows) = read_rows(out, "onset") else {
-            Self::missing(s, "onset");
+            out,
+            "onset",
+            "## Beyond the paper: the wave onset in Gamma\n\nThe Fig. 2 bed, 60 cycles, one seed: waves (contrast) at each Gamma = A (2 pi)^2 / g_s.",
+        ) else {
             return Ok(());
         };
-        let mut accels: Vec<f64> = rows.iter().filter_map(|r| r.f("accel")).collect();
-        accels.sort_by(f64::total_cmp);
-        accels.dedup();
+        let accels = distinct(&rows, "accel");
         let mut csv = String::from("gamma,g_s_over_2pi2,accel,waves,contrast,heaps\n");
         let _ = writeln!(
             s,
@@ -807,17 +862,15 @@ impl Report {
     }
 
     fn depth(s: &mut String, out: &Path) -> anyhow::Result<()> {
-        let _ = writeln!(
+        let Some(rows) = Self::section(
             s,
-            "## Beyond the paper: lambda against the layer depth N / W\n\nW = 200, case I, g_s = (2 pi)^2, Gamma = 1.2, 100 cycles (the paper's note 12: lambda is smaller in thin layers).\n"
-        );
-        let Some(rows) = read_rows(out, "depth") else {
-            Self::missing(s, "depth");
+            out,
+            "depth",
+            "## Beyond the paper: lambda against the layer depth N / W\n\nW = 200, case I, g_s = (2 pi)^2, Gamma = 1.2, 100 cycles (the paper's note 12: lambda is smaller in thin layers).",
+        ) else {
             return Ok(());
         };
-        let mut ns: Vec<f64> = rows.iter().filter_map(|r| r.f("n")).collect();
-        ns.sort_by(f64::total_cmp);
-        ns.dedup();
+        let ns = distinct(&rows, "n");
         let mut csv = String::from("n,n_over_w,seeds_with_waves,seeds,lambda_mean,lambda_se\n");
         let _ = writeln!(s, "| N | N / W | waves (seeds) | lambda / d |\n|---|---|---|---|");
         for n in ns {
