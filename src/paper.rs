@@ -230,6 +230,35 @@ fn reading(rows: &[Row], exclude_from: Option<f64>) -> Reading {
     Reading { fits, span, points }
 }
 
+/// What one reading of Fig. 2 shows, for choosing between the readings.
+struct ReadingSummary {
+    first_i: Option<f64>,
+    last_i: Option<f64>,
+    /// Points with waves in every seed, cases I, II, III.
+    wave_points: [usize; 3],
+    agreeing: usize,
+    decided: usize,
+}
+
+impl ReadingSummary {
+    fn of(r: &Reading) -> ReadingSummary {
+        let span = r.span.iter().find(|p| p.0 == 2.0).and_then(|p| p.1);
+        let count = |gamma: f64| r.points.iter().filter(|p| p.0 == gamma && p.4 > 0 && p.3 == p.4).count();
+        let (mut agreeing, mut decided) = (0, 0);
+        for (name, _, fit) in &r.fits {
+            let (Some(f), Some(p)) = (fit, PAPER_FITS.iter().find(|p| p.0 == name)) else { continue };
+            for (paper, ours, half) in [(p.2, f.intercept, f.ci(f.se_intercept)), (p.3, f.slope, f.ci(f.se_slope))] {
+                let v = verdict(paper, ours, half);
+                if !v.starts_with("inconclusive") {
+                    decided += 1;
+                    agreeing += usize::from(v.contains("agrees") && !v.contains("disagrees"));
+                }
+            }
+        }
+        ReadingSummary { first_i: span.map(|s| s.0), last_i: span.map(|s| s.1), wave_points: [count(2.0), count(4.0), count(6.0)], agreeing, decided }
+    }
+}
+
 fn points_table(s: &mut String, r: &Reading) {
     let _ = writeln!(s, "| gamma_n = gamma_s | g_s / (2 pi)^2 | waves (seeds) | lambda / d (seeds with waves) |\n|---|---|---|---|");
     for (gamma, g, est, w, n) in &r.points {
@@ -500,6 +529,7 @@ impl Report {
         let mut pts = String::from("reading,gamma,g_s_over_2pi2,seeds_with_waves,seeds,lambda_mean,lambda_se\n");
         let mut accel = None;
         let mut charts = Vec::new();
+        let mut readings = Vec::new();
         for (sweep, label) in [("fig2-accel", "Gamma = 1.2 held"), ("fig2-amplitude", "A = 1.2 held")] {
             let _ = writeln!(s, "### Reading: {label}\n");
             let Some(rows) = read_rows(out, sweep) else {
@@ -545,9 +575,37 @@ impl Report {
                     .join(", ")
             );
             charts.push((label, lambda_series(&r)));
+            readings.push((label, ReadingSummary::of(&r)));
             if sweep == "fig2-accel" {
                 accel = Some(r);
             }
+        }
+        if readings.len() == 2 {
+            let _ = writeln!(
+                s,
+                "### Which reading reproduces Fig. 2\n\n| reading | case I: waves from | to | g_s with waves in every seed, cases I / II / III | \
+                 fitted parameters agreeing with the paper (of those decided) |\n|---|---|---|---|---|"
+            );
+            for (label, r) in &readings {
+                let _ = writeln!(
+                    s,
+                    "| {label} | {} | {} | {} / {} / {} | {} of {} |",
+                    r.first_i.map_or("-".into(), |g| format!("{g}")),
+                    r.last_i.map_or("-".into(), |g| format!("{g}")),
+                    r.wave_points[0],
+                    r.wave_points[1],
+                    r.wave_points[2],
+                    r.agreeing,
+                    r.decided
+                );
+            }
+            let _ = writeln!(
+                s,
+                "\nThe paper has waves in all three cases over 0.75 < g_s / (2 pi)^2 <= 2.5 (case I losing them at 2.25). With A held at 1.2, \
+                 Gamma = 1.2 / (g_s / (2 pi)^2) falls below 1 beyond g_s = 1.2 (2 pi)^2: the bed no longer leaves the bottom and the waves end, so \
+                 that reading cannot give Fig. 2's range whatever its slope. The reading whose waves span the paper's range is the one that \
+                 reproduces it; the table says which, and the fits above by how much.\n"
+            );
         }
         crate::io::write_atomic(&out.join("fig2_fits.csv"), csv.as_bytes())?;
         crate::io::write_atomic(&out.join("fig2_points.csv"), pts.as_bytes())?;
