@@ -22,8 +22,19 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The sweeps of the report, in the order they run.
-pub const SWEEPS: &[&str] =
-    &["fig1-native", "fig2-accel", "fig2-amplitude", "fig2-lammps", "fig1-lammps", "nowave", "nowave-lammps", "fig3-hertz", "onset", "depth"];
+pub const SWEEPS: &[&str] = &[
+    "fig1-native",
+    "fig2-accel",
+    "fig2-amplitude",
+    "fig2-lammps",
+    "fig1-lammps",
+    "nowave",
+    "nowave-lammps",
+    "fig3-hertz",
+    "fig3-onset",
+    "onset",
+    "depth",
+];
 
 /// Fraction of h(x)'s variance the wave must explain.
 pub const WAVE_CONTRAST: f64 = 0.3;
@@ -384,8 +395,19 @@ impl Report {
         Self::fig2_lammps(&mut s, out)?;
         Self::eq9(&mut s, out, accel.as_ref())?;
         Self::fig3(&mut s, out, accel.as_ref())?;
+        Self::onset(
+            &mut s,
+            out,
+            "fig3-onset",
+            "### The Hertz bed's wave onset\n\nFig. 3's bed at g_s = (2 pi)^2, 60 cycles, one seed: waves (contrast) at each Gamma.",
+        )?;
         Self::nowave(&mut s, out)?;
-        Self::onset(&mut s, out)?;
+        Self::onset(
+            &mut s,
+            out,
+            "onset",
+            "## Beyond the paper: the wave onset in Gamma\n\nThe Fig. 2 bed (wca), 60 cycles, one seed: waves (contrast) at each Gamma = A (2 pi)^2 / g_s.",
+        )?;
         Self::depth(&mut s, out)?;
         Ok(Report { text: s })
     }
@@ -878,13 +900,8 @@ impl Report {
         Ok(())
     }
 
-    fn onset(s: &mut String, out: &Path) -> anyhow::Result<()> {
-        let Some(rows) = Self::section(
-            s,
-            out,
-            "onset",
-            "## Beyond the paper: the wave onset in Gamma\n\nThe Fig. 2 bed, 60 cycles, one seed: waves (contrast) at each Gamma = A (2 pi)^2 / g_s.",
-        ) else {
+    fn onset(s: &mut String, out: &Path, sweep: &str, heading: &str) -> anyhow::Result<()> {
+        let Some(rows) = Self::section(s, out, sweep, heading) else {
             return Ok(());
         };
         let accels = distinct(&rows, "accel");
@@ -912,9 +929,10 @@ impl Report {
                 }
                 cells.push(cell);
             }
+            let g = if g.is_nan() { "1 (fixed)".to_string() } else { g.to_string() };
             let _ = writeln!(s, "| {gamma} | {g} | {} | {} |", cells.join(" | "), onset.map_or("none".into(), |o| format!("{o}")));
         }
-        crate::io::write_atomic(&out.join("onset.csv"), csv.as_bytes())?;
+        crate::io::write_atomic(&out.join(format!("{sweep}.csv")), csv.as_bytes())?;
         let _ = writeln!(s);
         Ok(())
     }
