@@ -38,10 +38,13 @@ pub fn time_native(scene: &Scene, lab: &LabState, steps: u64, threads: usize) ->
     pool.install(|| {
         let mut sim = Simulation::new(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), lab.clone())?;
         sim.profile = Some(Timings::default());
+        // As a run goes: uninterrupted between its density samples.
+        let block = scene.output.density_every.min(steps).max(1);
         let t = Instant::now();
-        for _ in 0..steps {
-            sim.step()?;
+        for _ in 0..steps / block {
+            sim.advance(block)?;
         }
+        sim.advance(steps % block)?;
         let seconds = t.elapsed().as_secs_f64();
         Ok((seconds, sim.profile.unwrap_or_default(), sim.memory_bytes()))
     })

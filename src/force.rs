@@ -144,8 +144,7 @@ impl<L: ContactLaw> ForceField<L> {
     /// `v` are the velocities the dissipation sees (the half-step velocities, as in
     /// LAMMPS's velocity Verlet).
     #[inline(always)]
-    pub fn finish(&self, i: usize, pair: &PairSum, x: &[Vec2], vi: Vec2, walls: &WallsAt) -> Result<ParticleForce, Fault> {
-        let xi = x[i];
+    pub fn finish(&self, i: usize, pair: &PairSum, xi: Vec2, vi: Vec2, walls: &WallsAt) -> Result<ParticleForce, Fault> {
         let range = self.law.range();
         let diss = self.dissipation;
         let mut f = ParticleForce { pair_normal: pair.normal, pair_shear: pair.shear, ..ParticleForce::default() };
@@ -179,41 +178,61 @@ impl<L: ContactLaw> ForceField<L> {
     /// forces and the current velocities. With `kick = Some(h)`, each particle's
     /// velocity then takes its half kick v += h f / m in the same pass (the pair
     /// forces are complete by then, and nothing else reads that velocity).
+    ///
+    /// With `drift = Some(..)` the next step's first half kick and drift follow in
+    /// the same pass too (the pair sums are complete, and finishing a particle reads
+    /// only its own position): the same arithmetic as a separate pass, one pass fewer.
+    /// Returns the powers of this step's second half kick and, when drifting, those
+    /// of the next step's first half kick with the largest squared displacement
+    /// from the neighbour list's reference.
     #[allow(clippy::too_many_arguments)]
     pub fn compute(
         &self,
-        x: &[Vec2],
+        x: &mut [Vec2],
         v: &mut [Vec2],
         nl: &NeighbourList,
         walls: &WallsAt,
         ledger: LedgerVelocities,
         kick: Option<f64>,
+        drift: Option<Drift>,
         out: &mut [ParticleForce],
         scratch: &mut Scratch,
-    ) -> Result<Powers, Fault> {
+    ) -> Result<(Powers, Option<(Powers, f64)>), Fault> {
         self.pair_sums(x, v, nl, &mut scratch.pairs);
         let halves = &scratch.pairs.halves;
+        let x_ref = nl.reference();
         out.par_chunks_mut(CHUNK)
             .zip(v.par_chunks_mut(CHUNK))
+            .zip(x.par_chunks_mut(CHUNK))
             .enumerate()
-            .map(|(c, (chunk, vs))| {
-                let mut p = Powers::default();
+            .map(|(c, ((chunk, vs), xs))| {
+                let (mut p, mut next, mut moved) = (Powers::default(), Powers::default(), 0.0f64);
                 for (k, slot) in chunk.iter_mut().enumerate() {
                     let i = c * CHUNK + k;
                     let mut pair = halves[0][i];
                     for h in &halves[1..] {
                         pair.add_sum(&h[i]);
                     }
-                    *slot = self.finish(i, &pair, x, vs[k], walls)?;
+                    *slot = self.finish(i, &pair, xs[k], vs[k], walls)?;
                     p.add(&Powers::of(slot, vs[k], ledger.wall, ledger.container));
                     if let Some(h) = kick {
                         vs[k] += (h / M) * slot.total;
                     }
+                    if let Some(d) = &drift {
+                        moved = moved.max(d.kick_and_drift(i, slot, &mut vs[k], &mut xs[k], x_ref, &mut next)?);
+                    }
                 }
-                Ok(p)
+                Ok((p, next, moved))
             })
             .collect_into_vec(&mut scratch.partial);
-        sum_in_order(&scratch.partial)
+        let (mut total, mut next, mut moved) = (Powers::default(), Powers::default(), 0.0f64);
+        for part in &scratch.partial {
+            let (p, n, m) = part.as_ref().map_err(|f| *f)?;
+            total.add(p);
+            next.add(n);
+            moved = moved.max(*m);
+        }
+        Ok((total, drift.map(|_| (next, moved))))
     }
 
     /// Potential energy of the contacts: pairs (each once, from the half list) and walls.
@@ -273,23 +292,37 @@ pub struct PairBuffers {
 #[derive(Default)]
 pub struct Scratch {
     pub pairs: PairBuffers,
-    pub partial: Vec<Result<Powers, Fault>>,
+    /// Per chunk: second-half powers, next first-half powers, largest displacement.
+    pub partial: Vec<Result<(Powers, Powers, f64), Fault>>,
+}
+
+/// A step's first half kick and drift: v += dt/2 f/m; x += dt v, booked with the
+/// new v at the mid-step wall and container velocities.
+#[derive(Clone, Copy, Debug)]
+pub struct Drift {
+    pub half: f64,
+    pub dt: f64,
+    pub booked_at: LedgerVelocities,
+}
+
+impl Drift {
+    /// Kick and drift particle i; its squared displacement from `x_ref`.
+    #[inline(always)]
+    pub fn kick_and_drift(&self, i: usize, f: &ParticleForce, v: &mut Vec2, x: &mut Vec2, x_ref: &[Vec2], p: &mut Powers) -> Result<f64, Fault> {
+        *v += (self.half / M) * f.total;
+        *x += self.dt * *v;
+        if !(x.x.is_finite() && x.y.is_finite()) {
+            return Err(Fault::NotFinite { index: i });
+        }
+        p.add(&Powers::of(f, *v, self.booked_at.wall, self.booked_at.container));
+        Ok((*x - x_ref[i]).norm_squared())
+    }
 }
 
 impl Scratch {
     pub fn memory_bytes(&self) -> usize {
         self.pairs.halves.iter().map(|h| h.capacity() * std::mem::size_of::<PairSum>()).sum()
     }
-}
-
-/// Combine per-chunk results in chunk order: the first fault wins, sums are
-/// taken in a fixed order.
-pub fn sum_in_order(partial: &[Result<Powers, Fault>]) -> Result<Powers, Fault> {
-    let mut total = Powers::default();
-    for p in partial {
-        total.add(p.as_ref().map_err(|f| *f)?);
-    }
-    Ok(total)
 }
 
 #[cfg(test)]
@@ -307,7 +340,17 @@ mod tests {
         let mut nl = NeighbourList::new(field.law.range(), 0.3);
         nl.build(x).unwrap();
         let mut out = vec![ParticleForce::default(); x.len()];
-        field.compute(x, &mut v.to_vec(), &nl, w, LedgerVelocities { wall: 0.0, container: 0.0 }, None, &mut out, &mut Scratch::default())?;
+        field.compute(
+            &mut x.to_vec(),
+            &mut v.to_vec(),
+            &nl,
+            w,
+            LedgerVelocities { wall: 0.0, container: 0.0 },
+            None,
+            None,
+            &mut out,
+            &mut Scratch::default(),
+        )?;
         Ok(out)
     }
 

@@ -10,7 +10,7 @@
 use crate::Vec2;
 use crate::contact::{Dissipation, M, Model};
 use crate::container::{Container, Frame, WallsAt};
-use crate::force::{CHUNK, Fault, ForceField, LedgerVelocities, ParticleForce, Powers, Scratch, Wall};
+use crate::force::{CHUNK, Drift, Fault, ForceField, LedgerVelocities, ParticleForce, Powers, Scratch, Wall};
 use crate::neighbour::{GridTooLarge, NeighbourList};
 use crate::observe::energy::{Energies, Ledger};
 use rayon::prelude::*;
@@ -117,7 +117,7 @@ impl Simulation {
         let mut sim = Simulation::assemble(model, dissipation, container, frame, dt, start);
         sim.nl.build(&sim.x).map_err(|e| sim.grid_error(e))?;
         // LAMMPS's setup: forces at t = 0 from the initial velocities; nothing booked.
-        sim.compute_forces(0.0, LedgerVelocities { wall: 0.0, container: 0.0 }, None)?;
+        sim.compute_forces(0.0, LedgerVelocities { wall: 0.0, container: 0.0 }, None, None)?;
         Ok(sim)
     }
 
@@ -164,42 +164,39 @@ impl Simulation {
 
     /// Advance one step.
     pub fn step(&mut self) -> Result<(), Unstable> {
+        self.advance(1)
+    }
+
+    /// Advance `steps` steps. Between two of them (not after the last) the next
+    /// step's first half kick and drift ride in this step's force pass: the same
+    /// arithmetic in the same order, so the same bits as single steps, with one
+    /// pass over the particles fewer. Observe the state only between calls.
+    pub fn advance(&mut self, steps: u64) -> Result<(), Unstable> {
+        let mut pending = None;
+        for k in 0..steps {
+            pending = self.step_fused(pending, k + 1 < steps)?;
+        }
+        Ok(())
+    }
+
+    /// The mid-step wall and container velocities of the step starting now.
+    fn booked_at(&self) -> LedgerVelocities {
+        let t_mid = (self.step as f64 + 0.5) * self.dt;
+        LedgerVelocities { wall: self.container.walls_at(self.frame, t_mid).velocity, container: self.container.v_b(t_mid) }
+    }
+
+    /// One step; `pending` is its first half kick and drift if the previous step
+    /// already did them. With `fuse`, returns this step's successor's.
+    fn step_fused(&mut self, pending: Option<(Powers, f64)>, fuse: bool) -> Result<Option<(Powers, f64)>, Unstable> {
         let half = 0.5 * self.dt;
         let dt = self.dt;
-        let t_mid = (self.step as f64 + 0.5) * dt;
-        let booked_at = LedgerVelocities { wall: self.container.walls_at(self.frame, t_mid).velocity, container: self.container.v_b(t_mid) };
+        let booked_at = self.booked_at();
 
         let clock = std::time::Instant::now();
-        // v += dt/2 f/m; x += dt v; book the first half kick with v_{n+1/2}.
-        let x_ref = self.nl.reference();
-        self.x
-            .par_chunks_mut(CHUNK)
-            .zip(self.v.par_chunks_mut(CHUNK))
-            .zip(self.forces.par_chunks(CHUNK))
-            .zip(x_ref.par_chunks(CHUNK))
-            .enumerate()
-            .map(|(c, (((x, v), f), x0))| {
-                let mut p = Powers::default();
-                let mut moved = 0.0f64;
-                for k in 0..x.len() {
-                    v[k] += (half / M) * f[k].total;
-                    x[k] += dt * v[k];
-                    if !(x[k].x.is_finite() && x[k].y.is_finite()) {
-                        return Err(Fault::NotFinite { index: c * CHUNK + k });
-                    }
-                    p.add(&Powers::of(&f[k], v[k], booked_at.wall, booked_at.container));
-                    moved = moved.max((x[k] - x0[k]).norm_squared());
-                }
-                Ok((p, moved))
-            })
-            .collect_into_vec(&mut self.kick_partial);
-        let mut first_half = Powers::default();
-        let mut moved = 0.0f64;
-        for part in &self.kick_partial {
-            let (p, m) = part.map_err(|f| self.fault(f))?;
-            first_half.add(&p);
-            moved = moved.max(m);
-        }
+        let (first_half, moved) = match pending {
+            Some(done) => done,
+            None => self.kick_and_drift(Drift { half, dt, booked_at })?,
+        };
         self.step += 1;
         let t1 = std::time::Instant::now();
 
@@ -208,7 +205,8 @@ impl Simulation {
         }
         let t2 = std::time::Instant::now();
         // f = F(x, v_{n+1/2}, t), booked with v_{n+1/2}, then v += dt/2 f/m.
-        let second_half = self.compute_forces(self.time(), booked_at, Some(half))?;
+        let next = fuse.then(|| Drift { half, dt, booked_at: self.booked_at() });
+        let (second_half, next) = self.compute_forces(self.time(), booked_at, Some(half), next)?;
         let t3 = std::time::Instant::now();
         self.ledger.book(half, &first_half);
         self.ledger.book(half, &second_half);
@@ -218,7 +216,33 @@ impl Simulation {
             p.neighbours += t2 - t1;
             p.forces += t3 - t2;
         }
-        Ok(())
+        Ok(next)
+    }
+
+    /// v += dt/2 f/m; x += dt v for every particle, booked with v_{n+1/2}; the
+    /// powers and the largest squared displacement since the last list build.
+    fn kick_and_drift(&mut self, d: Drift) -> Result<(Powers, f64), Unstable> {
+        let x_ref = self.nl.reference();
+        self.x
+            .par_chunks_mut(CHUNK)
+            .zip(self.v.par_chunks_mut(CHUNK))
+            .zip(self.forces.par_chunks(CHUNK))
+            .enumerate()
+            .map(|(c, ((x, v), f))| {
+                let (mut p, mut moved) = (Powers::default(), 0.0f64);
+                for k in 0..x.len() {
+                    moved = moved.max(d.kick_and_drift(c * CHUNK + k, &f[k], &mut v[k], &mut x[k], x_ref, &mut p)?);
+                }
+                Ok((p, moved))
+            })
+            .collect_into_vec(&mut self.kick_partial);
+        let (mut first_half, mut moved) = (Powers::default(), 0.0f64);
+        for part in &self.kick_partial {
+            let (p, m) = part.map_err(|f| self.fault(f))?;
+            first_half.add(&p);
+            moved = moved.max(m);
+        }
+        Ok((first_half, moved))
     }
 
     /// The state to continue from, bit for bit.
@@ -273,11 +297,17 @@ impl Simulation {
             + self.scratch.memory_bytes()
     }
 
-    fn compute_forces(&mut self, t: f64, booked_at: LedgerVelocities, kick: Option<f64>) -> Result<Powers, Unstable> {
+    fn compute_forces(
+        &mut self,
+        t: f64,
+        booked_at: LedgerVelocities,
+        kick: Option<f64>,
+        drift: Option<Drift>,
+    ) -> Result<(Powers, Option<(Powers, f64)>), Unstable> {
         let walls = self.container.walls_at(self.frame, t);
         let (dissipation, width) = (self.dissipation, self.container.width);
         let result = with_law!(self.model, law => ForceField { law, dissipation, width }.compute(
-            &self.x, &mut self.v, &self.nl, &walls, booked_at, kick, &mut self.forces, &mut self.scratch));
+            &mut self.x, &mut self.v, &self.nl, &walls, booked_at, kick, drift, &mut self.forces, &mut self.scratch));
         result.map_err(|f| self.fault(f))
     }
 

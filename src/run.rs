@@ -279,15 +279,23 @@ fn drive(scene: &Scene, opts: &RunOptions, mut sim: Simulation, mut p: Progress)
     bar.set_position(sim.step);
     let (started, before) = (Instant::now(), p.seconds);
 
+    // Steps at which something looks at the state; between them the simulation
+    // runs uninterrupted (and fuses each step's kick and drift into the last pass).
+    let observed = |step: u64| {
+        step == scene.steps
+            || step % spc == 0
+            || (step > sample_from && step % o.density_every == 0)
+            || (o.dump_every > 0 && step % o.dump_every == 0)
+            || (o.snapshot_cycles > 0 && step >= snapshot_from && (step - snapshot_from) % snapshot_every == 0)
+    };
     while sim.step < scene.steps {
-        if let Err(e) = sim.step() {
+        let ahead = (1..).find(|k| observed(sim.step + k)).expect("the last step is observed");
+        if let Err(e) = sim.advance(ahead) {
             bar.abandon();
             return Err(unstable(out, scene, &sim, &p.last_good, &p.obs, e));
         }
         let step = sim.step;
-        if step % 1000 == 0 {
-            bar.set_position(step);
-        }
+        bar.set_position(step);
         let obs = &mut p.obs;
         let walls = sim.walls();
         if step > sample_from && step % o.density_every == 0 {

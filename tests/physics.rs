@@ -291,6 +291,28 @@ fn results_are_bit_identical_for_one_and_two_threads() {
     assert_eq!(one.2, two.2);
 }
 
+/// Runs of several steps fuse each step's kick and drift into the previous force
+/// pass; that must change nothing, bit for bit, for any thread count and law.
+#[test]
+fn fused_steps_give_the_bits_of_single_steps() {
+    for (model, frame) in [(Model::Wca(Wca), Frame::Lab), (Model::Hooke(Hooke { k: 2e4 }), Frame::Container)] {
+        let run = |threads: usize, block: u64| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let mut sim = bed(model, Dissipation { gamma_n: 2.0, gamma_s: 2.0 }, 1.2, 1100, 60.0, 1.0 / 2500.0, frame);
+                for _ in 0..(2500 / block) {
+                    sim.advance(block).unwrap();
+                }
+                (sim.lab_state(), sim.ledger, sim.energies(), sim.neighbours().builds())
+            })
+        };
+        let single = run(1, 1);
+        for (threads, block) in [(1, 25), (2, 25), (2, 2500)] {
+            assert_eq!(run(threads, block), single, "{model:?}: {threads} threads, blocks of {block}");
+        }
+    }
+}
+
 #[test]
 fn a_particle_that_reaches_a_wall_stops_the_run_with_where_and_why() {
     // A hooke disc thrown at the bottom far too fast for its stiffness goes through it.
