@@ -33,13 +33,14 @@ impl Measurement {
 
 /// Native run of `steps` from `lab` on a pool of `threads`; returns the seconds
 /// of the step loop (with the energy ledger, as a run books it) and the profile.
-pub fn time_native(scene: &Scene, lab: &LabState, steps: u64, threads: usize) -> anyhow::Result<(f64, Timings, usize)> {
+/// `block` steps go uninterrupted at a time (fused; 1 attributes the time of each
+/// part of a step to that part).
+pub fn time_native(scene: &Scene, lab: &LabState, steps: u64, threads: usize, block: u64) -> anyhow::Result<(f64, Timings, usize)> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     pool.install(|| {
         let mut sim = Simulation::new(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), lab.clone())?;
         sim.profile = Some(Timings::default());
-        // As a run goes: uninterrupted between its density samples.
-        let block = scene.output.density_every.min(steps).max(1);
+        let block = block.clamp(1, steps.max(1));
         let t = Instant::now();
         for _ in 0..steps / block {
             sim.advance(block)?;
@@ -64,6 +65,8 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
     let mut out = String::new();
     let lab = crate::xcheck::exactness::equilibrated(scene, 5)?;
     let steps = cycles * scene.steps_per_cycle;
+    // As a run goes: uninterrupted between its density samples.
+    let run_block = scene.output.density_every;
     let n = scene.n;
     let mut rows = Vec::new();
     // Best of REPEATS for every configuration of both codes: the machine is shared,
@@ -76,7 +79,7 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
         Ok(best)
     };
     for threads in [1, 2] {
-        let seconds = best_of(&mut || Ok(time_native(scene, &lab, steps, threads)?.0))?;
+        let seconds = best_of(&mut || Ok(time_native(scene, &lab, steps, threads, run_block)?.0))?;
         rows.push(Measurement { code: "vibrobed".into(), config: format!("native, {threads} thread(s)"), threads, n, steps, seconds });
     }
     let configs: [(&str, usize, Launch); 4] = [
@@ -115,8 +118,8 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
     let _ = writeln!(out, "\nRatio, one thread (native / best LAMMPS on one thread): **{r1:.1}x**");
     let _ = writeln!(out, "Ratio, two threads (native / best LAMMPS on two threads): **{r2:.1}x**\n");
 
-    // Where the time goes, one thread.
-    let (seconds, p, _) = time_native(scene, &lab, steps, 1)?;
+    // Where the time goes, one thread, each part of the step on its own (unfused).
+    let (seconds, p, _) = time_native(scene, &lab, steps, 1, 1)?;
     let part = |d: std::time::Duration| 100.0 * d.as_secs_f64() / seconds;
     let _ = writeln!(
         out,
@@ -134,9 +137,9 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
         s.width = (m as f64 / 9.8).max(10.0);
         let lab = crate::xcheck::exactness::equilibrated(&s, 1)?;
         let steps = (3_000_000 / m as u64).clamp(200, 5000);
-        let bytes = time_native(&s, &lab, steps, 1)?.2;
-        let a = best_of(&mut || Ok(time_native(&s, &lab, steps, 1)?.0))?;
-        let b = best_of(&mut || Ok(time_native(&s, &lab, steps, 2)?.0))?;
+        let bytes = time_native(&s, &lab, steps, 1, run_block)?.2;
+        let a = best_of(&mut || Ok(time_native(&s, &lab, steps, 1, run_block)?.0))?;
+        let b = best_of(&mut || Ok(time_native(&s, &lab, steps, 2, run_block)?.0))?;
         let _ = writeln!(
             out,
             "| {m} | {:.0} | {:.3e} | {:.3e} | {:.0} |",
