@@ -243,7 +243,14 @@ fn execute(command: Command) -> anyhow::Result<()> {
             let jobs = jobs.map_or_else(rayon::current_num_threads, |j| j as usize);
             let progress = std::io::stderr().is_terminal();
             let o = vibrobed::sweep::run_sweep(&plan, &vibrobed::sweep::SweepOptions { out, jobs, progress })?;
-            println!("{}: {} runs done now, {} already done; results in {}", plan.name, o.ran, o.skipped, o.results.display());
+            println!(
+                "{}: {} runs done now in {:.0} s on {jobs} job(s), {} already done; results in {}",
+                plan.name,
+                o.ran,
+                o.seconds,
+                o.skipped,
+                o.results.display()
+            );
             if !o.errors.is_empty() {
                 anyhow::bail!("{} run(s) failed (run the sweep again to retry them):\n  {}", o.errors.len(), o.errors.join("\n  "));
             }

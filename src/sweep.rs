@@ -258,6 +258,8 @@ pub struct SweepOptions {
 }
 
 pub struct SweepOutcome {
+    /// Wall time of this invocation.
+    pub seconds: f64,
     pub ran: usize,
     pub skipped: usize,
     pub errors: Vec<String>,
@@ -372,6 +374,7 @@ impl Drop for Lock {
 pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutcome> {
     std::fs::create_dir_all(opts.out.join("runs")).with_context(|| format!("cannot create {}", opts.out.display()))?;
     let _lock = Lock::take(&opts.out)?;
+    let started = Instant::now();
     let done = done_rows(sweep, &opts.out)?;
     // Rewrite the file with only complete rows, so appends start on a clean line.
     let mut text = csv_line(&header(sweep))?;
@@ -427,7 +430,7 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
         Ok(())
     })?;
     bar.finish_and_clear();
-    Ok(SweepOutcome { ran: pending.len(), skipped, errors, results })
+    Ok(SweepOutcome { seconds: started.elapsed().as_secs_f64(), ran: pending.len(), skipped, errors, results })
 }
 
 /// Cycles between the checkpoints of a sweep's native runs.

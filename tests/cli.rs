@@ -231,7 +231,7 @@ fn a_sweep_records_every_run_and_an_interrupted_one_does_only_what_is_missing() 
     std::fs::write(dir.path().join("t.toml"), sweep).unwrap();
     let o = vibrobed(&["sweep", "t.toml", "--out", "s", "--jobs", "2"], dir.path());
     assert!(o.status.success(), "{}", text(&o));
-    assert!(text(&o).contains("6 runs done now, 0 already done"), "{}", text(&o));
+    assert!(text(&o).contains("6 runs done now in") && text(&o).contains("0 already done"), "{}", text(&o));
     let results = dir.path().join("s/results.csv");
     let full = std::fs::read_to_string(&results).unwrap();
     let rows: Vec<&str> = full.lines().skip(1).collect();
@@ -247,7 +247,7 @@ fn a_sweep_records_every_run_and_an_interrupted_one_does_only_what_is_missing() 
     std::fs::write(&results, cut.join("\n")).unwrap();
     let o = vibrobed(&["sweep", "t.toml", "--out", "s"], dir.path());
     assert!(o.status.success(), "{}", text(&o));
-    assert!(text(&o).contains("2 runs done now, 4 already done"), "{}", text(&o));
+    assert!(text(&o).contains("2 runs done now in") && text(&o).contains("4 already done"), "{}", text(&o));
     let again = std::fs::read_to_string(&results).unwrap();
     let mut a: Vec<&str> = full.lines().map(|l| l.rsplit_once(',').unwrap().0).collect();
     let mut b: Vec<&str> = again.lines().map(|l| l.rsplit_once(',').unwrap().0).collect();
