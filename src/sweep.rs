@@ -295,7 +295,10 @@ fn done_rows(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<(String, Vec<Strin
         return Ok(Vec::new());
     }
     let head = header(sweep);
-    let mut reader = csv::ReaderBuilder::new().flexible(true).from_path(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    // Every row is written with its newline: a last line without one was torn.
+    let whole = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
+    let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(whole.as_bytes());
     let found: Vec<String> = reader.headers()?.iter().map(str::to_string).collect();
     if found != head {
         bail!("{} has the columns {:?}, but this sweep writes {:?}: choose another --out", path.display(), found, head);

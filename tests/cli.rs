@@ -248,19 +248,16 @@ fn a_sweep_records_every_run_and_an_interrupted_one_does_only_what_is_missing() 
     let o = vibrobed(&["sweep", "t.toml", "--out", "s"], dir.path());
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("2 runs done now in") && text(&o).contains("4 already done"), "{}", text(&o));
-    let again = std::fs::read_to_string(&results).unwrap();
-    let mut a: Vec<&str> = full.lines().map(|l| l.rsplit_once(',').unwrap().0).collect();
-    let mut b: Vec<&str> = again.lines().map(|l| l.rsplit_once(',').unwrap().0).collect();
-    // Same rows (wall times aside, which are the last columns before the message).
-    let strip = |v: &mut Vec<&str>| {
-        for l in v.iter_mut() {
-            *l = l.rsplit_once(',').map_or(*l, |x| x.0);
-        }
-        v.sort();
+    // The same rows as before the interruption, wall times aside.
+    let rows_of = |text: &str| {
+        let mut r = csv::Reader::from_reader(text.as_bytes());
+        let seconds = r.headers().unwrap().iter().position(|h| h == "wall_seconds").unwrap();
+        let mut rows: Vec<Vec<String>> =
+            r.records().map(|rec| rec.unwrap().iter().enumerate().filter(|(k, _)| *k != seconds).map(|(_, f)| f.to_string()).collect()).collect();
+        rows.sort();
+        rows
     };
-    strip(&mut a);
-    strip(&mut b);
-    assert_eq!(a, b);
+    assert_eq!(rows_of(&std::fs::read_to_string(&results).unwrap()), rows_of(&full));
 }
 
 #[test]
