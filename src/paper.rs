@@ -658,7 +658,10 @@ impl Report {
         };
         let native_points = by_point(&native);
         let mut csv = String::from("gamma,g_s_over_2pi2,native_waves,lammps_waves,native_lambda,native_se,lammps_lambda,lammps_se\n");
-        let _ = writeln!(s, "| case | g_s / (2 pi)^2 | waves native | waves LAMMPS | lambda native | lambda LAMMPS |\n|---|---|---|---|---|---|");
+        let _ = writeln!(
+            s,
+            "| case | g_s / (2 pi)^2 | waves native | waves LAMMPS | lambda native | lambda LAMMPS | difference / combined SE |\n|---|---|---|---|---|---|---|"
+        );
         let (mut a, mut b) = (Vec::new(), Vec::new());
         let mut waves_agree = true;
         for (key, rs) in by_point(&lmp) {
@@ -676,7 +679,11 @@ impl Report {
             let gamma = rs[0].f(GAMMA).unwrap_or(f64::NAN);
             let g = rs[0].f(G).unwrap_or(f64::NAN);
             let show = |e: &Option<Estimate>| e.as_ref().map_or("-".into(), pm);
-            let _ = writeln!(s, "| {} | {g} | {wn}/{} | {wl}/{} | {} | {} |", case_name(gamma), nsr.len(), rs.len(), show(&en), show(&el));
+            let z = match (en, el) {
+                (Some(x), Some(y)) if x.n > 1 && y.n > 1 => format!("{:+.2}", (x.mean - y.mean) / (x.se * x.se + y.se * y.se).sqrt()),
+                _ => "-".into(),
+            };
+            let _ = writeln!(s, "| {} | {g} | {wn}/{} | {wl}/{} | {} | {} | {z} |", case_name(gamma), nsr.len(), rs.len(), show(&en), show(&el));
             let num = |e: &Option<Estimate>| e.map_or((f64::NAN, f64::NAN), |e| (e.mean, e.se));
             let _ = writeln!(csv, "{gamma},{g},{wn},{wl},{},{},{},{}", num(&en).0, num(&en).1, num(&el).0, num(&el).1);
             if let (Some(x), Some(y)) = (en, el).clone() {
@@ -687,6 +694,22 @@ impl Report {
             }
         }
         crate::io::write_atomic(&out.join("fig2_lammps.csv"), csv.as_bytes())?;
+        // Pooled over the points: the mean of native - LAMMPS, whose spread over the
+        // points includes the seed noise (more power than two seeds per point give).
+        let diffs: Vec<f64> = a.iter().zip(&b).map(|(x, y)| x.mean - y.mean).collect();
+        if diffs.len() > 2 {
+            let d = estimate(&diffs);
+            let t = d.mean.abs() / d.se;
+            let bound = student_t_quantile(1.0 - 0.01 / 2.0, (d.n - 1) as f64);
+            let _ = writeln!(
+                s,
+                "\nPooled over the {} points, native - LAMMPS = {:+.2} ± {:.2} d: t = {t:.2} against the two-sided 1 % bound {bound:.2}: {}.",
+                d.n,
+                d.mean,
+                d.se,
+                if t <= bound { "**agree**" } else { "**disagree**" }
+            );
+        }
         let c = compare("lambda", a, b, 0.01);
         let _ = writeln!(
             s,
