@@ -697,6 +697,13 @@ impl Report {
         // Pooled over the points: the mean of native - LAMMPS, whose spread over the
         // points includes the seed noise (more power than two seeds per point give).
         let diffs: Vec<f64> = a.iter().zip(&b).map(|(x, y)| x.mean - y.mean).collect();
+        let beyond = a.iter().zip(&b).filter(|(x, y)| (x.mean - y.mean).abs() > 2.0 * (x.se * x.se + y.se * y.se).sqrt()).count();
+        let _ = writeln!(
+            s,
+            "\nPer point, {beyond} of {} differences exceed twice their combined standard error; a standard error from two seeds is itself \
+             uncertain by about 70 % (two seeds that happen to agree give a near-zero one), which is why the pooled test below is the verdict.",
+            diffs.len()
+        );
         if diffs.len() > 2 {
             let d = estimate(&diffs);
             let t = d.mean.abs() / d.se;
