@@ -312,28 +312,32 @@ fn d_eff(ek: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
+/// One case's mean lambda per g_s (seeds with waves), with standard errors.
+fn points_series(r: &Reading, gamma: f64, colour: RGBColor, label: String) -> Series {
+    let points =
+        r.points.iter().filter(|p| p.0 == gamma).filter_map(|p| p.2.map(|e| (p.1, e.mean, if e.se.is_finite() { e.se } else { 0.0 }))).collect();
+    Series { label, colour, points, line: false, thin: false }
+}
+
+/// A fitted line across the g_s range of the figures.
+fn fit_series(f: &Fit, colour: RGBColor, label: &str) -> Series {
+    Series {
+        label: format!("{label}: {:.1} + {:.1} g", f.intercept, f.slope),
+        colour,
+        points: vec![(0.5, f.intercept + 0.5 * f.slope, 0.0), (2.5, f.intercept + 2.5 * f.slope, 0.0)],
+        line: true,
+        thin: false,
+    }
+}
+
 fn lambda_series(r: &Reading) -> Vec<Series> {
     let mut series = Vec::new();
     for (k, (name, gamma, fit)) in r.fits.iter().enumerate() {
         let colour = CASE_COLOURS[(*gamma as usize / 2).saturating_sub(1) % 3];
         if !name.contains("all points") {
-            let pts = r
-                .points
-                .iter()
-                .filter(|p| p.0 == *gamma)
-                .filter_map(|p| p.2.map(|e| (p.1, e.mean, if e.se.is_finite() { e.se } else { 0.0 })))
-                .collect();
-            series.push(Series { label: format!("case {name} (gamma = {gamma}), runs with waves"), colour, points: pts, line: false, thin: false });
+            series.push(points_series(r, *gamma, colour, format!("case {name} (gamma = {gamma}), runs with waves")));
         }
-        if let Some(f) = fit {
-            series.push(Series {
-                label: format!("fit {name}: {:.1} + {:.1} g", f.intercept, f.slope),
-                colour,
-                points: vec![(0.5, f.intercept + 0.5 * f.slope, 0.0), (2.5, f.intercept + 2.5 * f.slope, 0.0)],
-                line: true,
-                thin: false,
-            });
-        }
+        series.extend(fit.as_ref().map(|f| fit_series(f, colour, &format!("fit {name}"))));
         let _ = k;
     }
     for (k, p) in PAPER_FITS.iter().enumerate() {
@@ -812,22 +816,8 @@ impl Report {
             .enumerate()
             .flat_map(|(k, (name, gamma, fit))| {
                 let colour = CASE_COLOURS[k % 3];
-                let pts = r
-                    .points
-                    .iter()
-                    .filter(|p| p.0 == *gamma)
-                    .filter_map(|p| p.2.map(|e| (p.1, e.mean, if e.se.is_finite() { e.se } else { 0.0 })))
-                    .collect();
-                let mut v = vec![Series { label: format!("{name}, runs with waves"), colour, points: pts, line: false, thin: false }];
-                if let Some(f) = fit {
-                    v.push(Series {
-                        label: format!("fit: {:.1} + {:.1} g", f.intercept, f.slope),
-                        colour,
-                        points: vec![(0.5, f.intercept + 0.5 * f.slope, 0.0), (2.5, f.intercept + 2.5 * f.slope, 0.0)],
-                        line: true,
-                        thin: false,
-                    });
-                }
+                let mut v = vec![points_series(&r, *gamma, colour, format!("{name}, runs with waves"))];
+                v.extend(fit.as_ref().map(|f| fit_series(f, colour, "fit")));
                 v
             })
             .collect();
