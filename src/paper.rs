@@ -365,18 +365,11 @@ fn surface_profiles(path: &Path) -> anyhow::Result<(Vec<f64>, Vec<Vec<f64>>)> {
     Ok((xs, by_cycle.into_values().map(|v| v.into_iter().map(|p| p.1).collect()).collect()))
 }
 
-/// Profiles at the end of every cycle from an engine run's dump, as the native run
-/// takes them (h(x) from the container bottom).
+/// The per-cycle profiles of an engine run's dump (its scene keeps every cycle).
 fn dump_profiles(dir: &Path) -> anyhow::Result<(Vec<f64>, Vec<Vec<f64>>)> {
     let scene = Scene::load(Some(&dir.join("scene.toml")), &[])?;
     let frames = dump::read(&dir.join("traj.dump"))?;
-    let (spc, c) = (scene.steps_per_cycle, scene.container());
-    let profiles = frames
-        .iter()
-        .filter(|f| f.step > 0 && f.step % spc == 0)
-        .map(|f| surface::height_profile(&f.x, c.walls_at(scene.frame, f.step as f64 * scene.dt()).bottom, scene.width, scene.output.surface_bin))
-        .collect();
-    Ok((surface::columns(scene.width, scene.output.surface_bin), profiles))
+    Ok((surface::columns(scene.width, scene.output.surface_bin), crate::sweep::cycle_profiles(&scene, &frames)))
 }
 
 impl Report {

@@ -479,16 +479,20 @@ fn engine_point(engine: Engine, scene: &Scene, dir: &Path) -> anyhow::Result<Wav
     let lab = initial_state(scene)?;
     let settings = DeckSettings::for_scene(scene);
     let done = run_engine(engine, scene, &lab, &settings, dir)?;
+    Ok(WaveReading::of(&cycle_profiles(scene, &done.frames), &surface::columns(scene.width, scene.output.surface_bin), scene.width))
+}
+
+/// h(x) from the container bottom at the end of each cycle after the transient,
+/// from an engine's dumped frames (as a native run samples itself).
+pub fn cycle_profiles(scene: &Scene, frames: &[crate::io::dump::Frame]) -> Vec<Vec<f64>> {
     let spc = scene.steps_per_cycle;
     let from = scene.output.transient_cycles * spc;
     let c = scene.container();
-    let profiles: Vec<Vec<f64>> = done
-        .frames
+    frames
         .iter()
         .filter(|f| f.step > from && f.step % spc == 0)
         .map(|f| surface::height_profile(&f.x, c.walls_at(scene.frame, f.step as f64 * scene.dt()).bottom, scene.width, scene.output.surface_bin))
-        .collect();
-    Ok(WaveReading::of(&profiles, &surface::columns(scene.width, scene.output.surface_bin), scene.width))
+        .collect()
 }
 
 #[cfg(test)]
