@@ -313,8 +313,7 @@ fn done_rows(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<(String, Vec<Strin
         }
         let id = record[id_at].to_string();
         if let Some(run) = sweep.runs.iter().find(|r| r.id == id) {
-            let recorded = std::fs::read_to_string(out.join("runs").join(&id).join("scene.toml")).unwrap_or_default();
-            if recorded != run.scene.to_toml() {
+            if !scene_matches(&out.join("runs").join(&id), &run.scene) {
                 bail!(
                     "{} holds run {id} from a different scene than the sweep now plans (see {}): choose another --out",
                     path.display(),
