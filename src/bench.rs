@@ -68,20 +68,6 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
     // As a run goes: uninterrupted between its density samples.
     let run_block = scene.output.density_every;
     let n = scene.n;
-    let mut rows = Vec::new();
-    // Best of REPEATS for every configuration of both codes: the machine is shared,
-    // and the fastest repeat is the one least disturbed.
-    let best_of = |f: &mut dyn FnMut() -> anyhow::Result<f64>| -> anyhow::Result<f64> {
-        let mut best = f64::INFINITY;
-        for _ in 0..REPEATS {
-            best = best.min(f()?);
-        }
-        Ok(best)
-    };
-    for threads in [1, 2] {
-        let seconds = best_of(&mut || Ok(time_native(scene, &lab, steps, threads, run_block)?.0))?;
-        rows.push(Measurement { code: "vibrobed".into(), config: format!("native, {threads} thread(s)"), threads, n, steps, seconds });
-    }
     let configs: [(&str, usize, Launch); 4] = [
         ("plain, 1 process", 1, Launch::default()),
         (
@@ -96,14 +82,41 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
         ),
         ("MPI, 2 processes", 2, Launch { mpi_ranks: 2, ..Launch::default() }),
     ];
-    for (i, (config, threads, launch)) in configs.iter().enumerate() {
-        let seconds = best_of(&mut || time_lammps(scene, &lab, steps, launch, &work.join(format!("lammps-{i}"))))?;
-        rows.push(Measurement { code: "LAMMPS".into(), config: config.to_string(), threads: *threads, n, steps, seconds });
+    // Best of REPEATS rounds, each round timing every configuration of both codes
+    // in turn: the machine is shared, its load drifts over minutes, and the
+    // fastest repeat of each is the one least disturbed.
+    let mut rows: Vec<Measurement> = [1, 2]
+        .into_iter()
+        .map(|threads| Measurement {
+            code: "vibrobed".into(),
+            config: format!("native, {threads} thread(s)"),
+            threads,
+            n,
+            steps,
+            seconds: f64::INFINITY,
+        })
+        .chain(configs.iter().map(|(config, threads, _)| Measurement {
+            code: "LAMMPS".into(),
+            config: config.to_string(),
+            threads: *threads,
+            n,
+            steps,
+            seconds: f64::INFINITY,
+        }))
+        .collect();
+    for _ in 0..REPEATS {
+        for (k, row) in rows.iter_mut().enumerate() {
+            let seconds = match k.checked_sub(2) {
+                None => time_native(scene, &lab, steps, row.threads, run_block)?.0,
+                Some(i) => time_lammps(scene, &lab, steps, &configs[i].2, &work.join(format!("lammps-{i}")))?,
+            };
+            row.seconds = row.seconds.min(seconds);
+        }
     }
     let best = |code: &str, threads: usize| rows.iter().filter(|r| r.code == code && r.threads == threads).map(Measurement::rate).fold(0.0, f64::max);
     let _ = writeln!(
         out,
-        "Bed: {} ({} discs, {} model, W = {}), {} steps from an equilibrated state, same deck for both codes; best of {REPEATS} repeats each. LAMMPS times are its own loop times.\n",
+        "Bed: {} ({} discs, {} model, W = {}), {} steps from an equilibrated state, same deck for both codes; best of {REPEATS} rounds over all configurations. LAMMPS times are its own loop times.\n",
         scene.name,
         n,
         scene.model.name(),
@@ -129,6 +142,13 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
         part(p.neighbours)
     );
 
+    let best_of = |f: &mut dyn FnMut() -> anyhow::Result<f64>| -> anyhow::Result<f64> {
+        let mut best = f64::INFINITY;
+        for _ in 0..REPEATS {
+            best = best.min(f()?);
+        }
+        Ok(best)
+    };
     // Cost against N: widen the bed at the Fig. 1 depth (N / W = 9.8).
     let _ = writeln!(out, "| N | W | atom-steps/s, 1 thread | atom-steps/s, 2 threads | bytes per disc |\n|---|---|---|---|---|");
     for &m in scaling {

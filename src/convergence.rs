@@ -60,9 +60,7 @@ fn with_dt(s: &Scene, spc: u64) -> Scene {
 
 fn simulate(s: &Scene, lab: &LabState, steps: u64) -> anyhow::Result<Simulation> {
     let mut sim = Simulation::new(s.law(), s.dissipation(), s.container(), s.frame, s.dt(), lab.clone())?;
-    for _ in 0..steps {
-        sim.step()?;
-    }
+    sim.advance(steps)?;
     Ok(sim)
 }
 
@@ -80,7 +78,7 @@ fn profiles(s: &Scene) -> anyhow::Result<(DensityProfile, Option<f64>)> {
     // Sample at the same 100 phases of the cycle whatever dt is.
     let every = spc / 100;
     while sim.step < PROFILE_CYCLES * spc {
-        sim.step()?;
+        sim.advance(crate::integrator::next_multiple(sim.step, every).min(crate::integrator::next_multiple(sim.step, spc)) - sim.step)?;
         if sim.step > PROFILE_TRANSIENT * spc && sim.step % every == 0 {
             rho.sample(sim.time(), &sim.x, sim.walls().bottom);
         }
@@ -156,9 +154,12 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
             let rate = pool.install(|| -> anyhow::Result<f64> {
                 let mut sim = Simulation::new(fig1.law(), fig1.dissipation(), fig1.container(), fig1.frame, fig1.dt(), fig1_start.clone())?;
                 let t = Instant::now();
-                for _ in 0..timed {
-                    sim.step()?;
+                // As a run goes: uninterrupted between density samples.
+                let block = fig1.output.density_every.max(1);
+                for _ in 0..timed / block {
+                    sim.advance(block)?;
                 }
+                sim.advance(timed % block)?;
                 Ok(fig1.n as f64 * timed as f64 / t.elapsed().as_secs_f64())
             })?;
             native_rate = native_rate.max(rate);

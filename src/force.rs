@@ -10,12 +10,8 @@
 use crate::Vec2;
 use crate::contact::{Contact, ContactLaw, Dissipation, M};
 use crate::container::WallsAt;
-use crate::neighbour::NeighbourList;
-use rayon::prelude::*;
-
-/// Particles per parallel work item. Fixed, so that partial sums combine in the
-/// same order whatever the number of threads.
-pub const CHUNK: usize = 256;
+use crate::neighbour::{NeighbourList, PairHalf};
+use crate::team::{Disjoint, Member, Team};
 
 /// The force on one particle, and its parts by cause.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -106,38 +102,40 @@ pub struct ForceField<L: ContactLaw> {
 }
 
 impl<L: ContactLaw> ForceField<L> {
-    /// Pair forces by Newton's third law over the half neighbour list: each contact
-    /// is evaluated once and added to i, subtracted from j. The particles are split
-    /// into [`PAIR_HALVES`] fixed sets of chunks, each summing into its own buffer,
-    /// and the buffers are added in order, so the result is the same for any thread count.
-    fn pair_sums(&self, x: &[Vec2], v: &[Vec2], nl: &NeighbourList, buffers: &mut PairBuffers) {
-        let n = x.len();
+    /// The pair sums of one half's particles into `buf` (indexed from the half's
+    /// first particle), by Newton's third law within the half: each contact is
+    /// evaluated once and added to i, subtracted from j. Contacts that cross to the
+    /// other half are evaluated here too, for this half's particle only (see
+    /// [`PairHalf`]), with the same arguments as there, so the same bits.
+    fn pair_half(&self, x: &[Vec2], v: &[Vec2], nl: &NeighbourList, half: &PairHalf, buf: &mut [PairSum]) {
         let range = self.law.range();
         let rc2 = range * range;
         let diss = self.dissipation;
-        buffers.halves.resize_with(PAIR_HALVES, Vec::new);
-        buffers.halves.par_iter_mut().enumerate().for_each(|(h, buf)| {
-            buf.clear();
-            buf.resize(n, PairSum::default());
-            // Range h takes every PAIR_HALVES-th chunk, so that both ranges hold deep
-            // and shallow layers alike (particle order follows the initial layers).
-            let mine = (0..n.div_ceil(CHUNK)).filter(|c| c % PAIR_HALVES == h).flat_map(|c| c * CHUNK..((c + 1) * CHUNK).min(n));
-            for i in mine {
-                let (xi, vi) = (x[i], v[i]);
-                let mut acc = PairSum::default();
-                for &j in nl.of(i) {
-                    let j = j as usize;
-                    let r = xi - x[j];
-                    let r2 = r.norm_squared();
-                    if r2 < rc2 {
-                        let c = self.law.contact(r, r2, vi - v[j], &diss);
-                        acc.add(&c, 1.0);
-                        buf[j].add(&c, -1.0);
+        let own = half.particles.clone();
+        buf.fill(PairSum::default());
+        let contact = |i: usize, j: usize| {
+            let r = x[i] - x[j];
+            let r2 = r.norm_squared();
+            (r2 < rc2).then(|| self.law.contact(r, r2, v[i] - v[j], &diss))
+        };
+        for i in own.clone() {
+            let mut acc = PairSum::default();
+            for &j in nl.of(i) {
+                let j = j as usize;
+                if let Some(c) = contact(i, j) {
+                    acc.add(&c, 1.0);
+                    if own.contains(&j) {
+                        buf[j - own.start].add(&c, -1.0);
                     }
                 }
-                buf[i].add_sum(&acc);
             }
-        });
+            buf[i - own.start].add_sum(&acc);
+        }
+        for &(i, j) in &half.crossing {
+            if let Some(c) = contact(i as usize, j as usize) {
+                buf[j as usize - own.start].add(&c, -1.0);
+            }
+        }
     }
 
     /// Force on particle i from its pair sum, the three walls and the body force.
@@ -174,17 +172,8 @@ impl<L: ContactLaw> ForceField<L> {
         Ok(f)
     }
 
-    /// Forces on all particles into `out`; returns the ledger powers with the new
-    /// forces and the current velocities. With `kick = Some(h)`, each particle's
-    /// velocity then takes its half kick v += h f / m in the same pass (the pair
-    /// forces are complete by then, and nothing else reads that velocity).
-    ///
-    /// With `drift = Some(..)` the next step's first half kick and drift follow in
-    /// the same pass too (the pair sums are complete, and finishing a particle reads
-    /// only its own position): the same arithmetic as a separate pass, one pass fewer.
-    /// Returns the powers of this step's second half kick and, when drifting, those
-    /// of the next step's first half kick with the largest squared displacement
-    /// from the neighbour list's reference.
+    /// Forces on all particles, on this thread (see [`ForceField::compute_shared`]);
+    /// x and v come back advanced as `kick` and `drift` ask.
     #[allow(clippy::too_many_arguments)]
     pub fn compute(
         &self,
@@ -198,41 +187,72 @@ impl<L: ContactLaw> ForceField<L> {
         out: &mut [ParticleForce],
         scratch: &mut Scratch,
     ) -> Result<(Powers, Option<(Powers, f64)>), Fault> {
-        self.pair_sums(x, v, nl, &mut scratch.pairs);
-        let halves = &scratch.pairs.halves;
+        let views = scratch.views(x, v, out);
+        Team::new(1).run(|m| {
+            let result = self.compute_shared(&views, 0, nl, walls, ledger, kick, drift, m);
+            views.settle(1, nl, m);
+            result
+        })
+    }
+
+    /// Each member's part of the forces on all particles into `views.out`, from the
+    /// state in `views.x[cur]`, `views.v[cur]`; the advanced state goes to the
+    /// other copy (so a member never writes what another may still be reading, and
+    /// one barrier per step suffices). Returns the ledger powers with the new
+    /// forces and the current velocities. With `kick = Some(h)`, each particle's
+    /// velocity then takes its half kick v += h f / m in the same pass.
+    ///
+    /// With `drift = Some(..)` the next step's first half kick and drift follow in
+    /// the same pass too (the pair sums are complete, and finishing a particle reads
+    /// only its own position): the same arithmetic as a separate pass, one pass fewer.
+    /// Returns the powers of this step's second half kick and, when drifting, those
+    /// of the next step's first half kick with the largest squared displacement
+    /// from the neighbour list's reference. Every member returns the same.
+    #[allow(clippy::too_many_arguments)]
+    pub fn compute_shared(
+        &self,
+        views: &StepViews,
+        cur: usize,
+        nl: &NeighbourList,
+        walls: &WallsAt,
+        ledger: LedgerVelocities,
+        kick: Option<f64>,
+        drift: Option<Drift>,
+        m: &Member,
+    ) -> Result<(Powers, Option<(Powers, f64)>), Fault> {
         let x_ref = nl.reference();
-        out.par_chunks_mut(CHUNK)
-            .zip(v.par_chunks_mut(CHUNK))
-            .zip(x.par_chunks_mut(CHUNK))
-            .enumerate()
-            .map(|(c, ((chunk, vs), xs))| {
-                let (mut p, mut next, mut moved) = (Powers::default(), Powers::default(), 0.0f64);
-                for (k, slot) in chunk.iter_mut().enumerate() {
-                    let i = c * CHUNK + k;
-                    let mut pair = halves[0][i];
-                    for h in &halves[1..] {
-                        pair.add_sum(&h[i]);
-                    }
-                    *slot = self.finish(i, &pair, xs[k], vs[k], walls)?;
-                    p.add(&Powers::of(slot, vs[k], ledger.wall, ledger.container));
+        for h in m.halves() {
+            let half = &nl.halves()[h];
+            let own = half.particles.clone();
+            // SAFETY: the current state is only read this step; the next state, the
+            // forces and the pair sums of a half's particles, and the half's sums
+            // slot, are written by the member doing the half alone.
+            let (x, v) = unsafe { (views.x[cur].whole(), views.v[cur].whole()) };
+            let buf = unsafe { views.pairs.part(own.clone()) };
+            self.pair_half(x, v, nl, half, buf);
+            let (x_next, v_next, out) =
+                unsafe { (views.x[1 - cur].part(own.clone()), views.v[1 - cur].part(own.clone()), views.out.part(own.clone())) };
+            let mut finish = || -> Result<BlockSums, Fault> {
+                let mut sums = BlockSums::default();
+                for (k, i) in own.clone().enumerate() {
+                    let (mut xi, mut vi) = (x[i], v[i]);
+                    let f = self.finish(i, &buf[k], xi, vi, walls)?;
+                    sums.powers.add(&Powers::of(&f, vi, ledger.wall, ledger.container));
                     if let Some(h) = kick {
-                        vs[k] += (h / M) * slot.total;
+                        vi += (h / M) * f.total;
                     }
                     if let Some(d) = &drift {
-                        moved = moved.max(d.kick_and_drift(i, slot, &mut vs[k], &mut xs[k], x_ref, &mut next)?);
+                        sums.moved = sums.moved.max(d.kick_and_drift(i, &f, &mut vi, &mut xi, x_ref, &mut sums.next)?);
                     }
+                    (out[k], x_next[k], v_next[k]) = (f, xi, vi);
                 }
-                Ok((p, next, moved))
-            })
-            .collect_into_vec(&mut scratch.partial);
-        let (mut total, mut next, mut moved) = (Powers::default(), Powers::default(), 0.0f64);
-        for part in &scratch.partial {
-            let (p, n, m) = part.as_ref().map_err(|f| *f)?;
-            total.add(p);
-            next.add(n);
-            moved = moved.max(*m);
+                Ok(sums)
+            };
+            unsafe { views.sums.set(slot(cur, h), finish()) };
         }
-        Ok((total, drift.map(|_| (next, moved))))
+        m.sync();
+        let sums = views.reduce(cur)?;
+        Ok((sums.powers, drift.map(|_| (sums.next, sums.moved))))
     }
 
     /// Potential energy of the contacts: pairs (each once, from the half list) and walls.
@@ -255,8 +275,8 @@ impl<L: ContactLaw> ForceField<L> {
     }
 }
 
-/// Fixed number of particle ranges the pair loop is split into (see `pair_sums`):
-/// at most this many threads share the pair loop.
+/// The halves a step is split into (see [`PairHalf`]): at most this many
+/// threads share a step.
 pub const PAIR_HALVES: usize = 2;
 
 /// The pair forces on one particle, summed.
@@ -282,18 +302,81 @@ impl PairSum {
     }
 }
 
-/// Per-range pair buffers.
-#[derive(Default)]
-pub struct PairBuffers {
-    halves: Vec<Vec<PairSum>>,
+/// What one half of the particles adds to the step's totals.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct BlockSums {
+    /// The powers of the forces just computed (the second half kick).
+    pub powers: Powers,
+    /// The powers of the next first half kick, when it rode along.
+    pub next: Powers,
+    /// The largest squared displacement from the neighbour list's reference.
+    pub moved: f64,
 }
 
-/// Working memory of the force computation, kept between steps.
+/// Working memory of a step, kept between steps.
 #[derive(Default)]
 pub struct Scratch {
-    pub pairs: PairBuffers,
-    /// Per chunk: second-half powers, next first-half powers, largest displacement.
-    pub partial: Vec<Result<(Powers, Powers, f64), Fault>>,
+    /// The second copy of the state (see [`ForceField::compute_shared`]).
+    x: Vec<Vec2>,
+    v: Vec<Vec2>,
+    pairs: Vec<PairSum>,
+    /// Per state copy and half: its sums or its fault.
+    sums: Vec<Result<BlockSums, Fault>>,
+}
+
+/// Where half h's sums go when the state is read from copy `cur`.
+#[inline]
+pub fn slot(cur: usize, h: usize) -> usize {
+    cur * PAIR_HALVES + h
+}
+
+/// The arrays of a step as a team shares them (see [`crate::team`]): two copies
+/// of the state, the forces, the pair sums and the halves' sums.
+pub struct StepViews<'a> {
+    pub x: [Disjoint<'a, Vec2>; 2],
+    pub v: [Disjoint<'a, Vec2>; 2],
+    pub out: Disjoint<'a, ParticleForce>,
+    pairs: Disjoint<'a, PairSum>,
+    pub sums: Disjoint<'a, Result<BlockSums, Fault>>,
+}
+
+impl StepViews<'_> {
+    /// The halves' sums added in order (so the same for any team), or the first
+    /// half's fault. Call after a barrier that follows their writing.
+    pub fn reduce(&self, cur: usize) -> Result<BlockSums, Fault> {
+        let mut total = BlockSums::default();
+        for h in 0..PAIR_HALVES {
+            // SAFETY: the slots of `cur` are only read until a later step writes them.
+            let s = unsafe { self.sums.whole() }[slot(cur, h)].as_ref().map_err(|f| *f)?;
+            total.powers.add(&s.powers);
+            total.next.add(&s.next);
+            total.moved = total.moved.max(s.moved);
+        }
+        Ok(total)
+    }
+
+    /// Leave the state in copy 0 (the simulation's own arrays) if it is in copy
+    /// `cur`: each member copies its halves. The last thing a team does.
+    pub fn settle(&self, cur: usize, nl: &NeighbourList, m: &Member) {
+        if cur == 1 {
+            for h in m.halves() {
+                let own = nl.halves()[h].particles.clone();
+                // SAFETY: after the last barrier no one reads copy 0, and each half is its member's.
+                unsafe {
+                    views_copy(&self.x, own.clone());
+                    views_copy(&self.v, own);
+                }
+            }
+        }
+    }
+}
+
+/// Copy `range` of copy 1 into copy 0.
+///
+/// # Safety
+/// The caller alone touches `range` of both copies.
+unsafe fn views_copy<T: Copy>(copies: &[Disjoint<T>; 2], range: std::ops::Range<usize>) {
+    unsafe { copies[0].part(range.clone()).copy_from_slice(copies[1].part(range)) };
 }
 
 /// A step's first half kick and drift: v += dt/2 f/m; x += dt v, booked with the
@@ -320,8 +403,26 @@ impl Drift {
 }
 
 impl Scratch {
+    /// The step's arrays, with the state's second copy, the pair sums and the
+    /// halves' sums sized for them.
+    pub fn views<'a>(&'a mut self, x: &'a mut [Vec2], v: &'a mut [Vec2], out: &'a mut [ParticleForce]) -> StepViews<'a> {
+        let n = x.len();
+        self.x.resize(n, Vec2::zeros());
+        self.v.resize(n, Vec2::zeros());
+        self.pairs.resize(n, PairSum::default());
+        self.sums.resize(2 * PAIR_HALVES, Ok(BlockSums::default()));
+        StepViews {
+            x: [Disjoint::new(x), Disjoint::new(&mut self.x)],
+            v: [Disjoint::new(v), Disjoint::new(&mut self.v)],
+            out: Disjoint::new(out),
+            pairs: Disjoint::new(&mut self.pairs),
+            sums: Disjoint::new(&mut self.sums),
+        }
+    }
+
     pub fn memory_bytes(&self) -> usize {
-        self.pairs.halves.iter().map(|h| h.capacity() * std::mem::size_of::<PairSum>()).sum()
+        use std::mem::size_of;
+        (self.x.capacity() + self.v.capacity()) * size_of::<Vec2>() + self.pairs.capacity() * size_of::<PairSum>()
     }
 }
 

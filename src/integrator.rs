@@ -10,10 +10,10 @@
 use crate::Vec2;
 use crate::contact::{Dissipation, M, Model};
 use crate::container::{Container, Frame, WallsAt};
-use crate::force::{CHUNK, Drift, Fault, ForceField, LedgerVelocities, ParticleForce, Powers, Scratch, Wall};
-use crate::neighbour::{GridTooLarge, NeighbourList};
+use crate::force::{BlockSums, Drift, Fault, ForceField, LedgerVelocities, ParticleForce, Powers, Scratch, StepViews, Wall, slot};
+use crate::neighbour::{Found, GridTooLarge, NeighbourList};
 use crate::observe::energy::{Energies, Ledger};
-use rayon::prelude::*;
+use crate::team::{Disjoint, Member, Phased, Team};
 
 /// Verlet skin, in d. Particles move ~0.01 d per step at the paper's speeds, so
 /// the list lasts tens of steps.
@@ -56,7 +56,9 @@ pub struct Simulation {
     nl: NeighbourList,
     pub ledger: Ledger,
     scratch: Scratch,
-    kick_partial: Vec<Result<(Powers, f64), Fault>>,
+    /// The threads that share each step: as many as the rayon pool the
+    /// simulation was made in has (at most two); the result is the same for any.
+    team: Team,
     /// Where the time goes, when asked for (`profile = Some(..)`).
     pub profile: Option<Timings>,
 }
@@ -83,6 +85,14 @@ pub struct Timings {
     pub neighbours: std::time::Duration,
     /// Forces, the second half kick and its booking.
     pub forces: std::time::Duration,
+}
+
+impl Timings {
+    fn add(&mut self, o: &Timings) {
+        self.kick_drift += o.kick_drift;
+        self.neighbours += o.neighbours;
+        self.forces += o.forces;
+    }
 }
 
 /// Runs `$body` with `$law` bound to the concrete contact law of `$model`, so the
@@ -117,7 +127,7 @@ impl Simulation {
         let mut sim = Simulation::assemble(model, dissipation, container, frame, dt, start);
         sim.nl.build(&sim.x).map_err(|e| sim.grid_error(e))?;
         // LAMMPS's setup: forces at t = 0 from the initial velocities; nothing booked.
-        sim.compute_forces(0.0, LedgerVelocities { wall: 0.0, container: 0.0 }, None, None)?;
+        sim.compute_forces(0.0, LedgerVelocities { wall: 0.0, container: 0.0 })?;
         Ok(sim)
     }
 
@@ -137,7 +147,7 @@ impl Simulation {
             nl: NeighbourList::new(model.range(), SKIN),
             ledger: state.ledger,
             scratch: Scratch::default(),
-            kick_partial: Vec::new(),
+            team: Team::for_current_pool(),
             profile: None,
         }
     }
@@ -171,78 +181,43 @@ impl Simulation {
     /// step's first half kick and drift ride in this step's force pass: the same
     /// arithmetic in the same order, so the same bits as single steps, with one
     /// pass over the particles fewer. Observe the state only between calls.
+    ///
+    /// The whole block runs in one region of the simulation's thread team.
     pub fn advance(&mut self, steps: u64) -> Result<(), Unstable> {
-        let mut pending = None;
-        for k in 0..steps {
-            pending = self.step_fused(pending, k + 1 < steps)?;
+        if steps == 0 {
+            return Ok(());
         }
-        Ok(())
-    }
-
-    /// The mid-step wall and container velocities of the step starting now.
-    fn booked_at(&self) -> LedgerVelocities {
-        let t_mid = (self.step as f64 + 0.5) * self.dt;
-        LedgerVelocities { wall: self.container.walls_at(self.frame, t_mid).velocity, container: self.container.v_b(t_mid) }
-    }
-
-    /// One step; `pending` is its first half kick and drift if the previous step
-    /// already did them. With `fuse`, returns this step's successor's.
-    fn step_fused(&mut self, pending: Option<(Powers, f64)>, fuse: bool) -> Result<Option<(Powers, f64)>, Unstable> {
-        let half = 0.5 * self.dt;
-        let dt = self.dt;
-        let booked_at = self.booked_at();
-
-        let clock = std::time::Instant::now();
-        let (first_half, moved) = match pending {
-            Some(done) => done,
-            None => self.kick_and_drift(Drift { half, dt, booked_at })?,
+        let stepper = Stepper {
+            model: self.model,
+            dissipation: self.dissipation,
+            container: self.container,
+            frame: self.frame,
+            dt: self.dt,
+            start: self.step,
+            ledger: self.ledger,
+            timed: self.profile.is_some(),
         };
-        self.step += 1;
-        let t1 = std::time::Instant::now();
-
-        if moved > self.nl.displacement_limit2() {
-            self.nl.build(&self.x).map_err(|e| self.grid_error(e))?;
-        }
-        let t2 = std::time::Instant::now();
-        // f = F(x, v_{n+1/2}, t), booked with v_{n+1/2}, then v += dt/2 f/m.
-        let next = fuse.then(|| Drift { half, dt, booked_at: self.booked_at() });
-        let (second_half, next) = self.compute_forces(self.time(), booked_at, Some(half), next)?;
-        let t3 = std::time::Instant::now();
-        self.ledger.book(half, &first_half);
-        self.ledger.book(half, &second_half);
-
+        let mut parts = self.nl.take_parts(self.x.len());
+        let mut binned = Ok(());
+        let end = {
+            let shared = Shared {
+                views: self.scratch.views(&mut self.x, &mut self.v, &mut self.forces),
+                list: Phased::new(&mut self.nl),
+                parts: Disjoint::new(&mut parts),
+                binned: Phased::new(&mut binned),
+            };
+            self.team.run(|m| stepper.run(&shared, steps, m))
+        };
+        self.nl.give_back_parts(parts);
+        self.step = end.step;
+        self.ledger = end.ledger;
         if let Some(p) = &mut self.profile {
-            p.kick_drift += t1 - clock;
-            p.neighbours += t2 - t1;
-            p.forces += t3 - t2;
+            p.add(&end.timings);
         }
-        Ok(next)
-    }
-
-    /// v += dt/2 f/m; x += dt v for every particle, booked with v_{n+1/2}; the
-    /// powers and the largest squared displacement since the last list build.
-    fn kick_and_drift(&mut self, d: Drift) -> Result<(Powers, f64), Unstable> {
-        let x_ref = self.nl.reference();
-        self.x
-            .par_chunks_mut(CHUNK)
-            .zip(self.v.par_chunks_mut(CHUNK))
-            .zip(self.forces.par_chunks(CHUNK))
-            .enumerate()
-            .map(|(c, ((x, v), f))| {
-                let (mut p, mut moved) = (Powers::default(), 0.0f64);
-                for k in 0..x.len() {
-                    moved = moved.max(d.kick_and_drift(c * CHUNK + k, &f[k], &mut v[k], &mut x[k], x_ref, &mut p)?);
-                }
-                Ok((p, moved))
-            })
-            .collect_into_vec(&mut self.kick_partial);
-        let (mut first_half, mut moved) = (Powers::default(), 0.0f64);
-        for part in &self.kick_partial {
-            let (p, m) = part.map_err(|f| self.fault(f))?;
-            first_half.add(&p);
-            moved = moved.max(m);
-        }
-        Ok((first_half, moved))
+        end.outcome.map_err(|failure| match failure {
+            Failure::Fault(f) => self.fault(f),
+            Failure::Grid(e) => self.grid_error(e),
+        })
     }
 
     /// The state to continue from, bit for bit.
@@ -297,18 +272,21 @@ impl Simulation {
             + self.scratch.memory_bytes()
     }
 
-    fn compute_forces(
-        &mut self,
-        t: f64,
-        booked_at: LedgerVelocities,
-        kick: Option<f64>,
-        drift: Option<Drift>,
-    ) -> Result<(Powers, Option<(Powers, f64)>), Unstable> {
+    /// Forces at time t from the current state (the setup before the first step).
+    fn compute_forces(&mut self, t: f64, booked_at: LedgerVelocities) -> Result<(), Unstable> {
         let walls = self.container.walls_at(self.frame, t);
         let (dissipation, width) = (self.dissipation, self.container.width);
-        let result = with_law!(self.model, law => ForceField { law, dissipation, width }.compute(
-            &mut self.x, &mut self.v, &self.nl, &walls, booked_at, kick, drift, &mut self.forces, &mut self.scratch));
-        result.map_err(|f| self.fault(f))
+        let views = self.scratch.views(&mut self.x, &mut self.v, &mut self.forces);
+        let nl = &self.nl;
+        let result = with_law!(self.model, law => {
+            let field = ForceField { law, dissipation, width };
+            self.team.run(|m| {
+                let result = field.compute_shared(&views, 0, nl, &walls, booked_at, None, None, m);
+                views.settle(1, nl, m);
+                result
+            })
+        });
+        result.map(|_| ()).map_err(|f| self.fault(f))
     }
 
     /// Energies of the current state, lab frame.
@@ -376,6 +354,160 @@ impl Simulation {
             why: format!("{why}{overlap}"),
         }
     }
+}
+
+/// The first step after `step` that is a multiple of `every` (> 0): where the
+/// next observation falls, to advance to in one block.
+pub fn next_multiple(step: u64, every: u64) -> u64 {
+    (step / every + 1) * every
+}
+
+/// Why a block of steps stopped early.
+enum Failure {
+    Fault(Fault),
+    Grid(GridTooLarge),
+}
+
+impl From<Fault> for Failure {
+    fn from(f: Fault) -> Failure {
+        Failure::Fault(f)
+    }
+}
+impl From<GridTooLarge> for Failure {
+    fn from(e: GridTooLarge) -> Failure {
+        Failure::Grid(e)
+    }
+}
+
+/// A simulation's arrays as its team shares them over a block of steps.
+struct Shared<'a> {
+    views: StepViews<'a>,
+    list: Phased<'a, NeighbourList>,
+    parts: Disjoint<'a, Found>,
+    binned: Phased<'a, Result<(), GridTooLarge>>,
+}
+
+/// Everything a block of steps reads besides the arrays; each member keeps its
+/// own step count and ledger, and they stay equal.
+struct Stepper {
+    model: Model,
+    dissipation: Dissipation,
+    container: Container,
+    frame: Frame,
+    dt: f64,
+    start: u64,
+    ledger: Ledger,
+    timed: bool,
+}
+
+/// Where a block of steps ended.
+struct BlockEnd {
+    step: u64,
+    ledger: Ledger,
+    timings: Timings,
+    outcome: Result<(), Failure>,
+}
+
+impl Stepper {
+    /// One member's part of `steps` steps. The state alternates between its two
+    /// copies step by step and is left in copy 0.
+    fn run(&self, shared: &Shared, steps: u64, m: &Member) -> BlockEnd {
+        let mut end = BlockEnd { step: self.start, ledger: self.ledger, timings: Timings::default(), outcome: Ok(()) };
+        let (mut pending, mut cur) = (None, 0);
+        for k in 0..steps {
+            match self.step(shared, &mut end, pending, cur, k + 1 < steps, m) {
+                Ok(next) => (pending, cur) = (next, 1 - cur),
+                Err(failure) => {
+                    end.outcome = Err(failure);
+                    break;
+                }
+            }
+        }
+        shared.views.settle(cur, shared.list_ref(), m);
+        end
+    }
+
+    /// The mid-step wall and container velocities of the step starting at `step`.
+    fn booked_at(&self, step: u64) -> LedgerVelocities {
+        let t_mid = (step as f64 + 0.5) * self.dt;
+        LedgerVelocities { wall: self.container.walls_at(self.frame, t_mid).velocity, container: self.container.v_b(t_mid) }
+    }
+
+    /// One step; `pending` is its first half kick and drift if the previous step
+    /// already did them. With `fuse`, returns this step's successor's.
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &self,
+        s: &Shared,
+        end: &mut BlockEnd,
+        pending: Option<(Powers, f64)>,
+        cur: usize,
+        fuse: bool,
+        m: &Member,
+    ) -> Result<Option<(Powers, f64)>, Failure> {
+        let half = 0.5 * self.dt;
+        let booked_at = self.booked_at(end.step);
+        let clock = self.timed.then(std::time::Instant::now);
+
+        let (first_half, moved) = match pending {
+            Some(done) => done,
+            None => kick_and_drift(&s.views, cur, s.list_ref(), Drift { half, dt: self.dt, booked_at }, m)?,
+        };
+        end.step += 1;
+        let t1 = self.timed.then(std::time::Instant::now);
+
+        if moved > s.list_ref().displacement_limit2() {
+            // SAFETY: x is only read while the list is built.
+            NeighbourList::build_shared(&s.list, &s.parts, &s.binned, unsafe { s.views.x[cur].whole() }, m)?;
+        }
+        let t2 = self.timed.then(std::time::Instant::now);
+        // f = F(x, v_{n+1/2}, t), booked with v_{n+1/2}, then v += dt/2 f/m.
+        let walls = self.container.walls_at(self.frame, end.step as f64 * self.dt);
+        let next = fuse.then(|| Drift { half, dt: self.dt, booked_at: self.booked_at(end.step) });
+        let (dissipation, width) = (self.dissipation, self.container.width);
+        let (second_half, next) = with_law!(self.model, law => ForceField { law, dissipation, width }
+            .compute_shared(&s.views, cur, s.list_ref(), &walls, booked_at, Some(half), next, m))?;
+        end.ledger.book(half, &first_half);
+        end.ledger.book(half, &second_half);
+
+        if let (Some(t0), Some(t1), Some(t2)) = (clock, t1, t2) {
+            let t3 = std::time::Instant::now();
+            end.timings.add(&Timings { kick_drift: t1 - t0, neighbours: t2 - t1, forces: t3 - t2 });
+        }
+        Ok(next)
+    }
+}
+
+impl Shared<'_> {
+    /// The neighbour list, in the phases that only read it.
+    fn list_ref(&self) -> &NeighbourList {
+        // SAFETY: only `build_shared` writes the list, between its own barriers.
+        unsafe { self.list.get() }
+    }
+}
+
+/// Each member's part of v += dt/2 f/m; x += dt v on state copy `cur` in place,
+/// booked with v_{n+1/2}; the powers and the largest squared displacement since
+/// the last list build.
+fn kick_and_drift(views: &StepViews, cur: usize, nl: &NeighbourList, d: Drift, m: &Member) -> Result<(Powers, f64), Fault> {
+    let x_ref = nl.reference();
+    for h in m.halves() {
+        let own = nl.halves()[h].particles.clone();
+        // SAFETY: a half's particles are its member's; the forces are only read,
+        // and the sums slot of the other copy is free until the next step's barrier.
+        let (x, v, f) = unsafe { (views.x[cur].part(own.clone()), views.v[cur].part(own.clone()), &views.out.whole()[own.clone()]) };
+        let mut half_kick = || -> Result<BlockSums, Fault> {
+            let mut sums = BlockSums::default();
+            for k in 0..x.len() {
+                sums.moved = sums.moved.max(d.kick_and_drift(own.start + k, &f[k], &mut v[k], &mut x[k], x_ref, &mut sums.next)?);
+            }
+            Ok(sums)
+        };
+        unsafe { views.sums.set(slot(1 - cur, h), half_kick()) };
+    }
+    m.sync();
+    let sums = views.reduce(1 - cur)?;
+    Ok((sums.next, sums.moved))
 }
 
 /// Energies (lab frame) of a state given in `frame` at time t, e.g. one read from an

@@ -38,6 +38,7 @@ pub mod run;
 pub mod scene;
 pub mod stability;
 pub mod sweep;
+pub mod team;
 pub mod xcheck;
 
 /// A 2D vector (positions, velocities, forces).

@@ -6,14 +6,13 @@
 //! build: then no pair can have closed in by more than the skin.
 
 use crate::Vec2;
-use crate::force::CHUNK;
-use rayon::prelude::*;
+use crate::team::{Disjoint, Member, Phased};
 
 /// Largest grid a build may allocate, in cells per particle (plus a constant).
 /// A grid beyond this means a particle has flown far from the bed.
 const MAX_CELLS_PER_PARTICLE: usize = 64;
 
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 #[error("particle {index} at ({x:.6e}, {y:.6e}) is far outside the bed or not finite (a cell grid over it would need {cells:.3e} cells)")]
 pub struct GridTooLarge {
     pub index: usize,
@@ -31,9 +30,69 @@ pub struct NeighbourList {
     /// Positions at the last build.
     x_ref: Vec<Vec2>,
     builds: u64,
+    /// The particle ranges whose lists make the two pair halves, and the range of
+    /// particles each half's pairs touch (see [`PairHalf`]).
+    halves: [PairHalf; 2],
+    grid: Grid,
+    /// What each block of particles found at the last build (see [`Found`]).
+    parts: Vec<Found>,
+}
+
+/// The cost of finishing one particle, in list entries walked (measured on the
+/// Fig. 1 bed; it only sets where the halves split).
+const PARTICLE_WORK: usize = 3;
+
+/// Particles per block of the neighbour search (and of the particle-wise
+/// phases of a step): the unit a team shares out.
+pub const BLOCK: usize = 64;
+
+/// The particles of block b.
+#[inline]
+pub fn block(b: usize, n: usize) -> std::ops::Range<usize> {
+    b * BLOCK..((b + 1) * BLOCK).min(n)
+}
+
+/// Blocks that cover n particles.
+#[inline]
+pub fn blocks(n: usize) -> usize {
+    n.div_ceil(BLOCK)
+}
+
+/// One of the two halves a step is split into: a contiguous range of particles
+/// whose pair sums, finish and drift one team member does, touching no other
+/// particle's sums. Contacts within the half are evaluated once (Newton's third
+/// law); a contact that crosses to the other half is evaluated in both, each
+/// half adding it to its own particle only, so no half ever waits for the
+/// other's sums. Particles are in layer order, so only the layers at the split
+/// cross. The split falls where the work (list entries and particles) is halved.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PairHalf {
+    pub particles: std::ops::Range<usize>,
+    /// Pairs (i, j) listed under an i of the other half with j in this one.
+    pub crossing: Vec<(u32, u32)>,
+}
+
+/// The cell grid of a build: particles sorted into square-ish cells of at
+/// least the list's reach.
+#[derive(Default)]
+struct Grid {
+    lo: Vec2,
+    inv: Vec2,
+    cols: usize,
+    rows: usize,
+    reach2: f64,
     cell_start: Vec<u32>,
     cell_items: Vec<u32>,
     fill: Vec<u32>,
+}
+
+/// The neighbours one block of particles found, and where each particle's run
+/// of them ends. Blocks search on their own and are joined in order, so the
+/// list is the same whoever searched which block.
+#[derive(Default)]
+pub struct Found {
+    neighbours: Vec<u32>,
+    ends: Vec<u32>,
 }
 
 impl NeighbourList {
@@ -45,15 +104,17 @@ impl NeighbourList {
             neighbours: Vec::new(),
             x_ref: Vec::new(),
             builds: 0,
-            cell_start: Vec::new(),
-            cell_items: Vec::new(),
-            fill: Vec::new(),
+            halves: [PairHalf::default(), PairHalf::default()],
+            grid: Grid::default(),
+            parts: Vec::new(),
         }
     }
 
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
-        (self.start.capacity() + self.neighbours.capacity() + self.cell_start.capacity() + self.cell_items.capacity()) * size_of::<u32>()
+        let found: usize = self.parts.iter().map(|p| p.neighbours.capacity() + p.ends.capacity()).sum();
+        (self.start.capacity() + self.neighbours.capacity() + self.grid.cell_start.capacity() + self.grid.cell_items.capacity() + found)
+            * size_of::<u32>()
             + self.x_ref.capacity() * size_of::<Vec2>()
     }
 
@@ -70,6 +131,11 @@ impl NeighbourList {
         self.build(x_ref)?;
         self.builds = builds;
         Ok(())
+    }
+
+    /// The two halves of the pair loop (see [`PairHalf`]).
+    pub fn halves(&self) -> &[PairHalf; 2] {
+        &self.halves
     }
 
     #[inline(always)]
@@ -91,10 +157,63 @@ impl NeighbourList {
         &self.x_ref
     }
 
+    /// Build the list at positions x, on this thread.
     pub fn build(&mut self, x: &[Vec2]) -> Result<(), GridTooLarge> {
+        self.bin(x)?;
+        let mut parts = self.take_parts(x.len());
+        for (b, found) in parts.iter_mut().enumerate() {
+            self.grid.search(x, block(b, x.len()), found);
+        }
+        self.join_parts(x, &parts);
+        self.parts = parts;
+        Ok(())
+    }
+
+    /// The per-block search buffers for n particles, lent out for a team's
+    /// run (see [`NeighbourList::build_shared`]); give them back after.
+    pub fn take_parts(&mut self, n: usize) -> Vec<Found> {
+        self.parts.resize_with(blocks(n), Found::default);
+        std::mem::take(&mut self.parts)
+    }
+    pub fn give_back_parts(&mut self, parts: Vec<Found>) {
+        self.parts = parts;
+    }
+
+    /// The same build shared by a team: the leader bins, every member searches
+    /// its share of the blocks, the leader joins. `parts` are the list's own
+    /// (taken out of it for the team's run), `binned` a slot for the outcome.
+    pub fn build_shared(
+        list: &Phased<NeighbourList>,
+        parts: &Disjoint<Found>,
+        binned: &Phased<Result<(), GridTooLarge>>,
+        x: &[Vec2],
+        m: &Member,
+    ) -> Result<(), GridTooLarge> {
+        if m.leads() {
+            // SAFETY: the leader alone touches the list and the slot in this phase.
+            unsafe { *binned.get_mut() = list.get_mut().bin(x) };
+        }
+        m.sync();
+        // SAFETY: read by all until the leader's join, two barriers on.
+        unsafe { binned.get() }.clone()?;
+        let grid = unsafe { &list.get().grid };
+        for b in m.share(parts.len()) {
+            // SAFETY: block b is this member's alone.
+            grid.search(x, block(b, x.len()), unsafe { &mut parts.part(b..b + 1)[0] });
+        }
+        m.sync();
+        if m.leads() {
+            // SAFETY: the leader alone writes the list; every part is only read.
+            unsafe { list.get_mut().join_parts(x, parts.whole()) };
+        }
+        m.sync();
+        Ok(())
+    }
+
+    /// Sort the particles into the cell grid.
+    fn bin(&mut self, x: &[Vec2]) -> Result<(), GridTooLarge> {
         let n = x.len();
         let reach = self.cutoff + self.skin;
-        let reach2 = reach * reach;
         let (mut lo, mut hi) = (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
         for (index, p) in x.iter().enumerate() {
             if !(p.x.is_finite() && p.y.is_finite()) {
@@ -120,84 +239,69 @@ impl NeighbourList {
             let (index, p) = x.iter().enumerate().max_by(|a, b| (a.1.y - mid).abs().total_cmp(&(b.1.y - mid).abs())).unwrap();
             return Err(GridTooLarge { index, x: p.x, y: p.y, cells: cells_f });
         }
-        let (cols, rows) = (cols_f as usize, rows_f as usize);
-        let inv = Vec2::new(cols_f / span.x.max(f64::MIN_POSITIVE), rows_f / span.y.max(f64::MIN_POSITIVE));
-        let cell_of = |p: &Vec2| -> (usize, usize) {
-            let cx = (((p.x - lo.x) * inv.x) as usize).min(cols - 1);
-            let cy = (((p.y - lo.y) * inv.y) as usize).min(rows - 1);
-            (cx, cy)
-        };
+        let g = &mut self.grid;
+        g.lo = lo;
+        g.cols = cols_f as usize;
+        g.rows = rows_f as usize;
+        g.inv = Vec2::new(cols_f / span.x.max(f64::MIN_POSITIVE), rows_f / span.y.max(f64::MIN_POSITIVE));
+        g.reach2 = reach * reach;
+        let cells = g.cols * g.rows;
 
         // Counting sort of particles into cells.
-        self.cell_start.clear();
-        self.cell_start.resize(cols * rows + 1, 0);
+        g.cell_start.clear();
+        g.cell_start.resize(cells + 1, 0);
         for p in x {
-            let (cx, cy) = cell_of(p);
-            self.cell_start[cy * cols + cx + 1] += 1;
+            let c = g.cell(p);
+            g.cell_start[c + 1] += 1;
         }
-        for c in 0..cols * rows {
-            self.cell_start[c + 1] += self.cell_start[c];
+        for c in 0..cells {
+            g.cell_start[c + 1] += g.cell_start[c];
         }
-        self.cell_items.clear();
-        self.cell_items.resize(n, 0);
-        self.fill.clear();
-        self.fill.extend_from_slice(&self.cell_start);
+        g.cell_items.clear();
+        g.cell_items.resize(n, 0);
+        g.fill.clear();
+        g.fill.extend_from_slice(&g.cell_start);
         for (i, p) in x.iter().enumerate() {
-            let (cx, cy) = cell_of(p);
-            let c = cy * cols + cx;
-            self.cell_items[self.fill[c] as usize] = i as u32;
-            self.fill[c] += 1;
+            let c = g.cell(p);
+            g.cell_items[g.fill[c] as usize] = i as u32;
+            g.fill[c] += 1;
         }
+        Ok(())
+    }
 
-        // Each chunk of particles finds its neighbours on its own; the chunks' lists
-        // are joined in order, so the list is the same for any number of threads.
-        let (cell_start, cell_items) = (&self.cell_start, &self.cell_items);
-        let parts: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                let (mut found, mut ends) = (Vec::with_capacity(12 * CHUNK), Vec::with_capacity(CHUNK));
-                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                    let p = &x[i];
-                    let (cx, cy) = cell_of(p);
-                    // Half the stencil: later particles of i's own cell, then the
-                    // cells E, NE, N, NW. Each pair is met exactly once.
-                    let own = cy * cols + cx;
-                    let own_items = &cell_items[cell_start[own] as usize..cell_start[own + 1] as usize];
-                    let after = own_items.iter().position(|&j| j as usize == i).map_or(own_items.len(), |k| k + 1);
-                    let mut scan = |cell: usize, from: usize| {
-                        for &j in &cell_items[cell_start[cell] as usize + from..cell_start[cell + 1] as usize] {
-                            if (p - x[j as usize]).norm_squared() < reach2 {
-                                found.push(j);
-                            }
-                        }
-                    };
-                    scan(own, after);
-                    if cx + 1 < cols {
-                        scan(own + 1, 0);
-                    }
-                    if cy + 1 < rows {
-                        for nx in cx.saturating_sub(1)..(cx + 2).min(cols) {
-                            scan((cy + 1) * cols + nx, 0);
-                        }
-                    }
-                    ends.push(found.len() as u32);
-                }
-                (found, ends)
-            })
-            .collect();
+    /// The blocks' finds in order, as one list, with x as its reference.
+    fn join_parts(&mut self, x: &[Vec2], parts: &[Found]) {
         self.start.clear();
-        self.start.reserve(n + 1);
+        self.start.reserve(x.len() + 1);
         self.start.push(0);
         self.neighbours.clear();
-        for (found, ends) in parts {
+        for found in parts {
             let base = self.neighbours.len() as u32;
-            self.start.extend(ends.iter().map(|e| base + e));
-            self.neighbours.extend_from_slice(&found);
+            self.start.extend(found.ends.iter().map(|e| base + e));
+            self.neighbours.extend_from_slice(&found.neighbours);
+        }
+        let n = x.len();
+        // Work up to particle i ~ its list entries plus a finish that costs about
+        // PARTICLE_WORK entries.
+        let work = |i: usize| self.start[i] as usize + PARTICLE_WORK * i;
+        let split = (0..=n).find(|&i| 2 * work(i) >= work(n)).unwrap_or(n);
+        self.halves[0].particles = 0..split;
+        self.halves[1].particles = split..n;
+        let [low, high] = &mut self.halves;
+        low.crossing.clear();
+        high.crossing.clear();
+        for i in 0..n {
+            for &j in &self.neighbours[self.start[i] as usize..self.start[i + 1] as usize] {
+                match (i < split, (j as usize) < split) {
+                    (true, false) => high.crossing.push((i as u32, j)),
+                    (false, true) => low.crossing.push((i as u32, j)),
+                    _ => {}
+                }
+            }
         }
         self.x_ref.clear();
         self.x_ref.extend_from_slice(x);
         self.builds += 1;
-        Ok(())
     }
 
     /// Contacts (pairs closer than the cutoff) of every particle.
@@ -226,6 +330,54 @@ impl NeighbourList {
             }
         }
         None
+    }
+}
+
+impl Grid {
+    #[inline(always)]
+    fn cell_xy(&self, p: &Vec2) -> (usize, usize) {
+        let cx = (((p.x - self.lo.x) * self.inv.x) as usize).min(self.cols - 1);
+        let cy = (((p.y - self.lo.y) * self.inv.y) as usize).min(self.rows - 1);
+        (cx, cy)
+    }
+    #[inline(always)]
+    fn cell(&self, p: &Vec2) -> usize {
+        let (cx, cy) = self.cell_xy(p);
+        cy * self.cols + cx
+    }
+
+    /// The neighbours of the particles in `range`, into `found`.
+    fn search(&self, x: &[Vec2], range: std::ops::Range<usize>, found: &mut Found) {
+        let (cols, rows) = (self.cols, self.rows);
+        let (cell_start, cell_items) = (&self.cell_start, &self.cell_items);
+        found.neighbours.clear();
+        found.ends.clear();
+        for i in range {
+            let p = &x[i];
+            let (cx, cy) = self.cell_xy(p);
+            // Half the stencil: later particles of i's own cell, then the
+            // cells E, NE, N, NW. Each pair is met exactly once.
+            let own = cy * cols + cx;
+            let own_items = &cell_items[cell_start[own] as usize..cell_start[own + 1] as usize];
+            let after = own_items.iter().position(|&j| j as usize == i).map_or(own_items.len(), |k| k + 1);
+            let mut scan = |cell: usize, from: usize| {
+                for &j in &cell_items[cell_start[cell] as usize + from..cell_start[cell + 1] as usize] {
+                    if (p - x[j as usize]).norm_squared() < self.reach2 {
+                        found.neighbours.push(j);
+                    }
+                }
+            };
+            scan(own, after);
+            if cx + 1 < cols {
+                scan(own + 1, 0);
+            }
+            if cy + 1 < rows {
+                for nx in cx.saturating_sub(1)..(cx + 2).min(cols) {
+                    scan((cy + 1) * cols + nx, 0);
+                }
+            }
+            found.ends.push(found.neighbours.len() as u32);
+        }
     }
 }
 
@@ -262,6 +414,32 @@ mod tests {
             let mut nl = NeighbourList::new(1.122, 0.3);
             nl.build(&x).unwrap();
             assert_exact(&nl, &x);
+        }
+    }
+
+    /// The two halves cover every particle once, and a half's crossing pairs are
+    /// exactly the listed pairs of the other half's particles that reach into it.
+    #[test]
+    fn halves_split_the_particles_and_list_every_crossing_pair() {
+        // Layered like a bed: particle order follows height.
+        let mut x = random_state(1500, 40.0, 25.0, 11);
+        x.sort_by(|a, b| a.y.total_cmp(&b.y));
+        let mut nl = NeighbourList::new(1.122, 0.3);
+        nl.build(&x).unwrap();
+        let [low, high] = nl.halves().clone();
+        assert_eq!((low.particles.start, low.particles.end, high.particles.end), (0, high.particles.start, x.len()));
+        // Balanced: neither half has more than 60 % of the list.
+        let entries = |r: &std::ops::Range<usize>| r.clone().map(|i| nl.of(i).len()).sum::<usize>();
+        let total = entries(&(0..x.len()));
+        assert!(entries(&low.particles) * 10 < total * 6 && entries(&high.particles) * 10 < total * 6);
+        for (me, other) in [(&low, &high), (&high, &low)] {
+            let expected: Vec<(u32, u32)> = other
+                .particles
+                .clone()
+                .flat_map(|i| nl.of(i).iter().filter(|&&j| me.particles.contains(&(j as usize))).map(move |&j| (i as u32, j)))
+                .collect();
+            assert!(!expected.is_empty());
+            assert_eq!(me.crossing, expected);
         }
     }
 

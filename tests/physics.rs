@@ -277,7 +277,7 @@ fn results_are_bit_identical_for_one_and_two_threads() {
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
-            // More particles than one parallel chunk, so two threads really split the work.
+            // A bed of many layers, so two threads really split it, with contacts across the split.
             let mut sim = bed(Model::Wca(Wca), Dissipation { gamma_n: 2.0, gamma_s: 2.0 }, 1.2, 1100, 60.0, 1.0 / 2500.0, Frame::Lab);
             for _ in 0..2500 {
                 sim.step().unwrap();

@@ -128,8 +128,6 @@ pub fn compare_engines(a: Engine, b: Engine, scene: &Scene, lab: &LabState, step
 pub fn equilibrated(scene: &Scene, cycles: u64) -> anyhow::Result<LabState> {
     let lab = crate::initial::initial_state(scene)?;
     let mut sim = Simulation::new(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), lab)?;
-    for _ in 0..cycles * scene.steps_per_cycle {
-        sim.step()?;
-    }
+    sim.advance(cycles * scene.steps_per_cycle)?;
     Ok(sim.lab_state())
 }

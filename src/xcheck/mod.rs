@@ -28,7 +28,9 @@ pub fn native_run(scene: &Scene, lab: &LabState, settings: &DeckSettings) -> any
     let mut frames = vec![snap(&sim)];
     let mut rows = vec![vcm(&sim)];
     while sim.step < settings.steps {
-        sim.step()?;
+        let next =
+            crate::integrator::next_multiple(sim.step, settings.dump_every).min(crate::integrator::next_multiple(sim.step, settings.thermo_every));
+        sim.advance(next.min(settings.steps) - sim.step)?;
         if sim.step % settings.dump_every == 0 {
             frames.push(snap(&sim));
         }

@@ -1,0 +1,284 @@
+//! The threads of one simulation: a team whose members all run the same block
+//! of steps, each on its own share of the particles, meeting at a barrier
+//! between the phases of a step (pair sums, then the finish of each particle).
+//!
+//! Why not rayon's parallel iterators for this: at the paper's N = 1470 a step
+//! takes ~30 µs, and handing each of a step's parallel regions to a sleeping
+//! worker costs several µs and varies from run to run. A team enters one region
+//! per block of steps and crosses a spinning barrier (~0.1 µs) between phases.
+//! Its helper threads are the team's own (a private rayon pool), so a barrier
+//! can never wait on a thread that is busy with someone else's work.
+//!
+//! Sharing rule, which every `unsafe` access below relies on: between two
+//! barriers, each datum is either only read, by anyone, or written by exactly
+//! one member (its owner in that phase) and read by no other.
+
+use crossbeam_utils::Backoff;
+use std::cell::UnsafeCell;
+use std::marker::PhantomData;
+use std::ops::Range;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// Largest team: the pair forces are summed into two buffers, each owned by one
+/// member (see `force::PAIR_HALVES`).
+pub const MAX_TEAM: usize = crate::force::PAIR_HALVES;
+
+pub struct Team {
+    size: usize,
+    helpers: Option<rayon::ThreadPool>,
+    barrier: Barrier,
+}
+
+impl Team {
+    /// A team of `size` members (clamped to 1..=MAX_TEAM): the calling thread
+    /// and `size - 1` helper threads that serve only this team.
+    pub fn new(size: usize) -> Team {
+        let size = size.clamp(1, MAX_TEAM);
+        let helpers = (size > 1).then(|| rayon::ThreadPoolBuilder::new().num_threads(size - 1).build().expect("a helper thread starts"));
+        // A helper that could not start leaves a team of one.
+        let size = if helpers.is_some() || size == 1 { size } else { 1 };
+        Team { size, helpers, barrier: Barrier::new(size) }
+    }
+
+    /// A team of as many members as the current rayon pool has threads (so
+    /// `--threads` and `ThreadPool::install` set it), at most MAX_TEAM.
+    pub fn for_current_pool() -> Team {
+        Team::new(rayon::current_num_threads())
+    }
+
+    pub fn size(&self) -> usize {
+        self.size
+    }
+
+    /// Runs `work` on every member at once and returns member 0's result (the
+    /// members compute every shared decision identically, so theirs agree).
+    pub fn run<R: Send>(&self, work: impl Fn(&Member) -> R + Sync) -> R {
+        let member = |rank| Member { rank, size: self.size, barrier: &self.barrier };
+        match &self.helpers {
+            None => work(&member(0)),
+            Some(pool) => pool.in_place_scope(|scope| {
+                for rank in 1..self.size {
+                    let (work, member) = (&work, &member);
+                    scope.spawn(move |_| {
+                        let m = member(rank);
+                        let _poison = PoisonOnPanic(&self.barrier);
+                        work(&m);
+                    });
+                }
+                let m = member(0);
+                let _poison = PoisonOnPanic(&self.barrier);
+                work(&m)
+            }),
+        }
+    }
+}
+
+/// One member's view of the team.
+pub struct Member<'t> {
+    pub rank: usize,
+    pub size: usize,
+    barrier: &'t Barrier,
+}
+
+impl Member<'_> {
+    /// Wait until every member has got here.
+    #[inline]
+    pub fn sync(&self) {
+        if self.size > 1 {
+            self.barrier.wait();
+        }
+    }
+
+    /// This member's contiguous share of `0..count` items.
+    #[inline]
+    pub fn share(&self, count: usize) -> Range<usize> {
+        self.rank * count / self.size..(self.rank + 1) * count / self.size
+    }
+
+    /// The halves of a step (see `neighbour::PairHalf`) this member does: its own
+    /// in a team of two, both in a team of one.
+    #[inline]
+    pub fn halves(&self) -> impl Iterator<Item = usize> + use<> {
+        (self.rank..MAX_TEAM).step_by(self.size)
+    }
+
+    /// True for the member that does the team's serial work.
+    #[inline]
+    pub fn leads(&self) -> bool {
+        self.rank == 0
+    }
+}
+
+/// A sense-counting barrier that spins briefly, then yields the core: on a
+/// quiet machine the other member arrives within a µs, on a busy one waiting
+/// must not take the core from it.
+struct Barrier {
+    size: usize,
+    arrived: AtomicUsize,
+    generation: AtomicUsize,
+    poisoned: AtomicBool,
+}
+
+impl Barrier {
+    fn new(size: usize) -> Barrier {
+        Barrier { size, arrived: AtomicUsize::new(0), generation: AtomicUsize::new(0), poisoned: AtomicBool::new(false) }
+    }
+
+    fn wait(&self) {
+        // The generation cannot move on before this member arrives, so reading it
+        // first is race-free.
+        let generation = self.generation.load(Ordering::Acquire);
+        if self.arrived.fetch_add(1, Ordering::AcqRel) + 1 == self.size {
+            self.arrived.store(0, Ordering::Relaxed);
+            self.generation.store(generation.wrapping_add(1), Ordering::Release);
+            return;
+        }
+        let backoff = Backoff::new();
+        while self.generation.load(Ordering::Acquire) == generation {
+            // A member that panicked will never arrive: fail instead of hanging.
+            assert!(!self.poisoned.load(Ordering::Relaxed), "another member of the thread team panicked");
+            backoff.snooze();
+        }
+    }
+}
+
+/// Marks the barrier poisoned if its member unwinds.
+struct PoisonOnPanic<'a>(&'a Barrier);
+
+impl Drop for PoisonOnPanic<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.poisoned.store(true, Ordering::Relaxed);
+        }
+    }
+}
+
+/// A slice the members write in disjoint parts, phase by phase.
+pub struct Disjoint<'a, T> {
+    ptr: *mut T,
+    len: usize,
+    _owner: PhantomData<&'a mut [T]>,
+}
+
+// SAFETY: access follows the sharing rule of this module; T moves between threads.
+unsafe impl<T: Send + Sync> Sync for Disjoint<'_, T> {}
+
+impl<'a, T> Disjoint<'a, T> {
+    pub fn new(slice: &'a mut [T]) -> Disjoint<'a, T> {
+        Disjoint { ptr: slice.as_mut_ptr(), len: slice.len(), _owner: PhantomData }
+    }
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    /// # Safety
+    /// No other member touches `range` until the next barrier.
+    #[inline]
+    #[allow(clippy::mut_from_ref)]
+    pub unsafe fn part(&self, range: Range<usize>) -> &mut [T] {
+        assert!(range.start <= range.end && range.end <= self.len);
+        // SAFETY: in bounds; exclusive by the caller's promise.
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(range.start), range.len()) }
+    }
+    /// # Safety
+    /// No other member touches item i until the next barrier.
+    #[inline]
+    pub unsafe fn set(&self, i: usize, value: T) {
+        // SAFETY: exclusive by the caller's promise.
+        unsafe { self.part(i..i + 1)[0] = value };
+    }
+    /// # Safety
+    /// No member writes any of it until the next barrier.
+    #[inline]
+    pub unsafe fn whole(&self) -> &[T] {
+        // SAFETY: read-only by the caller's promise.
+        unsafe { std::slice::from_raw_parts(self.ptr, self.len) }
+    }
+}
+
+/// One value that one member may write in a phase where no one else reads it.
+pub struct Phased<'a, T>(&'a UnsafeCell<T>);
+
+// SAFETY: access follows the sharing rule of this module.
+unsafe impl<T: Send + Sync> Sync for Phased<'_, T> {}
+
+impl<'a, T> Phased<'a, T> {
+    pub fn new(value: &'a mut T) -> Phased<'a, T> {
+        Phased(UnsafeCell::from_mut(value))
+    }
+    /// # Safety
+    /// No member writes it until the next barrier.
+    #[inline]
+    pub unsafe fn get(&self) -> &T {
+        // SAFETY: read-only by the caller's promise.
+        unsafe { &*self.0.get() }
+    }
+    /// # Safety
+    /// No other member touches it until the next barrier.
+    #[inline]
+    #[allow(clippy::mut_from_ref)]
+    pub unsafe fn get_mut(&self) -> &mut T {
+        // SAFETY: exclusive by the caller's promise.
+        unsafe { &mut *self.0.get() }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn members_meet_at_every_barrier_and_write_their_own_shares() {
+        let team = Team::new(2);
+        assert_eq!(team.size(), 2);
+        let mut data = vec![0u64; 1000];
+        let rounds = 2000;
+        let view = Disjoint::new(&mut data);
+        let sums = team.run(|m| {
+            let mut seen = Vec::new();
+            for round in 0..rounds {
+                // SAFETY: each member writes its own share, then all read after the barrier.
+                for x in unsafe { view.part(m.share(view.len())) } {
+                    *x += round;
+                }
+                m.sync();
+                seen.push(unsafe { view.whole() }.iter().sum::<u64>());
+                m.sync();
+            }
+            seen
+        });
+        // After round r every element holds 0 + 1 + ... + r: a member that ran
+        // ahead of the barrier would have seen a partial sum.
+        for (r, s) in sums.iter().enumerate() {
+            let r = r as u64;
+            assert_eq!(*s, 1000 * r * (r + 1) / 2, "round {r}");
+        }
+    }
+
+    #[test]
+    fn a_panicking_member_fails_the_team_instead_of_hanging_it() {
+        let team = Team::new(2);
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            team.run(|m| {
+                if m.rank == 1 {
+                    panic!("member 1 fails");
+                }
+                m.sync();
+            })
+        }));
+        assert!(result.is_err());
+    }
+
+    #[test]
+    fn shares_cover_every_item_once() {
+        let b = Barrier::new(2);
+        for count in [0, 1, 7, 64, 1471] {
+            let a = Member { rank: 0, size: 2, barrier: &b }.share(count);
+            let c = Member { rank: 1, size: 2, barrier: &b }.share(count);
+            assert_eq!((a.start, a.end, c.end), (0, c.start, count));
+            assert!(a.len().abs_diff(c.len()) <= 1);
+        }
+    }
+}
