@@ -4,13 +4,14 @@
 //!
 //! Each particle's force is kept split by cause, because the energy ledger needs
 //! the work of each cause separately (see `observe::energy`). The split costs
-//! register accumulators only; each particle sums its own neighbours in list
-//! order, so the result does not depend on how particles are spread over threads.
+//! register accumulators only. A step is split into two fixed halves of the
+//! particles (see `neighbour::HalfList`), each summed in list order whichever
+//! thread does it, so the result does not depend on the number of threads.
 
 use crate::Vec2;
 use crate::contact::{Contact, ContactLaw, Dissipation, M};
 use crate::container::WallsAt;
-use crate::neighbour::{NeighbourList, PairHalf};
+use crate::neighbour::{HalfList, NeighbourList};
 use crate::team::{Disjoint, Member, Team};
 
 /// The force on one particle, and its parts by cause.
@@ -106,8 +107,8 @@ impl<L: ContactLaw> ForceField<L> {
     /// first particle), by Newton's third law within the half: each contact is
     /// evaluated once and added to i, subtracted from j. Contacts that cross to the
     /// other half are evaluated here too, for this half's particle only (see
-    /// [`PairHalf`]), with the same arguments as there, so the same bits.
-    fn pair_half(&self, x: &[Vec2], v: &[Vec2], nl: &NeighbourList, half: &PairHalf, buf: &mut [PairSum]) {
+    /// [`HalfList`]), with the same arguments as there, so the same bits.
+    fn pair_half(&self, x: &[Vec2], v: &[Vec2], half: &HalfList, crossing: &[(u32, u32)], buf: &mut [PairSum]) {
         let range = self.law.range();
         let rc2 = range * range;
         let diss = self.dissipation;
@@ -120,7 +121,7 @@ impl<L: ContactLaw> ForceField<L> {
         };
         for i in own.clone() {
             let mut acc = PairSum::default();
-            for &j in nl.of(i) {
+            for &j in half.of(i) {
                 let j = j as usize;
                 if let Some(c) = contact(i, j) {
                     acc.add(&c, 1.0);
@@ -131,7 +132,7 @@ impl<L: ContactLaw> ForceField<L> {
             }
             buf[i - own.start].add_sum(&acc);
         }
-        for &(i, j) in &half.crossing {
+        for &(i, j) in crossing {
             if let Some(c) = contact(i as usize, j as usize) {
                 buf[j as usize - own.start].add(&c, -1.0);
             }
@@ -220,7 +221,6 @@ impl<L: ContactLaw> ForceField<L> {
         drift: Option<Drift>,
         m: &Member,
     ) -> Result<(Powers, Option<(Powers, f64)>), Fault> {
-        let x_ref = nl.reference();
         for h in m.halves() {
             let half = &nl.halves()[h];
             let own = half.particles.clone();
@@ -229,7 +229,7 @@ impl<L: ContactLaw> ForceField<L> {
             // slot, are written by the member doing the half alone.
             let (x, v) = unsafe { (views.x[cur].whole(), views.v[cur].whole()) };
             let buf = unsafe { views.pairs.part(own.clone()) };
-            self.pair_half(x, v, nl, half, buf);
+            self.pair_half(x, v, half, nl.crossing(h), buf);
             let (x_next, v_next, out) =
                 unsafe { (views.x[1 - cur].part(own.clone()), views.v[1 - cur].part(own.clone()), views.out.part(own.clone())) };
             let mut finish = || -> Result<BlockSums, Fault> {
@@ -242,7 +242,7 @@ impl<L: ContactLaw> ForceField<L> {
                         vi += (h / M) * f.total;
                     }
                     if let Some(d) = &drift {
-                        sums.moved = sums.moved.max(d.kick_and_drift(i, &f, &mut vi, &mut xi, x_ref, &mut sums.next)?);
+                        sums.moved = sums.moved.max(d.kick_and_drift(i, &f, &mut vi, &mut xi, half.reference(i), &mut sums.next)?);
                     }
                     (out[k], x_next[k], v_next[k]) = (f, xi, vi);
                 }
@@ -389,16 +389,17 @@ pub struct Drift {
 }
 
 impl Drift {
-    /// Kick and drift particle i; its squared displacement from `x_ref`.
+    /// Kick and drift particle i; its squared displacement from `x_ref`, its
+    /// position at the last list build.
     #[inline(always)]
-    pub fn kick_and_drift(&self, i: usize, f: &ParticleForce, v: &mut Vec2, x: &mut Vec2, x_ref: &[Vec2], p: &mut Powers) -> Result<f64, Fault> {
+    pub fn kick_and_drift(&self, i: usize, f: &ParticleForce, v: &mut Vec2, x: &mut Vec2, x_ref: Vec2, p: &mut Powers) -> Result<f64, Fault> {
         *v += (self.half / M) * f.total;
         *x += self.dt * *v;
         if !(x.x.is_finite() && x.y.is_finite()) {
             return Err(Fault::NotFinite { index: i });
         }
         p.add(&Powers::of(f, *v, self.booked_at.wall, self.booked_at.container));
-        Ok((*x - x_ref[i]).norm_squared())
+        Ok((*x - x_ref).norm_squared())
     }
 }
 

@@ -11,9 +11,9 @@ use crate::Vec2;
 use crate::contact::{Dissipation, M, Model};
 use crate::container::{Container, Frame, WallsAt};
 use crate::force::{BlockSums, Drift, Fault, ForceField, LedgerVelocities, ParticleForce, Powers, Scratch, StepViews, Wall, slot};
-use crate::neighbour::{Found, GridTooLarge, NeighbourList};
+use crate::neighbour::{GridTooLarge, NeighbourList};
 use crate::observe::energy::{Energies, Ledger};
-use crate::team::{Disjoint, Member, Phased, Team};
+use crate::team::{Member, Phased, Team};
 
 /// Verlet skin, in d. Particles move ~0.01 d per step at the paper's speeds, so
 /// the list lasts tens of steps.
@@ -197,18 +197,15 @@ impl Simulation {
             ledger: self.ledger,
             timed: self.profile.is_some(),
         };
-        let mut parts = self.nl.take_parts(self.x.len());
         let mut binned = Ok(());
         let end = {
             let shared = Shared {
                 views: self.scratch.views(&mut self.x, &mut self.v, &mut self.forces),
                 list: Phased::new(&mut self.nl),
-                parts: Disjoint::new(&mut parts),
                 binned: Phased::new(&mut binned),
             };
             self.team.run(|m| stepper.run(&shared, steps, m))
         };
-        self.nl.give_back_parts(parts);
         self.step = end.step;
         self.ledger = end.ledger;
         if let Some(p) = &mut self.profile {
@@ -228,7 +225,7 @@ impl Simulation {
             x: self.x.clone(),
             v: self.v.clone(),
             forces: self.forces.clone(),
-            nl_reference: self.nl.reference().to_vec(),
+            nl_reference: self.nl.reference_positions(),
             nl_builds: self.nl.builds(),
             ledger: self.ledger,
         }
@@ -383,7 +380,6 @@ impl From<GridTooLarge> for Failure {
 struct Shared<'a> {
     views: StepViews<'a>,
     list: Phased<'a, NeighbourList>,
-    parts: Disjoint<'a, Found>,
     binned: Phased<'a, Result<(), GridTooLarge>>,
 }
 
@@ -458,7 +454,7 @@ impl Stepper {
 
         if moved > s.list_ref().displacement_limit2() {
             // SAFETY: x is only read while the list is built.
-            NeighbourList::build_shared(&s.list, &s.parts, &s.binned, unsafe { s.views.x[cur].whole() }, m)?;
+            NeighbourList::build_shared(&s.list, &s.binned, unsafe { s.views.x[cur].whole() }, m)?;
         }
         let t2 = self.timed.then(std::time::Instant::now);
         // f = F(x, v_{n+1/2}, t), booked with v_{n+1/2}, then v += dt/2 f/m.
@@ -490,16 +486,17 @@ impl Shared<'_> {
 /// booked with v_{n+1/2}; the powers and the largest squared displacement since
 /// the last list build.
 fn kick_and_drift(views: &StepViews, cur: usize, nl: &NeighbourList, d: Drift, m: &Member) -> Result<(Powers, f64), Fault> {
-    let x_ref = nl.reference();
     for h in m.halves() {
-        let own = nl.halves()[h].particles.clone();
+        let half = &nl.halves()[h];
+        let own = half.particles.clone();
         // SAFETY: a half's particles are its member's; the forces are only read,
         // and the sums slot of the other copy is free until the next step's barrier.
         let (x, v, f) = unsafe { (views.x[cur].part(own.clone()), views.v[cur].part(own.clone()), &views.out.whole()[own.clone()]) };
         let mut half_kick = || -> Result<BlockSums, Fault> {
             let mut sums = BlockSums::default();
             for k in 0..x.len() {
-                sums.moved = sums.moved.max(d.kick_and_drift(own.start + k, &f[k], &mut v[k], &mut x[k], x_ref, &mut sums.next)?);
+                sums.moved =
+                    sums.moved.max(d.kick_and_drift(own.start + k, &f[k], &mut v[k], &mut x[k], half.reference(own.start + k), &mut sums.next)?);
             }
             Ok(sums)
         };

@@ -19,6 +19,7 @@
 //! - [`paper`]: the reproduction report of the paper's figures from the committed sweeps.
 //! - [`convergence`]: speed against error: dt convergence per law, stable dt, wall time per error.
 //! - [`bench`]: the speed benchmark against LAMMPS.
+//! - [`team`]: the threads that share a simulation's steps.
 //! - [`plot`]: SVG figures of the bed and of the surface profile.
 
 pub mod bench;

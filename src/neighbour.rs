@@ -6,7 +6,7 @@
 //! build: then no pair can have closed in by more than the skin.
 
 use crate::Vec2;
-use crate::team::{Disjoint, Member, Phased};
+use crate::team::{Member, Phased};
 
 /// Largest grid a build may allocate, in cells per particle (plus a constant).
 /// A grid beyond this means a particle has flown far from the bed.
@@ -24,52 +24,46 @@ pub struct GridTooLarge {
 pub struct NeighbourList {
     cutoff: f64,
     skin: f64,
-    /// Neighbours of particle i are `neighbours[start[i]..start[i + 1]]`.
-    start: Vec<u32>,
-    neighbours: Vec<u32>,
-    /// Positions at the last build.
-    x_ref: Vec<Vec2>,
+    /// The lists of the two halves a step is split into (see [`HalfList`]).
+    halves: [HalfList; 2],
+    /// Per half: the pairs listed by the other half that reach into it.
+    crossing: [Vec<(u32, u32)>; 2],
     builds: u64,
-    /// The particle ranges whose lists make the two pair halves, and the range of
-    /// particles each half's pairs touch (see [`PairHalf`]).
-    halves: [PairHalf; 2],
     grid: Grid,
-    /// What each block of particles found at the last build (see [`Found`]).
-    parts: Vec<Found>,
 }
 
-/// The cost of finishing one particle, in list entries walked (measured on the
-/// Fig. 1 bed; it only sets where the halves split).
-const PARTICLE_WORK: usize = 3;
-
-/// Particles per block of the neighbour search (and of the particle-wise
-/// phases of a step): the unit a team shares out.
-pub const BLOCK: usize = 64;
-
-/// The particles of block b.
-#[inline]
-pub fn block(b: usize, n: usize) -> std::ops::Range<usize> {
-    b * BLOCK..((b + 1) * BLOCK).min(n)
-}
-
-/// Blocks that cover n particles.
-#[inline]
-pub fn blocks(n: usize) -> usize {
-    n.div_ceil(BLOCK)
-}
+/// The cost of finishing one particle, in particles of a cell walked by the pair
+/// loop (measured on the Fig. 1 bed; it only sets where the halves split).
+const PARTICLE_WORK: usize = 2;
 
 /// One of the two halves a step is split into: a contiguous range of particles
-/// whose pair sums, finish and drift one team member does, touching no other
-/// particle's sums. Contacts within the half are evaluated once (Newton's third
-/// law); a contact that crosses to the other half is evaluated in both, each
-/// half adding it to its own particle only, so no half ever waits for the
-/// other's sums. Particles are in layer order, so only the layers at the split
-/// cross. The split falls where the work (list entries and particles) is halved.
+/// whose lists, pair sums, finish and drift one team member does, touching no
+/// other particle's sums. Contacts within the half are evaluated once (Newton's
+/// third law); a contact that crosses to the other half is evaluated in both,
+/// each half adding it to its own particle only, so no half waits for the
+/// other's sums. Particles are in layer order, so only layers at the split
+/// cross. The split falls where the estimated work is halved.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct PairHalf {
+pub struct HalfList {
     pub particles: std::ops::Range<usize>,
-    /// Pairs (i, j) listed under an i of the other half with j in this one.
-    pub crossing: Vec<(u32, u32)>,
+    /// Neighbours of particle i are `neighbours[start[k]..start[k + 1]]`, k = i - particles.start.
+    start: Vec<u32>,
+    neighbours: Vec<u32>,
+    /// Positions of the half's particles at the last build.
+    x_ref: Vec<Vec2>,
+}
+
+impl HalfList {
+    #[inline(always)]
+    pub fn of(&self, i: usize) -> &[u32] {
+        let k = i - self.particles.start;
+        &self.neighbours[self.start[k] as usize..self.start[k + 1] as usize]
+    }
+    /// Particle i's position at the last build.
+    #[inline(always)]
+    pub fn reference(&self, i: usize) -> Vec2 {
+        self.x_ref[i - self.particles.start]
+    }
 }
 
 /// The cell grid of a build: particles sorted into square-ish cells of at
@@ -84,38 +78,24 @@ struct Grid {
     cell_start: Vec<u32>,
     cell_items: Vec<u32>,
     fill: Vec<u32>,
-}
-
-/// The neighbours one block of particles found, and where each particle's run
-/// of them ends. Blocks search on their own and are joined in order, so the
-/// list is the same whoever searched which block.
-#[derive(Default)]
-pub struct Found {
-    neighbours: Vec<u32>,
-    ends: Vec<u32>,
+    /// Each particle's cell.
+    cell_of: Vec<u32>,
 }
 
 impl NeighbourList {
     pub fn new(cutoff: f64, skin: f64) -> NeighbourList {
-        NeighbourList {
-            cutoff,
-            skin,
-            start: vec![0],
-            neighbours: Vec::new(),
-            x_ref: Vec::new(),
-            builds: 0,
-            halves: [PairHalf::default(), PairHalf::default()],
-            grid: Grid::default(),
-            parts: Vec::new(),
-        }
+        NeighbourList { cutoff, skin, halves: Default::default(), crossing: Default::default(), builds: 0, grid: Grid::default() }
     }
 
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
-        let found: usize = self.parts.iter().map(|p| p.neighbours.capacity() + p.ends.capacity()).sum();
-        (self.start.capacity() + self.neighbours.capacity() + self.grid.cell_start.capacity() + self.grid.cell_items.capacity() + found)
-            * size_of::<u32>()
-            + self.x_ref.capacity() * size_of::<Vec2>()
+        let lists: usize = self.halves.iter().map(|h| h.start.capacity() + h.neighbours.capacity()).sum::<usize>()
+            + self.grid.cell_start.capacity()
+            + self.grid.cell_items.capacity()
+            + self.grid.fill.capacity();
+        lists * size_of::<u32>()
+            + self.halves.iter().map(|h| h.x_ref.capacity()).sum::<usize>() * size_of::<Vec2>()
+            + self.crossing.iter().map(|c| c.capacity()).sum::<usize>() * size_of::<(u32, u32)>()
     }
 
     pub fn cutoff(&self) -> f64 {
@@ -126,91 +106,90 @@ impl NeighbourList {
     }
 
     /// The list as it was: built from its reference positions (the build is
-    /// deterministic, so the pair order, and with it every sum, is the same).
+    /// deterministic and depends on nothing else, so the pair order, and with it
+    /// every sum, is the same).
     pub fn restore(&mut self, x_ref: &[Vec2], builds: u64) -> Result<(), GridTooLarge> {
         self.build(x_ref)?;
         self.builds = builds;
         Ok(())
     }
 
-    /// The two halves of the pair loop (see [`PairHalf`]).
-    pub fn halves(&self) -> &[PairHalf; 2] {
+    /// The two halves (see [`HalfList`]).
+    pub fn halves(&self) -> &[HalfList; 2] {
         &self.halves
     }
+    /// The pairs listed by the other half that reach into half h.
+    pub fn crossing(&self, h: usize) -> &[(u32, u32)] {
+        &self.crossing[h]
+    }
 
-    #[inline(always)]
+    /// Particle i's neighbours (not for hot loops, which walk a half's own lists).
     pub fn of(&self, i: usize) -> &[u32] {
-        &self.neighbours[self.start[i] as usize..self.start[i + 1] as usize]
+        self.halves[usize::from(i >= self.halves[1].particles.start)].of(i)
     }
 
     /// True once some particle has moved more than skin/2 since the last build.
     pub fn needs_rebuild(&self, x: &[Vec2]) -> bool {
-        let limit = 0.25 * self.skin * self.skin;
-        x.len() != self.x_ref.len() || x.iter().zip(&self.x_ref).any(|(a, b)| (a - b).norm_squared() > limit)
+        let limit = self.displacement_limit2();
+        x.len() != self.halves[1].particles.end
+            || self.halves.iter().any(|h| h.particles.clone().any(|i| (x[i] - h.reference(i)).norm_squared() > limit))
     }
 
     /// Largest squared displacement allowed before a rebuild.
     pub fn displacement_limit2(&self) -> f64 {
         0.25 * self.skin * self.skin
     }
-    pub fn reference(&self) -> &[Vec2] {
-        &self.x_ref
+    /// The positions at the last build.
+    pub fn reference_positions(&self) -> Vec<Vec2> {
+        self.halves.iter().flat_map(|h| h.x_ref.iter().copied()).collect()
     }
 
     /// Build the list at positions x, on this thread.
     pub fn build(&mut self, x: &[Vec2]) -> Result<(), GridTooLarge> {
         self.bin(x)?;
-        let mut parts = self.take_parts(x.len());
-        for (b, found) in parts.iter_mut().enumerate() {
-            self.grid.search(x, block(b, x.len()), found);
+        for h in 0..2 {
+            self.grid.search(x, &mut self.halves[h]);
         }
-        self.join_parts(x, &parts);
-        self.parts = parts;
+        for h in 0..2 {
+            let [low, high] = &self.halves;
+            find_crossing(if h == 0 { high } else { low }, &self.halves[h].particles, &mut self.crossing[h]);
+        }
+        self.builds += 1;
         Ok(())
     }
 
-    /// The per-block search buffers for n particles, lent out for a team's
-    /// run (see [`NeighbourList::build_shared`]); give them back after.
-    pub fn take_parts(&mut self, n: usize) -> Vec<Found> {
-        self.parts.resize_with(blocks(n), Found::default);
-        std::mem::take(&mut self.parts)
-    }
-    pub fn give_back_parts(&mut self, parts: Vec<Found>) {
-        self.parts = parts;
-    }
-
-    /// The same build shared by a team: the leader bins, every member searches
-    /// its share of the blocks, the leader joins. `parts` are the list's own
-    /// (taken out of it for the team's run), `binned` a slot for the outcome.
-    pub fn build_shared(
-        list: &Phased<NeighbourList>,
-        parts: &Disjoint<Found>,
-        binned: &Phased<Result<(), GridTooLarge>>,
-        x: &[Vec2],
-        m: &Member,
-    ) -> Result<(), GridTooLarge> {
+    /// The same build shared by a team: the leader bins and splits, each member
+    /// lists its halves, then finds their crossing pairs in the other half's
+    /// lists. `binned` is a slot for the leader's outcome.
+    pub fn build_shared(list: &Phased<NeighbourList>, binned: &Phased<Result<(), GridTooLarge>>, x: &[Vec2], m: &Member) -> Result<(), GridTooLarge> {
         if m.leads() {
             // SAFETY: the leader alone touches the list and the slot in this phase.
-            unsafe { *binned.get_mut() = list.get_mut().bin(x) };
+            unsafe {
+                let l = list.get_mut();
+                *binned.get_mut() = l.bin(x);
+                if binned.get().is_ok() {
+                    l.builds += 1;
+                }
+            }
         }
         m.sync();
-        // SAFETY: read by all until the leader's join, two barriers on.
+        // SAFETY: read by all until the leader's next bin, many barriers on.
         unsafe { binned.get() }.clone()?;
-        let grid = unsafe { &list.get().grid };
-        for b in m.share(parts.len()) {
-            // SAFETY: block b is this member's alone.
-            grid.search(x, block(b, x.len()), unsafe { &mut parts.part(b..b + 1)[0] });
+        let p = list.as_ptr();
+        for h in m.halves() {
+            // SAFETY: the grid is only read; half h's lists are this member's.
+            unsafe { (*p).grid.search(x, &mut (*p).halves[h]) };
         }
         m.sync();
-        if m.leads() {
-            // SAFETY: the leader alone writes the list; every part is only read.
-            unsafe { list.get_mut().join_parts(x, parts.whole()) };
+        for h in m.halves() {
+            // SAFETY: the lists are only read from here to the next build; half h's
+            // crossing pairs are this member's.
+            unsafe { find_crossing(&(*p).halves[1 - h], &(*p).halves[h].particles, &mut (*p).crossing[h]) };
         }
-        m.sync();
         Ok(())
     }
 
-    /// Sort the particles into the cell grid.
+    /// Sort the particles into the cell grid, and split them into halves.
     fn bin(&mut self, x: &[Vec2]) -> Result<(), GridTooLarge> {
         let n = x.len();
         let reach = self.cutoff + self.skin;
@@ -250,8 +229,10 @@ impl NeighbourList {
         // Counting sort of particles into cells.
         g.cell_start.clear();
         g.cell_start.resize(cells + 1, 0);
+        g.cell_of.clear();
         for p in x {
             let c = g.cell(p);
+            g.cell_of.push(c as u32);
             g.cell_start[c + 1] += 1;
         }
         for c in 0..cells {
@@ -261,47 +242,28 @@ impl NeighbourList {
         g.cell_items.resize(n, 0);
         g.fill.clear();
         g.fill.extend_from_slice(&g.cell_start);
-        for (i, p) in x.iter().enumerate() {
-            let c = g.cell(p);
+        for (i, &c) in g.cell_of.iter().enumerate() {
+            let c = c as usize;
             g.cell_items[g.fill[c] as usize] = i as u32;
             g.fill[c] += 1;
         }
-        Ok(())
-    }
 
-    /// The blocks' finds in order, as one list, with x as its reference.
-    fn join_parts(&mut self, x: &[Vec2], parts: &[Found]) {
-        self.start.clear();
-        self.start.reserve(x.len() + 1);
-        self.start.push(0);
-        self.neighbours.clear();
-        for found in parts {
-            let base = self.neighbours.len() as u32;
-            self.start.extend(found.ends.iter().map(|e| base + e));
-            self.neighbours.extend_from_slice(&found.neighbours);
+        // Split where the work is halved: a particle's pair work grows with the
+        // particles of its cell (`fill` now holds each cell's end, so its count is
+        // fill - start), plus a fixed cost of finishing it.
+        let weight = |c: &u32| (g.fill[*c as usize] - g.cell_start[*c as usize]) as usize + PARTICLE_WORK;
+        let total: usize = g.cell_of.iter().map(weight).sum();
+        let (mut split, mut done) = (n, 0);
+        for (i, c) in g.cell_of.iter().enumerate() {
+            if 2 * done >= total {
+                split = i;
+                break;
+            }
+            done += weight(c);
         }
-        let n = x.len();
-        // Work up to particle i ~ its list entries plus a finish that costs about
-        // PARTICLE_WORK entries.
-        let work = |i: usize| self.start[i] as usize + PARTICLE_WORK * i;
-        let split = (0..=n).find(|&i| 2 * work(i) >= work(n)).unwrap_or(n);
         self.halves[0].particles = 0..split;
         self.halves[1].particles = split..n;
-        let [low, high] = &mut self.halves;
-        low.crossing.clear();
-        high.crossing.clear();
-        for i in 0..n {
-            for &j in &self.neighbours[self.start[i] as usize..self.start[i + 1] as usize] {
-                match (i < split, (j as usize) < split) {
-                    (true, false) => high.crossing.push((i as u32, j)),
-                    (false, true) => low.crossing.push((i as u32, j)),
-                    _ => {}
-                }
-            }
-        }
-        self.x_ref.clear();
-        self.x_ref.extend_from_slice(x);
-        self.builds += 1;
+        Ok(())
     }
 
     /// Contacts (pairs closer than the cutoff) of every particle.
@@ -333,6 +295,14 @@ impl NeighbourList {
     }
 }
 
+/// The pairs (i, j) of `other`'s lists with j among `mine`, in list order.
+fn find_crossing(other: &HalfList, mine: &std::ops::Range<usize>, crossing: &mut Vec<(u32, u32)>) {
+    crossing.clear();
+    for i in other.particles.clone() {
+        crossing.extend(other.of(i).iter().filter(|&&j| mine.contains(&(j as usize))).map(|&j| (i as u32, j)));
+    }
+}
+
 impl Grid {
     #[inline(always)]
     fn cell_xy(&self, p: &Vec2) -> (usize, usize) {
@@ -346,13 +316,14 @@ impl Grid {
         cy * self.cols + cx
     }
 
-    /// The neighbours of the particles in `range`, into `found`.
-    fn search(&self, x: &[Vec2], range: std::ops::Range<usize>, found: &mut Found) {
+    /// The lists of the half's particles, and their reference positions.
+    fn search(&self, x: &[Vec2], half: &mut HalfList) {
         let (cols, rows) = (self.cols, self.rows);
         let (cell_start, cell_items) = (&self.cell_start, &self.cell_items);
-        found.neighbours.clear();
-        found.ends.clear();
-        for i in range {
+        half.neighbours.clear();
+        half.start.clear();
+        half.start.push(0);
+        for i in half.particles.clone() {
             let p = &x[i];
             let (cx, cy) = self.cell_xy(p);
             // Half the stencil: later particles of i's own cell, then the
@@ -363,7 +334,7 @@ impl Grid {
             let mut scan = |cell: usize, from: usize| {
                 for &j in &cell_items[cell_start[cell] as usize + from..cell_start[cell + 1] as usize] {
                     if (p - x[j as usize]).norm_squared() < self.reach2 {
-                        found.neighbours.push(j);
+                        half.neighbours.push(j);
                     }
                 }
             };
@@ -376,8 +347,10 @@ impl Grid {
                     scan((cy + 1) * cols + nx, 0);
                 }
             }
-            found.ends.push(found.neighbours.len() as u32);
+            half.start.push(half.neighbours.len() as u32);
         }
+        half.x_ref.clear();
+        half.x_ref.extend_from_slice(&x[half.particles.clone()]);
     }
 }
 
@@ -428,18 +401,26 @@ mod tests {
         nl.build(&x).unwrap();
         let [low, high] = nl.halves().clone();
         assert_eq!((low.particles.start, low.particles.end, high.particles.end), (0, high.particles.start, x.len()));
-        // Balanced: neither half has more than 60 % of the list.
+        // Balanced: neither half has more than 60 % of the list. And the build
+        // shared by a team of two makes the same list.
+        let mut shared = NeighbourList::new(1.122, 0.3);
+        let mut binned = Ok(());
+        let (list, slot) = (Phased::new(&mut shared), Phased::new(&mut binned));
+        crate::team::Team::new(2).run(|m| NeighbourList::build_shared(&list, &slot, &x, m)).unwrap();
+        assert_eq!(shared.halves(), nl.halves());
+        assert_eq!(shared.crossing, nl.crossing);
+        assert_eq!(shared.builds(), 1);
         let entries = |r: &std::ops::Range<usize>| r.clone().map(|i| nl.of(i).len()).sum::<usize>();
         let total = entries(&(0..x.len()));
         assert!(entries(&low.particles) * 10 < total * 6 && entries(&high.particles) * 10 < total * 6);
-        for (me, other) in [(&low, &high), (&high, &low)] {
+        for (h, me, other) in [(0, &low, &high), (1, &high, &low)] {
             let expected: Vec<(u32, u32)> = other
                 .particles
                 .clone()
                 .flat_map(|i| nl.of(i).iter().filter(|&&j| me.particles.contains(&(j as usize))).map(move |&j| (i as u32, j)))
                 .collect();
             assert!(!expected.is_empty());
-            assert_eq!(me.crossing, expected);
+            assert_eq!(nl.crossing(h), expected);
         }
     }
 

@@ -208,6 +208,11 @@ impl<'a, T> Phased<'a, T> {
     pub fn new(value: &'a mut T) -> Phased<'a, T> {
         Phased(UnsafeCell::from_mut(value))
     }
+    /// The value's place, for members that each take a disjoint field of it.
+    #[inline]
+    pub fn as_ptr(&self) -> *mut T {
+        self.0.get()
+    }
     /// # Safety
     /// No member writes it until the next barrier.
     #[inline]
