@@ -244,7 +244,12 @@ impl<L: ContactLaw> ForceField<L> {
                     if let Some(d) = &drift {
                         sums.moved = sums.moved.max(d.kick_and_drift(i, &f, &mut vi, &mut xi, half.reference(i), &mut sums.next)?);
                     }
-                    (out[k], x_next[k], v_next[k]) = (f, xi, vi);
+                    (x_next[k], v_next[k]) = (xi, vi);
+                    // A fused step has used its forces already; only the last step
+                    // of a block leaves them, for the next block's first half kick.
+                    if drift.is_none() {
+                        out[k] = f;
+                    }
                 }
                 Ok(sums)
             };
