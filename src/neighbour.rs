@@ -34,7 +34,7 @@ pub struct NeighbourList {
 
 /// The cost of finishing one particle, in particles of a cell walked by the pair
 /// loop (measured on the Fig. 1 bed; it only sets where the halves split).
-const PARTICLE_WORK: usize = 2;
+const PARTICLE_WORK: usize = 3;
 
 /// One of the two halves a step is split into: a contiguous range of particles
 /// whose lists, pair sums, finish and drift one team member does, touching no
@@ -323,31 +323,34 @@ impl Grid {
         half.neighbours.clear();
         half.start.clear();
         half.start.push(0);
+        let items = |cell: usize| &cell_items[cell_start[cell] as usize..cell_start[cell + 1] as usize];
         for i in half.particles.clone() {
             let p = &x[i];
             let (cx, cy) = self.cell_xy(p);
-            // Half the stencil: later particles of i's own cell, then the
-            // cells E, NE, N, NW. Each pair is met exactly once.
+            // Half the stencil: later particles of i's own cell (a cell holds its
+            // particles in index order), then the cells E, NE, N, NW. Each pair is
+            // met exactly once.
             let own = cy * cols + cx;
-            let own_items = &cell_items[cell_start[own] as usize..cell_start[own + 1] as usize];
-            let after = own_items.iter().position(|&j| j as usize == i).map_or(own_items.len(), |k| k + 1);
-            let mut scan = |cell: usize, from: usize| {
-                for &j in &cell_items[cell_start[cell] as usize + from..cell_start[cell + 1] as usize] {
-                    if (p - x[j as usize]).norm_squared() < self.reach2 {
-                        half.neighbours.push(j);
-                    }
-                }
-            };
-            scan(own, after);
-            if cx + 1 < cols {
-                scan(own + 1, 0);
+            let east = (cx + 1 < cols).then_some(own + 1);
+            let north = (cy + 1 < rows).then(|| (cy + 1) * cols + cx.saturating_sub(1)..(cy + 1) * cols + (cx + 2).min(cols));
+            let others = east.into_iter().chain(north.into_iter().flatten());
+            // Room for every candidate, then keep the near ones without a branch:
+            // whether a candidate is near is a coin toss the predictor loses.
+            let candidates = items(own).len() + others.clone().map(|c| items(c).len()).sum::<usize>();
+            let mut len = half.neighbours.len();
+            half.neighbours.resize(len + candidates, 0);
+            for &j in items(own) {
+                half.neighbours[len] = j;
+                len += usize::from((j as usize > i) & ((p - x[j as usize]).norm_squared() < self.reach2));
             }
-            if cy + 1 < rows {
-                for nx in cx.saturating_sub(1)..(cx + 2).min(cols) {
-                    scan((cy + 1) * cols + nx, 0);
+            for cell in others {
+                for &j in items(cell) {
+                    half.neighbours[len] = j;
+                    len += usize::from((p - x[j as usize]).norm_squared() < self.reach2);
                 }
             }
-            half.start.push(half.neighbours.len() as u32);
+            half.neighbours.truncate(len);
+            half.start.push(len as u32);
         }
         half.x_ref.clear();
         half.x_ref.extend_from_slice(&x[half.particles.clone()]);
