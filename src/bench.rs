@@ -13,7 +13,7 @@ use std::path::Path;
 use std::time::Instant;
 
 /// Repeats of each timed configuration.
-const REPEATS: usize = 3;
+const REPEATS: usize = 5;
 
 #[derive(Debug, Clone)]
 pub struct Measurement {
