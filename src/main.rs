@@ -12,7 +12,7 @@ use vibrobed::xcheck::suite::{Suite, run_suite};
 #[derive(Parser)]
 #[command(name = "vibrobed", version, about = "Vibrated granular beds after Aoki & Akiyama (1996), cross-checked against LAMMPS and LIGGGHTS")]
 struct Cli {
-    /// Worker threads (default: all cores). Results are identical for any count.
+    /// Worker threads (default: all cores). A run shares its steps between at most two of them; sweeps spread runs over all. Results are identical for any count.
     #[arg(long, global = true)]
     threads: Option<usize>,
     #[command(subcommand)]
