@@ -191,6 +191,11 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
             r.rate()
         )?;
     }
-    let _ = writeln!(out, "\nMachine: {cores} cores; {lammps}; vibrobed git {}. History: {}", env!("VIBROBED_GIT_COMMIT"), history_csv.display());
+    // The processor, where the system names it (Linux).
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|info| info.lines().find_map(|l| l.strip_prefix("model name").and_then(|r| r.split_once(':')).map(|(_, m)| m.trim().to_string())))
+        .unwrap_or_else(|| "processor not named".to_string());
+    let _ = writeln!(out, "\nMachine: {cores} cores ({cpu}); {lammps}; vibrobed git {}. History: {}", env!("VIBROBED_GIT_COMMIT"), history_csv.display());
     Ok(out)
 }
