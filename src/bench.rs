@@ -53,7 +53,7 @@ pub fn time_native(scene: &Scene, lab: &LabState, steps: u64, threads: usize, bl
 
 /// LAMMPS's own loop time for the same deck under a launch configuration.
 pub fn time_lammps(scene: &Scene, lab: &LabState, steps: u64, launch: &Launch, dir: &Path) -> anyhow::Result<f64> {
-    let settings = DeckSettings { steps, skin: SKIN, dump_every: steps, thermo_every: steps };
+    let settings = DeckSettings { steps, skin: SKIN, dump_every: steps, thermo_every: steps, sort_atoms: true };
     let deck = write_deck(Engine::Lammps, scene, lab, &settings, dir)?;
     run_deck_with(Engine::Lammps, &deck, launch)?;
     let log = std::fs::read_to_string(dir.join("log.txt"))?;
@@ -196,6 +196,7 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
         .ok()
         .and_then(|info| info.lines().find_map(|l| l.strip_prefix("model name").and_then(|r| r.split_once(':')).map(|(_, m)| m.trim().to_string())))
         .unwrap_or_else(|| "processor not named".to_string());
-    let _ = writeln!(out, "\nMachine: {cores} cores ({cpu}); {lammps}; vibrobed git {}. History: {}", env!("VIBROBED_GIT_COMMIT"), history_csv.display());
+    let _ =
+        writeln!(out, "\nMachine: {cores} cores ({cpu}); {lammps}; vibrobed git {}. History: {}", env!("VIBROBED_GIT_COMMIT"), history_csv.display());
     Ok(out)
 }

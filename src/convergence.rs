@@ -164,7 +164,7 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
             })?;
             native_rate = native_rate.max(rate);
             if let Some(best) = lammps_rate.as_mut() {
-                let settings = DeckSettings { steps: timed, skin: SKIN, dump_every: timed, thermo_every: timed };
+                let settings = DeckSettings { steps: timed, skin: SKIN, dump_every: timed, thermo_every: timed, sort_atoms: true };
                 let dir = work.path().join(format!("rate{k}"));
                 run_engine(Engine::Lammps, &fig1, &fig1_start, &settings, &dir)?;
                 let log = std::fs::read_to_string(dir.join("log.txt"))?;
@@ -188,7 +188,7 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
             let steps = (HORIZON * spc as f64).round() as u64;
             let native_err = max_distance(&frame_of(&simulate(&s, &start, steps)?), &reference)?;
             let lammps_err = if lammps {
-                let settings = DeckSettings { steps, skin: SKIN, dump_every: steps, thermo_every: steps };
+                let settings = DeckSettings { steps, skin: SKIN, dump_every: steps, thermo_every: steps, sort_atoms: true };
                 let run = run_engine(Engine::Lammps, &s, &start, &settings, &work.path().join(format!("{k}-{spc}")))?;
                 Some(max_distance(run.frames.last().context("no frames")?, &reference)?)
             } else {

@@ -94,12 +94,15 @@ pub struct DeckSettings {
     pub skin: f64,
     pub dump_every: u64,
     pub thermo_every: u64,
+    /// LAMMPS's spatial sort of its atoms (its default). Off, LAMMPS sums its
+    /// forces in the data file's order, as the native code does (LAMMPS only).
+    pub sort_atoms: bool,
 }
 
 impl DeckSettings {
     pub fn for_scene(scene: &Scene) -> DeckSettings {
         let dump_every = if scene.output.dump_every > 0 { scene.output.dump_every } else { scene.steps_per_cycle };
-        DeckSettings { steps: scene.steps, skin: SKIN, dump_every, thermo_every: 25.min(scene.steps_per_cycle) }
+        DeckSettings { steps: scene.steps, skin: SKIN, dump_every, thermo_every: 25.min(scene.steps_per_cycle), sort_atoms: true }
     }
 }
 
@@ -162,6 +165,7 @@ pub fn write_deck(engine: Engine, scene: &Scene, lab: &LabState, settings: &Deck
         ("mass", if law.atom_style == AtomStyle::Sphere { "set             type 1 mass 1.0".into() } else { "mass            1 1.0".into() }),
         ("dt", n(scene.dt())),
         ("skin", n(settings.skin)),
+        ("atom_sort", if settings.sort_atoms { "# atoms sorted in space (LAMMPS's default)".into() } else { "atom_modify     sort 0 0.0".into() }),
         ("amplitude", n(scene.amplitude())),
         ("g_s", n(scene.g_s)),
         ("width", n(scene.width)),

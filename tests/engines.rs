@@ -67,6 +67,14 @@ fn decks_carry_the_scene_in_each_engines_words() {
     ] {
         assert!(lig.contains(must), "LIGGGHTS deck lacks `{must}`:\n{lig}");
     }
+    // LAMMPS sorts its atoms in space unless told to keep the data file's order
+    // (the engines verdict's control).
+    assert!(!wca.contains("atom_modify"), "{wca}");
+    let sc = scene(&["model=hooke", "frame=container"]);
+    let lab = vibrobed::initial::initial_state(&sc).unwrap();
+    let unsorted = DeckSettings { sort_atoms: false, ..DeckSettings::for_scene(&sc) };
+    let deck = std::fs::read_to_string(write_deck(Engine::Lammps, &sc, &lab, &unsorted, &dir.path().join("unsorted")).unwrap()).unwrap();
+    assert!(deck.contains("atom_modify     sort 0 0.0"), "{deck}");
     // What an engine cannot run is refused with the reason.
     let lab = vibrobed::initial::initial_state(&scene(&["model=hooke"])).unwrap();
     let e = write_deck(Engine::Lammps, &scene(&["model=hooke"]), &lab, &DeckSettings::for_scene(&scene(&[])), dir.path()).unwrap_err().to_string();
@@ -111,7 +119,7 @@ fn engine_output_is_parsed_and_starts_from_the_deck_state_exactly() {
     for (engine, sets) in [(Engine::Lammps, vec!["frame=lab"]), (Engine::Liggghts, vec!["model=hooke", "frame=container"])] {
         let sc = scene(&sets);
         let lab = vibrobed::initial::initial_state(&sc).unwrap();
-        let settings = DeckSettings { steps: 500, skin: SKIN, dump_every: 100, thermo_every: 25 };
+        let settings = DeckSettings { steps: 500, skin: SKIN, dump_every: 100, thermo_every: 25, sort_atoms: true };
         let run = run_engine(engine, &sc, &lab, &settings, &dir.path().join(engine.name())).unwrap();
         assert_eq!(run.frames.len(), 6);
         assert_eq!(run.frames[5].step, 500);
@@ -154,7 +162,7 @@ fn the_container_work_from_the_momentum_balance_matches_the_native_ledger() {
             Scene::load(None, &["n=300".into(), "width=40".into(), "cycles=4".into(), "output.transient_cycles=1".into(), format!("frame={frame}")])
                 .unwrap();
         let lab = vibrobed::initial::initial_state(&sc).unwrap();
-        let run = native_run(&sc, &lab, &DeckSettings { steps: sc.steps, skin: SKIN, dump_every: 125, thermo_every: 25 }).unwrap();
+        let run = native_run(&sc, &lab, &DeckSettings { steps: sc.steps, skin: SKIN, dump_every: 125, thermo_every: 25, sort_atoms: true }).unwrap();
         let observed = statistics::observe(&sc, &run).unwrap().dissipated_per_cycle;
         let mut sim = vibrobed::integrator::Simulation::new(sc.law(), sc.dissipation(), sc.container(), sc.frame, sc.dt(), lab).unwrap();
         for _ in 0..sc.steps_per_cycle {

@@ -83,7 +83,7 @@ pub fn compare_scenes(
     every: u64,
     dir: &Path,
 ) -> anyhow::Result<Exactness> {
-    let settings = DeckSettings { steps, skin: SKIN, dump_every: every, thermo_every: every };
+    let settings = DeckSettings { steps, skin: SKIN, dump_every: every, thermo_every: every, sort_atoms: true };
     let reference = run_engine(engine, engine_scene, lab, &settings, &dir.join("engine")).with_context(|| format!("{} run", engine.name()))?;
     let moved = run_engine(engine, engine_scene, &one_ulp_moved(lab, scene.range()), &settings, &dir.join("engine_ulp"))
         .with_context(|| format!("{} one-ulp run", engine.name()))?;
@@ -117,7 +117,7 @@ pub fn compare_scenes(
 
 /// Same comparison between two engines (no native run): how far apart they are.
 pub fn compare_engines(a: Engine, b: Engine, scene: &Scene, lab: &LabState, steps: u64, every: u64, dir: &Path) -> anyhow::Result<Vec<(u64, f64)>> {
-    let settings = DeckSettings { steps, skin: SKIN, dump_every: every, thermo_every: every };
+    let settings = DeckSettings { steps, skin: SKIN, dump_every: every, thermo_every: every, sort_atoms: true };
     let ra = run_engine(a, scene, lab, &settings, &dir.join(a.name().to_lowercase()))?;
     let rb = run_engine(b, scene, lab, &settings, &dir.join(b.name().to_lowercase()))?;
     ra.frames.iter().zip(&rb.frames).map(|(x, y)| Ok((x.step, max_distance(x, y)?))).collect()

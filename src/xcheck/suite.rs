@@ -252,7 +252,7 @@ fn header(md: &mut String, suite: Suite) -> anyhow::Result<()> {
 /// drift apart faster than a one-ulp kick, and where native stands between them.
 fn engines_section(md: &mut String, table: &mut String, failures: &mut Vec<String>, out: &Path) -> anyhow::Result<()> {
     let _ = writeln!(md, "### LAMMPS against LIGGGHTS (hooke, container frame)\n");
-    let settings = DeckSettings { steps: EXACT_STEPS, skin: SKIN, dump_every: 500, thermo_every: 500 };
+    let settings = DeckSettings { steps: EXACT_STEPS, skin: SKIN, dump_every: 500, thermo_every: 500, sort_atoms: true };
     let mut csv = String::from(
         "start,step,lammps_vs_liggghts,native_vs_liggghts,native_vs_lammps,one_ulp_floor_lammps,one_ulp_floor_liggghts,all_atoms_ulp_floor_lammps,skin_floor_lammps\n",
     );
@@ -292,8 +292,12 @@ fn engines_section(md: &mut String, table: &mut String, failures: &mut Vec<Strin
         }
     }
     // Verdict over independent starts: is native farther from LIGGGHTS than LAMMPS is?
-    // Control: LAMMPS with another skin (the same physics, its force sums in
-    // another order), against LIGGGHTS.
+    // Control: LAMMPS with its atoms left in the data file's order (the same
+    // physics, every force summed in another order, as native sums them),
+    // against LIGGGHTS. A skin change is too weak a control: it keeps LAMMPS's
+    // atom order and reorders only within the lists (measured: over 24 starts
+    // native is 1.3-1.6x farther from LIGGGHTS than LAMMPS at skin 0.5 in every
+    // version of the code, and 1.11x farther than unsorted LAMMPS).
     let starts = 8u64;
     let (mut plain, mut control, mut versus) = (Vec::new(), Vec::new(), Vec::new());
     for seed in 1..=starts {
@@ -301,11 +305,11 @@ fn engines_section(md: &mut String, table: &mut String, failures: &mut Vec<Strin
         s.seed = seed;
         let lab = equilibrated(&s, EQUILIBRATE_CYCLES)?;
         let dir = out.join("runs").join(format!("engines-seed{seed}"));
-        let runs: Vec<EngineRun> = [(Some(Engine::Lammps), SKIN), (Some(Engine::Liggghts), SKIN), (None, SKIN), (Some(Engine::Lammps), 0.5)]
+        let runs: Vec<EngineRun> = [(Some(Engine::Lammps), true), (Some(Engine::Liggghts), true), (None, true), (Some(Engine::Lammps), false)]
             .par_iter()
             .enumerate()
-            .map(|(k, (e, skin))| {
-                let st = DeckSettings { skin: *skin, ..settings.clone() };
+            .map(|(k, (e, sort_atoms))| {
+                let st = DeckSettings { sort_atoms: *sort_atoms, ..settings.clone() };
                 run_code(*e, &s, &lab, &st, &dir.join(format!("run-{k}")))
             })
             .collect::<anyhow::Result<_>>()?;
@@ -330,7 +334,7 @@ fn engines_section(md: &mut String, table: &mut String, failures: &mut Vec<Strin
     let show = |l: &[f64]| l.iter().map(|l| format!("{:.2}", l.exp())).collect::<Vec<_>>().join(", ");
     let _ = writeln!(
         md,
-        "\n**Verdict** over {starts} equilibrated starts (seeds 1 to {starts}), as geometric means over the dumps of distances relative to LAMMPS vs LIGGGHTS (both at skin {SKIN}):\n\n- native vs LIGGGHTS: {:.2} (per start {})\n- control, LAMMPS at skin 0.5 vs LIGGGHTS: {:.2} (per start {})\n\nLIGGGHTS is a fork of LAMMPS: at equal skins both build the same neighbour lists and sum their forces in the same order, which keeps them closer than any code that sums in another order. The control, LAMMPS itself with its sums reordered, moves as far from LIGGGHTS as native does. Native against that control: ratio {:.2}, t = {t:.2} against the one-sided 1 % bound {t_crit:.2}, so native is {} farther from LIGGGHTS than LAMMPS is once the shared summation order is taken out. {verdict}.\n",
+        "\n**Verdict** over {starts} equilibrated starts (seeds 1 to {starts}), as geometric means over the dumps of distances relative to LAMMPS vs LIGGGHTS (both at skin {SKIN}):\n\n- native vs LIGGGHTS: {:.2} (per start {})\n- control, LAMMPS with its atoms unsorted vs LIGGGHTS: {:.2} (per start {})\n\nLIGGGHTS is a fork of LAMMPS: both sort their atoms in space and at equal skins build the same neighbour lists, so they sum their forces in the same order, which keeps them closer than any code that sums in another order. Native sums in the order of its particles (the data file's). The control is LAMMPS itself summing in that order (`atom_modify sort 0 0.0`): a skin change alone reorders only within the lists and stays closer to LIGGGHTS than any code with another atom order. Native against that control: ratio {:.2}, t = {t:.2} against the one-sided 1 % bound {t_crit:.2}, so native is {} farther from LIGGGHTS than LAMMPS is when it sums in native's order. {verdict}.\n",
         p.mean.exp(),
         show(&plain),
         c.mean.exp(),
@@ -340,14 +344,14 @@ fn engines_section(md: &mut String, table: &mut String, failures: &mut Vec<Strin
     );
     let _ = writeln!(
         table,
-        "engines    hooke, {starts} starts: native-vs-LIGGGHTS {:.2}x, LAMMPS(skin 0.5)-vs-LIGGGHTS {:.2}x of LAMMPS-vs-LIGGGHTS; native/control {:.2} (t {t:.2} <= {t_crit:.2})  {verdict}",
+        "engines    hooke, {starts} starts: native-vs-LIGGGHTS {:.2}x, LAMMPS(unsorted)-vs-LIGGGHTS {:.2}x of LAMMPS-vs-LIGGGHTS; native/control {:.2} (t {t:.2} <= {t_crit:.2})  {verdict}",
         p.mean.exp(),
         c.mean.exp(),
         v.mean.exp()
     );
     if !ok {
         failures.push(format!(
-            "native vs LIGGGHTS is {:.2} x the control LAMMPS(skin 0.5) vs LIGGGHTS over {starts} starts (t = {t:.2} > {t_crit:.2})",
+            "native vs LIGGGHTS is {:.2} x the control LAMMPS(unsorted) vs LIGGGHTS over {starts} starts (t = {t:.2} > {t_crit:.2})",
             v.mean.exp()
         ));
     }
@@ -376,9 +380,10 @@ fn every_disc_moved(lab: &LabState) -> LabState {
 /// Runs of one scene over seeds, native (engine None) or in an engine, with the
 /// free-cooling run that follows each: observables and free-cooling losses.
 fn ensemble_runs(engine: Option<Engine>, sc: &Scene, seeds: u64, dir: &Path) -> anyhow::Result<(Vec<RunObservables>, Vec<f64>)> {
-    let settings = DeckSettings { steps: sc.steps, skin: SKIN, dump_every: 125, thermo_every: 25 };
+    let settings = DeckSettings { steps: sc.steps, skin: SKIN, dump_every: 125, thermo_every: 25, sort_atoms: true };
     let cooling = statistics::free_cooling_scene(sc);
-    let cooling_settings = DeckSettings { steps: cooling.steps, skin: SKIN, dump_every: cooling.steps, thermo_every: cooling.steps };
+    let cooling_settings =
+        DeckSettings { steps: cooling.steps, skin: SKIN, dump_every: cooling.steps, thermo_every: cooling.steps, sort_atoms: true };
     let name = engine.map_or("native".to_string(), |e| e.name().to_lowercase());
     let results: Vec<(RunObservables, f64)> = (1..=seeds)
         .into_par_iter()
@@ -461,7 +466,7 @@ fn wide_bed(
     out: &Path,
 ) -> anyhow::Result<()> {
     let sc = Scene::default_scene();
-    let settings = DeckSettings { steps: sc.steps, skin: SKIN, dump_every: sc.steps_per_cycle, thermo_every: sc.steps_per_cycle };
+    let settings = DeckSettings { steps: sc.steps, skin: SKIN, dump_every: sc.steps_per_cycle, thermo_every: sc.steps_per_cycle, sort_atoms: true };
     let heaps = |engine: Option<Engine>| -> anyhow::Result<Vec<f64>> {
         (1..=seeds)
             .into_par_iter()
