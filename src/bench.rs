@@ -40,6 +40,9 @@ pub fn time_native(scene: &Scene, lab: &LabState, steps: u64, threads: usize, bl
     pool.install(|| {
         let mut sim = Simulation::new(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), lab.clone())?;
         sim.profile = Some(Timings::default());
+        // Both threads on every block: this measures what two threads do (a run
+        // drops to one while the second core is busy elsewhere, see `team::Pace`).
+        sim.pace = crate::team::Pace::pinned();
         let block = block.clamp(1, steps.max(1));
         let t = Instant::now();
         for _ in 0..steps / block {

@@ -13,7 +13,7 @@ use crate::container::{Container, Frame, WallsAt};
 use crate::force::{BlockSums, Drift, Fault, ForceField, LedgerVelocities, ParticleForce, Powers, Scratch, StepViews, Wall, slot};
 use crate::neighbour::{GridTooLarge, NeighbourList};
 use crate::observe::energy::{Energies, Ledger};
-use crate::team::{Member, Phased, Team};
+use crate::team::{Member, Pace, Phased, Team};
 
 /// Verlet skin, in d. Particles move ~0.01 d per step at the paper's speeds, so
 /// the list lasts tens of steps.
@@ -59,6 +59,8 @@ pub struct Simulation {
     /// The threads that share each step: as many as the rayon pool the
     /// simulation was made in has (at most two); the result is the same for any.
     team: Team,
+    /// How many of them run each block (see [`Pace`]).
+    pub pace: Pace,
     /// Where the time goes, when asked for (`profile = Some(..)`).
     pub profile: Option<Timings>,
 }
@@ -148,12 +150,17 @@ impl Simulation {
             ledger: state.ledger,
             scratch: Scratch::default(),
             team: Team::for_current_pool(),
+            pace: Pace::default(),
             profile: None,
         }
     }
 
     pub fn time(&self) -> f64 {
         self.step as f64 * self.dt
+    }
+    /// Threads that share the steps.
+    pub fn threads(&self) -> usize {
+        self.team.size()
     }
     pub fn len(&self) -> usize {
         self.x.len()
@@ -198,14 +205,17 @@ impl Simulation {
             timed: self.profile.is_some(),
         };
         let mut binned = Ok(());
+        let members = self.pace.members(self.team.size(), steps);
+        let clock = std::time::Instant::now();
         let end = {
             let shared = Shared {
                 views: self.scratch.views(&mut self.x, &mut self.v, &mut self.forces),
                 list: Phased::new(&mut self.nl),
                 binned: Phased::new(&mut binned),
             };
-            self.team.run(|m| stepper.run(&shared, steps, m))
+            self.team.run_with(members, |m| stepper.run(&shared, steps, m))
         };
+        self.pace.book(members, steps, clock.elapsed().as_secs_f64());
         self.step = end.step;
         self.ledger = end.ledger;
         if let Some(p) = &mut self.profile {

@@ -185,7 +185,8 @@ fn execute(command: Command) -> anyhow::Result<()> {
                 f(s.waves.corr_lag2)
             );
             println!("energy budget error: {:.2e} of the energy dissipated after the transient", s.budget_error_rel);
-            println!("speed: {:.3e} atom-steps/s on {} threads ({:.1} s)", s.atom_steps_per_second, s.threads, s.wall_seconds);
+            let both = if s.threads > 1 { format!(", both on {:.0} % of the steps", 100.0 * s.steps_on_both_threads) } else { String::new() };
+            println!("speed: {:.3e} atom-steps/s on {} threads{both} ({:.1} s)", s.atom_steps_per_second, s.threads, s.wall_seconds);
             println!("files: {}", out.display());
             Ok(())
         }

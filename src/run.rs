@@ -97,7 +97,11 @@ pub struct Summary {
     pub wall_seconds: f64,
     pub atom_steps_per_second: f64,
     pub neighbour_builds: u64,
+    /// Threads that share the steps (at most two).
     pub threads: usize,
+    /// Share of the steps both of them ran (the rest ran on one while the
+    /// second core was slower, see `team::Pace`).
+    pub steps_on_both_threads: f64,
     pub version: String,
     pub git_commit: String,
 }
@@ -368,7 +372,8 @@ fn drive(scene: &Scene, opts: &RunOptions, mut sim: Simulation, mut p: Progress)
         wall_seconds: seconds,
         atom_steps_per_second: scene.n as f64 * scene.steps as f64 / seconds,
         neighbour_builds: sim.neighbours().builds(),
-        threads: rayon::current_num_threads(),
+        threads: sim.threads(),
+        steps_on_both_threads: if sim.threads() > 1 { sim.pace.steps_shared as f64 / sim.pace.steps.max(1) as f64 } else { 0.0 },
         version: env!("CARGO_PKG_VERSION").to_string(),
         git_commit: env!("VIBROBED_GIT_COMMIT").to_string(),
     };

@@ -1,11 +1,11 @@
 //! The threads of one simulation: a team whose members all run the same block
-//! of steps, each on its own share of the particles, meeting at a barrier
-//! between the phases of a step (pair sums, then the finish of each particle).
+//! of steps, each on its own half of the particles (see `neighbour::HalfList`),
+//! meeting at a barrier once per step and a few times per neighbour-list build.
 //!
 //! Why not rayon's parallel iterators for this: at the paper's N = 1470 a step
-//! takes ~30 µs, and handing each of a step's parallel regions to a sleeping
+//! takes ~35-50 µs, and handing each of a step's parallel regions to a sleeping
 //! worker costs several µs and varies from run to run. A team enters one region
-//! per block of steps and crosses a spinning barrier (~0.1 µs) between phases.
+//! per block of steps and crosses a spinning barrier (~0.1 µs) between steps.
 //! Its helper threads are the team's own (a private rayon pool), so a barrier
 //! can never wait on a thread that is busy with someone else's work.
 //!
@@ -53,10 +53,15 @@ impl Team {
     /// Runs `work` on every member at once and returns member 0's result (the
     /// members compute every shared decision identically, so theirs agree).
     pub fn run<R: Send>(&self, work: impl Fn(&Member) -> R + Sync) -> R {
+        self.run_with(self.size, work)
+    }
+
+    /// The same with `members` (1 or the team's size) taking part: the caller
+    /// alone does every half when it is 1, with the same bits.
+    pub fn run_with<R: Send>(&self, members: usize, work: impl Fn(&Member) -> R + Sync) -> R {
         let member = |rank| Member { rank, size: self.size, barrier: &self.barrier };
         match &self.helpers {
-            None => work(&member(0)),
-            Some(pool) => pool.in_place_scope(|scope| {
+            Some(pool) if members > 1 => pool.in_place_scope(|scope| {
                 for rank in 1..self.size {
                     let (work, member) = (&work, &member);
                     scope.spawn(move |_| {
@@ -69,7 +74,78 @@ impl Team {
                 let _poison = PoisonOnPanic(&self.barrier);
                 work(&m)
             }),
+            _ => work(&Member { rank: 0, size: 1, barrier: &self.barrier }),
         }
+    }
+}
+
+/// Which of a simulation's team sizes runs its next block of steps. A second
+/// thread pays only if its core is really free: on a shared machine it can
+/// halve the speed for minutes (measured here: two threads at 100 µs/step
+/// against one at 55). So the team times its blocks in each size, keeps to the
+/// faster, and tries the other for two blocks every `RETRY` (timing the second).
+/// The halves are the same either way, and so are the bits.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Pace {
+    /// Nanoseconds per step, smoothed, alone and with the whole team (0: not yet timed).
+    ns_per_step: [f64; 2],
+    blocks: u64,
+    /// Members of the last block: the first block after a change of size is not
+    /// timed, since it pays for moving the particles between the cores' caches.
+    last: usize,
+    /// Always the whole team (the benchmark measures what two threads can do).
+    pinned: bool,
+    /// Steps run with the whole team, and in all.
+    pub steps_shared: u64,
+    pub steps: u64,
+}
+
+impl Pace {
+    const RETRY: u64 = 32;
+    /// Blocks shorter than this are run with the whole team and not timed.
+    const TIMED: u64 = 8;
+
+    /// A pace that always runs the whole team.
+    pub fn pinned() -> Pace {
+        Pace { pinned: true, ..Pace::default() }
+    }
+
+    /// Members for a block of `steps` on a team of `size`.
+    pub fn members(&self, size: usize, steps: u64) -> usize {
+        if size == 1 || steps < Self::TIMED || self.pinned {
+            return size;
+        }
+        let [alone, shared] = self.ns_per_step;
+        let first = if alone == 0.0 || shared == 0.0 {
+            // Time both first: the whole team, then one.
+            if shared == 0.0 { size } else { 1 }
+        } else if alone < shared {
+            1
+        } else {
+            size
+        };
+        let other = if first == 1 { size } else { 1 };
+        if self.blocks % Self::RETRY >= Self::RETRY - 2 { other } else { first }
+    }
+
+    /// Book a block of `steps` run by `members` in `seconds`.
+    pub fn book(&mut self, members: usize, steps: u64, seconds: f64) {
+        self.steps += steps;
+        if members > 1 {
+            self.steps_shared += steps;
+        }
+        if steps < Self::TIMED {
+            return;
+        }
+        self.blocks += 1;
+        let switched = members != self.last;
+        self.last = members;
+        if switched {
+            return;
+        }
+        let k = usize::from(members > 1);
+        let ns = 1e9 * seconds / steps as f64;
+        self.ns_per_step[k] = if self.ns_per_step[k] == 0.0 { ns } else { 0.5 * (self.ns_per_step[k] + ns) };
     }
 }
 
@@ -274,6 +350,34 @@ mod tests {
             })
         }));
         assert!(result.is_err());
+    }
+
+    #[test]
+    fn pace_keeps_to_the_faster_size_and_retries_the_other() {
+        let mut pace = Pace::default();
+        // The whole team is timed first, then one thread; the first block of each
+        // is not timed (it moves the particles between caches).
+        for expect in [2, 2, 1, 1] {
+            assert_eq!(pace.members(2, 25), expect);
+            pace.book(expect, 25, 25.0 * if expect == 2 { 100e-6 } else { 50e-6 });
+        }
+        // One thread is faster: it keeps to it, and tries two for two blocks every RETRY.
+        let mut shared = 0;
+        for _ in 0..3 * Pace::RETRY {
+            let m = pace.members(2, 25);
+            shared += usize::from(m == 2);
+            pace.book(m, 25, 25.0 * if m == 2 { 100e-6 } else { 50e-6 });
+        }
+        assert_eq!(shared, 6);
+        // When the second core frees up, the team goes back to two.
+        for _ in 0..2 * Pace::RETRY {
+            let m = pace.members(2, 25);
+            pace.book(m, 25, 25.0 * if m == 2 { 30e-6 } else { 50e-6 });
+        }
+        assert_eq!(pace.members(2, 25), 2);
+        assert_eq!(pace.members(1, 25), 1);
+        assert_eq!(pace.members(2, 3), 2, "short blocks are not timed");
+        assert!((0..100).all(|_| Pace::pinned().members(2, 25) == 2));
     }
 
     #[test]

@@ -303,6 +303,11 @@ fn fused_steps_give_the_bits_of_single_steps() {
                 for _ in 0..(2500 / block) {
                     sim.advance(block).unwrap();
                 }
+                if threads == 2 && block == 25 {
+                    // The team times both of its sizes, so this run mixes blocks
+                    // done by one thread and by two.
+                    assert!(sim.pace.steps_shared > 0 && sim.pace.steps_shared < sim.pace.steps, "{:?}", sim.pace);
+                }
                 (sim.lab_state(), sim.ledger, sim.energies(), sim.neighbours().builds())
             })
         };
