@@ -165,12 +165,6 @@ impl Member<'_> {
         }
     }
 
-    /// This member's contiguous share of `0..count` items.
-    #[inline]
-    pub fn share(&self, count: usize) -> Range<usize> {
-        self.rank * count / self.size..(self.rank + 1) * count / self.size
-    }
-
     /// The halves of a step (see `neighbour::PairHalf`) this member does: its own
     /// in a team of two, both in a team of one.
     #[inline]
@@ -243,12 +237,6 @@ impl<'a, T> Disjoint<'a, T> {
     pub fn new(slice: &'a mut [T]) -> Disjoint<'a, T> {
         Disjoint { ptr: slice.as_mut_ptr(), len: slice.len(), _owner: PhantomData }
     }
-    pub fn len(&self) -> usize {
-        self.len
-    }
-    pub fn is_empty(&self) -> bool {
-        self.len == 0
-    }
     /// # Safety
     /// No other member touches `range` until the next barrier.
     #[inline]
@@ -320,9 +308,11 @@ mod tests {
         let sums = team.run(|m| {
             let mut seen = Vec::new();
             for round in 0..rounds {
-                // SAFETY: each member writes its own share, then all read after the barrier.
-                for x in unsafe { view.part(m.share(view.len())) } {
-                    *x += round;
+                // SAFETY: each member writes its own halves, then all read after the barrier.
+                for h in m.halves() {
+                    for x in unsafe { view.part(h * 500..(h + 1) * 500) } {
+                        *x += round;
+                    }
                 }
                 m.sync();
                 seen.push(unsafe { view.whole() }.iter().sum::<u64>());
@@ -378,16 +368,5 @@ mod tests {
         assert_eq!(pace.members(1, 25), 1);
         assert_eq!(pace.members(2, 3), 2, "short blocks are not timed");
         assert!((0..100).all(|_| Pace::pinned().members(2, 25) == 2));
-    }
-
-    #[test]
-    fn shares_cover_every_item_once() {
-        let b = Barrier::new(2);
-        for count in [0, 1, 7, 64, 1471] {
-            let a = Member { rank: 0, size: 2, barrier: &b }.share(count);
-            let c = Member { rank: 1, size: 2, barrier: &b }.share(count);
-            assert_eq!((a.start, a.end, c.end), (0, c.start, count));
-            assert!(a.len().abs_diff(c.len()) <= 1);
-        }
     }
 }
