@@ -6,7 +6,7 @@
 //! build: then no pair can have closed in by more than the skin.
 
 use crate::Vec2;
-use crate::team::{Member, Phased};
+use crate::team::{Member, Phased, Team};
 
 /// Largest grid a build may allocate, in cells per particle (plus a constant).
 /// A grid beyond this means a particle has flown far from the bed.
@@ -144,18 +144,11 @@ impl NeighbourList {
         self.halves.iter().flat_map(|h| h.x_ref.iter().copied()).collect()
     }
 
-    /// Build the list at positions x, on this thread.
+    /// Build the list at positions x, on this thread: the team build with a team of one.
     pub fn build(&mut self, x: &[Vec2]) -> Result<(), GridTooLarge> {
-        self.bin(x)?;
-        for h in 0..2 {
-            self.grid.search(x, &mut self.halves[h]);
-        }
-        for h in 0..2 {
-            let [low, high] = &self.halves;
-            find_crossing(if h == 0 { high } else { low }, &self.halves[h].particles, &mut self.crossing[h]);
-        }
-        self.builds += 1;
-        Ok(())
+        let mut binned = Ok(());
+        let (list, slot) = (Phased::new(self), Phased::new(&mut binned));
+        Team::new(1).run(|m| NeighbourList::build_shared(&list, &slot, x, m))
     }
 
     /// The same build shared by a team: the leader bins and splits, each member
