@@ -173,11 +173,12 @@ impl<L: ContactLaw> ForceField<L> {
         Ok(f)
     }
 
-    /// Forces on all particles, on this thread (see [`ForceField::compute_shared`]);
+    /// Forces on all particles, shared by `team` (see [`ForceField::compute_shared`]);
     /// x and v come back advanced as `kick` and `drift` ask.
     #[allow(clippy::too_many_arguments)]
     pub fn compute(
         &self,
+        team: &Team,
         x: &mut [Vec2],
         v: &mut [Vec2],
         nl: &NeighbourList,
@@ -189,7 +190,7 @@ impl<L: ContactLaw> ForceField<L> {
         scratch: &mut Scratch,
     ) -> Result<(Powers, Option<(Powers, f64)>), Fault> {
         let views = scratch.views(x, v, out);
-        Team::new(1).run(|m| {
+        team.run(|m| {
             let result = self.compute_shared(&views, 0, nl, walls, ledger, kick, drift, m);
             views.settle(1, nl, m);
             result
@@ -232,8 +233,8 @@ impl<L: ContactLaw> ForceField<L> {
             self.pair_half(x, v, half, nl.crossing(h), buf);
             let (x_next, v_next, out) =
                 unsafe { (views.x[1 - cur].part(own.clone()), views.v[1 - cur].part(own.clone()), views.out.part(own.clone())) };
-            let mut finish = || -> Result<BlockSums, Fault> {
-                let mut sums = BlockSums::default();
+            let mut finish = || -> Result<HalfSums, Fault> {
+                let mut sums = HalfSums::default();
                 for (k, i) in own.clone().enumerate() {
                     let (mut xi, mut vi) = (x[i], v[i]);
                     let f = self.finish(i, &buf[k], xi, vi, walls)?;
@@ -309,7 +310,7 @@ impl PairSum {
 
 /// What one half of the particles adds to the step's totals.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct BlockSums {
+pub struct HalfSums {
     /// The powers of the forces just computed (the second half kick).
     pub powers: Powers,
     /// The powers of the next first half kick, when it rode along.
@@ -326,7 +327,7 @@ pub struct Scratch {
     v: Vec<Vec2>,
     pairs: Vec<PairSum>,
     /// Per state copy and half: its sums or its fault.
-    sums: Vec<Result<BlockSums, Fault>>,
+    sums: Vec<Result<HalfSums, Fault>>,
 }
 
 /// Where half h's sums go when the state is read from copy `cur`.
@@ -342,14 +343,14 @@ pub struct StepViews<'a> {
     pub v: [Disjoint<'a, Vec2>; 2],
     pub out: Disjoint<'a, ParticleForce>,
     pairs: Disjoint<'a, PairSum>,
-    pub sums: Disjoint<'a, Result<BlockSums, Fault>>,
+    pub sums: Disjoint<'a, Result<HalfSums, Fault>>,
 }
 
 impl StepViews<'_> {
     /// The halves' sums added in order (so the same for any team), or the first
     /// half's fault. Call after a barrier that follows their writing.
-    pub fn reduce(&self, cur: usize) -> Result<BlockSums, Fault> {
-        let mut total = BlockSums::default();
+    pub fn reduce(&self, cur: usize) -> Result<HalfSums, Fault> {
+        let mut total = HalfSums::default();
         for h in 0..PAIR_HALVES {
             // SAFETY: the slots of `cur` are only read until a later step writes them.
             let s = unsafe { self.sums.whole() }[slot(cur, h)].as_ref().map_err(|f| *f)?;
@@ -416,7 +417,7 @@ impl Scratch {
         self.x.resize(n, Vec2::zeros());
         self.v.resize(n, Vec2::zeros());
         self.pairs.resize(n, PairSum::default());
-        self.sums.resize(2 * PAIR_HALVES, Ok(BlockSums::default()));
+        self.sums.resize(2 * PAIR_HALVES, Ok(HalfSums::default()));
         StepViews {
             x: [Disjoint::new(x), Disjoint::new(&mut self.x)],
             v: [Disjoint::new(v), Disjoint::new(&mut self.v)],
@@ -448,6 +449,7 @@ mod tests {
         nl.build(x).unwrap();
         let mut out = vec![ParticleForce::default(); x.len()];
         field.compute(
+            &Team::new(1),
             &mut x.to_vec(),
             &mut v.to_vec(),
             &nl,

@@ -10,7 +10,7 @@
 use crate::Vec2;
 use crate::contact::{Dissipation, M, Model};
 use crate::container::{Container, Frame, WallsAt};
-use crate::force::{BlockSums, Drift, Fault, ForceField, LedgerVelocities, ParticleForce, Powers, Scratch, StepViews, Wall, slot};
+use crate::force::{Drift, Fault, ForceField, HalfSums, LedgerVelocities, ParticleForce, Powers, Scratch, StepViews, Wall, slot};
 use crate::neighbour::{GridTooLarge, NeighbourList};
 use crate::observe::energy::{Energies, Ledger};
 use crate::team::{Member, Pace, Phased, Team};
@@ -283,16 +283,8 @@ impl Simulation {
     fn compute_forces(&mut self, t: f64, booked_at: LedgerVelocities) -> Result<(), Unstable> {
         let walls = self.container.walls_at(self.frame, t);
         let (dissipation, width) = (self.dissipation, self.container.width);
-        let views = self.scratch.views(&mut self.x, &mut self.v, &mut self.forces);
-        let nl = &self.nl;
-        let result = with_law!(self.model, law => {
-            let field = ForceField { law, dissipation, width };
-            self.team.run(|m| {
-                let result = field.compute_shared(&views, 0, nl, &walls, booked_at, None, None, m);
-                views.settle(1, nl, m);
-                result
-            })
-        });
+        let result = with_law!(self.model, law => ForceField { law, dissipation, width }.compute(
+            &self.team, &mut self.x, &mut self.v, &self.nl, &walls, booked_at, None, None, &mut self.forces, &mut self.scratch));
         result.map(|_| ()).map_err(|f| self.fault(f))
     }
 
@@ -502,8 +494,8 @@ fn kick_and_drift(views: &StepViews, cur: usize, nl: &NeighbourList, d: Drift, m
         // SAFETY: a half's particles are its member's; the forces are only read,
         // and the sums slot of the other copy is free until the next step's barrier.
         let (x, v, f) = unsafe { (views.x[cur].part(own.clone()), views.v[cur].part(own.clone()), &views.out.whole()[own.clone()]) };
-        let mut half_kick = || -> Result<BlockSums, Fault> {
-            let mut sums = BlockSums::default();
+        let mut half_kick = || -> Result<HalfSums, Fault> {
+            let mut sums = HalfSums::default();
             for k in 0..x.len() {
                 sums.moved =
                     sums.moved.max(d.kick_and_drift(own.start + k, &f[k], &mut v[k], &mut x[k], half.reference(own.start + k), &mut sums.next)?);
