@@ -163,18 +163,23 @@ fn assert_same_results(a: &std::path::Path, b: &std::path::Path) {
     assert!(!b.join("checkpoint.bin").exists(), "a finished run leaves no checkpoint");
 }
 
+/// The resumable bed run in the background into `dir/cut`, to be cut short.
+fn start_cut_run(dir: &Path, stderr: std::process::Stdio) -> std::process::Child {
+    std::process::Command::new(env!("CARGO_BIN_EXE_vibrobed"))
+        .args([&["run", "--out", "cut"], RESUMED_BED].concat())
+        .current_dir(dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(stderr)
+        .spawn()
+        .unwrap()
+}
+
 #[test]
 fn a_killed_run_resumes_bit_identically() {
     let dir = tempfile::tempdir().unwrap();
     let whole = vibrobed(&[&["run", "--out", "whole"], RESUMED_BED].concat(), dir.path());
     assert!(whole.status.success(), "{}", String::from_utf8_lossy(&whole.stderr));
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_vibrobed"))
-        .args([&["run", "--out", "cut"], RESUMED_BED].concat())
-        .current_dir(dir.path())
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = start_cut_run(dir.path(), std::process::Stdio::null());
     wait_for(&dir.path().join("cut/checkpoint.bin"));
     child.kill().unwrap(); // SIGKILL: no chance to save anything more
     child.wait().unwrap();
@@ -187,13 +192,7 @@ fn a_killed_run_resumes_bit_identically() {
 #[test]
 fn ctrl_c_saves_a_checkpoint_and_says_how_to_go_on() {
     let dir = tempfile::tempdir().unwrap();
-    let child = std::process::Command::new(env!("CARGO_BIN_EXE_vibrobed"))
-        .args([&["run", "--out", "cut"], RESUMED_BED].concat())
-        .current_dir(dir.path())
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = start_cut_run(dir.path(), std::process::Stdio::piped());
     wait_for(&dir.path().join("cut/checkpoint.bin"));
     let kill = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
     assert!(kill.success());
