@@ -2,44 +2,30 @@
 //! K. M. Aoki and T. Akiyama, Phys. Rev. Lett. 77, 4166 (1996), and a harness
 //! that checks it against LAMMPS and LIGGGHTS.
 //!
-//! Where things live:
-//! - [`contact`]: the contact laws (Eqs. 2, 10, linear spring) and the dissipation (Eqs. 3, 4).
-//! - [`container`]: the vibrating bottom and side walls, and the frame of integration.
-//! - [`neighbour`]: cell-list Verlet neighbour search.
-//! - [`force`]: forces on particles from pairs, walls and gravity.
-//! - [`integrator`]: the velocity-Verlet time step and the simulation state.
-//! - [`observe`]: energy budget, density profile, surface profile, heap wavelength.
-//! - [`scene`]: the scene file, the one source of truth for a run.
-//! - [`stability`]: the largest stable time step of a scene's contacts.
-//! - [`initial`]: initial states (seeded lattice, LAMMPS data file).
-//! - [`engine`]: LAMMPS and LIGGGHTS: decks from a scene (templates in lammps_inputs/), runs, logs.
-//! - [`io`]: LAMMPS data and dump files, atomic file writes.
-//! - [`run`]: a whole run: simulation plus observables plus output files.
-//! - [`sweep`]: grids of runs, in parallel across runs, resumable, one CSV row per run.
-//! - [`paper`]: the reproduction report of the paper's figures from the committed sweeps.
-//! - [`convergence`]: speed against error: dt convergence per law, stable dt, wall time per error.
-//! - [`bench`]: the speed benchmark against LAMMPS.
-//! - [`team`]: the threads that share a simulation's steps.
-//! - [`plot`]: SVG figures of the bed and of the surface profile.
+//! The layers, each importing only those above it in this list:
+//! - [`physics`]: contact laws and dissipation (Eqs. 2-4, 10), the container and
+//!   its frames, the particles' state, the setup of a simulation.
+//! - [`sim`]: the thread team, neighbour search, forces, the integrator, the energy ledger.
+//! - [`observe`]: observables of a state or a series of states (density, surface,
+//!   wavelength) and the statistics of estimates.
+//! - [`io`]: LAMMPS data and dump files, figures, atomic writes, size limits.
+//! - [`scene`]: the scene file (the one source of truth for a run), initial states,
+//!   the stability bound of its time step.
+//! - [`run`]: a whole run: the simulation, its observers and its files.
+//! - [`engine`]: LAMMPS and LIGGGHTS decks from a scene, their runs and logs.
+//! - [`xcheck`]: the cross-check of native against the engines.
+//! - [`study`]: sweeps, convergence and the benchmark.
+//! - [`report`]: the paper's reproduction report.
 
-pub mod bench;
-pub mod contact;
-pub mod container;
-pub mod convergence;
 pub mod engine;
-pub mod force;
-pub mod initial;
-pub mod integrator;
 pub mod io;
-pub mod neighbour;
 pub mod observe;
-pub mod paper;
-pub mod plot;
+pub mod physics;
+pub mod report;
 pub mod run;
 pub mod scene;
-pub mod stability;
-pub mod sweep;
-pub mod team;
+pub mod sim;
+pub mod study;
 pub mod xcheck;
 
 /// A 2D vector (positions, velocities, forces).

@@ -4,7 +4,8 @@ use clap::{Parser, Subcommand};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use vibrobed::engine::{DeckSettings, Engine, write_deck};
+use vibrobed::engine::Engine;
+use vibrobed::engine::deck::{DeckSettings, write_deck};
 use vibrobed::run::{RunOptions, default_out_dir, run};
 use vibrobed::scene::Scene;
 use vibrobed::xcheck::suite::{Suite, run_suite};
@@ -195,7 +196,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             if !force && (out.join("in.bed").exists() || out.join("bed.data").exists()) {
                 anyhow::bail!("{} already holds a deck: choose another --out, or pass --force to overwrite it", out.display());
             }
-            let state = vibrobed::initial::initial_state(&scene)?;
+            let state = vibrobed::scene::initial::initial_state(&scene)?;
             let deck = write_deck(engine, &scene, &state, &DeckSettings::for_scene(&scene), &out)?;
             println!(
                 "wrote {} and {}; run it with: {} -in in.bed (in {})",
@@ -227,14 +228,14 @@ fn execute(command: Command) -> anyhow::Result<()> {
             let scene = Scene::load(scene.as_deref(), &set)?;
             let work = tempfile::tempdir()?;
             let scaling: Vec<usize> = scaling.into_iter().map(|n| n as usize).collect();
-            print!("{}", vibrobed::bench::bench(&scene, cycles, &scaling, &history, work.path())?);
+            print!("{}", vibrobed::study::bench::bench(&scene, cycles, &scaling, &history, work.path())?);
             Ok(())
         }
         Command::Sweep { sweep, out, jobs, plan: only_plan } => {
-            let plan = vibrobed::sweep::Sweep::load(&sweep)?;
+            let plan = vibrobed::study::sweep::Sweep::load(&sweep)?;
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("sweep-{}", plan.name)));
             if only_plan {
-                let done = vibrobed::sweep::done_ids(&plan, &out)?;
+                let done = vibrobed::study::sweep::done_ids(&plan, &out)?;
                 for r in &plan.runs {
                     println!("{} {}", if done.contains(&r.id) { "done   " } else { "pending" }, r.id);
                 }
@@ -243,7 +244,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             }
             let jobs = jobs.map_or_else(rayon::current_num_threads, |j| j as usize);
             let progress = std::io::stderr().is_terminal();
-            let o = vibrobed::sweep::run_sweep(&plan, &vibrobed::sweep::SweepOptions { out, jobs, progress })?;
+            let o = vibrobed::study::sweep::run_sweep(&plan, &vibrobed::study::sweep::SweepOptions { out, jobs, progress })?;
             println!(
                 "{}: {} runs done now in {:.0} s on {jobs} job(s), {} already done; results in {}",
                 plan.name,
@@ -260,7 +261,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
         Command::Paper { sweeps, out, jobs, report_only } => {
             let jobs = jobs.map_or_else(rayon::current_num_threads, |j| j as usize);
             let progress = std::io::stderr().is_terminal();
-            let report = vibrobed::paper::paper(&vibrobed::paper::PaperOptions { sweeps, out, jobs, progress, run: !report_only })?;
+            let report = vibrobed::report::paper(&vibrobed::report::PaperOptions { sweeps, out, jobs, progress, run: !report_only })?;
             println!("report: {}", report.display());
             Ok(())
         }
@@ -268,7 +269,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             if out.join("REPORT.md").exists() && !force {
                 anyhow::bail!("{} already holds a report: choose another --out, or pass --force to overwrite it", out.display());
             }
-            print!("{}", vibrobed::convergence::convergence(&out, !no_lammps)?);
+            print!("{}", vibrobed::study::convergence::convergence(&out, !no_lammps)?);
             Ok(())
         }
         Command::Scene { scene, set } => {

@@ -85,7 +85,7 @@ fn without_out_each_run_gets_a_new_folder_under_runs() {
 fn a_lammps_data_file_is_the_initial_state_exactly() {
     let dir = tempfile::tempdir().unwrap();
     let scene = vibrobed::scene::Scene::load(None, &["n=40".into(), "width=15".into()]).unwrap();
-    let mut state = vibrobed::initial::initial_state(&scene).unwrap();
+    let mut state = vibrobed::scene::initial::initial_state(&scene).unwrap();
     state.v[3].x = 0.1 + 0.2; // a value with a long expansion
     let data = dir.path().join("start.data");
     std::fs::write(&data, lammps_data::render(&state, (0.0, 15.0), (-2.0, 40.0), "test")).unwrap();
@@ -94,7 +94,7 @@ fn a_lammps_data_file_is_the_initial_state_exactly() {
     assert!(o.status.success(), "{}", text(&o));
     let resolved = vibrobed::scene::Scene::load(Some(&dir.path().join("r/scene.toml")), &[]).unwrap();
     assert_eq!(resolved.n, 40);
-    assert_eq!(vibrobed::initial::initial_state(&resolved).unwrap(), state);
+    assert_eq!(vibrobed::scene::initial::initial_state(&resolved).unwrap(), state);
     // A mismatched n is an error naming both.
     let o = vibrobed(&["run", "--set", "initial.lammps_data=start.data", "--set", "n=41", "--out", "q"], dir.path());
     assert!(!o.status.success() && text(&o).contains("`n`") && text(&o).contains("40 atoms"), "{}", text(&o));

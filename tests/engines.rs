@@ -3,10 +3,14 @@
 //! an engine these tests fail with the install command.
 
 use std::path::Path;
-use vibrobed::engine::{DeckSettings, Engine, parse_log, run_deck, run_engine, write_deck};
-use vibrobed::integrator::SKIN;
+use vibrobed::engine::deck::{DeckSettings, write_deck};
+use vibrobed::engine::log::parse_log;
+use vibrobed::engine::{Engine, run_deck, run_engine};
+use vibrobed::physics::container::Frame;
 use vibrobed::scene::Scene;
-use vibrobed::xcheck::exactness::{compare, compare_scenes, equilibrated};
+use vibrobed::scene::initial::equilibrated;
+use vibrobed::sim::integrator::SKIN;
+use vibrobed::xcheck::exactness::{compare, compare_scenes};
 use vibrobed::xcheck::{native_run, statistics};
 
 fn scene(sets: &[&str]) -> Scene {
@@ -16,7 +20,7 @@ fn scene(sets: &[&str]) -> Scene {
 }
 
 fn deck_text(engine: Engine, sc: &Scene, dir: &Path) -> String {
-    let lab = vibrobed::initial::initial_state(sc).unwrap();
+    let lab = vibrobed::scene::initial::initial_state(sc).unwrap();
     let deck = write_deck(engine, sc, &lab, &DeckSettings::for_scene(sc), dir).unwrap();
     std::fs::read_to_string(deck).unwrap()
 }
@@ -71,12 +75,12 @@ fn decks_carry_the_scene_in_each_engines_words() {
     // (the engines verdict's control).
     assert!(!wca.contains("atom_modify"), "{wca}");
     let sc = scene(&["model=hooke", "frame=container"]);
-    let lab = vibrobed::initial::initial_state(&sc).unwrap();
+    let lab = vibrobed::scene::initial::initial_state(&sc).unwrap();
     let unsorted = DeckSettings { sort_atoms: false, ..DeckSettings::for_scene(&sc) };
     let deck = std::fs::read_to_string(write_deck(Engine::Lammps, &sc, &lab, &unsorted, &dir.path().join("unsorted")).unwrap()).unwrap();
     assert!(deck.contains("atom_modify     sort 0 0.0"), "{deck}");
     // What an engine cannot run is refused with the reason.
-    let lab = vibrobed::initial::initial_state(&scene(&["model=hooke"])).unwrap();
+    let lab = vibrobed::scene::initial::initial_state(&scene(&["model=hooke"])).unwrap();
     let e = write_deck(Engine::Lammps, &scene(&["model=hooke"]), &lab, &DeckSettings::for_scene(&scene(&[])), dir.path()).unwrap_err().to_string();
     assert!(e.contains("frame = \"container\""), "{e}");
     let e =
@@ -88,7 +92,7 @@ fn decks_carry_the_scene_in_each_engines_words() {
 fn a_deck_the_engine_rejects_is_an_error_with_its_message() {
     let dir = tempfile::tempdir().unwrap();
     let sc = scene(&[]);
-    let lab = vibrobed::initial::initial_state(&sc).unwrap();
+    let lab = vibrobed::scene::initial::initial_state(&sc).unwrap();
     let deck = write_deck(Engine::Lammps, &sc, &lab, &DeckSettings::for_scene(&sc), dir.path()).unwrap();
     let text = std::fs::read_to_string(&deck).unwrap().replace("pair_modify     pair lj/cut shift yes", "pair_modify     pair lj/cut shift sideways");
     std::fs::write(&deck, text).unwrap();
@@ -118,12 +122,12 @@ fn engine_output_is_parsed_and_starts_from_the_deck_state_exactly() {
     let dir = tempfile::tempdir().unwrap();
     for (engine, sets) in [(Engine::Lammps, vec!["frame=lab"]), (Engine::Liggghts, vec!["model=hooke", "frame=container"])] {
         let sc = scene(&sets);
-        let lab = vibrobed::initial::initial_state(&sc).unwrap();
+        let lab = vibrobed::scene::initial::initial_state(&sc).unwrap();
         let settings = DeckSettings { steps: 500, skin: SKIN, dump_every: 100, thermo_every: 25, sort_atoms: true };
         let run = run_engine(engine, &sc, &lab, &settings, &dir.path().join(engine.name())).unwrap();
         assert_eq!(run.frames.len(), 6);
         assert_eq!(run.frames[5].step, 500);
-        assert_eq!(run.frames[0].x, vibrobed::engine::state_in_frame(&sc, &lab).x);
+        assert_eq!(run.frames[0].x, sc.container().shift(&lab, Frame::Lab, sc.frame, 0.0).x);
         assert_eq!(run.thermo.rows.len(), 21);
         let t = run.thermo.column("v_t").unwrap();
         assert!((t[20] - 500.0 * sc.dt()).abs() < 1e-12);
@@ -161,10 +165,10 @@ fn the_container_work_from_the_momentum_balance_matches_the_native_ledger() {
         let sc =
             Scene::load(None, &["n=300".into(), "width=40".into(), "cycles=4".into(), "output.transient_cycles=1".into(), format!("frame={frame}")])
                 .unwrap();
-        let lab = vibrobed::initial::initial_state(&sc).unwrap();
+        let lab = vibrobed::scene::initial::initial_state(&sc).unwrap();
         let run = native_run(&sc, &lab, &DeckSettings { steps: sc.steps, skin: SKIN, dump_every: 125, thermo_every: 25, sort_atoms: true }).unwrap();
         let observed = statistics::observe(&sc, &run).unwrap().dissipated_per_cycle;
-        let mut sim = vibrobed::integrator::Simulation::new(sc.law(), sc.dissipation(), sc.container(), sc.frame, sc.dt(), lab).unwrap();
+        let mut sim = vibrobed::sim::integrator::Simulation::new(sc.setup(), &lab).unwrap();
         for _ in 0..sc.steps_per_cycle {
             sim.step().unwrap();
         }

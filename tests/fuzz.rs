@@ -6,8 +6,9 @@
 
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
+use vibrobed::io::MAX_N;
 use vibrobed::io::lammps_data;
-use vibrobed::scene::{Layer, MAX_N, Scene};
+use vibrobed::scene::{Layer, Scene};
 
 const KEYS: &[&str] = &[
     "name",
@@ -104,7 +105,7 @@ proptest! {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("s.toml");
         std::fs::write(&p, &text).unwrap();
-        if let Err(e) = vibrobed::sweep::Sweep::load(&p) {
+        if let Err(e) = vibrobed::study::sweep::Sweep::load(&p) {
             prop_assert!(e.source_name.contains("s.toml") && !e.message.is_empty(), "{e:?}");
         }
     }
@@ -114,7 +115,7 @@ proptest! {
     fn a_mangled_data_file_is_read_or_refused_with_its_line(
         edits in proptest::collection::vec((0usize..40, 0u8..3, "[-+0-9a-z.e]{0,8}"), 1..5)
     ) {
-        let state = vibrobed::initial::Lattice::new(vibrobed::contact::ModelKind::Wca, 10.0).unwrap().generate(6, 1);
+        let state = vibrobed::scene::initial::Lattice::new(vibrobed::physics::law::ModelKind::Wca, 10.0).unwrap().generate(6, 1);
         let text = lammps_data::render(&state, (0.0, 10.0), (-1.0, 20.0), "fuzz");
         let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
         for (at, how, token) in edits {

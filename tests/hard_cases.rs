@@ -13,13 +13,16 @@
 
 use std::path::Path;
 use vibrobed::Vec2;
-use vibrobed::contact::{Dissipation, Hooke, Model};
-use vibrobed::container::{Container, Frame, OMEGA};
-use vibrobed::integrator::{LabState, Simulation};
 use vibrobed::io::{dump, lammps_data};
+use vibrobed::physics::container::{Container, Frame, OMEGA};
+use vibrobed::physics::dissipation::Dissipation;
+use vibrobed::physics::law::{Hooke, Model};
+use vibrobed::physics::setup::Setup;
+use vibrobed::physics::state::State;
 use vibrobed::run::{RunOptions, run};
 use vibrobed::scene::Scene;
-use vibrobed::stability::{mode_bound, scene_bound};
+use vibrobed::scene::stability::{bound_for, mode_bound};
+use vibrobed::sim::integrator::Simulation;
 
 const BUDGET_PER_CYCLE: f64 = 1e-2;
 
@@ -57,7 +60,7 @@ fn assert_stable(scene: &Scene, dir: &Path) -> f64 {
 #[test]
 fn a_disc_thrown_at_the_bottom_at_50_d_per_cycle_bounces_back() {
     let dir = tempfile::tempdir().unwrap();
-    let state = LabState { id: vec![1, 2], x: vec![Vec2::new(5.0, 6.0), Vec2::new(8.0, 0.9)], v: vec![Vec2::new(3.0, -50.0), Vec2::zeros()] };
+    let state = State { id: vec![1, 2], x: vec![Vec2::new(5.0, 6.0), Vec2::new(8.0, 0.9)], v: vec![Vec2::new(3.0, -50.0), Vec2::zeros()] };
     std::fs::write(dir.path().join("thrown.data"), lammps_data::render(&state, (0.0, 10.0), (-2.0, 20.0), "thrown")).unwrap();
     for model in ["wca", "hertz", "hooke"] {
         let data = format!("initial.lammps_data={}", dir.path().join("thrown.data").display());
@@ -84,12 +87,12 @@ fn twenty_layers_under_three_g_with_gamma_20_stay_stable() {
 }
 
 /// The stiffest k at which `admits` holds for this bed's bound at dt = 1/2500.
-fn stiffest_k(model: &str, admits: impl Fn(&vibrobed::stability::StepBound, f64) -> bool) -> f64 {
+fn stiffest_k(model: &str, admits: impl Fn(&vibrobed::scene::stability::StepBound, f64) -> bool) -> f64 {
     let (mut lo, mut hi) = (1e2f64, 1e10f64);
     for _ in 0..60 {
         let k = (lo * hi).sqrt();
         let s = scene(&["n=300", "width=40", &format!("model={model}"), &format!("k={k}")]);
-        let b = scene_bound(&s, &vibrobed::initial::initial_state(&s).unwrap()).unwrap();
+        let b = bound_for(&s.setup(), &vibrobed::scene::initial::initial_state(&s).unwrap()).unwrap();
         if admits(&b, s.dt()) { lo = k } else { hi = k }
     }
     lo
@@ -105,7 +108,7 @@ fn bed(model: &str, k: f64) -> Scene {
 fn hertz_and_hooke_at_the_stiffest_accurate_k_stay_stable() {
     let dir = tempfile::tempdir().unwrap();
     for model in ["hertz", "hooke"] {
-        let k = stiffest_k(model, |b, dt| b.omega * dt <= vibrobed::stability::ACCURATE_OMEGA_DT && b.dt_max > dt);
+        let k = stiffest_k(model, |b, dt| b.omega * dt <= vibrobed::scene::stability::ACCURATE_OMEGA_DT && b.dt_max > dt);
         let worst = assert_stable(&bed(model, k), &dir.path().join(model));
         println!("{model} at k = {k:.3e}: worst budget error {worst:.2e}");
     }
@@ -140,9 +143,10 @@ fn the_time_step_bound_is_where_the_integrator_turns_unstable() {
             let container = Container { width: 10.0, amplitude: 0.0, g_s: OMEGA * OMEGA };
             // Rest overlap g/k = 4e-5 d; a 1e-5 d start keeps the contact closed (linear).
             let rest = 1.0 - container.g_s / k;
-            let state = LabState { id: vec![1], x: vec![Vec2::new(5.0, rest - 1e-5)], v: vec![Vec2::zeros()] };
+            let state = State { id: vec![1], x: vec![Vec2::new(5.0, rest - 1e-5)], v: vec![Vec2::zeros()] };
             let d = Dissipation { gamma_n, gamma_s: 0.0 };
-            let mut sim = Simulation::new(Model::Hooke(Hooke { k }), d, container, Frame::Lab, dt, state).unwrap();
+            let mut sim =
+                Simulation::new(Setup { law: Model::Hooke(Hooke { k }), dissipation: d, container, frame: Frame::Lab, dt }, &state).unwrap();
             let mut peak = 0.0f64;
             for i in 0..3000 {
                 if sim.step().is_err() {
@@ -164,7 +168,7 @@ fn the_time_step_bound_is_where_the_integrator_turns_unstable() {
 #[test]
 fn a_deeply_overlapping_data_file_is_refused_with_the_atoms_named() {
     let dir = tempfile::tempdir().unwrap();
-    let state = LabState { id: vec![2, 1], x: vec![Vec2::new(5.0, 3.0), Vec2::new(5.3, 3.0)], v: vec![Vec2::zeros(); 2] };
+    let state = State { id: vec![2, 1], x: vec![Vec2::new(5.0, 3.0), Vec2::new(5.3, 3.0)], v: vec![Vec2::zeros(); 2] };
     let data = dir.path().join("squashed.data");
     std::fs::write(&data, lammps_data::render(&state, (0.0, 10.0), (-2.0, 20.0), "squashed")).unwrap();
     let s = scene(&["width=10", "cycles=1", &format!("initial.lammps_data={}", data.display())]);
@@ -177,7 +181,7 @@ fn a_deeply_overlapping_data_file_is_refused_with_the_atoms_named() {
         "{e}"
     );
     // The same pair 0.9 d apart is an ordinary start.
-    let state = LabState { x: vec![Vec2::new(5.0, 3.0), Vec2::new(5.9, 3.0)], ..state };
+    let state = State { x: vec![Vec2::new(5.0, 3.0), Vec2::new(5.9, 3.0)], ..state };
     std::fs::write(&data, lammps_data::render(&state, (0.0, 10.0), (-2.0, 20.0), "fine")).unwrap();
     assert_stable(&s, &dir.path().join("fine"));
 }

@@ -4,11 +4,14 @@
 
 use std::f64::consts::TAU;
 use vibrobed::Vec2;
-use vibrobed::contact::{ContactLaw, Dissipation, Hertz, Hooke, Model, Wca};
-use vibrobed::container::{Container, Frame};
-use vibrobed::initial::Lattice;
-use vibrobed::integrator::{LabState, Simulation};
-use vibrobed::observe::energy::budget_error;
+use vibrobed::physics::container::{Container, Frame};
+use vibrobed::physics::dissipation::Dissipation;
+use vibrobed::physics::law::{ContactLaw, Hertz, Hooke, Model, Wca};
+use vibrobed::physics::setup::Setup;
+use vibrobed::physics::state::State;
+use vibrobed::scene::initial::Lattice;
+use vibrobed::sim::integrator::Simulation;
+use vibrobed::sim::ledger::budget_error;
 
 fn laws() -> [Model; 3] {
     [Model::Wca(Wca), Model::Hertz(Hertz { k: 1.82e4 }), Model::Hooke(Hooke { k: 1.82e4 })]
@@ -66,9 +69,9 @@ fn reference(law: &Model, d: &Dissipation, r0: Vec2, v0: Vec2, dt: f64) -> Outco
 /// The same collision run by the simulator, far from every wall, without gravity.
 fn simulated(law: &Model, d: &Dissipation, r0: Vec2, v0: Vec2, dt: f64) -> Outcome {
     let c = Vec2::new(50.0, 50.0);
-    let state = LabState { id: vec![1, 2], x: vec![c + 0.5 * r0, c - 0.5 * r0], v: vec![0.5 * v0, -0.5 * v0] };
+    let state = State { id: vec![1, 2], x: vec![c + 0.5 * r0, c - 0.5 * r0], v: vec![0.5 * v0, -0.5 * v0] };
     let container = Container { width: 100.0, amplitude: 0.0, g_s: 0.0 };
-    let mut sim = Simulation::new(*law, *d, container, Frame::Lab, dt, state).unwrap();
+    let mut sim = Simulation::new(Setup { law: *law, dissipation: *d, container, frame: Frame::Lab, dt }, &state).unwrap();
     let range = law.range();
     let (mut t_in, mut t_out) = (None, None);
     let mut prev = r0.norm() - range;
@@ -165,13 +168,13 @@ fn oblique_collisions_match_a_high_accuracy_integration() {
 /// A bed from the lattice, in a small container.
 fn bed(law: Model, d: Dissipation, amplitude: f64, n: usize, width: f64, dt: f64, frame: Frame) -> Simulation {
     let kind = match law {
-        Model::Wca(_) => vibrobed::contact::ModelKind::Wca,
-        Model::Hertz(_) => vibrobed::contact::ModelKind::Hertz,
-        Model::Hooke(_) => vibrobed::contact::ModelKind::Hooke,
+        Model::Wca(_) => vibrobed::physics::law::ModelKind::Wca,
+        Model::Hertz(_) => vibrobed::physics::law::ModelKind::Hertz,
+        Model::Hooke(_) => vibrobed::physics::law::ModelKind::Hooke,
     };
     let state = Lattice::new(kind, width).unwrap().generate(n, 3);
     let container = Container { width, amplitude, g_s: TAU * TAU };
-    Simulation::new(law, d, container, frame, dt, state).unwrap()
+    Simulation::new(Setup { law, dissipation: d, container, frame, dt }, &state).unwrap()
 }
 
 #[test]
@@ -321,10 +324,19 @@ fn fused_steps_give_the_bits_of_single_steps() {
 #[test]
 fn a_particle_that_reaches_a_wall_stops_the_run_with_where_and_why() {
     // A hooke disc thrown at the bottom far too fast for its stiffness goes through it.
-    let state = LabState { id: vec![7], x: vec![Vec2::new(5.0, 3.0)], v: vec![Vec2::new(0.0, -4000.0)] };
+    let state = State { id: vec![7], x: vec![Vec2::new(5.0, 3.0)], v: vec![Vec2::new(0.0, -4000.0)] };
     let container = Container { width: 10.0, amplitude: 0.0, g_s: 1.0 };
-    let mut sim =
-        Simulation::new(Model::Hooke(Hooke { k: 100.0 }), Dissipation { gamma_n: 0.0, gamma_s: 0.0 }, container, Frame::Lab, 1e-4, state).unwrap();
+    let mut sim = Simulation::new(
+        Setup {
+            law: Model::Hooke(Hooke { k: 100.0 }),
+            dissipation: Dissipation { gamma_n: 0.0, gamma_s: 0.0 },
+            container,
+            frame: Frame::Lab,
+            dt: 1e-4,
+        },
+        &state,
+    )
+    .unwrap();
     let err = (0..1000).find_map(|_| sim.step().err()).expect("the disc must reach the bottom");
     let msg = err.to_string();
     assert_eq!(err.id, 7);
@@ -335,9 +347,13 @@ fn a_particle_that_reaches_a_wall_stops_the_run_with_where_and_why() {
 fn wca_wall_force_is_the_pair_law_at_the_wall_distance() {
     // One disc resting on the bottom: at equilibrium the wall's WCA force balances gravity,
     // phi'(r) = g_s, so the rest height solves Wca.force(r) = g_s.
-    let state = LabState { id: vec![1], x: vec![Vec2::new(5.0, 1.0)], v: vec![Vec2::zeros()] };
+    let state = State { id: vec![1], x: vec![Vec2::new(5.0, 1.0)], v: vec![Vec2::zeros()] };
     let container = Container { width: 10.0, amplitude: 0.0, g_s: TAU * TAU };
-    let mut sim = Simulation::new(Model::Wca(Wca), Dissipation { gamma_n: 20.0, gamma_s: 20.0 }, container, Frame::Lab, 1.0 / 2500.0, state).unwrap();
+    let mut sim = Simulation::new(
+        Setup { law: Model::Wca(Wca), dissipation: Dissipation { gamma_n: 20.0, gamma_s: 20.0 }, container, frame: Frame::Lab, dt: 1.0 / 2500.0 },
+        &state,
+    )
+    .unwrap();
     for _ in 0..5000 {
         sim.step().unwrap();
     }

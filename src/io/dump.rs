@@ -3,21 +3,13 @@
 //! reads the reference engines' dumps as well as ours.
 
 use crate::Vec2;
+use crate::io::MAX_N;
+use crate::physics::state::Snapshot;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// One dumped frame, atoms sorted by id.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Frame {
-    pub step: u64,
-    pub time: Option<f64>,
-    pub id: Vec<u64>,
-    pub x: Vec<Vec2>,
-    pub v: Vec<Vec2>,
-}
-
 /// Append one frame to `out`. `y_range` is written as the y box bounds.
-pub fn render(out: &mut String, frame: &Frame, width: f64, y_range: (f64, f64)) {
+pub fn render(out: &mut String, frame: &Snapshot, width: f64, y_range: (f64, f64)) {
     let _ = write!(out, "ITEM: TIMESTEP\n{}\n", frame.step);
     if let Some(t) = frame.time {
         let _ = write!(out, "ITEM: TIME\n{t:.16e}\n");
@@ -37,12 +29,12 @@ pub struct DumpError {
     pub message: String,
 }
 
-pub fn read(path: &Path) -> Result<Vec<Frame>, DumpError> {
+pub fn read(path: &Path) -> Result<Vec<Snapshot>, DumpError> {
     let text = std::fs::read_to_string(path).map_err(|e| DumpError { file: path.display().to_string(), line: 0, message: e.to_string() })?;
     parse(&path.display().to_string(), &text)
 }
 
-pub fn parse(file: &str, text: &str) -> Result<Vec<Frame>, DumpError> {
+pub fn parse(file: &str, text: &str) -> Result<Vec<Snapshot>, DumpError> {
     let bad = |line: usize, message: String| DumpError { file: file.to_string(), line, message };
     let lines: Vec<&str> = text.lines().collect();
     let mut frames = Vec::new();
@@ -64,8 +56,8 @@ pub fn parse(file: &str, text: &str) -> Result<Vec<Frame>, DumpError> {
             at += 2;
         } else if item == "NUMBER OF ATOMS" {
             let n = value(at)?.parse::<u64>().map_err(|_| bad(at + 2, "atom count is not a whole number".into()))?;
-            if n > crate::scene::MAX_N {
-                return Err(bad(at + 2, format!("atom count {n} is beyond {}", crate::scene::MAX_N)));
+            if n > MAX_N {
+                return Err(bad(at + 2, format!("atom count {n} is beyond {}", MAX_N)));
             }
             count = Some(n as usize);
             at += 2;
@@ -88,7 +80,7 @@ pub fn parse(file: &str, text: &str) -> Result<Vec<Frame>, DumpError> {
                 rows.push((id, Vec2::new(f(cx)?, f(cy)?), Vec2::new(f(cvx)?, f(cvy)?)));
             }
             rows.sort_by_key(|r| r.0);
-            frames.push(Frame {
+            frames.push(Snapshot {
                 step: step.ok_or_else(|| bad(at + 1, "ATOMS before TIMESTEP".into()))?,
                 time: time.take(),
                 id: rows.iter().map(|r| r.0).collect(),
@@ -109,7 +101,7 @@ mod tests {
 
     #[test]
     fn round_trip_is_exact() {
-        let f = Frame {
+        let f = Snapshot {
             step: 2500,
             time: Some(1.0),
             id: vec![1, 2],
@@ -118,7 +110,7 @@ mod tests {
         };
         let mut text = String::new();
         render(&mut text, &f, 10.0, (-1.2, 30.0));
-        render(&mut text, &Frame { step: 2600, time: None, ..f.clone() }, 10.0, (-1.2, 30.0));
+        render(&mut text, &Snapshot { step: 2600, time: None, ..f.clone() }, 10.0, (-1.2, 30.0));
         let back = parse("t", &text).unwrap();
         assert_eq!(back.len(), 2);
         assert_eq!(back[0], f);

@@ -2,9 +2,9 @@
 //! state of a run, read exactly (17 significant digits round-trip every f64).
 
 use crate::Vec2;
-use crate::contact::AtomStyle;
-use crate::integrator::LabState;
-use crate::scene::MAX_N;
+use crate::io::MAX_N;
+use crate::physics::law::AtomStyle;
+use crate::physics::state::State;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -19,7 +19,7 @@ pub enum DataError {
 /// A data file's contents: the state and the box it declares.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Data {
-    pub state: LabState,
+    pub state: State,
     pub xlo_xhi: (f64, f64),
     pub ylo_yhi: (f64, f64),
 }
@@ -186,18 +186,18 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
         Some(i) => return Err(bad(lines.len(), format!("no velocity for atom {}", i + 1))),
         None => v.into_iter().map(Option::unwrap).collect(),
     };
-    Ok(Data { state: LabState { id: (1..=n as u64).collect(), x, v }, xlo_xhi: (xlo, xhi), ylo_yhi: (ylo, yhi) })
+    Ok(Data { state: State { id: (1..=n as u64).collect(), x, v }, xlo_xhi: (xlo, xhi), ylo_yhi: (ylo, yhi) })
 }
 
 /// Render a state as a data file (atom style atomic, z = 0, unit mass), ids in
 /// the order given, every number to 17 significant digits.
-pub fn render(state: &LabState, xlo_xhi: (f64, f64), ylo_yhi: (f64, f64), title: &str) -> String {
+pub fn render(state: &State, xlo_xhi: (f64, f64), ylo_yhi: (f64, f64), title: &str) -> String {
     render_style(state, xlo_xhi, ylo_yhi, title, AtomStyle::Atomic)
 }
 
 /// As [`render`], in the given atom style: `Sphere` writes discs of diameter d
 /// and density 1 (decks then set the mass to 1) and zero angular velocities.
-pub fn render_style(state: &LabState, xlo_xhi: (f64, f64), ylo_yhi: (f64, f64), title: &str, style: AtomStyle) -> String {
+pub fn render_style(state: &State, xlo_xhi: (f64, f64), ylo_yhi: (f64, f64), title: &str, style: AtomStyle) -> String {
     let mut s = String::with_capacity(120 * state.x.len() + 400);
     let _ = writeln!(s, "LAMMPS data file: {title}\n\n{} atoms\n1 atom types\n", state.x.len());
     let _ = writeln!(s, "{:.16e} {:.16e} xlo xhi\n{:.16e} {:.16e} ylo yhi\n-0.5 0.5 zlo zhi\n", xlo_xhi.0, xlo_xhi.1, ylo_yhi.0, ylo_yhi.1);
@@ -225,8 +225,8 @@ pub fn render_style(state: &LabState, xlo_xhi: (f64, f64), ylo_yhi: (f64, f64), 
 mod tests {
     use super::*;
 
-    fn state() -> LabState {
-        LabState {
+    fn state() -> State {
+        State {
             id: vec![1, 2, 3],
             x: vec![Vec2::new(0.1, 1.0 / 3.0), Vec2::new(5.0, 2.0_f64.sqrt()), Vec2::new(9.9, 1e-300)],
             v: vec![Vec2::new(-1.0 / 7.0, 0.0), Vec2::new(3.0, -4.5), Vec2::new(std::f64::consts::PI, 1e10)],

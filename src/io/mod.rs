@@ -1,7 +1,16 @@
-//! Files: LAMMPS data and dump files, and writes that never leave a torn file.
+//! Files: LAMMPS data and dump files, figures, writes that never leave a torn
+//! file, and the limits on what a file may make the program allocate.
+//! Imports only [`crate::physics`] and [`crate::observe`].
 
 pub mod dump;
 pub mod lammps_data;
+pub mod plot;
+
+/// Largest particle count a scene or a file may ask for (memory is bounded
+/// before anything is allocated).
+pub const MAX_N: u64 = 10_000_000;
+/// Largest total step count of a run.
+pub const MAX_STEPS: u64 = 1_000_000_000_000;
 
 use std::io::Write;
 use std::path::Path;

@@ -12,9 +12,39 @@
 //! over all sampled profiles.
 
 use crate::Vec2;
+use crate::physics::state::Snapshot;
+use serde::{Deserialize, Serialize};
 
 /// Largest vertical gap, in d, within the connected bed.
 pub const GAP: f64 = 2.0;
+
+/// Where and when h(x) is sampled: in columns of `bin` across the width, at
+/// phase 0 of every cycle after step `after` (the end of the transient). A native
+/// run and an engine's dump are sampled by the same rule.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sampling {
+    pub width: f64,
+    pub bin: f64,
+    pub steps_per_cycle: u64,
+    pub after: u64,
+}
+
+impl Sampling {
+    pub fn due(&self, step: u64) -> bool {
+        step > self.after && step % self.steps_per_cycle == 0
+    }
+    pub fn columns(&self) -> Vec<f64> {
+        columns(self.width, self.bin)
+    }
+    pub fn profile(&self, x: &[Vec2], bottom: f64) -> Vec<f64> {
+        height_profile(x, bottom, self.width, self.bin)
+    }
+    /// The profiles of the dumped snapshots it is due at; `bottom_at(t)` is the
+    /// bottom's height in the snapshots' frame.
+    pub fn profiles(&self, snapshots: &[Snapshot], dt: f64, bottom_at: impl Fn(f64) -> f64) -> Vec<Vec<f64>> {
+        snapshots.iter().filter(|f| self.due(f.step)).map(|f| self.profile(&f.x, bottom_at(f.step as f64 * dt))).collect()
+    }
+}
 
 /// Column centres for a container of this width.
 pub fn columns(width: f64, bin: f64) -> Vec<f64> {

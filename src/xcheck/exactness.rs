@@ -7,21 +7,16 @@
 //! forces in a different order differ by about that floor; a code that computes
 //! something else departs from it.
 
-use crate::engine::{DeckSettings, Engine, run_engine, state_in_frame};
-use crate::integrator::SKIN;
-use crate::integrator::{LabState, Simulation};
-use crate::io::dump::Frame;
+use crate::engine::deck::DeckSettings;
+use crate::engine::{Engine, run_engine};
+use crate::observe::distance::max_distance;
+use crate::physics::container::Frame;
+use crate::physics::state::State;
 use crate::scene::Scene;
+use crate::sim::integrator::SKIN;
+use crate::sim::neighbour::NeighbourList;
 use anyhow::{Context, bail};
 use std::path::Path;
-
-/// Largest distance between the same atom's positions in two frames.
-pub fn max_distance(a: &Frame, b: &Frame) -> anyhow::Result<f64> {
-    if a.id != b.id {
-        bail!("frames at steps {} and {} hold different atoms", a.step, b.step);
-    }
-    Ok(a.x.iter().zip(&b.x).map(|(p, q)| (p - q).norm()).fold(0.0, f64::max))
-}
 
 /// Difference against step, for each pair of runs.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -50,8 +45,8 @@ impl Exactness {
 /// The atom with the most contacts (lowest index among equals): a one-ulp kick
 /// there enters the contact network at once, instead of rounding away or
 /// spreading slowly from a corner.
-pub fn most_contacted(lab: &LabState, range: f64) -> usize {
-    let mut nl = crate::neighbour::NeighbourList::new(range, 0.0);
+pub fn most_contacted(lab: &State, range: f64) -> usize {
+    let mut nl = NeighbourList::new(range, 0.0);
     if nl.build(&lab.x).is_err() {
         return 0;
     }
@@ -60,7 +55,7 @@ pub fn most_contacted(lab: &LabState, range: f64) -> usize {
 }
 
 /// The same state with one coordinate of the most contacted atom moved by one ulp.
-pub fn one_ulp_moved(lab: &LabState, range: f64) -> LabState {
+pub fn one_ulp_moved(lab: &State, range: f64) -> State {
     let mut moved = lab.clone();
     let i = most_contacted(lab, range);
     moved.x[i].x = moved.x[i].x.next_up();
@@ -68,7 +63,7 @@ pub fn one_ulp_moved(lab: &LabState, range: f64) -> LabState {
 }
 
 /// Run native, engine and the one-ulp engine run from `lab` for `steps`, dumping every `every`.
-pub fn compare(engine: Engine, scene: &Scene, lab: &LabState, steps: u64, every: u64, dir: &Path) -> anyhow::Result<Exactness> {
+pub fn compare(engine: Engine, scene: &Scene, lab: &State, steps: u64, every: u64, dir: &Path) -> anyhow::Result<Exactness> {
     compare_scenes(engine, scene, scene, lab, steps, every, dir)
 }
 
@@ -78,7 +73,7 @@ pub fn compare_scenes(
     engine: Engine,
     scene: &Scene,
     engine_scene: &Scene,
-    lab: &LabState,
+    lab: &State,
     steps: u64,
     every: u64,
     dir: &Path,
@@ -92,14 +87,14 @@ pub fn compare_scenes(
         bail!("{} dumped {} frames, the native run {}", engine.name(), reference.frames.len(), native.len());
     }
     // The engine's first frame must be the deck's initial state, bit for bit.
-    let start = state_in_frame(scene, lab);
+    let start = scene.container().shift(lab, Frame::Lab, scene.frame, 0.0);
     if reference.frames[0].x != start.x || reference.frames[0].v != start.v {
         bail!("{} did not read the initial state exactly", engine.name());
     }
     let mut out = Exactness {
         engine: engine.name().to_string(),
         model: scene.model.name().to_string(),
-        frame: format!("{:?}", scene.frame).to_lowercase(),
+        frame: scene.frame.name().to_string(),
         steps: Vec::new(),
         native_vs_engine: Vec::new(),
         floor: Vec::new(),
@@ -116,18 +111,9 @@ pub fn compare_scenes(
 }
 
 /// Same comparison between two engines (no native run): how far apart they are.
-pub fn compare_engines(a: Engine, b: Engine, scene: &Scene, lab: &LabState, steps: u64, every: u64, dir: &Path) -> anyhow::Result<Vec<(u64, f64)>> {
+pub fn compare_engines(a: Engine, b: Engine, scene: &Scene, lab: &State, steps: u64, every: u64, dir: &Path) -> anyhow::Result<Vec<(u64, f64)>> {
     let settings = DeckSettings { steps, skin: SKIN, dump_every: every, thermo_every: every, sort_atoms: true };
     let ra = run_engine(a, scene, lab, &settings, &dir.join(a.name().to_lowercase()))?;
     let rb = run_engine(b, scene, lab, &settings, &dir.join(b.name().to_lowercase()))?;
     ra.frames.iter().zip(&rb.frames).map(|(x, y)| Ok((x.step, max_distance(x, y)?))).collect()
-}
-
-/// An equilibrated bed: the scene's initial state run natively for `cycles`
-/// whole cycles, then taken as a new t = 0 state (the drive's phase is the same).
-pub fn equilibrated(scene: &Scene, cycles: u64) -> anyhow::Result<LabState> {
-    let lab = crate::initial::initial_state(scene)?;
-    let mut sim = Simulation::new(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), lab)?;
-    sim.advance(cycles * scene.steps_per_cycle)?;
-    Ok(sim.lab_state())
 }

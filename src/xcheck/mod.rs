@@ -2,24 +2,28 @@
 //! - [`exactness`]: trajectories from the same state against the one-ulp floor.
 //! - [`statistics`]: ensembles over seeds of profiles, energies and dissipation.
 //! - [`suite`]: the quick and full suites, their verdicts and their report.
+//! - [`figures`]: their SVG figures.
 //!
 //! Native runs are turned into the same [`EngineRun`] an engine leaves (dumped
 //! frames, a thermo table), so every observable is computed by one piece of code.
 
 pub mod exactness;
+pub mod figures;
 pub mod statistics;
 pub mod suite;
 
-use crate::engine::{DeckSettings, Engine, EngineRun, ThermoLog, run_engine};
-use crate::integrator::{LabState, Simulation};
-use crate::io::dump::Frame;
+use crate::engine::deck::DeckSettings;
+use crate::engine::log::ThermoLog;
+use crate::engine::{Engine, EngineRun, run_engine};
+use crate::physics::state::{Snapshot, State};
 use crate::scene::Scene;
+use crate::sim::integrator::{Simulation, next_multiple};
 
 /// The native simulator run as a deck would run it: frames every `dump_every`
 /// steps (frame of integration), and step, t, vcm_x, vcm_y every `thermo_every`.
-pub fn native_run(scene: &Scene, lab: &LabState, settings: &DeckSettings) -> anyhow::Result<EngineRun> {
-    let mut sim = Simulation::new(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), lab.clone())?;
-    let snap = |sim: &Simulation| Frame { step: sim.step, time: Some(sim.time()), id: sim.id.clone(), x: sim.x.clone(), v: sim.v.clone() };
+pub fn native_run(scene: &Scene, lab: &State, settings: &DeckSettings) -> anyhow::Result<EngineRun> {
+    let mut sim = Simulation::new(scene.setup(), lab)?;
+    let snap = |sim: &Simulation| Snapshot { step: sim.step, time: Some(sim.time()), id: sim.id.clone(), x: sim.x.clone(), v: sim.v.clone() };
     let vcm = |sim: &Simulation| {
         let n = sim.len() as f64;
         let s = sim.v.iter().fold(crate::Vec2::zeros(), |a, v| a + v) / n;
@@ -28,8 +32,7 @@ pub fn native_run(scene: &Scene, lab: &LabState, settings: &DeckSettings) -> any
     let mut frames = vec![snap(&sim)];
     let mut rows = vec![vcm(&sim)];
     while sim.step < settings.steps {
-        let next =
-            crate::integrator::next_multiple(sim.step, settings.dump_every).min(crate::integrator::next_multiple(sim.step, settings.thermo_every));
+        let next = next_multiple(sim.step, settings.dump_every).min(next_multiple(sim.step, settings.thermo_every));
         sim.advance(next.min(settings.steps) - sim.step)?;
         if sim.step % settings.dump_every == 0 {
             frames.push(snap(&sim));
@@ -43,7 +46,7 @@ pub fn native_run(scene: &Scene, lab: &LabState, settings: &DeckSettings) -> any
 }
 
 /// Run a scene in an engine (its deck in `dir`), or natively when `engine` is None.
-pub fn run_code(engine: Option<Engine>, scene: &Scene, lab: &LabState, settings: &DeckSettings, dir: &std::path::Path) -> anyhow::Result<EngineRun> {
+pub fn run_code(engine: Option<Engine>, scene: &Scene, lab: &State, settings: &DeckSettings, dir: &std::path::Path) -> anyhow::Result<EngineRun> {
     match engine {
         Some(e) => run_engine(e, scene, lab, settings, dir),
         None => native_run(scene, lab, settings),

@@ -7,17 +7,16 @@
 //! states at the cycle boundaries; the heap wavelength from h(x) at phase 0; and,
 //! in a separate free-cooling run with the drive off, the energy lost in a cycle.
 
-use crate::Vec2;
-use crate::contact::M;
-use crate::container::Frame as RefFrame;
 use crate::engine::EngineRun;
-use crate::integrator::{LabState, energies_of};
-use crate::io::dump::Frame;
 use crate::observe::density::DensityProfile;
+use crate::observe::statistics::{Comparison, Estimate, compare, estimate};
 use crate::observe::surface;
+use crate::physics::M;
+use crate::physics::container::Frame;
+use crate::physics::state::{Snapshot, State};
 use crate::scene::{Drive, Scene};
+use crate::sim::integrator::energies_of;
 use anyhow::{Context, bail};
-use statrs::distribution::{ContinuousCDF, StudentsT};
 
 /// What one run (native or engine) shows.
 #[derive(Debug, Clone)]
@@ -44,14 +43,10 @@ pub fn work_by_container(scene: &Scene, t: &[f64], vy: &[f64], i0: usize, i1: us
     let (t0, t1) = (t[i0], t[i1]);
     let integral: f64 = (i0..i1).map(|i| 0.5 * (t[i + 1] - t[i]) * (vy[i] * c.a_b(t[i]) + vy[i + 1] * c.a_b(t[i + 1]))).sum();
     let mut w = mass * (vy[i1] * c.v_b(t1) - vy[i0] * c.v_b(t0) - integral + scene.g_s * (c.y_b(t1) - c.y_b(t0)));
-    if scene.frame == RefFrame::Container {
+    if scene.frame == Frame::Container {
         w += mass * 0.5 * (c.v_b(t1).powi(2) - c.v_b(t0).powi(2));
     }
     w
-}
-
-fn lab_velocity_shift(scene: &Scene, t: f64) -> f64 {
-    scene.container().to_lab(scene.frame, t).1
 }
 
 /// The observables of one run of `scene`.
@@ -59,29 +54,26 @@ pub fn observe(scene: &Scene, run: &EngineRun) -> anyhow::Result<RunObservables>
     let spc = scene.steps_per_cycle;
     let dt = scene.dt();
     let from = scene.output.transient_cycles * spc;
-    let container = scene.container();
+    let setup = scene.setup();
+    let container = setup.container;
     let o = &scene.output;
     let mut density = DensityProfile::new(o.density_bin, o.phase_bins as usize, scene.width);
     let mut ke = vec![(0.0, 0u64); o.phase_bins as usize];
     let mut energy_at: Vec<(u64, f64)> = Vec::new();
-    let mut profiles = Vec::new();
     for f in &run.frames {
         let t = f.step as f64 * dt;
         if f.step > from {
-            let bottom = container.walls_at(scene.frame, t).bottom;
+            let bottom = setup.walls_at(t).bottom;
             density.sample(t, &f.x, bottom);
-            let dv = lab_velocity_shift(scene, t);
+            let dv = container.offset(scene.frame, Frame::Lab, t).1;
             let k: f64 = f.v.iter().map(|v| 0.5 * M * (v.x * v.x + (v.y + dv) * (v.y + dv))).sum::<f64>() / f.x.len() as f64;
             let p = density.phase_bin(t);
             ke[p].0 += k;
             ke[p].1 += 1;
         }
         if f.step >= from && f.step % spc == 0 {
-            let e = energies_of(scene.law(), container, scene.frame, t, &f.x, &f.v)?;
+            let e = energies_of(&setup, t, &f.x, &f.v)?;
             energy_at.push((f.step, e.total()));
-            if f.step > from {
-                profiles.push(surface::height_profile(&f.x, container.walls_at(scene.frame, t).bottom, scene.width, o.surface_bin));
-            }
         }
     }
     let steps = run.thermo.column("Step").context("thermo has no Step column")?;
@@ -98,7 +90,9 @@ pub fn observe(scene: &Scene, run: &EngineRun) -> anyhow::Result<RunObservables>
     if losses.is_empty() {
         bail!("no whole cycle after the transient of {} cycles", scene.output.transient_cycles);
     }
-    let xs = surface::columns(scene.width, o.surface_bin);
+    let at = scene.surface_sampling();
+    let profiles = at.profiles(&run.frames, dt, |t| setup.walls_at(t).bottom);
+    let xs = at.columns();
     Ok(RunObservables {
         density,
         kinetic_per_phase: ke.iter().map(|(s, n)| if *n > 0 { s / *n as f64 } else { f64::NAN }).collect(),
@@ -119,104 +113,19 @@ pub fn free_cooling_scene(scene: &Scene) -> Scene {
 /// The start of a free-cooling run: the state relative to the container at the
 /// last dumped quarter-cycle phase (container at rest there), as a lab state of
 /// the still container.
-pub fn free_cooling_start(scene: &Scene, run: &EngineRun) -> anyhow::Result<LabState> {
+pub fn free_cooling_start(scene: &Scene, run: &EngineRun) -> anyhow::Result<State> {
     let spc = scene.steps_per_cycle;
-    let f: &Frame = run.frames.iter().rev().find(|f| f.step % spc == spc / 4).context("no frame at a quarter-cycle phase")?;
+    let f: &Snapshot = run.frames.iter().rev().find(|f| f.step % spc == spc / 4).context("no frame at a quarter-cycle phase")?;
     let t = f.step as f64 * scene.dt();
-    let c = scene.container();
-    let (dy, dv) = match scene.frame {
-        RefFrame::Lab => (c.y_b(t), c.v_b(t)),
-        RefFrame::Container => (0.0, 0.0),
-    };
-    Ok(LabState {
-        id: f.id.clone(),
-        x: f.x.iter().map(|p| p - Vec2::new(0.0, dy)).collect(),
-        v: f.v.iter().map(|v| v - Vec2::new(0.0, dv)).collect(),
-    })
+    Ok(scene.container().shift(&f.state(), scene.frame, Frame::Container, t))
 }
 
 /// Energy lost over a free-cooling run (no work is done on the bed).
 pub fn free_cooling_loss(cooling: &Scene, run: &EngineRun) -> anyhow::Result<f64> {
     let (a, b) = (run.frames.first().context("no frames")?, run.frames.last().context("no frames")?);
-    let e = |f: &Frame| energies_of(cooling.law(), cooling.container(), cooling.frame, f.step as f64 * cooling.dt(), &f.x, &f.v).map(|e| e.total());
+    let setup = cooling.setup();
+    let e = |f: &Snapshot| energies_of(&setup, f.step as f64 * cooling.dt(), &f.x, &f.v).map(|e| e.total());
     Ok(e(a)? - e(b)?)
-}
-
-/// Mean and standard error over independent samples (seeds).
-#[derive(Debug, Clone, Copy, serde::Serialize)]
-pub struct Estimate {
-    pub mean: f64,
-    pub se: f64,
-    /// Number of samples (seeds).
-    pub n: usize,
-}
-
-pub fn estimate(xs: &[f64]) -> Estimate {
-    let n = xs.len() as f64;
-    let mean = xs.iter().sum::<f64>() / n;
-    let var = if xs.len() > 1 { xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { f64::NAN };
-    Estimate { mean, se: (var / n).sqrt(), n: xs.len() }
-}
-
-/// One metric compared between two ensembles.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct Comparison {
-    pub metric: String,
-    /// How the tolerance is set.
-    pub tolerance: String,
-    pub native: Vec<Estimate>,
-    pub engine: Vec<Estimate>,
-    /// Largest |difference| / (combined standard error) over the bins.
-    pub worst_z: f64,
-    pub threshold: f64,
-    pub agree: bool,
-}
-
-/// Welch's t of a difference of two estimates and its degrees of freedom
-/// (Welch-Satterthwaite); bins both ensembles never reach are skipped.
-fn welch(a: &Estimate, b: &Estimate) -> Option<(f64, f64)> {
-    let (va, vb) = (a.se * a.se, b.se * b.se);
-    let se = (va + vb).sqrt();
-    if !(a.mean.is_finite() && b.mean.is_finite()) {
-        return None;
-    }
-    if se > 0.0 {
-        let dof = (va + vb).powi(2) / (va * va / (a.n as f64 - 1.0) + vb * vb / (b.n as f64 - 1.0));
-        Some(((a.mean - b.mean).abs() / se, dof))
-    } else if a.mean == b.mean {
-        None
-    } else {
-        Some((f64::INFINITY, 1e6))
-    }
-}
-
-/// The quantile of Student's t at probability `p` > 1/2, by bisection on its CDF
-/// (statrs's own inverse does not always converge for fractional dof).
-pub fn student_t_quantile(p: f64, dof: f64) -> f64 {
-    let Ok(t) = StudentsT::new(0.0, 1.0, dof.clamp(1.0, 1e6)) else { return f64::INFINITY };
-    let (mut lo, mut hi) = (0.0, 1e6);
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if t.cdf(mid) < p { lo = mid } else { hi = mid }
-    }
-    hi
-}
-
-/// Compare per-bin estimates. Each bin's difference is a Welch t-test (the
-/// standard errors come from few seeds, so the statistic has Student's tails);
-/// the family passes when no bin is beyond the two-sided Bonferroni bound for
-/// false-alarm rate `alpha` shared by all its bins. The reported bound is that of
-/// the worst bin.
-pub fn compare(metric: &str, native: Vec<Estimate>, engine: Vec<Estimate>, alpha: f64) -> Comparison {
-    let tests: Vec<(f64, f64)> = native.iter().zip(&engine).filter_map(|(a, b)| welch(a, b)).collect();
-    let k = tests.len().max(1) as f64;
-    // The two-sided quantile of Student's t at 1 - alpha/(2k).
-    let bound = |dof: f64| student_t_quantile(1.0 - alpha / (2.0 * k), dof);
-    // The worst bin is the one furthest beyond its own bound.
-    let (worst_z, threshold) =
-        tests.iter().map(|&(t, dof)| (t, bound(dof))).max_by(|a, b| (a.0 / a.1).total_cmp(&(b.0 / b.1))).unwrap_or((0.0, bound(1e6)));
-    let tolerance = format!("Welch t per bin within the two-sided Bonferroni bound over {k} bin(s) at false-alarm rate {alpha:.1e}");
-    Comparison { metric: metric.to_string(), tolerance, native, engine, worst_z, threshold, agree: worst_z <= threshold }
 }
 
 /// Counts per seed below which a density bin is pooled: the normal approximation
@@ -277,29 +186,5 @@ pub fn ensemble(runs: &[RunObservables], cooling: &[f64], height_bins: usize) ->
         dissipated: estimate(&runs.iter().map(|r| r.dissipated_per_cycle).collect::<Vec<_>>()),
         free_cooling: estimate(cooling),
         heaps: (heaps.len() == runs.len()).then(|| estimate(&heaps)),
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn estimates_and_comparisons() {
-        let a = estimate(&[1.0, 2.0, 3.0, 4.0]);
-        assert!((a.mean - 2.5).abs() < 1e-15);
-        assert!((a.se - (5.0f64 / 3.0 / 4.0).sqrt()).abs() < 1e-15);
-        let same = compare("x", vec![a], vec![estimate(&[1.5, 2.5, 3.5, 2.5])], 0.01);
-        assert!(same.agree);
-        let far = compare("x", vec![a], vec![estimate(&[11.0, 12.0, 13.0, 14.0])], 0.01);
-        assert!(!far.agree);
-        // Two ensembles of 8 with equal spread: Welch's dof is 14, and the bound for
-        // one bin at 1 % is Student's 0.995 quantile, 2.98 (a normal would say 2.58).
-        let e8 = estimate(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]);
-        let one = compare("x", vec![e8], vec![e8], 0.01);
-        assert!((one.threshold - 2.977).abs() < 0.01, "{}", one.threshold);
-        // 200 bins share the rate: the bound rises.
-        let many = compare("p", vec![e8; 200], vec![e8; 200], 0.01);
-        assert!(many.threshold > 5.0, "{}", many.threshold);
     }
 }

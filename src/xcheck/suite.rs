@@ -1,12 +1,18 @@
 //! The quick and full cross-check suites: which scenes, which engines, which
 //! verdicts, and the report (Markdown beside the CSV behind every number and figure).
 
-use super::exactness::{self, Exactness, equilibrated, max_distance};
+use super::exactness::{self, Exactness};
+use super::figures::{density_overlay, difference_curves};
 use super::run_code;
-use super::statistics::{self, Comparison, Ensemble, RunObservables};
-use crate::engine::{DeckSettings, Engine, EngineRun};
-use crate::integrator::{LabState, SKIN};
+use super::statistics::{self, Ensemble, RunObservables};
+use crate::engine::deck::DeckSettings;
+use crate::engine::{Engine, EngineRun};
+use crate::observe::distance::max_distance;
+use crate::observe::statistics::{Comparison, Estimate, compare, estimate};
+use crate::physics::state::State;
 use crate::scene::Scene;
+use crate::scene::initial::{equilibrated, initial_state};
+use crate::sim::integrator::SKIN;
 use anyhow::Context;
 use rayon::prelude::*;
 use statrs::distribution::{ContinuousCDF, StudentsT};
@@ -179,7 +185,7 @@ pub fn run_suite(suite: Suite, out: &Path) -> anyhow::Result<Outcome> {
         curves.push((format!("{} vs {}", case.label, r.engine), r));
     }
     std::fs::write(out.join("exactness.csv"), &exact_csv)?;
-    std::fs::write(out.join("exactness.svg"), crate::plot::difference_curves(&curves))?;
+    std::fs::write(out.join("exactness.svg"), difference_curves(&curves))?;
     let _ = writeln!(md, "\n![difference against step](exactness.svg)\n\nCSV: [exactness.csv](exactness.csv)\n");
     engines_section(&mut md, &mut table, &mut failures, out)?;
 
@@ -211,7 +217,7 @@ pub fn run_suite(suite: Suite, out: &Path) -> anyhow::Result<Outcome> {
                 record(&mut md, &mut table, &mut failures, &mut stats_csv, case.label, engine, &c);
             }
             let name = format!("density-{}-{}.svg", sc.model.name(), engine.name().to_lowercase());
-            std::fs::write(out.join(&name), crate::plot::density_overlay(&a, &b, sc.output.density_bin, engine.name()))?;
+            std::fs::write(out.join(&name), density_overlay(&a, &b, sc.output.density_bin, engine.name()))?;
             let _ = writeln!(md, "\n![rho(y, phase), {} vs native]({name})\n", case.label);
             let _ = write!(md, "| bed | engine | metric | native | engine | worst z | bound | verdict |\n|---|---|---|---|---|---|---|---|\n");
         }
@@ -261,9 +267,9 @@ fn engines_section(md: &mut String, table: &mut String, failures: &mut Vec<Strin
         "| start | step | LAMMPS vs LIGGGHTS | native vs LIGGGHTS | native vs LAMMPS | one-ulp floor (LAMMPS, LIGGGHTS) | every disc moved one ulp (LAMMPS) | skin 0.3 vs 0.5 (LAMMPS) |\n|---|---|---|---|---|---|---|---|"
     );
     let sc = scene(&["model=hooke", "k=2e4", "frame=container", "cycles=1"], &[])?;
-    for (start, lab) in [("falling lattice", crate::initial::initial_state(&sc)?), ("equilibrated", equilibrated(&sc, EQUILIBRATE_CYCLES)?)] {
+    for (start, lab) in [("falling lattice", initial_state(&sc)?), ("equilibrated", equilibrated(&sc, EQUILIBRATE_CYCLES)?)] {
         let dir = out.join("runs").join(format!("engines-{}", start.replace(' ', "-")));
-        let runs: Vec<(&str, Option<Engine>, LabState, f64)> = vec![
+        let runs: Vec<(&str, Option<Engine>, State, f64)> = vec![
             ("lammps", Some(Engine::Lammps), lab.clone(), SKIN),
             ("liggghts", Some(Engine::Liggghts), lab.clone(), SKIN),
             ("native", None, lab.clone(), SKIN),
@@ -326,7 +332,7 @@ fn engines_section(md: &mut String, table: &mut String, failures: &mut Vec<Strin
         control.push(mean_log(3, 1)?);
         versus.push(plain.last().unwrap() - control.last().unwrap());
     }
-    let (p, c, v) = (statistics::estimate(&plain), statistics::estimate(&control), statistics::estimate(&versus));
+    let (p, c, v) = (estimate(&plain), estimate(&control), estimate(&versus));
     let t = v.mean / v.se;
     let t_crit = StudentsT::new(0.0, 1.0, (starts - 1) as f64).map_err(anyhow::Error::msg)?.inverse_cdf(0.99);
     let ok = t <= t_crit;
@@ -363,7 +369,7 @@ fn engines_section(md: &mut String, table: &mut String, failures: &mut Vec<Strin
     Ok(())
 }
 
-fn every_disc_moved(lab: &LabState) -> LabState {
+fn every_disc_moved(lab: &State) -> State {
     let mut s = lab.clone();
     for (i, p) in s.x.iter_mut().enumerate() {
         if i % 2 == 0 {
@@ -390,7 +396,7 @@ fn ensemble_runs(engine: Option<Engine>, sc: &Scene, seeds: u64, dir: &Path) -> 
         .map(|seed| {
             let mut s = sc.clone();
             s.seed = seed;
-            let lab = crate::initial::initial_state(&s)?;
+            let lab = crate::scene::initial::initial_state(&s)?;
             let seed_dir = dir.join(format!("{name}-seed{seed}"));
             let run = run_code(engine, &s, &lab, &settings, &seed_dir.join("driven"))?;
             let obs = statistics::observe(&s, &run)?;
@@ -404,18 +410,18 @@ fn ensemble_runs(engine: Option<Engine>, sc: &Scene, seeds: u64, dir: &Path) -> 
 
 fn comparisons(a: &Ensemble, b: &Ensemble, alpha: f64) -> Vec<Comparison> {
     let mut out = vec![
-        statistics::compare("kinetic energy per disc, per phase", a.kinetic.clone(), b.kinetic.clone(), alpha),
-        statistics::compare("dissipation per cycle (W_in - dE)", vec![a.dissipated], vec![b.dissipated], alpha),
-        statistics::compare("free-cooling loss in one cycle", vec![a.free_cooling], vec![b.free_cooling], alpha),
+        compare("kinetic energy per disc, per phase", a.kinetic.clone(), b.kinetic.clone(), alpha),
+        compare("dissipation per cycle (W_in - dE)", vec![a.dissipated], vec![b.dissipated], alpha),
+        compare("free-cooling loss in one cycle", vec![a.free_cooling], vec![b.free_cooling], alpha),
     ];
     if let (Some(x), Some(y)) = (a.heaps, b.heaps) {
-        out.push(statistics::compare("heap count W / lambda", vec![x], vec![y], alpha));
+        out.push(compare("heap count W / lambda", vec![x], vec![y], alpha));
     }
     out
 }
 
 fn record(md: &mut String, table: &mut String, failures: &mut Vec<String>, csv: &mut String, label: &str, engine: Engine, c: &Comparison) {
-    let show = |e: &[statistics::Estimate]| {
+    let show = |e: &[Estimate]| {
         if e.len() == 1 { format!("{:.4e} ± {:.1e}", e[0].mean, e[0].se) } else { format!("{} bins", e.len()) }
     };
     let verdict = if c.agree { "agrees" } else { "DISAGREES" };
@@ -473,7 +479,7 @@ fn wide_bed(
             .map(|seed| {
                 let mut s = sc.clone();
                 s.seed = seed;
-                let lab = crate::initial::initial_state(&s)?;
+                let lab = crate::scene::initial::initial_state(&s)?;
                 let name = engine.map_or("native".to_string(), |e| e.name().to_lowercase());
                 let run = run_code(engine, &s, &lab, &settings, &out.join("runs").join(format!("fig1-{name}-seed{seed}")))?;
                 let frames: Vec<_> = run.frames.iter().filter(|f| f.step > s.output.transient_cycles * s.steps_per_cycle).collect();
@@ -488,8 +494,7 @@ fn wide_bed(
             .collect()
     };
     let (a, b) = (heaps(None)?, heaps(Some(Engine::Lammps))?);
-    let c =
-        statistics::compare("heap count W / lambda (Fig. 1 bed, paper: 5.5)", vec![statistics::estimate(&a)], vec![statistics::estimate(&b)], alpha);
+    let c = compare("heap count W / lambda (Fig. 1 bed, paper: 5.5)", vec![estimate(&a)], vec![estimate(&b)], alpha);
     let _ = writeln!(
         md,
         "\nThe paper's Fig. 1 bed (N = 1470, W = 150, 50 cycles, {seeds} seeds), heap counts per seed: native {a:.2?}, LAMMPS {b:.2?}.\n\n| bed | engine | metric | native | engine | worst z | bound | verdict |\n|---|---|---|---|---|---|---|---|"

@@ -22,12 +22,13 @@
 //! An axis over several keys may also give one value per key: `keys =
 //! ["gamma_n", "gamma_s"]`, `values = [[4.0, 0.0], [0.4, 0.0]]`.
 
-use crate::container::OMEGA;
-use crate::engine::{DeckSettings, Engine, run_engine};
-use crate::initial::initial_state;
+use crate::engine::deck::DeckSettings;
+use crate::engine::{Engine, run_engine};
 use crate::io::write_atomic;
-use crate::observe::surface::{self, WaveReading};
+use crate::observe::surface::WaveReading;
+use crate::physics::container::OMEGA;
 use crate::run::{RunOptions, RunUnstable, resume, run};
+use crate::scene::initial::initial_state;
 use crate::scene::{Layer, Scene, SceneError, insert_dotted};
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
@@ -449,7 +450,7 @@ fn execute(engine: Option<Engine>, allow_unstable_dt: bool, run_plan: &PlannedRu
         // A run cut short goes on from its checkpoint (same bits as a whole run).
         None => {
             let opts = RunOptions { force: true, allow_unstable_dt, checkpoint_cycles: SWEEP_CHECKPOINT_CYCLES, ..RunOptions::new(dir) };
-            let resumable = dir.join(crate::run::CHECKPOINT).is_file() && scene_matches(dir, &run_plan.scene);
+            let resumable = dir.join(crate::run::checkpoint::CHECKPOINT).is_file() && scene_matches(dir, &run_plan.scene);
             if resumable { resume(dir, &opts) } else { run(&run_plan.scene, &opts) }
         }
         .map(|s| {
@@ -478,20 +479,9 @@ fn engine_point(engine: Engine, scene: &Scene, dir: &Path) -> anyhow::Result<Wav
     let lab = initial_state(scene)?;
     let settings = DeckSettings::for_scene(scene);
     let done = run_engine(engine, scene, &lab, &settings, dir)?;
-    Ok(WaveReading::of(&cycle_profiles(scene, &done.frames), &surface::columns(scene.width, scene.output.surface_bin), scene.width))
-}
-
-/// h(x) from the container bottom at the end of each cycle after the transient,
-/// from an engine's dumped frames (as a native run samples itself).
-pub fn cycle_profiles(scene: &Scene, frames: &[crate::io::dump::Frame]) -> Vec<Vec<f64>> {
-    let spc = scene.steps_per_cycle;
-    let from = scene.output.transient_cycles * spc;
-    let c = scene.container();
-    frames
-        .iter()
-        .filter(|f| f.step > from && f.step % spc == 0)
-        .map(|f| surface::height_profile(&f.x, c.walls_at(scene.frame, f.step as f64 * scene.dt()).bottom, scene.width, scene.output.surface_bin))
-        .collect()
+    let at = scene.surface_sampling();
+    let profiles = at.profiles(&done.frames, scene.dt(), |t| scene.bottom_at(t));
+    Ok(WaveReading::of(&profiles, &at.columns(), scene.width))
 }
 
 #[cfg(test)]

@@ -8,24 +8,20 @@
 //! The cross-check against LAMMPS depends on this order.
 
 use crate::Vec2;
-use crate::contact::{Dissipation, M, Model};
-use crate::container::{Container, Frame, WallsAt};
-use crate::force::{Drift, Fault, ForceField, HalfSums, LedgerVelocities, ParticleForce, Powers, Scratch, StepViews, Wall, slot};
-use crate::neighbour::{GridTooLarge, NeighbourList};
-use crate::observe::energy::{Energies, Ledger};
-use crate::team::{Member, Pace, Phased, Team};
+use crate::physics::M;
+use crate::physics::container::{Frame, WallsAt};
+use crate::physics::dissipation::Dissipation;
+use crate::physics::law::with_law;
+use crate::physics::setup::Setup;
+use crate::physics::state::State;
+use crate::sim::force::{Drift, Fault, ForceField, HalfSums, LedgerVelocities, ParticleForce, Powers, Scratch, StepViews, slot};
+use crate::sim::ledger::{Energies, Ledger};
+use crate::sim::neighbour::{GridTooLarge, NeighbourList};
+use crate::sim::team::{Member, Pace, Phased, Team};
 
 /// Verlet skin, in d. Particles move ~0.01 d per step at the paper's speeds, so
 /// the list lasts tens of steps.
 pub const SKIN: f64 = 0.3;
-
-/// Positions and velocities with particle ids, in the lab frame.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct LabState {
-    pub id: Vec<u64>,
-    pub x: Vec<Vec2>,
-    pub v: Vec<Vec2>,
-}
 
 /// A run that can no longer go on: where and why.
 #[derive(Debug, Clone, thiserror::Error)]
@@ -42,11 +38,8 @@ pub struct Unstable {
 }
 
 pub struct Simulation {
-    pub model: Model,
-    pub dissipation: Dissipation,
-    pub container: Container,
-    pub frame: Frame,
-    pub dt: f64,
+    /// Law, dissipation, container, frame and dt.
+    pub setup: Setup,
     pub step: u64,
     pub id: Vec<u64>,
     /// Positions and velocities in the frame of integration.
@@ -97,36 +90,22 @@ impl Timings {
     }
 }
 
-/// Runs `$body` with `$law` bound to the concrete contact law of `$model`, so the
-/// force loop is compiled once per law.
-macro_rules! with_law {
-    ($model:expr, $law:ident => $body:expr) => {
-        match $model {
-            Model::Wca($law) => $body,
-            Model::Hertz($law) => $body,
-            Model::Hooke($law) => $body,
-        }
-    };
-}
-
 impl Simulation {
     /// A simulation at t = 0 from a lab-frame state.
-    pub fn new(model: Model, dissipation: Dissipation, container: Container, frame: Frame, dt: f64, state: LabState) -> Result<Simulation, Unstable> {
-        let (dy, dvy) = container.to_lab(frame, 0.0);
+    pub fn new(setup: Setup, lab: &State) -> Result<Simulation, Unstable> {
+        let state = setup.container.shift(lab, Frame::Lab, setup.frame, 0.0);
         let n = state.x.len();
-        let x: Vec<Vec2> = state.x.iter().map(|p| p - Vec2::new(0.0, dy)).collect();
-        let v = state.v.iter().map(|p| p - Vec2::new(0.0, dvy)).collect();
         let start = SimState {
             step: 0,
             id: state.id,
-            x,
-            v,
+            x: state.x,
+            v: state.v,
             forces: vec![ParticleForce::default(); n],
             nl_reference: Vec::new(),
             nl_builds: 0,
             ledger: Ledger::default(),
         };
-        let mut sim = Simulation::assemble(model, dissipation, container, frame, dt, start);
+        let mut sim = Simulation::assemble(setup, start);
         sim.nl.build(&sim.x).map_err(|e| sim.grid_error(e))?;
         // LAMMPS's setup: forces at t = 0 from the initial velocities; nothing booked.
         sim.compute_forces(0.0, LedgerVelocities { wall: 0.0, container: 0.0 })?;
@@ -134,19 +113,15 @@ impl Simulation {
     }
 
     /// The simulation holding `state`, with an empty neighbour list.
-    fn assemble(model: Model, dissipation: Dissipation, container: Container, frame: Frame, dt: f64, state: SimState) -> Simulation {
+    fn assemble(setup: Setup, state: SimState) -> Simulation {
         Simulation {
-            model,
-            dissipation,
-            container,
-            frame,
-            dt,
+            setup,
             step: state.step,
             id: state.id,
             x: state.x,
             v: state.v,
             forces: state.forces,
-            nl: NeighbourList::new(model.range(), SKIN),
+            nl: NeighbourList::new(setup.law.range(), SKIN),
             ledger: state.ledger,
             scratch: Scratch::default(),
             team: Team::for_current_pool(),
@@ -156,7 +131,7 @@ impl Simulation {
     }
 
     pub fn time(&self) -> f64 {
-        self.step as f64 * self.dt
+        self.step as f64 * self.setup.dt
     }
     /// Threads that share the steps.
     pub fn threads(&self) -> usize {
@@ -176,7 +151,7 @@ impl Simulation {
     }
     /// The walls now, in the frame of integration.
     pub fn walls(&self) -> WallsAt {
-        self.container.walls_at(self.frame, self.time())
+        self.setup.walls_at(self.time())
     }
 
     /// Advance one step.
@@ -194,16 +169,7 @@ impl Simulation {
         if steps == 0 {
             return Ok(());
         }
-        let stepper = Stepper {
-            model: self.model,
-            dissipation: self.dissipation,
-            container: self.container,
-            frame: self.frame,
-            dt: self.dt,
-            start: self.step,
-            ledger: self.ledger,
-            timed: self.profile.is_some(),
-        };
+        let stepper = Stepper { setup: self.setup, start: self.step, ledger: self.ledger, timed: self.profile.is_some() };
         let mut binned = Ok(());
         let members = self.pace.members(self.team.size(), steps);
         let clock = std::time::Instant::now();
@@ -242,17 +208,10 @@ impl Simulation {
     }
 
     /// A simulation continuing from `state` exactly as it would have gone on.
-    pub fn resume(
-        model: Model,
-        dissipation: Dissipation,
-        container: Container,
-        frame: Frame,
-        dt: f64,
-        state: SimState,
-    ) -> Result<Simulation, Unstable> {
+    pub fn resume(setup: Setup, state: SimState) -> Result<Simulation, Unstable> {
         let n = state.x.len();
         let (reference, builds) = (state.nl_reference.clone(), state.nl_builds);
-        let mut sim = Simulation::assemble(model, dissipation, container, frame, dt, state);
+        let mut sim = Simulation::assemble(setup, state);
         if n == 0 || sim.forces.len() != n || sim.v.len() != n || sim.id.len() != n || reference.len() != n {
             return Err(Unstable {
                 step: sim.step,
@@ -281,26 +240,27 @@ impl Simulation {
 
     /// Forces at time t from the current state (the setup before the first step).
     fn compute_forces(&mut self, t: f64, booked_at: LedgerVelocities) -> Result<(), Unstable> {
-        let walls = self.container.walls_at(self.frame, t);
-        let (dissipation, width) = (self.dissipation, self.container.width);
-        let result = with_law!(self.model, law => ForceField { law, dissipation, width }.compute(
+        let walls = self.setup.walls_at(t);
+        let dissipation = self.setup.dissipation;
+        let result = with_law!(self.setup.law, law => ForceField { law, dissipation }.compute(
             &self.team, &mut self.x, &mut self.v, &self.nl, &walls, booked_at, None, None, &mut self.forces, &mut self.scratch));
         result.map(|_| ()).map_err(|f| self.fault(f))
     }
 
     /// Energies of the current state, lab frame.
     pub fn energies(&self) -> Energies {
-        energies_with(self.model, self.dissipation, self.container, self.frame, self.time(), &self.x, &self.v, &self.nl)
+        energies_with(&self.setup, self.time(), &self.x, &self.v, &self.nl)
+    }
+
+    /// The current state seen from `frame`.
+    pub fn state_in(&self, frame: Frame) -> State {
+        let here = State { id: self.id.clone(), x: self.x.clone(), v: self.v.clone() };
+        self.setup.container.shift(&here, self.setup.frame, frame, self.time())
     }
 
     /// The current state in the lab frame.
-    pub fn lab_state(&self) -> LabState {
-        let (dy, dvy) = self.container.to_lab(self.frame, self.time());
-        LabState {
-            id: self.id.clone(),
-            x: self.x.iter().map(|p| p + Vec2::new(0.0, dy)).collect(),
-            v: self.v.iter().map(|p| p + Vec2::new(0.0, dvy)).collect(),
-        }
+    pub fn lab_state(&self) -> State {
+        self.state_in(Frame::Lab)
     }
 
     fn grid_error(&self, e: GridTooLarge) -> Unstable {
@@ -310,12 +270,7 @@ impl Simulation {
     fn fault(&self, f: Fault) -> Unstable {
         let why = match f {
             Fault::ThroughWall { wall, distance, .. } => {
-                let name = match wall {
-                    Wall::Bottom => "bottom",
-                    Wall::Left => "left wall",
-                    Wall::Right => "right wall",
-                };
-                format!("its centre reached the {name} (distance {distance:.3e} d; the law's range is {:.4} d)", self.model.range())
+                format!("its centre reached the {} (distance {distance:.3e} d; the law's range is {:.4} d)", wall.name(), self.setup.law.range())
             }
             Fault::NotFinite { .. } => "its position, velocity or force is not finite".to_string(),
         };
@@ -324,7 +279,7 @@ impl Simulation {
 
     /// Describe particle i's trouble, with its closest contact.
     fn unstable(&self, i: usize, why: String) -> Unstable {
-        let (dy, dvy) = self.container.to_lab(self.frame, self.time());
+        let (dy, dvy) = self.setup.container.offset(self.setup.frame, Frame::Lab, self.time());
         let closest = self
             .x
             .iter()
@@ -336,8 +291,8 @@ impl Simulation {
         let overlap = if closest.is_finite() {
             format!(
                 "; closest particle at {closest:.4} d (overlap {:.4} d, stiffness there {:.3e})",
-                self.model.range() - closest,
-                self.model.stiffness(closest)
+                self.setup.law.range() - closest,
+                self.setup.law.stiffness(closest)
             )
         } else {
             String::new()
@@ -388,11 +343,7 @@ struct Shared<'a> {
 /// Everything a block of steps reads besides the arrays; each member keeps its
 /// own step count and ledger, and they stay equal.
 struct Stepper {
-    model: Model,
-    dissipation: Dissipation,
-    container: Container,
-    frame: Frame,
-    dt: f64,
+    setup: Setup,
     start: u64,
     ledger: Ledger,
     timed: bool,
@@ -427,8 +378,8 @@ impl Stepper {
 
     /// The mid-step wall and container velocities of the step starting at `step`.
     fn booked_at(&self, step: u64) -> LedgerVelocities {
-        let t_mid = (step as f64 + 0.5) * self.dt;
-        LedgerVelocities { wall: self.container.walls_at(self.frame, t_mid).velocity, container: self.container.v_b(t_mid) }
+        let t_mid = (step as f64 + 0.5) * self.setup.dt;
+        LedgerVelocities { wall: self.setup.walls_at(t_mid).velocity, container: self.setup.container.v_b(t_mid) }
     }
 
     /// One step; `pending` is its first half kick and drift if the previous step
@@ -443,13 +394,14 @@ impl Stepper {
         fuse: bool,
         m: &Member,
     ) -> Result<Option<(Powers, f64)>, Failure> {
-        let half = 0.5 * self.dt;
+        let dt = self.setup.dt;
+        let half = 0.5 * dt;
         let booked_at = self.booked_at(end.step);
         let clock = self.timed.then(std::time::Instant::now);
 
         let (first_half, moved) = match pending {
             Some(done) => done,
-            None => kick_and_drift(&s.views, cur, s.list_ref(), Drift { half, dt: self.dt, booked_at }, m)?,
+            None => kick_and_drift(&s.views, cur, s.list_ref(), Drift { half, dt, booked_at }, m)?,
         };
         end.step += 1;
         let t1 = self.timed.then(std::time::Instant::now);
@@ -460,10 +412,10 @@ impl Stepper {
         }
         let t2 = self.timed.then(std::time::Instant::now);
         // f = F(x, v_{n+1/2}, t), booked with v_{n+1/2}, then v += dt/2 f/m.
-        let walls = self.container.walls_at(self.frame, end.step as f64 * self.dt);
-        let next = fuse.then(|| Drift { half, dt: self.dt, booked_at: self.booked_at(end.step) });
-        let (dissipation, width) = (self.dissipation, self.container.width);
-        let (second_half, next) = with_law!(self.model, law => ForceField { law, dissipation, width }
+        let walls = self.setup.walls_at(end.step as f64 * dt);
+        let next = fuse.then(|| Drift { half, dt, booked_at: self.booked_at(end.step) });
+        let dissipation = self.setup.dissipation;
+        let (second_half, next) = with_law!(self.setup.law, law => ForceField { law, dissipation }
             .compute_shared(&s.views, cur, s.list_ref(), &walls, booked_at, Some(half), next, m))?;
         end.ledger.book(half, &first_half);
         end.ledger.book(half, &second_half);
@@ -509,30 +461,21 @@ fn kick_and_drift(views: &StepViews, cur: usize, nl: &NeighbourList, d: Drift, m
     Ok((sums.next, sums.moved))
 }
 
-/// Energies (lab frame) of a state given in `frame` at time t, e.g. one read from an
-/// engine's dump: the same code the native run books its energies with.
-pub fn energies_of(model: Model, container: Container, frame: Frame, t: f64, x: &[Vec2], v: &[Vec2]) -> Result<Energies, GridTooLarge> {
-    let mut nl = NeighbourList::new(model.range(), 0.0);
+/// Energies (lab frame) of a state given in `setup.frame` at time t, e.g. one read
+/// from an engine's dump: the same code the native run books its energies with.
+pub fn energies_of(setup: &Setup, t: f64, x: &[Vec2], v: &[Vec2]) -> Result<Energies, GridTooLarge> {
+    let mut nl = NeighbourList::new(setup.law.range(), 0.0);
     nl.build(x)?;
-    Ok(energies_with(model, Dissipation { gamma_n: 0.0, gamma_s: 0.0 }, container, frame, t, x, v, &nl))
+    Ok(energies_with(setup, t, x, v, &nl))
 }
 
-#[allow(clippy::too_many_arguments)]
-fn energies_with(
-    model: Model,
-    dissipation: Dissipation,
-    container: Container,
-    frame: Frame,
-    t: f64,
-    x: &[Vec2],
-    v: &[Vec2],
-    nl: &NeighbourList,
-) -> Energies {
-    let (dy, dvy) = container.to_lab(frame, t);
-    let bottom = container.walls_at(frame, t).bottom;
-    let width = container.width;
-    let (pair, wall) = with_law!(model, law => ForceField { law, dissipation, width }.potential(x, nl, bottom));
+fn energies_with(setup: &Setup, t: f64, x: &[Vec2], v: &[Vec2], nl: &NeighbourList) -> Energies {
+    let c = &setup.container;
+    let (dy, dvy) = c.offset(setup.frame, Frame::Lab, t);
+    let walls = setup.walls_at(t);
+    // Potential energies need no dissipation.
+    let (pair, wall) = with_law!(setup.law, law => ForceField { law, dissipation: Dissipation::NONE }.potential(x, nl, &walls));
     let kinetic = v.iter().map(|v| 0.5 * M * (v.x * v.x + (v.y + dvy) * (v.y + dvy))).sum();
-    let gravity = x.iter().map(|x| M * container.g_s * (x.y + dy)).sum();
+    let gravity = x.iter().map(|x| M * c.g_s * (x.y + dy)).sum();
     Energies { kinetic, pair, wall, gravity }
 }

@@ -19,9 +19,12 @@ use std::marker::PhantomData;
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-/// Largest team: the pair forces are summed into two buffers, each owned by one
-/// member (see `force::PAIR_HALVES`).
-pub const MAX_TEAM: usize = crate::force::PAIR_HALVES;
+/// The halves a step's particles are split into (see `neighbour::HalfList`),
+/// each summed in its own order by one member: results are the same for any team.
+pub const HALVES: usize = 2;
+
+/// Largest team: one member per half.
+pub const MAX_TEAM: usize = HALVES;
 
 pub struct Team {
     size: usize,
@@ -165,7 +168,7 @@ impl Member<'_> {
         }
     }
 
-    /// The halves of a step (see `neighbour::PairHalf`) this member does: its own
+    /// The halves of a step (see `neighbour::HalfList`) this member does: its own
     /// in a team of two, both in a team of one.
     #[inline]
     pub fn halves(&self) -> impl Iterator<Item = usize> + use<> {

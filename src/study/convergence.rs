@@ -15,15 +15,18 @@
 //! of each code at dt = 1/2500 scaled by the step count; LAMMPS's error is that of
 //! its own run of the same horizon from the same state.
 
-use crate::engine::{DeckSettings, Engine, loop_time, run_engine};
-use crate::integrator::{LabState, SKIN, Simulation};
-use crate::io::dump::Frame;
+use crate::engine::deck::DeckSettings;
+use crate::engine::log::loop_time;
+use crate::engine::{Engine, run_engine};
+use crate::io::plot::{self, Series};
 use crate::observe::density::DensityProfile;
-use crate::observe::energy::budget_error;
+use crate::observe::distance::max_distance;
 use crate::observe::surface;
-use crate::plot::{self, Series};
+use crate::physics::state::{Snapshot, State};
 use crate::scene::Scene;
-use crate::xcheck::exactness::{equilibrated, max_distance};
+use crate::scene::initial::equilibrated;
+use crate::sim::integrator::{SKIN, Simulation};
+use crate::sim::ledger::budget_error;
 use anyhow::Context;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -58,27 +61,27 @@ fn with_dt(s: &Scene, spc: u64) -> Scene {
     s
 }
 
-fn simulate(s: &Scene, lab: &LabState, steps: u64) -> anyhow::Result<Simulation> {
-    let mut sim = Simulation::new(s.law(), s.dissipation(), s.container(), s.frame, s.dt(), lab.clone())?;
+fn simulate(s: &Scene, lab: &State, steps: u64) -> anyhow::Result<Simulation> {
+    let mut sim = Simulation::new(s.setup(), &lab)?;
     sim.advance(steps)?;
     Ok(sim)
 }
 
-fn frame_of(sim: &Simulation) -> Frame {
-    Frame { step: sim.step, time: Some(sim.time()), id: sim.id.clone(), x: sim.x.clone(), v: sim.v.clone() }
+fn frame_of(sim: &Simulation) -> Snapshot {
+    Snapshot { step: sim.step, time: Some(sim.time()), id: sim.id.clone(), x: sim.x.clone(), v: sim.v.clone() }
 }
 
 /// rho(y, phase) and h(x) profiles of a run of `PROFILE_CYCLES` cycles.
 fn profiles(s: &Scene) -> anyhow::Result<(DensityProfile, Option<f64>)> {
-    let lab = crate::initial::initial_state(s)?;
-    let mut sim = Simulation::new(s.law(), s.dissipation(), s.container(), s.frame, s.dt(), lab)?;
+    let lab = crate::scene::initial::initial_state(s)?;
+    let mut sim = Simulation::new(s.setup(), &lab)?;
     let spc = s.steps_per_cycle;
     let mut rho = DensityProfile::new(s.output.density_bin, s.output.phase_bins as usize, s.width);
     let mut hs = Vec::new();
     // Sample at the same 100 phases of the cycle whatever dt is.
     let every = spc / 100;
     while sim.step < PROFILE_CYCLES * spc {
-        sim.advance(crate::integrator::next_multiple(sim.step, every).min(crate::integrator::next_multiple(sim.step, spc)) - sim.step)?;
+        sim.advance(crate::sim::integrator::next_multiple(sim.step, every).min(crate::sim::integrator::next_multiple(sim.step, spc)) - sim.step)?;
         if sim.step > PROFILE_TRANSIENT * spc && sim.step % every == 0 {
             rho.sample(sim.time(), &sim.x, sim.walls().bottom);
         }
@@ -104,7 +107,7 @@ fn density_distance(a: &DensityProfile, b: &DensityProfile) -> f64 {
 }
 
 /// Does the bed run `cycles` cycles at this dt without blowing up?
-fn stable(s: &Scene, lab: &LabState, spc: u64, cycles: u64) -> bool {
+fn stable(s: &Scene, lab: &State, spc: u64, cycles: u64) -> bool {
     let s = with_dt(s, spc);
     simulate(&s, lab, cycles * spc).is_ok()
 }
@@ -152,7 +155,7 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
         let (mut native_rate, mut lammps_rate) = (0.0f64, lammps.then_some(0.0f64));
         for _ in 0..REPEATS {
             let rate = pool.install(|| -> anyhow::Result<f64> {
-                let mut sim = Simulation::new(fig1.law(), fig1.dissipation(), fig1.container(), fig1.frame, fig1.dt(), fig1_start.clone())?;
+                let mut sim = Simulation::new(fig1.setup(), &fig1_start)?;
                 let t = Instant::now();
                 // As a run goes: uninterrupted between density samples.
                 let block = fig1.output.density_every.max(1);
@@ -195,7 +198,7 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
                 None
             };
             // Budget over one cycle.
-            let sim0 = Simulation::new(s.law(), s.dissipation(), s.container(), s.frame, s.dt(), start.clone())?;
+            let sim0 = Simulation::new(s.setup(), &start)?;
             let e0 = sim0.energies();
             let sim1 = simulate(&s, &start, spc)?;
             let (_, budget) = budget_error(&e0, &sim1.energies(), &sim1.ledger);
@@ -254,7 +257,7 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
             }
             format!("about 1/{hi} (unstable at 1/{lo})")
         };
-        let bound = crate::stability::scene_bound(&small, &start).map_err(anyhow::Error::msg)?;
+        let bound = crate::scene::stability::bound_for(&small.setup(), &start).map_err(anyhow::Error::msg)?;
         let _ = writeln!(
             md,
             "\nLargest dt that runs 2 cycles of this bed without blowing up: {edge}; the simulator refuses dt beyond \

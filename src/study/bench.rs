@@ -3,9 +3,13 @@
 //! and memory against N, and where the time goes. Figures are printed and a row
 //! per configuration is appended to a CSV, so the history of speed is kept.
 
-use crate::engine::{DeckSettings, Engine, Launch, loop_time, run_deck_with, write_deck};
-use crate::integrator::{LabState, SKIN, Simulation, Timings};
+use crate::engine::deck::{DeckSettings, write_deck};
+use crate::engine::log::loop_time;
+use crate::engine::{Engine, Launch, run_deck_with};
+use crate::physics::state::State;
 use crate::scene::Scene;
+use crate::scene::initial::equilibrated;
+use crate::sim::integrator::{SKIN, Simulation, Timings};
 use anyhow::Context;
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -35,14 +39,14 @@ impl Measurement {
 /// of the step loop (with the energy ledger, as a run books it) and the profile.
 /// `block` steps go uninterrupted at a time (fused; 1 attributes the time of each
 /// part of a step to that part).
-pub fn time_native(scene: &Scene, lab: &LabState, steps: u64, threads: usize, block: u64) -> anyhow::Result<(f64, Timings, usize)> {
+pub fn time_native(scene: &Scene, lab: &State, steps: u64, threads: usize, block: u64) -> anyhow::Result<(f64, Timings, usize)> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     pool.install(|| {
-        let mut sim = Simulation::new(scene.law(), scene.dissipation(), scene.container(), scene.frame, scene.dt(), lab.clone())?;
+        let mut sim = Simulation::new(scene.setup(), &lab)?;
         sim.profile = Some(Timings::default());
         // Both threads on every block: this measures what two threads do (a run
         // drops to one while the second core is busy elsewhere, see `team::Pace`).
-        sim.pace = crate::team::Pace::pinned();
+        sim.pace = crate::sim::team::Pace::pinned();
         let block = block.clamp(1, steps.max(1));
         let t = Instant::now();
         for _ in 0..steps / block {
@@ -55,7 +59,7 @@ pub fn time_native(scene: &Scene, lab: &LabState, steps: u64, threads: usize, bl
 }
 
 /// LAMMPS's own loop time for the same deck under a launch configuration.
-pub fn time_lammps(scene: &Scene, lab: &LabState, steps: u64, launch: &Launch, dir: &Path) -> anyhow::Result<f64> {
+pub fn time_lammps(scene: &Scene, lab: &State, steps: u64, launch: &Launch, dir: &Path) -> anyhow::Result<f64> {
     let settings = DeckSettings { steps, skin: SKIN, dump_every: steps, thermo_every: steps, sort_atoms: true };
     let deck = write_deck(Engine::Lammps, scene, lab, &settings, dir)?;
     run_deck_with(Engine::Lammps, &deck, launch)?;
@@ -66,7 +70,7 @@ pub fn time_lammps(scene: &Scene, lab: &LabState, steps: u64, launch: &Launch, d
 /// The whole benchmark; returns the report text and appends to `history_csv`.
 pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, work: &Path) -> anyhow::Result<String> {
     let mut out = String::new();
-    let lab = crate::xcheck::exactness::equilibrated(scene, 5)?;
+    let lab = equilibrated(scene, 5)?;
     let steps = cycles * scene.steps_per_cycle;
     // As a run goes: uninterrupted between its density samples.
     let run_block = scene.output.density_every;
@@ -158,7 +162,7 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
         let mut s = scene.clone();
         s.n = m;
         s.width = (m as f64 / 9.8).max(10.0);
-        let lab = crate::xcheck::exactness::equilibrated(&s, 1)?;
+        let lab = equilibrated(&s, 1)?;
         let steps = (3_000_000 / m as u64).clamp(200, 5000);
         let bytes = time_native(&s, &lab, steps, 1, run_block)?.2;
         let a = best_of(&mut || Ok(time_native(&s, &lab, steps, 1, run_block)?.0))?;

@@ -6,7 +6,7 @@
 //! build: then no pair can have closed in by more than the skin.
 
 use crate::Vec2;
-use crate::team::{Member, Phased, Team};
+use crate::sim::team::{Member, Phased, Team};
 
 /// Largest grid a build may allocate, in cells per particle (plus a constant).
 /// A grid beyond this means a particle has flown far from the bed.
@@ -402,7 +402,7 @@ mod tests {
         let mut shared = NeighbourList::new(1.122, 0.3);
         let mut binned = Ok(());
         let (list, slot) = (Phased::new(&mut shared), Phased::new(&mut binned));
-        crate::team::Team::new(2).run(|m| NeighbourList::build_shared(&list, &slot, &x, m)).unwrap();
+        crate::sim::team::Team::new(2).run(|m| NeighbourList::build_shared(&list, &slot, &x, m)).unwrap();
         assert_eq!(shared.halves(), nl.halves());
         assert_eq!(shared.crossing, nl.crossing);
         assert_eq!(shared.builds(), 1);

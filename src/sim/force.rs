@@ -9,10 +9,12 @@
 //! thread does it, so the result does not depend on the number of threads.
 
 use crate::Vec2;
-use crate::contact::{Contact, ContactLaw, Dissipation, M};
-use crate::container::WallsAt;
-use crate::neighbour::{HalfList, NeighbourList};
-use crate::team::{Disjoint, Member, Team};
+use crate::physics::M;
+use crate::physics::container::{Wall, WallsAt};
+use crate::physics::dissipation::Dissipation;
+use crate::physics::law::{Contact, ContactLaw};
+use crate::sim::neighbour::{HalfList, NeighbourList};
+use crate::sim::team::{Disjoint, HALVES, Member, Team};
 
 /// The force on one particle, and its parts by cause.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -26,14 +28,6 @@ pub struct ParticleForce {
     pub wall_total: Vec2,
     /// Its dissipative part, Eqs. (3), (4) against the walls.
     pub wall_dissipation: Vec2,
-}
-
-/// Which wall a particle reached.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Wall {
-    Bottom,
-    Left,
-    Right,
 }
 
 /// Why a force could not be computed: the state is no longer physical.
@@ -99,7 +93,6 @@ pub struct LedgerVelocities {
 pub struct ForceField<L: ContactLaw> {
     pub law: L,
     pub dissipation: Dissipation,
-    pub width: f64,
 }
 
 impl<L: ContactLaw> ForceField<L> {
@@ -151,12 +144,7 @@ impl<L: ContactLaw> ForceField<L> {
         // Walls: the same law at the centre-to-wall distance, with the velocity
         // relative to the walls (which all move with the bottom).
         let rel = vi - Vec2::new(0.0, walls.velocity);
-        let sides = [
-            (Wall::Bottom, xi.y - walls.bottom, Vec2::new(0.0, 1.0)),
-            (Wall::Left, xi.x, Vec2::new(1.0, 0.0)),
-            (Wall::Right, self.width - xi.x, Vec2::new(-1.0, 0.0)),
-        ];
-        for (wall, distance, inward) in sides {
+        for (wall, distance, inward) in walls.distances(xi) {
             if !(distance > 0.0) {
                 return Err(if distance.is_finite() { Fault::ThroughWall { index: i, wall, distance } } else { Fault::NotFinite { index: i } });
             }
@@ -262,7 +250,7 @@ impl<L: ContactLaw> ForceField<L> {
     }
 
     /// Potential energy of the contacts: pairs (each once, from the half list) and walls.
-    pub fn potential(&self, x: &[Vec2], nl: &NeighbourList, bottom: f64) -> (f64, f64) {
+    pub fn potential(&self, x: &[Vec2], nl: &NeighbourList, at: &WallsAt) -> (f64, f64) {
         let range = self.law.range();
         let mut pairs = 0.0;
         let mut walls = 0.0;
@@ -273,17 +261,13 @@ impl<L: ContactLaw> ForceField<L> {
                     pairs += self.law.energy(r);
                 }
             }
-            for distance in [xi.y - bottom, xi.x, self.width - xi.x] {
+            for (_, distance, _) in at.distances(*xi) {
                 walls += self.law.energy(distance);
             }
         }
         (pairs, walls)
     }
 }
-
-/// The halves a step is split into (see [`PairHalf`]): at most this many
-/// threads share a step.
-pub const PAIR_HALVES: usize = 2;
 
 /// The pair forces on one particle, summed.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -333,10 +317,10 @@ pub struct Scratch {
 /// Where half h's sums go when the state is read from copy `cur`.
 #[inline]
 pub fn slot(cur: usize, h: usize) -> usize {
-    cur * PAIR_HALVES + h
+    cur * HALVES + h
 }
 
-/// The arrays of a step as a team shares them (see [`crate::team`]): two copies
+/// The arrays of a step as a team shares them (see [`crate::sim::team`]): two copies
 /// of the state, the forces, the pair sums and the halves' sums.
 pub struct StepViews<'a> {
     pub x: [Disjoint<'a, Vec2>; 2],
@@ -351,7 +335,7 @@ impl StepViews<'_> {
     /// half's fault. Call after a barrier that follows their writing.
     pub fn reduce(&self, cur: usize) -> Result<HalfSums, Fault> {
         let mut total = HalfSums::default();
-        for h in 0..PAIR_HALVES {
+        for h in 0..HALVES {
             // SAFETY: the slots of `cur` are only read until a later step writes them.
             let s = unsafe { self.sums.whole() }[slot(cur, h)].as_ref().map_err(|f| *f)?;
             total.powers.add(&s.powers);
@@ -417,7 +401,7 @@ impl Scratch {
         self.x.resize(n, Vec2::zeros());
         self.v.resize(n, Vec2::zeros());
         self.pairs.resize(n, PairSum::default());
-        self.sums.resize(2 * PAIR_HALVES, Ok(HalfSums::default()));
+        self.sums.resize(2 * HALVES, Ok(HalfSums::default()));
         StepViews {
             x: [Disjoint::new(x), Disjoint::new(&mut self.x)],
             v: [Disjoint::new(v), Disjoint::new(&mut self.v)],
@@ -436,11 +420,11 @@ impl Scratch {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::contact::{Hooke, Wca};
+    use crate::physics::law::{Hertz, Hooke, Wca};
     use approx::assert_relative_eq;
 
-    fn walls(bottom: f64, velocity: f64) -> WallsAt {
-        WallsAt { bottom, velocity, body_accel: -3.0 }
+    fn walls(bottom: f64, velocity: f64, width: f64) -> WallsAt {
+        WallsAt { bottom, width, velocity, body_accel: -3.0 }
     }
 
     /// Forces on every particle, through the full computation.
@@ -466,11 +450,11 @@ mod tests {
     #[test]
     fn wall_forces_follow_the_pair_law_with_wall_distance_and_relative_velocity() {
         let diss = Dissipation { gamma_n: 2.0, gamma_s: 5.0 };
-        let field = ForceField { law: Wca, dissipation: diss, width: 10.0 };
+        let field = ForceField { law: Wca, dissipation: diss };
         // Near the bottom (distance 0.95) and the left wall (distance 1.05), moving.
         let x = vec![Vec2::new(1.05, 0.5 + 0.95)];
         let v = vec![Vec2::new(0.7, -0.4)];
-        let w = walls(0.5, 1.5);
+        let w = walls(0.5, 1.5, 10.0);
         let f = forces(&field, &x, &v, &w).unwrap()[0];
         assert_relative_eq!(f.wall_total.y - f.wall_dissipation.y, Wca.force(0.95), max_relative = 1e-14);
         assert_relative_eq!(f.wall_total.x - f.wall_dissipation.x, Wca.force(1.05), max_relative = 1e-14);
@@ -489,10 +473,10 @@ mod tests {
     fn pair_forces_are_equal_and_opposite_and_match_the_equations() {
         let diss = Dissipation { gamma_n: 2.0, gamma_s: 3.0 };
         let law = Hooke { k: 1000.0 };
-        let field = ForceField { law, dissipation: diss, width: 100.0 };
+        let field = ForceField { law, dissipation: diss };
         let x = vec![Vec2::new(50.0, 50.0), Vec2::new(50.6, 50.72)];
         let v = vec![Vec2::new(1.0, 0.0), Vec2::new(-0.5, 0.3)];
-        let w = walls(0.0, 0.0);
+        let w = walls(0.0, 0.0, 100.0);
         let f = forces(&field, &x, &v, &w).unwrap();
         let (f0, f1) = (f[0], f[1]);
         assert_eq!(f0.pair_normal, -f1.pair_normal);
@@ -515,23 +499,23 @@ mod tests {
             // Bottom at 0.5, distance 0.96; left wall distance 0.93; walls moving at 1.5.
             let x = vec![Vec2::new(0.93, 0.5 + 0.96)];
             let v = vec![Vec2::new(0.7, -0.4)];
-            let f = forces(&ForceField { law, dissipation: diss, width: 10.0 }, &x, &v, &walls(0.5, 1.5)).unwrap()[0];
+            let f = forces(&ForceField { law, dissipation: diss }, &x, &v, &walls(0.5, 1.5, 10.0)).unwrap()[0];
             let rel = Vec2::new(0.7, -1.9);
             let expect = Vec2::new(law.force(0.93), law.force(0.96)) - 7.0 * rel;
             assert_relative_eq!(f.wall_total, expect, max_relative = 1e-12);
             assert_relative_eq!(f.wall_dissipation, -7.0 * rel, max_relative = 1e-12);
         }
         check(Hooke { k: 2e4 });
-        check(crate::contact::Hertz { k: 2e4 });
+        check(Hertz { k: 2e4 });
         check(Wca);
     }
 
     #[test]
     fn a_particle_through_a_wall_is_a_fault() {
-        let field = ForceField { law: Hooke { k: 10.0 }, dissipation: Dissipation { gamma_n: 0.0, gamma_s: 0.0 }, width: 10.0 };
+        let field = ForceField { law: Hooke { k: 10.0 }, dissipation: Dissipation::NONE };
         let x = vec![Vec2::new(5.0, -0.1)];
         let v = vec![Vec2::zeros()];
-        let err = forces(&field, &x, &v, &walls(0.0, 0.0)).unwrap_err();
+        let err = forces(&field, &x, &v, &walls(0.0, 0.0, 10.0)).unwrap_err();
         assert!(matches!(err, Fault::ThroughWall { index: 0, wall: Wall::Bottom, .. }));
     }
 }

@@ -5,22 +5,23 @@
 //! default scene (`scenes/fig1.toml`), the scene file, then `--set KEY=VALUE`
 //! overrides. Every error names the layer (file or `--set`) and the key.
 
-use crate::contact::{Dissipation, ModelKind};
-use crate::container::{Container, Frame, OMEGA};
+pub mod initial;
+pub mod stability;
+
+use crate::io::{MAX_N, MAX_STEPS};
+use crate::observe::surface::Sampling;
+use crate::physics::container::{Container, Frame, OMEGA};
+use crate::physics::dissipation::Dissipation;
+use crate::physics::law::{Model, ModelKind};
+use crate::physics::setup::Setup;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The embedded default scene: the paper's Fig. 1 bed.
-pub const DEFAULT_SCENE: &str = include_str!("../scenes/fig1.toml");
+pub const DEFAULT_SCENE: &str = include_str!("../../scenes/fig1.toml");
 
 /// How the embedded default scene is named in errors.
 pub const DEFAULT_SOURCE: &str = "default scene";
-
-/// Largest particle count a scene may ask for (memory is bounded before anything
-/// is allocated).
-pub const MAX_N: u64 = 10_000_000;
-/// Largest total step count.
-pub const MAX_STEPS: u64 = 1_000_000_000_000;
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 #[error("{source_name}: `{key}`: {message}")]
@@ -387,7 +388,7 @@ impl Scene {
         };
         let n = in_range(n_src, "n", n, 1, MAX_N)? as usize;
         if initial == Initial::Lattice {
-            crate::initial::Lattice::new(model, width).map_err(|m| err(pick(layers, |r| r.width).unwrap().1, "width", m))?;
+            initial::Lattice::new(model, width).map_err(|m| err(pick(layers, |r| r.width).unwrap().1, "width", m))?;
         }
 
         let out = |get: &dyn Fn(&RawOutput) -> Option<f64>| pick(layers, |r| r.output.as_ref().and_then(get));
@@ -478,8 +479,21 @@ impl Scene {
     pub fn dissipation(&self) -> Dissipation {
         Dissipation { gamma_n: self.gamma_n, gamma_s: self.gamma_s }
     }
-    pub fn law(&self) -> crate::contact::Model {
-        crate::contact::Model::new(self.model, self.k)
+    pub fn law(&self) -> Model {
+        Model::new(self.model, self.k)
+    }
+    /// Where and when h(x) is sampled.
+    pub fn surface_sampling(&self) -> Sampling {
+        let spc = self.steps_per_cycle;
+        Sampling { width: self.width, bin: self.output.surface_bin, steps_per_cycle: spc, after: self.output.transient_cycles * spc }
+    }
+    /// The bottom's height at time t in the frame of integration.
+    pub fn bottom_at(&self, t: f64) -> f64 {
+        self.container().walls_at(self.frame, t).bottom
+    }
+    /// What the simulation of this scene steps with.
+    pub fn setup(&self) -> Setup {
+        Setup { law: self.law(), dissipation: self.dissipation(), container: self.container(), frame: self.frame, dt: self.dt() }
     }
 
     /// The resolved scene as TOML that reads back to the same scene.

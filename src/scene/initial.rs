@@ -1,10 +1,11 @@
-//! Initial states: a seeded, jittered lattice resting on the bottom, or a state
-//! read from a LAMMPS data file.
+//! Initial states: a seeded, jittered lattice resting on the bottom, a state
+//! read from a LAMMPS data file, or either of them run to a fluidised bed.
 
 use crate::Vec2;
-use crate::contact::ModelKind;
-use crate::integrator::LabState;
+use crate::physics::law::{Model, ModelKind};
+use crate::physics::state::State;
 use crate::scene::{Initial, Scene};
+use crate::sim::integrator::Simulation;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -24,7 +25,7 @@ pub struct Lattice {
 impl Lattice {
     pub fn new(model: ModelKind, width: f64) -> Result<Lattice, String> {
         // The range does not depend on the stiffness.
-        let range = crate::contact::Model::new(model, 1.0).range();
+        let range = Model::new(model, 1.0).range();
         let spacing = 1.1 * range;
         let jitter = 0.04 * range;
         let usable = width - 2.0 * (range + jitter);
@@ -40,7 +41,7 @@ impl Lattice {
         Ok(Lattice { spacing, jitter, columns, x0, range })
     }
 
-    pub fn generate(&self, n: usize, seed: u64) -> LabState {
+    pub fn generate(&self, n: usize, seed: u64) -> State {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let y0 = self.range + self.jitter;
         let x = (0..n)
@@ -51,16 +52,25 @@ impl Lattice {
                 Vec2::new(self.x0 + col as f64 * self.spacing + jx, y0 + row as f64 * self.spacing + jy)
             })
             .collect();
-        LabState { id: (1..=n as u64).collect(), x, v: vec![Vec2::zeros(); n] }
+        State { id: (1..=n as u64).collect(), x, v: vec![Vec2::zeros(); n] }
     }
 }
 
 /// The scene's initial state, lab frame at t = 0.
-pub fn initial_state(scene: &Scene) -> anyhow::Result<LabState> {
+pub fn initial_state(scene: &Scene) -> anyhow::Result<State> {
     match &scene.initial {
         Initial::Lattice => Ok(Lattice::new(scene.model, scene.width).map_err(anyhow::Error::msg)?.generate(scene.n, scene.seed)),
         Initial::LammpsData(path) => Ok(crate::io::lammps_data::read(path)?.state),
     }
+}
+
+/// An equilibrated bed: the scene's initial state run natively for `cycles`
+/// whole cycles, then taken as a new t = 0 state (the drive's phase is the same).
+pub fn equilibrated(scene: &Scene, cycles: u64) -> anyhow::Result<State> {
+    let lab = initial_state(scene)?;
+    let mut sim = Simulation::new(scene.setup(), &lab)?;
+    sim.advance(cycles * scene.steps_per_cycle)?;
+    Ok(sim.lab_state())
 }
 
 #[cfg(test)]

@@ -34,11 +34,13 @@
 //! 0.025 (omega dt)^2 of the dissipation (measured on hertz beds from k = 1e5 to 1e6),
 //! so a run warns beyond `ACCURATE_OMEGA_DT`, where that passes 1 %.
 
-use crate::contact::{M, Model};
-use crate::container::OMEGA;
-use crate::integrator::LabState;
-use crate::neighbour::NeighbourList;
-use crate::scene::Scene;
+use crate::physics::M;
+use crate::physics::container::{Frame, OMEGA};
+use crate::physics::dissipation::Dissipation;
+use crate::physics::law::Model;
+use crate::physics::setup::Setup;
+use crate::physics::state::State;
+use crate::sim::neighbour::NeighbourList;
 
 /// Most neighbours a disc is assumed to touch at once.
 pub const NEIGHBOURS: f64 = 6.0;
@@ -103,8 +105,8 @@ pub struct Deepest {
 }
 
 /// The deepest pair and wall contacts of a lab-frame state at t = 0.
-pub fn deepest_contacts(scene: &Scene, state: &LabState) -> Result<(Option<Deepest>, Option<Deepest>), String> {
-    let range = scene.range();
+pub fn deepest_contacts(setup: &Setup, state: &State) -> Result<(Option<Deepest>, Option<Deepest>), String> {
+    let range = setup.law.range();
     let mut nl = NeighbourList::new(range, 0.0);
     nl.build(&state.x).map_err(|e| e.to_string())?;
     let mut pair: Option<Deepest> = None;
@@ -116,10 +118,10 @@ pub fn deepest_contacts(scene: &Scene, state: &LabState) -> Result<(Option<Deepe
             }
         }
     }
-    let bottom = scene.container().y_b(0.0);
+    let walls = setup.container.walls_at(Frame::Lab, 0.0);
     let mut wall: Option<Deepest> = None;
     for (i, p) in state.x.iter().enumerate() {
-        let r = (p.y - bottom).min(p.x).min(scene.width - p.x);
+        let r = walls.closest(*p).1;
         if r < range && wall.is_none_or(|w| r < w.distance) {
             wall = Some(Deepest { distance: r, a: state.id[i], b: None });
         }
@@ -156,18 +158,11 @@ fn depth(law: &Model, energy: f64, force: f64) -> Result<f64, String> {
 }
 
 /// The bound for a law, dissipation, impact speed and load.
-pub fn bound(law: &Model, gamma_n: f64, gamma_s: f64, impact_speed: f64, load: f64) -> Result<StepBound, String> {
-    bound_from(law, gamma_n, gamma_s, impact_speed, load, (None, None))
+pub fn bound(law: &Model, d: &Dissipation, impact_speed: f64, load: f64) -> Result<StepBound, String> {
+    bound_from(law, d, impact_speed, load, (None, None))
 }
 
-fn bound_from(
-    law: &Model,
-    gamma_n: f64,
-    gamma_s: f64,
-    impact_speed: f64,
-    load: f64,
-    initial: (Option<Deepest>, Option<Deepest>),
-) -> Result<StepBound, String> {
+fn bound_from(law: &Model, d: &Dissipation, impact_speed: f64, load: f64, initial: (Option<Deepest>, Option<Deepest>)) -> Result<StepBound, String> {
     // Impacts: a disc on a disc (reduced mass m/2) and a disc on a wall (m).
     let (m_pair, m_wall) = (0.5 * M, M);
     let mut closest_pair = depth(law, 0.5 * m_pair * impact_speed * impact_speed, 0.0)?;
@@ -186,6 +181,7 @@ fn bound_from(
     }
     let (k_pair, k_wall, k_loaded) = (law.stiffness(closest_pair), law.stiffness(closest_wall), law.stiffness(loaded));
     let rows = 2.0 * NEIGHBOURS + 1.0;
+    let (gamma_n, gamma_s) = (d.gamma_n, d.gamma_s);
     let modes = [
         (Mode::PairImpact, k_pair / m_pair, gamma_n * M / m_pair),
         (Mode::WallImpact, k_wall / m_wall, gamma_n * M / m_wall),
@@ -213,20 +209,25 @@ fn bound_from(
     })
 }
 
-/// The bound for a scene starting from `state` (lab frame).
-pub fn scene_bound(scene: &Scene, state: &LabState) -> Result<StepBound, String> {
-    let a = scene.amplitude();
+/// The bound for a setup starting from `state` (lab frame, t = 0).
+pub fn bound_for(setup: &Setup, state: &State) -> Result<StepBound, String> {
+    let c = &setup.container;
+    let a = c.amplitude;
     let fastest = state.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
-    let falls = scene.g_s > 0.0 && scene.container().accel() > 1.0;
-    let impact_speed = fastest + 2.0 * a * OMEGA + if falls { scene.g_s } else { 0.0 };
-    let load = M * (scene.g_s + a * OMEGA * OMEGA) * scene.n as f64 / scene.width;
-    bound_from(&scene.law(), scene.gamma_n, scene.gamma_s, impact_speed, load, deepest_contacts(scene, state)?)
+    let falls = c.g_s > 0.0 && c.accel() > 1.0;
+    let impact_speed = fastest + 2.0 * a * OMEGA + if falls { c.g_s } else { 0.0 };
+    let load = M * (c.g_s + a * OMEGA * OMEGA) * state.x.len() as f64 / c.width;
+    bound_from(&setup.law, &setup.dissipation, impact_speed, load, deepest_contacts(setup, state)?)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::contact::ModelKind;
+    use crate::physics::law::ModelKind;
+
+    fn diss(gamma_n: f64, gamma_s: f64) -> Dissipation {
+        Dissipation { gamma_n, gamma_s }
+    }
 
     /// The map of the module's doc, iterated: is |x| at the end far above its
     /// size at the start?
@@ -256,23 +257,23 @@ mod tests {
     #[test]
     fn stiffer_faster_and_more_damped_scenes_need_smaller_steps() {
         let wca = Model::new(ModelKind::Wca, 1.0);
-        let slow = bound(&wca, 2.0, 2.0, 10.0, 0.0).unwrap();
-        let fast = bound(&wca, 2.0, 2.0, 100.0, 0.0).unwrap();
+        let slow = bound(&wca, &diss(2.0, 2.0), 10.0, 0.0).unwrap();
+        let fast = bound(&wca, &diss(2.0, 2.0), 100.0, 0.0).unwrap();
         assert!(fast.dt_max < slow.dt_max && fast.closest_pair < slow.closest_pair);
-        let light = bound(&wca, 2.0, 2.0, 1.0, 10.0).unwrap();
-        let heavy = bound(&wca, 2.0, 2.0, 1.0, 1e4).unwrap();
+        let light = bound(&wca, &diss(2.0, 2.0), 1.0, 10.0).unwrap();
+        let heavy = bound(&wca, &diss(2.0, 2.0), 1.0, 1e4).unwrap();
         assert!(heavy.dt_max < light.dt_max && heavy.mode == Mode::Packed && heavy.loaded < light.loaded);
-        assert!(bound(&wca, 2.0, 2.0, 10.0, 0.0).unwrap().dt_max > bound(&wca, 200.0, 2.0, 10.0, 0.0).unwrap().dt_max);
-        let soft = bound(&Model::new(ModelKind::Hooke, 1e4), 0.0, 0.0, 10.0, 0.0).unwrap();
-        let stiff = bound(&Model::new(ModelKind::Hooke, 1e6), 0.0, 0.0, 10.0, 0.0).unwrap();
+        assert!(bound(&wca, &diss(2.0, 2.0), 10.0, 0.0).unwrap().dt_max > bound(&wca, &diss(200.0, 2.0), 10.0, 0.0).unwrap().dt_max);
+        let soft = bound(&Model::new(ModelKind::Hooke, 1e4), &diss(0.0, 0.0), 10.0, 0.0).unwrap();
+        let stiff = bound(&Model::new(ModelKind::Hooke, 1e6), &diss(0.0, 0.0), 10.0, 0.0).unwrap();
         assert!((soft.dt_max / stiff.dt_max - 10.0).abs() < 1e-9, "hooke: dt_max ~ 1/sqrt(k)");
         assert_eq!(soft.mode, Mode::Packed, "a linear spring is as stiff under any load");
-        assert_eq!(bound(&wca, 2.0, 5000.0, 10.0, 0.0).unwrap().mode, Mode::Shear);
+        assert_eq!(bound(&wca, &diss(2.0, 5000.0), 10.0, 0.0).unwrap().mode, Mode::Shear);
     }
 
     #[test]
     fn an_impact_too_hard_for_a_finite_law_is_refused() {
-        let e = bound(&Model::new(ModelKind::Hertz, 10.0), 1.0, 1.0, 1e3, 0.0).unwrap_err();
+        let e = bound(&Model::new(ModelKind::Hertz, 10.0), &diss(1.0, 1.0), 1e3, 0.0).unwrap_err();
         assert!(e.contains("pass through"), "{e}");
     }
 }

@@ -8,13 +8,13 @@
 //! wave pattern), and the pattern is period doubled (h(x) anti-correlated one
 //! cycle on, correlated two cycles on).
 
-use crate::contact::{ContactLaw, Wca};
 use crate::io::dump;
+use crate::io::plot::{self, Series};
+use crate::observe::statistics::{Estimate, compare, estimate, student_t_quantile};
 use crate::observe::surface;
-use crate::plot::{self, Series};
+use crate::physics::law::{ContactLaw, Wca};
 use crate::scene::Scene;
-use crate::sweep::{RESULTS, Sweep, SweepOptions, run_sweep};
-use crate::xcheck::statistics::{Estimate, compare, estimate, student_t_quantile};
+use crate::study::sweep::{RESULTS, Sweep, SweepOptions, run_sweep};
 use anyhow::{Context, bail};
 use plotters::style::{BLACK, BLUE, GREEN, MAGENTA, RED, RGBColor};
 use std::collections::BTreeMap;
@@ -369,7 +369,7 @@ fn surface_profiles(path: &Path) -> anyhow::Result<(Vec<f64>, Vec<Vec<f64>>)> {
 fn dump_profiles(dir: &Path) -> anyhow::Result<(Vec<f64>, Vec<Vec<f64>>)> {
     let scene = Scene::load(Some(&dir.join("scene.toml")), &[])?;
     let frames = dump::read(&dir.join("traj.dump"))?;
-    Ok((surface::columns(scene.width, scene.output.surface_bin), crate::sweep::cycle_profiles(&scene, &frames)))
+    Ok((surface::columns(scene.width, scene.output.surface_bin), scene.surface_sampling().profiles(&frames, scene.dt(), |t| scene.bottom_at(t))))
 }
 
 impl Report {

@@ -10,7 +10,7 @@
 //! dissipation's own integration error (it sees lagged velocities) cancels from
 //! the budget, and what is left is the error of the conservative forces, O(dt^2).
 
-use crate::force::Powers;
+use crate::sim::force::Powers;
 use serde::{Deserialize, Serialize};
 
 /// Running totals since the start of the run.

@@ -1,0 +1,138 @@
+//! The reference engines: finding them, writing their decks from a scene
+//! (`deck`), running them and reading what they wrote (`log`, and the dumps).
+
+pub mod deck;
+pub mod log;
+
+use self::log::{ThermoLog, parse_log};
+use crate::io::dump;
+use crate::physics::law::EngineLaw;
+use crate::physics::setup::Setup;
+use crate::physics::state::{Snapshot, State};
+use crate::scene::Scene;
+use anyhow::{Context, bail};
+use deck::{DeckSettings, write_deck};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Engine {
+    Lammps,
+    Liggghts,
+}
+
+impl Engine {
+    pub fn name(self) -> &'static str {
+        match self {
+            Engine::Lammps => "LAMMPS",
+            Engine::Liggghts => "LIGGGHTS",
+        }
+    }
+
+    fn env_var(self) -> &'static str {
+        match self {
+            Engine::Lammps => "VIBROBED_LMP",
+            Engine::Liggghts => "VIBROBED_LIGGGHTS",
+        }
+    }
+
+    /// The engine's binary: `VIBROBED_LMP` / `VIBROBED_LIGGGHTS`, else the
+    /// project's venv (LAMMPS) or the PATH (LIGGGHTS).
+    pub fn binary(self) -> anyhow::Result<PathBuf> {
+        if let Some(p) = std::env::var_os(self.env_var()) {
+            let p = PathBuf::from(p);
+            return if p.is_file() { Ok(p) } else { bail!("{} = {} is not a file", self.env_var(), p.display()) };
+        }
+        let candidates: Vec<PathBuf> = match self {
+            Engine::Lammps => vec![Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/lmp"), PathBuf::from(".venv/bin/lmp")],
+            Engine::Liggghts => std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default()).map(|d| d.join("liggghts")).collect(),
+        };
+        candidates.into_iter().find(|p| p.is_file()).ok_or_else(|| {
+            let what = match self {
+                Engine::Lammps => "LAMMPS 22 Jul 2025 (lmp from the pip package lammps[mpi]==2025.7.22.4.0 in .venv/)",
+                Engine::Liggghts => "LIGGGHTS 3.8.0 (the Debian package liggghts, on the PATH)",
+            };
+            anyhow::anyhow!("{what} was not found: run scripts/install-engines.sh, or set {} to the binary", self.env_var())
+        })
+    }
+
+    /// The version line the engine prints.
+    pub fn version(self) -> anyhow::Result<String> {
+        let out = Command::new(self.binary()?).arg("-h").output()?;
+        let text = String::from_utf8_lossy(&out.stdout);
+        let line = text.lines().find(|l| l.contains("Large-scale") || l.contains("LIGGGHTS (Version")).unwrap_or("unknown version");
+        Ok(line.trim().to_string())
+    }
+
+    /// How this engine runs the setup's law.
+    pub fn law(self, setup: &Setup) -> Result<EngineLaw, String> {
+        match self {
+            Engine::Lammps => setup.law.lammps(&setup.dissipation),
+            Engine::Liggghts => setup.law.liggghts(&setup.dissipation),
+        }
+    }
+}
+
+/// Run the deck in its folder; on failure, the engine's ERROR line.
+pub fn run_deck(engine: Engine, deck: &Path) -> anyhow::Result<()> {
+    run_deck_with(engine, deck, &Launch::default())
+}
+
+/// How to start an engine beyond `-in deck`: extra arguments (e.g. `-sf omp -pk omp 2`),
+/// OpenMP threads, and MPI ranks (through the venv's mpirun).
+#[derive(Clone, Debug)]
+pub struct Launch {
+    pub args: Vec<String>,
+    pub omp_threads: usize,
+    pub mpi_ranks: usize,
+}
+
+impl Default for Launch {
+    fn default() -> Launch {
+        Launch { args: Vec::new(), omp_threads: 1, mpi_ranks: 1 }
+    }
+}
+
+pub fn run_deck_with(engine: Engine, deck: &Path, launch: &Launch) -> anyhow::Result<()> {
+    let dir = deck.parent().unwrap_or(Path::new("."));
+    let bin = engine.binary()?;
+    let mut cmd = if launch.mpi_ranks > 1 {
+        let mpirun = bin.with_file_name("mpirun");
+        let mut c = Command::new(&mpirun);
+        c.args(["-np", &launch.mpi_ranks.to_string()]).arg(&bin);
+        c
+    } else {
+        Command::new(&bin)
+    };
+    cmd.args(["-in", deck.file_name().unwrap().to_str().unwrap(), "-log", "log.txt", "-screen", "none"])
+        .args(&launch.args)
+        .current_dir(dir)
+        .env("OMP_NUM_THREADS", launch.omp_threads.to_string());
+    let out = cmd.output().with_context(|| format!("cannot start {}", engine.name()))?;
+    if !out.status.success() {
+        let log = std::fs::read_to_string(dir.join("log.txt")).unwrap_or_default();
+        let err =
+            log.lines().chain(String::from_utf8_lossy(&out.stderr).lines()).find(|l| l.contains("ERROR")).unwrap_or("no ERROR line").to_string();
+        bail!("{} rejected {}: {err}", engine.name(), deck.display());
+    }
+    Ok(())
+}
+
+/// What an engine run left: its dumped frames and its thermo log.
+pub struct EngineRun {
+    pub frames: Vec<Snapshot>,
+    pub thermo: ThermoLog,
+}
+
+pub fn read_run(dir: &Path) -> anyhow::Result<EngineRun> {
+    let frames = dump::read(&dir.join("traj.dump"))?;
+    let log = std::fs::read_to_string(dir.join("log.txt")).with_context(|| format!("no log in {}", dir.display()))?;
+    Ok(EngineRun { frames, thermo: parse_log(&log)? })
+}
+
+/// Write, run and read back a deck in `dir`.
+pub fn run_engine(engine: Engine, scene: &Scene, lab: &State, settings: &DeckSettings, dir: &Path) -> anyhow::Result<EngineRun> {
+    let deck = write_deck(engine, scene, lab, settings, dir)?;
+    run_deck(engine, &deck)?;
+    read_run(dir)
+}

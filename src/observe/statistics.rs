@@ -1,0 +1,104 @@
+//! Estimates over independent samples (seeds) and the tests that compare them.
+
+use statrs::distribution::{ContinuousCDF, StudentsT};
+
+/// Mean and standard error over independent samples (seeds).
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct Estimate {
+    pub mean: f64,
+    pub se: f64,
+    /// Number of samples (seeds).
+    pub n: usize,
+}
+
+pub fn estimate(xs: &[f64]) -> Estimate {
+    let n = xs.len() as f64;
+    let mean = xs.iter().sum::<f64>() / n;
+    let var = if xs.len() > 1 { xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { f64::NAN };
+    Estimate { mean, se: (var / n).sqrt(), n: xs.len() }
+}
+
+/// One metric compared between two ensembles.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Comparison {
+    pub metric: String,
+    /// How the tolerance is set.
+    pub tolerance: String,
+    pub native: Vec<Estimate>,
+    pub engine: Vec<Estimate>,
+    /// Largest |difference| / (combined standard error) over the bins.
+    pub worst_z: f64,
+    pub threshold: f64,
+    pub agree: bool,
+}
+
+/// Welch's t of a difference of two estimates and its degrees of freedom
+/// (Welch-Satterthwaite); bins both ensembles never reach are skipped.
+fn welch(a: &Estimate, b: &Estimate) -> Option<(f64, f64)> {
+    let (va, vb) = (a.se * a.se, b.se * b.se);
+    let se = (va + vb).sqrt();
+    if !(a.mean.is_finite() && b.mean.is_finite()) {
+        return None;
+    }
+    if se > 0.0 {
+        let dof = (va + vb).powi(2) / (va * va / (a.n as f64 - 1.0) + vb * vb / (b.n as f64 - 1.0));
+        Some(((a.mean - b.mean).abs() / se, dof))
+    } else if a.mean == b.mean {
+        None
+    } else {
+        Some((f64::INFINITY, 1e6))
+    }
+}
+
+/// The quantile of Student's t at probability `p` > 1/2, by bisection on its CDF
+/// (statrs's own inverse does not always converge for fractional dof).
+pub fn student_t_quantile(p: f64, dof: f64) -> f64 {
+    let Ok(t) = StudentsT::new(0.0, 1.0, dof.clamp(1.0, 1e6)) else { return f64::INFINITY };
+    let (mut lo, mut hi) = (0.0, 1e6);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if t.cdf(mid) < p { lo = mid } else { hi = mid }
+    }
+    hi
+}
+
+/// Compare per-bin estimates. Each bin's difference is a Welch t-test (the
+/// standard errors come from few seeds, so the statistic has Student's tails);
+/// the family passes when no bin is beyond the two-sided Bonferroni bound for
+/// false-alarm rate `alpha` shared by all its bins. The reported bound is that of
+/// the worst bin.
+pub fn compare(metric: &str, native: Vec<Estimate>, engine: Vec<Estimate>, alpha: f64) -> Comparison {
+    let tests: Vec<(f64, f64)> = native.iter().zip(&engine).filter_map(|(a, b)| welch(a, b)).collect();
+    let k = tests.len().max(1) as f64;
+    // The two-sided quantile of Student's t at 1 - alpha/(2k).
+    let bound = |dof: f64| student_t_quantile(1.0 - alpha / (2.0 * k), dof);
+    // The worst bin is the one furthest beyond its own bound.
+    let (worst_z, threshold) =
+        tests.iter().map(|&(t, dof)| (t, bound(dof))).max_by(|a, b| (a.0 / a.1).total_cmp(&(b.0 / b.1))).unwrap_or((0.0, bound(1e6)));
+    let tolerance = format!("Welch t per bin within the two-sided Bonferroni bound over {k} bin(s) at false-alarm rate {alpha:.1e}");
+    Comparison { metric: metric.to_string(), tolerance, native, engine, worst_z, threshold, agree: worst_z <= threshold }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn estimates_and_comparisons() {
+        let a = estimate(&[1.0, 2.0, 3.0, 4.0]);
+        assert!((a.mean - 2.5).abs() < 1e-15);
+        assert!((a.se - (5.0f64 / 3.0 / 4.0).sqrt()).abs() < 1e-15);
+        let same = compare("x", vec![a], vec![estimate(&[1.5, 2.5, 3.5, 2.5])], 0.01);
+        assert!(same.agree);
+        let far = compare("x", vec![a], vec![estimate(&[11.0, 12.0, 13.0, 14.0])], 0.01);
+        assert!(!far.agree);
+        // Two ensembles of 8 with equal spread: Welch's dof is 14, and the bound for
+        // one bin at 1 % is Student's 0.995 quantile, 2.98 (a normal would say 2.58).
+        let e8 = estimate(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]);
+        let one = compare("x", vec![e8], vec![e8], 0.01);
+        assert!((one.threshold - 2.977).abs() < 0.01, "{}", one.threshold);
+        // 200 bins share the rate: the bound rises.
+        let many = compare("p", vec![e8; 200], vec![e8; 200], 0.01);
+        assert!(many.threshold > 5.0, "{}", many.threshold);
+    }
+}

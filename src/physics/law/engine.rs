@@ -1,0 +1,63 @@
+//! What a law tells a reference engine: the deck fragment that runs it, the data
+//! style, and the values the fragment needs.
+
+use crate::physics::M;
+use crate::physics::dissipation::Dissipation;
+
+/// Atom style of an engine's data file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AtomStyle {
+    /// id type x y z: point particles with a per-type mass.
+    Atomic,
+    /// id type diameter density x y z: finite discs (LAMMPS sphere, LIGGGHTS granular).
+    Sphere,
+}
+
+/// How a reference engine runs a contact law: the template fragment of the deck
+/// (in `lammps_inputs/`), its data style, and the values the fragment needs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EngineLaw {
+    pub fragment: &'static str,
+    pub atom_style: AtomStyle,
+    /// Whether the engine's walls can move as A sin(2 pi t); if not, the deck
+    /// needs the container frame.
+    pub moving_walls: bool,
+    pub values: Vec<(&'static str, String)>,
+}
+
+/// A friction coefficient far beyond any force ratio in a bed, so the engines'
+/// Coulomb limit on the tangential damping force never binds.
+pub const NEVER_BINDING_MU: f64 = 1e12;
+
+/// A number as the engines read it back bit for bit (shortest round-trip form).
+pub fn engine_number(x: f64) -> String {
+    format!("{x:e}")
+}
+
+/// LAMMPS pair granular with constant damping: eta_n = gamma_n m, eta_t = x_t eta_n.
+pub(super) fn granular(normal: &str, kn_pair: f64, kn_wall: f64, note: String, d: &Dissipation) -> Result<EngineLaw, String> {
+    let x_t = if d.gamma_n > 0.0 {
+        d.gamma_s / d.gamma_n
+    } else if d.gamma_s == 0.0 {
+        0.0
+    } else {
+        return Err("LAMMPS pair granular scales the tangential damping by the normal one (x_t = gamma_s/gamma_n): \
+                    gamma_n = 0 with gamma_s > 0 cannot be written"
+            .into());
+    };
+    let n = engine_number;
+    Ok(EngineLaw {
+        fragment: "lammps/law_granular.in",
+        atom_style: AtomStyle::Sphere,
+        moving_walls: false,
+        values: vec![
+            ("normal", normal.to_string()),
+            ("normal_note", note),
+            ("kn_pair", n(kn_pair)),
+            ("kn_wall", n(kn_wall)),
+            ("gamma_n", n(d.gamma_n * M)),
+            ("x_t", n(x_t)),
+            ("mu", n(NEVER_BINDING_MU)),
+        ],
+    })
+}

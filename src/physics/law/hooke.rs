@@ -1,0 +1,75 @@
+//! The linear spring-dashpot.
+
+use super::engine::{AtomStyle, EngineLaw, NEVER_BINDING_MU, engine_number, granular};
+use super::{Contact, ContactLaw, WallContact, granular_wall, projected_contact};
+use crate::Vec2;
+use crate::physics::dissipation::Dissipation;
+use crate::physics::{D, M};
+
+/// Linear spring: force k (d - r) for r < d, V = k (d - r)^2 / 2. With the same
+/// dissipation this is the linear spring-dashpot that LIGGGHTS runs exactly.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hooke {
+    pub k: f64,
+}
+
+impl ContactLaw for Hooke {
+    const IN_LIGGGHTS: bool = true;
+
+    fn with_stiffness(k: f64) -> Hooke {
+        Hooke { k }
+    }
+    fn range(&self) -> f64 {
+        D
+    }
+    #[inline(always)]
+    fn force_over_r(&self, r2: f64) -> f64 {
+        let r = r2.sqrt();
+        self.k * (D - r) / r
+    }
+    fn energy(&self, r: f64) -> f64 {
+        if r >= D {
+            return 0.0;
+        }
+        0.5 * self.k * (D - r) * (D - r)
+    }
+    fn stiffness(&self, r: f64) -> f64 {
+        if r >= D { 0.0 } else { self.k }
+    }
+    /// `pair granular hooke` with k_N = k for pairs and walls.
+    fn lammps(&self, d: &Dissipation) -> Result<EngineLaw, String> {
+        let k = self.k;
+        granular("hooke", k, k, format!("hooke: F = k_N delta with k_N = k = {k} for pairs and walls."), d)
+    }
+    /// `hooke/stiffness` with absolute damping and no tangential history.
+    fn liggghts(&self, d: &Dissipation) -> EngineLaw {
+        let n = engine_number;
+        EngineLaw {
+            fragment: "liggghts/bed.in",
+            atom_style: AtomStyle::Sphere,
+            moving_walls: false,
+            values: vec![("k", n(self.k)), ("gamma_n", n(d.gamma_n * M)), ("gamma_s", n(d.gamma_s * M)), ("mu", n(NEVER_BINDING_MU))],
+        }
+    }
+    #[inline(always)]
+    fn contact(&self, r: Vec2, r2: f64, dv: Vec2, d: &Dissipation) -> Contact {
+        projected_contact(|overlap| self.k * overlap, r, r2, dv, d)
+    }
+    #[inline(always)]
+    fn wall(&self, distance: f64, e: Vec2, rel: Vec2, d: &Dissipation) -> WallContact {
+        granular_wall(|overlap| self.k * overlap, distance, e, rel.dot(&e), rel, d)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn hooke_values_worked_by_hand() {
+        let k = Hooke { k: 100.0 };
+        assert_relative_eq!(k.energy(0.9), 0.5, max_relative = 1e-12);
+        assert_relative_eq!(k.force(0.9), 10.0, max_relative = 1e-12);
+    }
+}

@@ -1,0 +1,264 @@
+//! Contact laws: the repulsive pair potential of a scene's `model`, combined with
+//! the dissipation of Eqs. (3), (4), between two discs at centre distance `r` and
+//! between a disc and a container wall at centre-to-wall distance `r` (the paper
+//! applies "the same repulsive force" to the container). Every law is repulsive
+//! only and acts for `r < range()`.
+//!
+//! Each law is one type implementing [`ContactLaw`]: its force, energy and
+//! stiffness, and its keywords in the reference engines. The list at the bottom
+//! of this file (`laws!`, keyword => type) makes everything else from those types: the scene's
+//! `model` names, the [`Model`] enum, and the dispatch to the generic force loop.
+//! Adding a law is one new type and one line in that list.
+//!
+//! Forces are returned as `f/r`, the factor that multiplies the separation
+//! vector, so that the WCA law needs no square root in the hot loop.
+
+mod engine;
+mod hertz;
+mod hooke;
+mod wca;
+
+pub use engine::{AtomStyle, EngineLaw, NEVER_BINDING_MU, engine_number};
+pub use hertz::Hertz;
+pub use hooke::Hooke;
+pub use wca::{WCA_R0, Wca};
+
+use super::dissipation::Dissipation;
+use super::{D, M};
+use crate::Vec2;
+use serde::{Deserialize, Serialize};
+
+/// What every contact law provides: force, energy and stiffness as functions of
+/// the centre distance, its range, and how the reference engines run it.
+pub trait ContactLaw: Copy + Send + Sync + 'static {
+    /// Whether LIGGGHTS runs this law exactly ([`ContactLaw::liggghts`]).
+    const IN_LIGGGHTS: bool = false;
+
+    /// The law with the scene's stiffness `k` (a law without one ignores it).
+    fn with_stiffness(k: f64) -> Self;
+    /// Distance below which the law (and the dissipation) acts.
+    fn range(&self) -> f64;
+    /// Magnitude of the repulsive force divided by r, given r^2 < range^2.
+    /// The force on i from j is `force_over_r(r2) * (x_i - x_j)`.
+    fn force_over_r(&self, r2: f64) -> f64;
+    /// Potential energy at distance r (zero at and beyond the range).
+    fn energy(&self, r: f64) -> f64;
+    /// Stiffness d^2V/dr^2 at distance r, for time-step limits.
+    fn stiffness(&self, r: f64) -> f64;
+    /// LAMMPS keywords for this law with the dissipation of Eqs. (3), (4).
+    fn lammps(&self, d: &Dissipation) -> Result<EngineLaw, String>;
+    /// LIGGGHTS keywords; called only when `IN_LIGGGHTS`.
+    fn liggghts(&self, _d: &Dissipation) -> EngineLaw {
+        unreachable!("{} has no LIGGGHTS form", std::any::type_name::<Self>())
+    }
+
+    /// Force magnitude at distance r (positive = repulsive).
+    fn force(&self, r: f64) -> f64 {
+        self.force_over_r(r * r) * r
+    }
+
+    /// A wall at centre-to-wall `distance` (< range) with inward normal `e`, for a
+    /// particle moving at `rel` relative to it. By default the paper's form.
+    #[inline(always)]
+    fn wall(&self, distance: f64, e: Vec2, rel: Vec2, d: &Dissipation) -> WallContact {
+        paper_wall(self.force(distance), e, rel.dot(&e), rel, d)
+    }
+
+    /// Everything one contact exerts on i: separation `r` = x_i - x_j (|r|^2 = r2 <
+    /// range^2), relative velocity `dv` = v_i - v_j. By default Eqs. (3), (4) as the
+    /// paper writes them, with |r|^2 only (no square root).
+    #[inline(always)]
+    fn contact(&self, r: Vec2, r2: f64, dv: Vec2, d: &Dissipation) -> Contact {
+        let repulsion = self.force_over_r(r2) * r;
+        let normal = d.normal(r, r2, dv);
+        let shear = d.shear(r, r2, dv);
+        Contact { total: repulsion + normal + shear, normal, shear }
+    }
+}
+
+/// The force of a wall on a particle, and its dissipative part (Eqs. 3, 4).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallContact {
+    pub total: Vec2,
+    pub dissipation: Vec2,
+}
+
+/// The force of one contact on a particle, with its dissipative parts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contact {
+    pub total: Vec2,
+    /// Eq. (3)
+    pub normal: Vec2,
+    /// Eq. (4)
+    pub shear: Vec2,
+}
+
+/// The paper's wall: the law at the centre-to-wall distance along the wall's
+/// inward normal `e` (an axis), and Eqs. (3), (4) with the velocity `rel`
+/// relative to the wall, whose normal part is `vn = rel.e`.
+#[inline(always)]
+fn paper_wall(push: f64, e: Vec2, vn: f64, rel: Vec2, d: &Dissipation) -> WallContact {
+    let dissipation = (-d.gamma_n * M * vn) * e - d.gamma_s * M * (rel - vn * e);
+    WallContact { total: push * e + dissipation, dissipation }
+}
+
+/// A wall in the arithmetic of LAMMPS's and LIGGGHTS's granular walls: a plane
+/// d/2 inside the container wall touching a disc of radius R = d/2, so
+/// dy = distance - R, r = |dy|, delta = R - r = d - distance, n = dy / r, and
+/// f = (F(delta) - gamma_n m v_n) n e - gamma_s m v_t.
+#[inline(always)]
+fn granular_wall(push: impl Fn(f64) -> f64, distance: f64, e: Vec2, vn: f64, rel: Vec2, d: &Dissipation) -> WallContact {
+    let radius = 0.5 * D;
+    let dy = distance - radius;
+    let r = (dy * dy).sqrt();
+    let n = dy * (1.0 / r);
+    let v_n = vn * n;
+    let damp = -d.gamma_n * M * v_n;
+    let shear = -d.gamma_s * M * (rel - (v_n * n) * e);
+    WallContact { total: ((push(radius - r) + damp) * n) * e + shear, dissipation: (damp * n) * e + shear }
+}
+
+/// Eqs. (3), (4) for laws that need |r| anyway, in the arithmetic LAMMPS's pair
+/// granular uses: n = r/|r|, v_n = dv.n, v_t = dv - v_n n, and
+/// f = (F - gamma_n m v_n) n - gamma_s m v_t. The same formula, rounded the way the
+/// reference engine rounds it, so that the two trajectories drift apart more slowly.
+#[inline(always)]
+fn projected_contact(push: impl Fn(f64) -> f64, r: Vec2, r2: f64, dv: Vec2, d: &Dissipation) -> Contact {
+    let dist = r2.sqrt();
+    let n = r * (1.0 / dist);
+    let vn = dv.dot(&n);
+    let damp = -d.gamma_n * M * vn;
+    let shear = -d.gamma_s * M * (dv - vn * n);
+    Contact { total: (push(D - dist) + damp) * n + shear, normal: damp * n, shear }
+}
+
+/// Makes, from the one list of law types, the scene's `model` names
+/// ([`ModelKind`]), the law with its parameters ([`Model`]), and `with_law!`,
+/// which runs generic code with the concrete law so that the force loop is
+/// compiled once per law and the enum is matched once per step, not per pair.
+macro_rules! laws {
+    ($d:tt $($name:literal => $law:ident),+ $(,)?) => {
+        /// The contact law a scene selects with `model`.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+        pub enum ModelKind {
+            $(#[serde(rename = $name)] $law,)+
+        }
+
+        impl ModelKind {
+            /// Every law, in the list's order.
+            pub const ALL: &[ModelKind] = &[$(ModelKind::$law),+];
+
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(ModelKind::$law => $name,)+
+                }
+            }
+        }
+
+        /// A contact law with its parameters, chosen once per run.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub enum Model {
+            $($law($law),)+
+        }
+
+        impl Model {
+            pub fn new(kind: ModelKind, k: f64) -> Model {
+                match kind {
+                    $(ModelKind::$law => Model::$law($law::with_stiffness(k)),)+
+                }
+            }
+            pub fn kind(&self) -> ModelKind {
+                match self {
+                    $(Model::$law(_) => ModelKind::$law,)+
+                }
+            }
+            pub fn range(&self) -> f64 {
+                with_law!(self, l => l.range())
+            }
+            pub fn energy(&self, r: f64) -> f64 {
+                with_law!(self, l => l.energy(r))
+            }
+            pub fn stiffness(&self, r: f64) -> f64 {
+                with_law!(self, l => l.stiffness(r))
+            }
+            pub fn force(&self, r: f64) -> f64 {
+                with_law!(self, l => l.force(r))
+            }
+            /// LAMMPS keywords for this law with the dissipation of Eqs. (3), (4).
+            pub fn lammps(&self, d: &Dissipation) -> Result<EngineLaw, String> {
+                with_law!(self, l => l.lammps(d))
+            }
+            /// LIGGGHTS keywords, where LIGGGHTS runs the law exactly.
+            pub fn liggghts(&self, d: &Dissipation) -> Result<EngineLaw, String> {
+                match self {
+                    $(Model::$law(l) if $law::IN_LIGGGHTS => Ok(l.liggghts(d)),)+
+                    other => {
+                        let exact: Vec<&str> = [$(($name, $law::IN_LIGGGHTS)),+]
+                            .into_iter().filter(|l| l.1).map(|l| l.0).collect();
+                        Err(format!(
+                            "LIGGGHTS runs only the {} law exactly; this scene's model is {}",
+                            exact.join(", "),
+                            other.kind().name()
+                        ))
+                    }
+                }
+            }
+        }
+
+        /// Runs `$body` with `$law` bound to the concrete contact law of a `Model`.
+        macro_rules! with_law {
+            ($d model:expr, $d l:ident => $d body:expr) => {
+                match $d model {
+                    $($crate::physics::law::Model::$law($d l) => $d body,)+
+                }
+            };
+        }
+        pub(crate) use with_law;
+    };
+}
+
+// The scene's `model` keyword of each law, and its type.
+laws!($ "wca" => Wca, "hertz" => Hertz, "hooke" => Hooke);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn laws() -> Vec<Model> {
+        vec![Model::Wca(Wca), Model::Hertz(Hertz { k: 1.82e4 }), Model::Hooke(Hooke { k: 2e4 })]
+    }
+
+    #[test]
+    fn every_law_is_named_and_made_from_its_kind() {
+        for &kind in ModelKind::ALL {
+            assert_eq!(Model::new(kind, 3.0).kind(), kind);
+            let toml = format!("m = \"{}\"", kind.name());
+            let back: std::collections::BTreeMap<String, ModelKind> = toml::from_str(&toml).unwrap();
+            assert_eq!(back["m"], kind);
+        }
+    }
+
+    #[test]
+    fn force_is_minus_gradient_of_energy() {
+        for law in laws() {
+            let lo = if matches!(law, Model::Wca(_)) { 0.8 } else { 0.9 };
+            for i in 0..40 {
+                let r = lo + (law.range() - lo) * (i as f64 + 0.5) / 40.0;
+                let h = 1e-6;
+                let fd = -(law.energy(r + h) - law.energy(r - h)) / (2.0 * h);
+                assert_relative_eq!(law.force(r), fd, max_relative = 1e-6, epsilon = 1e-7);
+                let kd = -(law.force(r + h) - law.force(r - h)) / (2.0 * h);
+                assert_relative_eq!(law.stiffness(r), kd, max_relative = 1e-5, epsilon = 1e-5);
+            }
+        }
+    }
+
+    #[test]
+    fn energy_vanishes_at_and_beyond_the_range() {
+        for law in laws() {
+            assert_eq!(law.energy(law.range()), 0.0);
+            assert_eq!(law.energy(law.range() + 0.1), 0.0);
+        }
+    }
+}

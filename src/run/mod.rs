@@ -1,0 +1,357 @@
+//! A whole run: the simulation, the observers sampling it (`observers`), its
+//! checkpoints (`checkpoint`) and the files it writes into its output folder.
+
+pub mod checkpoint;
+pub mod observers;
+
+use crate::Vec2;
+use crate::io::{dump, plot, write_atomic};
+use crate::observe::surface::WaveReading;
+use crate::physics::container::Frame;
+use crate::physics::state::{Snapshot, State};
+use crate::scene::initial::initial_state;
+use crate::scene::stability::{self, StepBound};
+use crate::scene::{Initial, Scene};
+use crate::sim::integrator::{Simulation, Unstable};
+use anyhow::{Context, bail};
+use checkpoint::{CHECKPOINT, Progress};
+use observers::{Observers, Thermo, dump_state};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// Files a run writes; a folder holding any of them holds results.
+pub const RESULT_FILES: &[&str] = &[
+    "scene.toml",
+    "thermo.csv",
+    "density.csv",
+    "surface.csv",
+    "summary.json",
+    "final.lammpstrj",
+    "snapshots.lammpstrj",
+    "trajectory.lammpstrj",
+    "last_good.lammpstrj",
+    CHECKPOINT,
+    "bed.svg",
+    "surface.svg",
+];
+
+pub struct RunOptions {
+    pub out: PathBuf,
+    /// Write into a folder that already holds results.
+    pub force: bool,
+    /// Show a progress bar (only drawn on a terminal).
+    pub progress: bool,
+    /// Run even when dt exceeds the scene's stability bound.
+    pub allow_unstable_dt: bool,
+    /// Cycles between checkpoints (0: only on Ctrl-C).
+    pub checkpoint_cycles: u64,
+}
+
+impl RunOptions {
+    /// Into `out`, which must not hold results; no progress bar; dt checked.
+    pub fn new(out: impl Into<PathBuf>) -> RunOptions {
+        RunOptions { out: out.into(), force: false, progress: false, allow_unstable_dt: false, checkpoint_cycles: 0 }
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub name: String,
+    pub model: String,
+    pub n: usize,
+    pub steps: u64,
+    pub cycles: f64,
+    pub seed: u64,
+    /// Heaps, wavelength and period doubling from h(x) at phase 0 after the transient.
+    #[serde(flatten)]
+    pub waves: WaveReading,
+    pub sampled_cycles: usize,
+    /// The scene's stability bound on dt (see `stability`).
+    pub dt_bound: StepBound,
+    /// |dE - (W_in - D)| / D over the cycles after the transient.
+    pub budget_error_rel: f64,
+    /// Mean energy dissipated per cycle after the transient.
+    pub dissipated_per_cycle: f64,
+    /// Mean kinetic energy per disc after the transient (lab frame, all phases),
+    /// the E_k of the effective core diameter phi(d_eff) = E_k (paper, ref. 10).
+    pub kinetic_per_disc: f64,
+    /// ... and of the velocities relative to the bed's centre of mass.
+    pub kinetic_per_disc_relative: f64,
+    pub wall_seconds: f64,
+    pub atom_steps_per_second: f64,
+    pub neighbour_builds: u64,
+    /// Threads that share the steps (at most two).
+    pub threads: usize,
+    /// Share of the steps both of them ran (the rest ran on one while the
+    /// second core was slower, see `team::Pace`).
+    pub steps_on_both_threads: f64,
+    pub version: String,
+    pub git_commit: String,
+}
+
+/// Refuse to write into a folder that already holds results, unless forced.
+pub fn prepare_out_dir(out: &Path, force: bool) -> anyhow::Result<()> {
+    if out.exists() {
+        if !out.is_dir() {
+            bail!("{} exists and is not a folder", out.display());
+        }
+        let present: Vec<&str> = RESULT_FILES.iter().copied().filter(|f| out.join(f).exists()).collect();
+        if !present.is_empty() && !force {
+            bail!("{} already holds results ({}): choose another --out, or pass --force to overwrite them", out.display(), present.join(", "));
+        }
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))
+}
+
+/// A new folder under `runs/` named after the scene and the time.
+pub fn default_out_dir(scene: &Scene) -> PathBuf {
+    let stamp = chrono::Local::now().format("%Y%m%d-%H%M%S");
+    let base = PathBuf::from("runs").join(format!("{}-{stamp}", scene.name));
+    let mut out = base.clone();
+    let mut k = 1;
+    while out.exists() {
+        k += 1;
+        out = PathBuf::from(format!("{}-{k}", base.display()));
+    }
+    out
+}
+
+fn write(out: &Path, name: &str, contents: &str) -> anyhow::Result<()> {
+    write_atomic(&out.join(name), contents.as_bytes()).with_context(|| format!("cannot write {}", out.join(name).display()))
+}
+
+/// Set by Ctrl-C: the run writes a checkpoint and stops.
+pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
+    // Everything that can refuse the scene comes before anything is written.
+    let state = initial_state(scene)?;
+    let dt_bound = check_time_step(scene, &state, opts.allow_unstable_dt)?;
+    prepare_out_dir(&opts.out, opts.force)?;
+    let out = opts.out.as_path();
+    write(out, "scene.toml", &scene.to_toml())?;
+    let sim = Simulation::new(scene.setup(), &state)?;
+    let obs = Observers::new(scene, &sim);
+    let progress = Progress::new(scene.to_toml(), &sim, obs, dt_bound);
+    drive(scene, opts, sim, progress)
+}
+
+/// Go on with the run whose folder is `dir`, from its last checkpoint, into the
+/// same folder; the result is the one the uninterrupted run would have written.
+pub fn resume(dir: &Path, opts: &RunOptions) -> anyhow::Result<Summary> {
+    let progress = Progress::load(dir)?;
+    let path = dir.join(CHECKPOINT);
+    let scene = Scene::load(Some(&dir.join("scene.toml")), &[])?;
+    if scene.to_toml() != progress.scene {
+        bail!("{}: the checkpoint belongs to another scene than {}", path.display(), dir.join("scene.toml").display());
+    }
+    if progress.sim.x.len() != scene.n {
+        bail!("{}: the checkpoint holds {} discs, the scene {}", path.display(), progress.sim.x.len(), scene.n);
+    }
+    let sim = Simulation::resume(scene.setup(), progress.sim.clone())?;
+    drive(&scene, &RunOptions { out: dir.to_path_buf(), ..*opts }, sim, progress)
+}
+
+/// Step the run to its end from where `p` left it, sampling and checkpointing.
+fn drive(scene: &Scene, opts: &RunOptions, mut sim: Simulation, mut p: Progress) -> anyhow::Result<Summary> {
+    let out = opts.out.as_path();
+    let spc = scene.steps_per_cycle;
+    let checkpoint_every = opts.checkpoint_cycles * spc;
+
+    let bar = if opts.progress { indicatif::ProgressBar::new(scene.steps) } else { indicatif::ProgressBar::hidden() };
+    let style = indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {per_sec}, eta {eta}");
+    bar.set_style(style.expect("template"));
+    bar.set_position(sim.step);
+    let (started, before) = (Instant::now(), p.seconds);
+
+    while sim.step < scene.steps {
+        // Between two observed steps the simulation runs uninterrupted (and fuses
+        // each step's kick and drift into the last pass).
+        if let Err(e) = sim.advance(p.obs.ahead(sim.step)) {
+            bar.abandon();
+            return Err(unstable(out, scene, &sim, &p.obs.thermo, e));
+        }
+        let step = sim.step;
+        bar.set_position(step);
+        p.obs.write(&sim);
+        let interrupted = INTERRUPTED.load(Ordering::Relaxed);
+        if (checkpoint_every > 0 && step % checkpoint_every == 0 && step < scene.steps) || interrupted {
+            p.save(out, &sim, before + started.elapsed().as_secs_f64())?;
+        }
+        if interrupted {
+            bar.abandon();
+            bail!(
+                "interrupted at step {step} of {}: the state is saved in {}; go on with: vibrobed run --resume {}",
+                scene.steps,
+                out.join(CHECKPOINT).display(),
+                out.display()
+            );
+        }
+    }
+    bar.finish_and_clear();
+    let seconds = before + started.elapsed().as_secs_f64();
+    let obs = &p.obs;
+    let (budget_rel, dissipated_per_cycle) = obs.thermo.budget(&sim);
+    let (kinetic_per_disc, kinetic_per_disc_relative) = obs.density.kinetic_per_disc();
+    let summary = Summary {
+        name: scene.name.clone(),
+        model: scene.model.name().to_string(),
+        n: scene.n,
+        steps: scene.steps,
+        cycles: scene.steps as f64 / spc as f64,
+        seed: scene.seed,
+        waves: obs.surface.reading(),
+        sampled_cycles: obs.surface.profiles.len(),
+        dt_bound: p.dt_bound,
+        budget_error_rel: budget_rel,
+        dissipated_per_cycle,
+        kinetic_per_disc,
+        kinetic_per_disc_relative,
+        wall_seconds: seconds,
+        atom_steps_per_second: scene.n as f64 * scene.steps as f64 / seconds,
+        neighbour_builds: sim.neighbours().builds(),
+        threads: sim.threads(),
+        steps_on_both_threads: if sim.threads() > 1 { sim.pace.steps_shared as f64 / sim.pace.steps.max(1) as f64 } else { 0.0 },
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        git_commit: env!("VIBROBED_GIT_COMMIT").to_string(),
+    };
+    write_outputs(out, scene, &sim, obs, &summary)?;
+    // The run is complete: its checkpoint has nothing left to resume.
+    let _ = std::fs::remove_file(out.join(CHECKPOINT));
+    Ok(summary)
+}
+
+/// Refuse a dt beyond the scene's stability bound unless allowed, and a start
+/// with a disc outside the container; the bound.
+fn check_time_step(scene: &Scene, state: &State, allow: bool) -> anyhow::Result<StepBound> {
+    let walls = scene.container().walls_at(Frame::Lab, 0.0);
+    let bottom = walls.bottom;
+    let outside = |p: &&Vec2| !walls.distances(**p).iter().all(|w| w.1 > 0.0);
+    if let Some((id, p)) = state.id.iter().zip(&state.x).find(|(_, p)| outside(p)) {
+        let source = match &scene.initial {
+            Initial::LammpsData(file) => file.display().to_string(),
+            Initial::Lattice => "the lattice".to_string(),
+        };
+        bail!(
+            "{source}: atom {id} starts at ({}, {}), outside the container (0 < x < W = {}, y > the bottom at {bottom}): \
+             the container's walls are the paper's, at x = 0, x = W and y = y_b(t)",
+            p.x,
+            p.y,
+            scene.width
+        );
+    }
+    let b = stability::bound_for(&scene.setup(), state).map_err(anyhow::Error::msg)?;
+    if let (Some(deep), Initial::LammpsData(file)) = (b.initial, &scene.initial) {
+        let law = scene.law();
+        let what = match deep.b {
+            Some(other) => format!("atoms {} and {other} start {:.4} d apart", deep.a, deep.distance),
+            None => format!("atom {} starts {:.4} d from a wall", deep.a, deep.distance),
+        };
+        if (scene.dt() > b.dt_max && !allow) || !law.energy(deep.distance).is_finite() {
+            bail!(
+                "{}: {what}, deeper than any impact or load of the scene reaches (V = {:.4e}, V'' = {:.4e}); \
+                 at dt = {:.4e} the run would explode (stable only for dt < {:.4e}): relax the state first \
+                 (for instance LAMMPS `minimize` with the same law), or set steps_per_cycle >= {}",
+                file.display(),
+                law.energy(deep.distance),
+                law.stiffness(deep.distance),
+                scene.dt(),
+                b.dt_max,
+                (1.0 / b.dt_max).ceil() as u64
+            );
+        }
+    }
+    if scene.dt() > b.dt_max && !allow {
+        bail!(
+            "`steps_per_cycle` = {} gives dt = {:.4e} cycle, beyond the stability bound dt < {:.4e} set by the {} {} \
+             (impact at {:.1} d/cycle reaching r = {:.4} d from a disc and {:.4} d from a wall; load {:.3e} carried at r = {:.4} d): \
+             set steps_per_cycle >= {}, or pass --allow-unstable-dt to run anyway",
+            scene.steps_per_cycle,
+            scene.dt(),
+            b.dt_max,
+            scene.model.name(),
+            b.mode.describe(),
+            b.impact_speed,
+            b.closest_pair,
+            b.closest_wall,
+            b.load,
+            b.loaded,
+            (1.0 / b.dt_max).ceil() as u64
+        );
+    }
+    if b.omega * scene.dt() > stability::ACCURATE_OMEGA_DT {
+        eprintln!(
+            "warning: omega dt = {:.2} for the {} ({}): stable, but the energy budget may close only to ~{:.0e} of the dissipation; \
+             steps_per_cycle >= {} keeps omega dt <= {}",
+            b.omega * scene.dt(),
+            b.mode.describe(),
+            scene.model.name(),
+            0.025 * (b.omega * scene.dt()).powi(2),
+            (b.omega / stability::ACCURATE_OMEGA_DT).ceil() as u64,
+            stability::ACCURATE_OMEGA_DT
+        );
+    }
+    Ok(b)
+}
+
+fn write_outputs(out: &Path, scene: &Scene, sim: &Simulation, obs: &Observers, summary: &Summary) -> anyhow::Result<()> {
+    write(out, "thermo.csv", &obs.thermo.csv()?)?;
+    write(out, "density.csv", &obs.density.profile.to_csv())?;
+    let first_profile_cycle = scene.output.transient_cycles + 1;
+    write(out, "surface.csv", &obs.surface.csv(first_profile_cycle))?;
+    let mut fin = String::new();
+    dump_state(&mut fin, sim, scene.output.frame, scene.width);
+    write(out, "final.lammpstrj", &fin)?;
+    let figures = plot::ready().map_err(|e| eprintln!("warning: figures skipped: {e}")).is_ok();
+    let snapshots = &obs.snapshots.text;
+    if !snapshots.is_empty() {
+        write(out, "snapshots.lammpstrj", snapshots)?;
+    }
+    if !snapshots.is_empty() && figures {
+        write(out, "bed.svg", &obs.bed_figure(scene, sim)?)?;
+    }
+    if !obs.trajectory.text.is_empty() {
+        write(out, "trajectory.lammpstrj", &obs.trajectory.text)?;
+    }
+    let profiles = &obs.surface.profiles;
+    if let Some(last) = profiles.last().filter(|_| figures) {
+        let prev = profiles.len().checked_sub(2).map(|i| profiles[i].as_slice());
+        let svg = plot::surface_profile(&obs.surface.xs, last, prev, summary.waves.wave, scene.width);
+        write(out, "surface.svg", &svg)?;
+    }
+    write(out, "summary.json", &serde_json::to_string_pretty(summary)?)?;
+    Ok(())
+}
+
+/// Stop an unstable run: keep the last good state (end of the last whole cycle)
+/// and the thermo so far, and say where and why.
+fn unstable(out: &Path, scene: &Scene, sim: &Simulation, thermo: &Thermo, e: Unstable) -> anyhow::Error {
+    let mut text = String::new();
+    let good_step = thermo.rows.last().map(|r| r.step).unwrap_or(0);
+    let last_good = &thermo.last_good;
+    let frame = Snapshot {
+        step: good_step,
+        time: Some(good_step as f64 * sim.setup.dt),
+        id: last_good.id.clone(),
+        x: last_good.x.clone(),
+        v: last_good.v.clone(),
+    };
+    let (lo, hi) = frame.x.iter().fold((0.0f64, 0.0f64), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    dump::render(&mut text, &frame, scene.width, (lo - 1.0, hi + 1.0));
+    let saved = write(out, "last_good.lammpstrj", &text).and_then(|_| write(out, "thermo.csv", &thermo.csv()?));
+    let note = match saved {
+        Ok(()) => format!("the last good state (step {good_step}) is in {}", out.join("last_good.lammpstrj").display()),
+        Err(w) => format!("the last good state could not be written: {w}"),
+    };
+    RunUnstable { unstable: e, note }.into()
+}
+
+/// A run stopped because it went unstable (a sweep records these as such).
+#[derive(Debug, thiserror::Error)]
+#[error("{unstable}\n{note}")]
+pub struct RunUnstable {
+    pub unstable: Unstable,
+    pub note: String,
+}

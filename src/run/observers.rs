@@ -1,0 +1,318 @@
+//! What a run samples along the way, as observers (after lumol's outputs): each
+//! says at which steps it looks at the state, looks, and writes its files once
+//! the run is over. The run advances without a pause from one step that some
+//! observer is due at to the next, so unobserved steps run fused.
+//!
+//! Observers are plain data (serde), so a checkpoint carries them bit for bit.
+
+use crate::Vec2;
+use crate::io::{dump, plot};
+use crate::observe::density::DensityProfile;
+use crate::observe::surface::{self, WaveReading};
+use crate::physics::M;
+use crate::physics::container::Frame;
+use crate::physics::state::{Snapshot, State};
+use crate::scene::Scene;
+use crate::sim::integrator::Simulation;
+use crate::sim::ledger::{Energies, Ledger, budget_error};
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+
+/// Something a run samples.
+pub trait Observer {
+    /// Whether it looks at the state left by step `step` (> 0).
+    fn due(&self, step: u64) -> bool;
+    /// Look at the state, after a step it is due at.
+    fn write(&mut self, sim: &Simulation);
+}
+
+/// Steps `from + k every` for k >= 0, after step `after`.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct Every {
+    pub every: u64,
+    pub from: u64,
+    /// Only steps strictly after this one.
+    pub after: Option<u64>,
+}
+
+impl Every {
+    fn due(&self, step: u64) -> bool {
+        self.every > 0 && step >= self.from && (step - self.from) % self.every == 0 && self.after.is_none_or(|a| step > a)
+    }
+}
+
+/// rho(y, phase) and the kinetic energy per disc, every `density_every` steps
+/// after the transient.
+#[derive(Serialize, Deserialize)]
+pub struct Density {
+    pub at: Every,
+    pub profile: DensityProfile,
+    /// Sums over the samples of the kinetic energy per disc (lab frame, and
+    /// relative to the centre of mass), and the sample count.
+    pub kinetic: (f64, f64, u64),
+}
+
+impl Observer for Density {
+    fn due(&self, step: u64) -> bool {
+        self.at.due(step)
+    }
+    fn write(&mut self, sim: &Simulation) {
+        self.profile.sample(sim.time(), &sim.x, sim.walls().bottom);
+        let (lab, relative) = kinetic_per_disc(sim);
+        self.kinetic = (self.kinetic.0 + lab, self.kinetic.1 + relative, self.kinetic.2 + 1);
+    }
+}
+
+impl Density {
+    /// Mean kinetic energy per disc, lab frame and relative to the centre of mass.
+    pub fn kinetic_per_disc(&self) -> (f64, f64) {
+        let samples = self.kinetic.2.max(1) as f64;
+        (self.kinetic.0 / samples, self.kinetic.1 / samples)
+    }
+}
+
+/// Kinetic energy per disc in the lab frame, and relative to the centre of mass.
+fn kinetic_per_disc(sim: &Simulation) -> (f64, f64) {
+    let shift = Vec2::new(0.0, sim.setup.container.offset(sim.setup.frame, Frame::Lab, sim.time()).1);
+    let n = sim.len() as f64;
+    let vcm = sim.v.iter().fold(Vec2::zeros(), |a, v| a + v) / n;
+    let (lab, relative) = sim.v.iter().fold((0.0, 0.0), |(l, r), v| (l + (v + shift).norm_squared(), r + (v - vcm).norm_squared()));
+    (0.5 * M * lab / n, 0.5 * M * relative / n)
+}
+
+/// h(x) at phase 0 of every cycle after the transient.
+#[derive(Serialize, Deserialize)]
+pub struct Surface {
+    pub at: surface::Sampling,
+    pub xs: Vec<f64>,
+    pub profiles: Vec<Vec<f64>>,
+}
+
+impl Observer for Surface {
+    fn due(&self, step: u64) -> bool {
+        self.at.due(step)
+    }
+    fn write(&mut self, sim: &Simulation) {
+        self.profiles.push(self.at.profile(&sim.x, sim.walls().bottom));
+    }
+}
+
+impl Surface {
+    pub fn reading(&self) -> WaveReading {
+        WaveReading::of(&self.profiles, &self.xs, self.at.width)
+    }
+
+    /// surface.csv: h(x) per sampled cycle, the first being `first_cycle`.
+    pub fn csv(&self, first_cycle: u64) -> String {
+        let mut s = String::from("cycle,x,h\n");
+        for (c, h) in self.profiles.iter().enumerate() {
+            for (x, h) in self.xs.iter().zip(h) {
+                let _ = writeln!(s, "{},{x},{h}", first_cycle + c as u64);
+            }
+        }
+        s
+    }
+}
+
+/// One row of thermo.csv: the state at the end of a cycle and what the cycle booked.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ThermoRow {
+    pub cycle: f64,
+    pub step: u64,
+    pub kinetic: f64,
+    pub pair: f64,
+    pub wall: f64,
+    pub gravity: f64,
+    pub total: f64,
+    pub work_container: f64,
+    pub dissipated_pair_normal: f64,
+    pub dissipated_pair_shear: f64,
+    pub dissipated_wall: f64,
+    pub budget_error: f64,
+    pub budget_error_rel: f64,
+}
+
+/// The energies and the ledger at the end of every cycle (and at the last step),
+/// the budget over the cycles after the transient, and the last whole cycle's
+/// state (what an unstable run leaves behind).
+#[derive(Serialize, Deserialize)]
+pub struct Thermo {
+    pub spc: u64,
+    pub last_step: u64,
+    /// Where the budget window opens: the end of the transient.
+    pub window_from: u64,
+    pub rows: Vec<ThermoRow>,
+    pub last_energies: Energies,
+    pub last_ledger: Ledger,
+    pub window_start: Option<(Energies, Ledger, u64)>,
+    pub last_good: State,
+}
+
+impl Thermo {
+    pub fn new(sim: &Simulation, spc: u64, last_step: u64, window_from: u64) -> Thermo {
+        let e = sim.energies();
+        let mut t = Thermo {
+            spc,
+            last_step,
+            window_from,
+            rows: Vec::new(),
+            last_energies: e,
+            last_ledger: Ledger::default(),
+            window_start: (window_from == 0).then_some((e, Ledger::default(), 0)),
+            last_good: sim.lab_state(),
+        };
+        t.rows.push(thermo_row(sim, &e, &e, &Ledger::default()));
+        t
+    }
+
+    /// |dE - (W_in - D)| / D over the window, and the energy dissipated per cycle
+    /// there: NaN when the window holds no step.
+    pub fn budget(&self, sim: &Simulation) -> (f64, f64) {
+        match self.window_start {
+            Some((e0, l0, s0)) if sim.step > s0 => {
+                let booked = sim.ledger.since(&l0);
+                let (_, rel) = budget_error(&e0, &sim.energies(), &booked);
+                (rel, booked.dissipated() / ((sim.step - s0) as f64 / self.spc as f64))
+            }
+            _ => (f64::NAN, f64::NAN),
+        }
+    }
+
+    pub fn csv(&self) -> anyhow::Result<String> {
+        let mut w = csv::Writer::from_writer(Vec::new());
+        for r in &self.rows {
+            w.serialize(r)?;
+        }
+        Ok(String::from_utf8(w.into_inner()?)?)
+    }
+}
+
+impl Observer for Thermo {
+    fn due(&self, step: u64) -> bool {
+        step % self.spc == 0 || step == self.last_step
+    }
+    fn write(&mut self, sim: &Simulation) {
+        let e = sim.energies();
+        self.rows.push(thermo_row(sim, &self.last_energies, &e, &sim.ledger.since(&self.last_ledger)));
+        self.last_energies = e;
+        self.last_ledger = sim.ledger;
+        self.last_good = sim.lab_state();
+        if sim.step == self.window_from && self.window_start.is_none() {
+            self.window_start = Some((e, sim.ledger, sim.step));
+        }
+    }
+}
+
+fn thermo_row(sim: &Simulation, before: &Energies, e: &Energies, booked: &Ledger) -> ThermoRow {
+    let (miss, rel) = budget_error(before, e, booked);
+    ThermoRow {
+        cycle: sim.time(),
+        step: sim.step,
+        kinetic: e.kinetic,
+        pair: e.pair,
+        wall: e.wall,
+        gravity: e.gravity,
+        total: e.total(),
+        work_container: booked.work_container,
+        dissipated_pair_normal: booked.dissipated_pair_normal,
+        dissipated_pair_shear: booked.dissipated_pair_shear,
+        dissipated_wall: booked.dissipated_wall,
+        budget_error: miss,
+        budget_error_rel: rel,
+    }
+}
+
+/// States dumped as LAMMPS text (trajectory.lammpstrj, snapshots.lammpstrj).
+#[derive(Serialize, Deserialize)]
+pub struct Dump {
+    pub at: Every,
+    /// The frame the positions and velocities are written in.
+    pub frame: Frame,
+    pub width: f64,
+    pub text: String,
+}
+
+impl Observer for Dump {
+    fn due(&self, step: u64) -> bool {
+        self.at.due(step)
+    }
+    fn write(&mut self, sim: &Simulation) {
+        dump_state(&mut self.text, sim, self.frame, self.width);
+    }
+}
+
+/// Append the simulation's state, seen from `frame`, as one dump frame.
+pub fn dump_state(out: &mut String, sim: &Simulation, frame: Frame, width: f64) {
+    let s = sim.state_in(frame);
+    let (lo, hi) = s.x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    let bottom = sim.setup.container.walls_at(frame, sim.time()).bottom;
+    let snapshot = Snapshot { step: sim.step, time: Some(sim.time()), id: s.id, x: s.x, v: s.v };
+    dump::render(out, &snapshot, width, (lo.min(bottom), hi + 0.5));
+}
+
+/// Everything a run samples, in the order it looks at a step.
+#[derive(Serialize, Deserialize)]
+pub struct Observers {
+    pub density: Density,
+    pub trajectory: Dump,
+    pub snapshots: Dump,
+    pub thermo: Thermo,
+    pub surface: Surface,
+}
+
+impl Observers {
+    /// The observers of `scene`, with the samples of t = 0 taken from `sim`.
+    pub fn new(scene: &Scene, sim: &Simulation) -> Observers {
+        let o = &scene.output;
+        let spc = scene.steps_per_cycle;
+        let transient = o.transient_cycles * spc;
+        let snapshot_from = scene.steps.saturating_sub(o.snapshot_cycles * spc);
+        let snapshot_every = if o.snapshot_cycles > 0 { spc / o.snapshots_per_cycle } else { 0 };
+        let mut obs = Observers {
+            density: Density {
+                at: Every { every: o.density_every, from: 0, after: Some(transient) },
+                profile: DensityProfile::new(o.density_bin, o.phase_bins as usize, scene.width),
+                kinetic: (0.0, 0.0, 0),
+            },
+            trajectory: Dump { at: Every { every: o.dump_every, from: 0, after: None }, frame: o.frame, width: scene.width, text: String::new() },
+            snapshots: Dump {
+                at: Every { every: snapshot_every, from: snapshot_from, after: None },
+                frame: o.frame,
+                width: scene.width,
+                text: String::new(),
+            },
+            thermo: Thermo::new(sim, spc, scene.steps, transient),
+            surface: Surface { at: scene.surface_sampling(), xs: scene.surface_sampling().columns(), profiles: Vec::new() },
+        };
+        if o.dump_every > 0 {
+            obs.trajectory.write(sim);
+        }
+        obs
+    }
+
+    fn all(&mut self) -> [&mut dyn Observer; 5] {
+        [&mut self.density, &mut self.trajectory, &mut self.snapshots, &mut self.thermo, &mut self.surface]
+    }
+
+    /// Steps from `step` to the next one any observer is due at.
+    pub fn ahead(&mut self, step: u64) -> u64 {
+        let all = self.all();
+        (1..).find(|k| all.iter().any(|o| o.due(step + k))).expect("the thermo observer is due at the last step")
+    }
+
+    /// Every observer due at the simulation's step looks at it.
+    pub fn write(&mut self, sim: &Simulation) {
+        for o in self.all() {
+            if o.due(sim.step) {
+                o.write(sim);
+            }
+        }
+    }
+
+    /// bed.svg: the snapshots stacked like the paper's Fig. 1.
+    pub fn bed_figure(&self, scene: &Scene, sim: &Simulation) -> anyhow::Result<String> {
+        let frames = dump::parse("snapshots", &self.snapshots.text)?;
+        let bottom_at = |t: f64| sim.setup.container.walls_at(scene.output.frame, t).bottom;
+        Ok(plot::bed_snapshots(&frames, scene.width, &bottom_at, &scene.name))
+    }
+}

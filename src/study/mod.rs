@@ -1,0 +1,6 @@
+//! Studies made of many runs: sweeps over scene keys, time-step convergence,
+//! and the speed benchmark against LAMMPS.
+
+pub mod bench;
+pub mod convergence;
+pub mod sweep;
