@@ -1,7 +1,7 @@
 //! The particles' state, and a dumped snapshot of it.
 //!
-//! A [`State`] is in whichever frame its owner says; [`super::container::Container::shift`]
-//! is the one function that takes it from one frame to the other.
+//! A [`State`] is in whichever frame its owner says; `Container::shift`
+//! (in `container`) is the one function that takes it from one frame to the other.
 
 use crate::Vec2;
 use serde::{Deserialize, Serialize};

@@ -1,10 +1,13 @@
 //! The cross-check's figures: trajectory distances against their floors, and
 //! density profiles of two ensembles.
 
+use super::exactness::Exactness;
 use super::statistics::Ensemble;
-use super::suite::Curve;
 use crate::io::plot::{WIDTH_PX, palette, ready};
 use plotters::prelude::*;
+
+/// A labelled exactness curve.
+pub type Curve = (String, Exactness);
 
 /// Distance against step on a log scale: native vs engine (solid) and the
 /// one-ulp floor (dashed look: thin) for each comparison.

@@ -502,6 +502,3 @@ fn wide_bed(
     record(md, table, failures, csv, "Fig. 1 bed", Engine::Lammps, &c);
     Ok(())
 }
-
-/// The exactness comparison as a curve for plotting.
-pub type Curve = (String, Exactness);
