@@ -11,9 +11,14 @@ use vibrobed::scene::Scene;
 use vibrobed::xcheck::suite::{Suite, run_suite};
 
 #[derive(Parser)]
-#[command(name = "vibrobed", version, about = "Vibrated granular beds after Aoki & Akiyama (1996), cross-checked against LAMMPS and LIGGGHTS")]
+#[command(
+    name = "vibrobed",
+    version,
+    about = "Vibrated granular beds after Aoki & Akiyama (1996), cross-checked against LAMMPS and LIGGGHTS"
+)]
 struct Cli {
-    /// Worker threads (default: all cores). A run shares its steps between at most two of them; sweeps spread runs over all. Results are identical for any count.
+    /// Worker threads (default: all cores). A run shares its steps between at most two of
+    /// them; sweeps spread runs over all. Results are identical for any count.
     #[arg(long, global = true)]
     threads: Option<usize>,
     #[command(subcommand)]
@@ -82,7 +87,12 @@ enum Command {
         #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=1000))]
         cycles: u64,
         /// Particle counts for the scaling table.
-        #[arg(long, value_delimiter = ',', default_value = "300,1470,10000,100000", value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "300,1470,10000,100000",
+            value_parser = clap::value_parser!(u64).range(1..=10_000_000)
+        )]
         scaling: Vec<u64>,
         #[arg(long, default_value = "reference/bench.csv")]
         history: PathBuf,
@@ -157,24 +167,44 @@ fn execute(command: Command) -> anyhow::Result<()> {
     match command {
         Command::Run { scene, set, out, resume, checkpoint_every, force, allow_unstable_dt } => {
             // Ctrl-C: the run saves a checkpoint at the end of the step and stops.
-            ctrlc::set_handler(|| vibrobed::run::INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed))?;
+            ctrlc::set_handler(|| {
+                vibrobed::run::INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed)
+            })?;
             let progress = std::io::stderr().is_terminal();
             let (s, out) = match resume {
                 Some(dir) => {
-                    let opts = RunOptions { out: dir.clone(), force: true, progress, allow_unstable_dt, checkpoint_cycles: checkpoint_every };
+                    let opts = RunOptions {
+                        out: dir.clone(),
+                        force: true,
+                        progress,
+                        allow_unstable_dt,
+                        checkpoint_cycles: checkpoint_every,
+                    };
                     (vibrobed::run::resume(&dir, &opts)?, dir)
                 }
                 None => {
                     let scene = Scene::load(scene.as_deref(), &set)?;
                     let out = out.unwrap_or_else(|| default_out_dir(&scene));
-                    let opts = RunOptions { out: out.clone(), force, progress, allow_unstable_dt, checkpoint_cycles: checkpoint_every };
+                    let opts = RunOptions {
+                        out: out.clone(),
+                        force,
+                        progress,
+                        allow_unstable_dt,
+                        checkpoint_cycles: checkpoint_every,
+                    };
                     (run(&scene, &opts)?, out)
                 }
             };
-            println!("{}: {} discs, {} model, {} steps ({:.1} cycles)", s.name, s.n, s.model, s.steps, s.cycles);
+            println!(
+                "{}: {} discs, {} model, {} steps ({:.1} cycles)",
+                s.name, s.n, s.model, s.steps, s.cycles
+            );
             match s.waves.wave {
                 Some(w) => {
-                    println!("heaps: {:.2} (wavelength {:.2} d, contrast {:.2}) over {} cycles", w.heaps, w.wavelength, w.contrast, s.sampled_cycles)
+                    println!(
+                        "heaps: {:.2} (wavelength {:.2} d, contrast {:.2}) over {} cycles",
+                        w.heaps, w.wavelength, w.contrast, s.sampled_cycles
+                    )
                 }
                 None => println!("heaps: none measured (no cycles sampled after the transient)"),
             }
@@ -185,16 +215,29 @@ fn execute(command: Command) -> anyhow::Result<()> {
                 f(s.waves.corr_lag1),
                 f(s.waves.corr_lag2)
             );
-            println!("energy budget error: {:.2e} of the energy dissipated after the transient", s.budget_error_rel);
-            let both = if s.threads > 1 { format!(", both on {:.0} % of the steps", 100.0 * s.steps_on_both_threads) } else { String::new() };
-            println!("speed: {:.3e} atom-steps/s on {} threads{both} ({:.1} s)", s.atom_steps_per_second, s.threads, s.wall_seconds);
+            println!(
+                "energy budget error: {:.2e} of the energy dissipated after the transient",
+                s.budget_error_rel
+            );
+            let both = if s.threads > 1 {
+                format!(", both on {:.0} % of the steps", 100.0 * s.steps_on_both_threads)
+            } else {
+                String::new()
+            };
+            println!(
+                "speed: {:.3e} atom-steps/s on {} threads{both} ({:.1} s)",
+                s.atom_steps_per_second, s.threads, s.wall_seconds
+            );
             println!("files: {}", out.display());
             Ok(())
         }
         Command::Deck { scene, set, engine, out, force } => {
             let scene = Scene::load(scene.as_deref(), &set)?;
             if !force && (out.join("in.bed").exists() || out.join("bed.data").exists()) {
-                anyhow::bail!("{} already holds a deck: choose another --out, or pass --force to overwrite it", out.display());
+                anyhow::bail!(
+                    "{} already holds a deck: choose another --out, or pass --force to overwrite it",
+                    out.display()
+                );
             }
             let state = vibrobed::scene::initial::initial_state(&scene)?;
             let deck = write_deck(engine, &scene, &state, &DeckSettings::for_scene(&scene), &out)?;
@@ -210,16 +253,26 @@ fn execute(command: Command) -> anyhow::Result<()> {
         Command::Xcheck { suite, out, force } => {
             let out = out.unwrap_or_else(|| match suite {
                 Suite::Full => PathBuf::from("reference/xcheck-full"),
-                Suite::Quick => PathBuf::from(format!("runs/xcheck-quick-{}", chrono::Local::now().format("%Y%m%d-%H%M%S"))),
+                Suite::Quick => PathBuf::from(format!(
+                    "runs/xcheck-quick-{}",
+                    chrono::Local::now().format("%Y%m%d-%H%M%S")
+                )),
             });
             if out.join("REPORT.md").exists() && !force {
-                anyhow::bail!("{} already holds a report: choose another --out, or pass --force to overwrite it", out.display());
+                anyhow::bail!(
+                    "{} already holds a report: choose another --out, or pass --force to overwrite it",
+                    out.display()
+                );
             }
             let outcome = run_suite(suite, &out)?;
             println!("{}", outcome.table);
             println!("report: {}", outcome.report.display());
             if !outcome.failures.is_empty() {
-                anyhow::bail!("{} cross-check comparison(s) disagree:\n  {}", outcome.failures.len(), outcome.failures.join("\n  "));
+                anyhow::bail!(
+                    "{} cross-check comparison(s) disagree:\n  {}",
+                    outcome.failures.len(),
+                    outcome.failures.join("\n  ")
+                );
             }
             println!("every comparison agrees");
             Ok(())
@@ -239,12 +292,21 @@ fn execute(command: Command) -> anyhow::Result<()> {
                 for r in &plan.runs {
                     println!("{} {}", if done.contains(&r.id) { "done   " } else { "pending" }, r.id);
                 }
-                println!("{}: {} runs, {} done, into {}", plan.name, plan.runs.len(), done.len(), out.display());
+                println!(
+                    "{}: {} runs, {} done, into {}",
+                    plan.name,
+                    plan.runs.len(),
+                    done.len(),
+                    out.display()
+                );
                 return Ok(());
             }
             let jobs = jobs.map_or_else(rayon::current_num_threads, |j| j as usize);
             let progress = std::io::stderr().is_terminal();
-            let o = vibrobed::study::sweep::run_sweep(&plan, &vibrobed::study::sweep::SweepOptions { out, jobs, progress })?;
+            let o = vibrobed::study::sweep::run_sweep(
+                &plan,
+                &vibrobed::study::sweep::SweepOptions { out, jobs, progress },
+            )?;
             println!(
                 "{}: {} runs done now in {:.0} s on {jobs} job(s), {} already done; results in {}",
                 plan.name,
@@ -254,20 +316,33 @@ fn execute(command: Command) -> anyhow::Result<()> {
                 o.results.display()
             );
             if !o.errors.is_empty() {
-                anyhow::bail!("{} run(s) failed (run the sweep again to retry them):\n  {}", o.errors.len(), o.errors.join("\n  "));
+                anyhow::bail!(
+                    "{} run(s) failed (run the sweep again to retry them):\n  {}",
+                    o.errors.len(),
+                    o.errors.join("\n  ")
+                );
             }
             Ok(())
         }
         Command::Paper { sweeps, out, jobs, report_only } => {
             let jobs = jobs.map_or_else(rayon::current_num_threads, |j| j as usize);
             let progress = std::io::stderr().is_terminal();
-            let report = vibrobed::report::paper(&vibrobed::report::PaperOptions { sweeps, out, jobs, progress, run: !report_only })?;
+            let report = vibrobed::report::paper(&vibrobed::report::PaperOptions {
+                sweeps,
+                out,
+                jobs,
+                progress,
+                run: !report_only,
+            })?;
             println!("report: {}", report.display());
             Ok(())
         }
         Command::Convergence { out, no_lammps, force } => {
             if out.join("REPORT.md").exists() && !force {
-                anyhow::bail!("{} already holds a report: choose another --out, or pass --force to overwrite it", out.display());
+                anyhow::bail!(
+                    "{} already holds a report: choose another --out, or pass --force to overwrite it",
+                    out.display()
+                );
             }
             print!("{}", vibrobed::study::convergence::convergence(&out, !no_lammps)?);
             Ok(())

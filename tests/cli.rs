@@ -5,7 +5,11 @@ use std::process::{Command, Output};
 use vibrobed::io::{dump, lammps_data};
 
 fn vibrobed(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vibrobed")).args(args).current_dir(cwd).output().expect("the binary runs")
+    Command::new(env!("CARGO_BIN_EXE_vibrobed"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("the binary runs")
 }
 
 fn text(o: &Output) -> String {
@@ -18,9 +22,17 @@ fn default_scene_runs_end_to_end_and_writes_every_file() {
     let o = vibrobed(&["run", "--set", "cycles=3", "--out", "r"], dir.path());
     assert!(o.status.success(), "{}", text(&o));
     let out = dir.path().join("r");
-    for f in
-        ["scene.toml", "thermo.csv", "density.csv", "surface.csv", "summary.json", "final.lammpstrj", "snapshots.lammpstrj", "bed.svg", "surface.svg"]
-    {
+    for f in [
+        "scene.toml",
+        "thermo.csv",
+        "density.csv",
+        "surface.csv",
+        "summary.json",
+        "final.lammpstrj",
+        "snapshots.lammpstrj",
+        "bed.svg",
+        "surface.svg",
+    ] {
         assert!(
             out.join(f).is_file(),
             "{f} missing; wrote {:?}",
@@ -45,8 +57,18 @@ fn default_scene_runs_end_to_end_and_writes_every_file() {
     assert_eq!((frames.len(), frames[0].id.len(), frames[0].step), (1, 1470, 7500));
     // Two snapshot cycles at four phases each: the nine frames of Fig. 1.
     assert_eq!(dump::read(&out.join("snapshots.lammpstrj")).unwrap().len(), 9);
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    for key in ["wave", "corr_lag1", "corr_lag2", "budget_error_rel", "steps", "wall_seconds", "atom_steps_per_second", "git_commit"] {
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for key in [
+        "wave",
+        "corr_lag1",
+        "corr_lag2",
+        "budget_error_rel",
+        "steps",
+        "wall_seconds",
+        "atom_steps_per_second",
+        "git_commit",
+    ] {
         assert!(summary.get(key).is_some(), "summary.json lacks {key}");
     }
     // The resolved scene reads back as a scene.
@@ -90,13 +112,29 @@ fn a_lammps_data_file_is_the_initial_state_exactly() {
     let data = dir.path().join("start.data");
     std::fs::write(&data, lammps_data::render(&state, (0.0, 15.0), (-2.0, 40.0), "test")).unwrap();
     // n comes from the file; a data path in --set is taken from the working directory.
-    let o = vibrobed(&["run", "--set", "initial.lammps_data=start.data", "--set", "width=15", "--set", "steps=1", "--out", "r"], dir.path());
+    let o = vibrobed(
+        &[
+            "run",
+            "--set",
+            "initial.lammps_data=start.data",
+            "--set",
+            "width=15",
+            "--set",
+            "steps=1",
+            "--out",
+            "r",
+        ],
+        dir.path(),
+    );
     assert!(o.status.success(), "{}", text(&o));
     let resolved = vibrobed::scene::Scene::load(Some(&dir.path().join("r/scene.toml")), &[]).unwrap();
     assert_eq!(resolved.n, 40);
     assert_eq!(vibrobed::scene::initial::initial_state(&resolved).unwrap(), state);
     // A mismatched n is an error naming both.
-    let o = vibrobed(&["run", "--set", "initial.lammps_data=start.data", "--set", "n=41", "--out", "q"], dir.path());
+    let o = vibrobed(
+        &["run", "--set", "initial.lammps_data=start.data", "--set", "n=41", "--out", "q"],
+        dir.path(),
+    );
     assert!(!o.status.success() && text(&o).contains("`n`") && text(&o).contains("40 atoms"), "{}", text(&o));
 }
 
@@ -109,7 +147,11 @@ fn bad_scene_files_get_clear_errors_naming_file_and_key() {
         let path = entry.unwrap().path();
         let body = std::fs::read_to_string(&path).unwrap();
         let expect = |tag: &str| {
-            body.lines().find_map(|l| l.strip_prefix(tag)).map(str::trim).unwrap_or_else(|| panic!("{} lacks {tag}", path.display())).to_string()
+            body.lines()
+                .find_map(|l| l.strip_prefix(tag))
+                .map(str::trim)
+                .unwrap_or_else(|| panic!("{} lacks {tag}", path.display()))
+                .to_string()
         };
         let (key, says) = (expect("# expect-key:"), expect("# expect:"));
         let file = path.to_str().unwrap();
@@ -119,8 +161,16 @@ fn bad_scene_files_get_clear_errors_naming_file_and_key() {
             let msg = String::from_utf8_lossy(&o.stderr);
             assert_eq!(o.status.code(), Some(1), "{}: {msg}", path.display());
             assert!(!msg.contains("panicked"), "{}: {msg}", path.display());
-            assert!(msg.contains(path.file_name().unwrap().to_str().unwrap()), "{}: error does not name the file: {msg}", path.display());
-            assert!(msg.contains(&format!("`{key}`")), "{}: error does not name `{key}`: {msg}", path.display());
+            assert!(
+                msg.contains(path.file_name().unwrap().to_str().unwrap()),
+                "{}: error does not name the file: {msg}",
+                path.display()
+            );
+            assert!(
+                msg.contains(&format!("`{key}`")),
+                "{}: error does not name `{key}`: {msg}",
+                path.display()
+            );
             assert!(msg.contains(&says), "{}: error does not say `{says}`: {msg}", path.display());
         }
         assert!(!dir.path().join("r").exists(), "{}: nothing is written for a bad scene", path.display());
@@ -132,9 +182,12 @@ fn bad_scene_files_get_clear_errors_naming_file_and_key() {
 #[test]
 fn bad_overrides_name_the_override() {
     let dir = tempfile::tempdir().unwrap();
-    for (set, says) in
-        [("cycels=3", "unknown field"), ("n=-3", "invalid value"), ("gamma_n", "KEY=VALUE"), ("output.phase_bins=0", "between 1 and 1000")]
-    {
+    for (set, says) in [
+        ("cycels=3", "unknown field"),
+        ("n=-3", "invalid value"),
+        ("gamma_n", "KEY=VALUE"),
+        ("output.phase_bins=0", "between 1 and 1000"),
+    ] {
         let o = vibrobed(&["run", "--set", set, "--out", "r"], dir.path());
         let msg = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(1), "{set}: {msg}");
@@ -152,8 +205,10 @@ fn wait_for(path: &std::path::Path) {
     }
 }
 
-const RESUMED_BED: &[&str] = &["--set", "cycles=30", "--set", "n=600", "--set", "width=60", "--checkpoint-every", "1"];
-const RESULTS_COMPARED: &[&str] = &["thermo.csv", "density.csv", "surface.csv", "final.lammpstrj", "snapshots.lammpstrj"];
+const RESUMED_BED: &[&str] =
+    &["--set", "cycles=30", "--set", "n=600", "--set", "width=60", "--checkpoint-every", "1"];
+const RESULTS_COMPARED: &[&str] =
+    &["thermo.csv", "density.csv", "surface.csv", "final.lammpstrj", "snapshots.lammpstrj"];
 
 fn assert_same_results(a: &std::path::Path, b: &std::path::Path) {
     for f in RESULTS_COMPARED {
@@ -183,7 +238,10 @@ fn a_killed_run_resumes_bit_identically() {
     wait_for(&dir.path().join("cut/checkpoint.bin"));
     child.kill().unwrap(); // SIGKILL: no chance to save anything more
     child.wait().unwrap();
-    assert!(!dir.path().join("cut/summary.json").exists(), "the run must be cut before its end for the test to mean anything");
+    assert!(
+        !dir.path().join("cut/summary.json").exists(),
+        "the run must be cut before its end for the test to mean anything"
+    );
     let resumed = vibrobed(&["run", "--resume", "cut"], dir.path());
     assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
     assert_same_results(&dir.path().join("whole"), &dir.path().join("cut"));
@@ -198,7 +256,10 @@ fn ctrl_c_saves_a_checkpoint_and_says_how_to_go_on() {
     assert!(kill.success());
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("interrupted at step") && err.contains("--resume cut"), "{err}");
+    assert!(
+        !out.status.success() && err.contains("interrupted at step") && err.contains("--resume cut"),
+        "{err}"
+    );
     let resumed = vibrobed(&["run", "--resume", "cut"], dir.path());
     assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
     let whole = vibrobed(&[&["run", "--out", "whole"], RESUMED_BED].concat(), dir.path());
@@ -210,13 +271,16 @@ fn ctrl_c_saves_a_checkpoint_and_says_how_to_go_on() {
 fn resume_refuses_a_folder_without_a_good_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
     let o = vibrobed(&["run", "--resume", "nowhere"], dir.path());
-    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("no checkpoint to resume from"));
+    assert!(
+        !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("no checkpoint to resume from")
+    );
     std::fs::create_dir(dir.path().join("junk")).unwrap();
     std::fs::write(dir.path().join("junk/checkpoint.bin"), b"not a checkpoint").unwrap();
     std::fs::write(dir.path().join("junk/scene.toml"), "").unwrap();
     let o = vibrobed(&["run", "--resume", "junk"], dir.path());
     assert!(
-        !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("not a checkpoint of this version"),
+        !o.status.success()
+            && String::from_utf8_lossy(&o.stderr).contains("not a checkpoint of this version"),
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
@@ -225,8 +289,10 @@ fn resume_refuses_a_folder_without_a_good_checkpoint() {
 #[test]
 fn a_sweep_records_every_run_and_an_interrupted_one_does_only_what_is_missing() {
     let dir = tempfile::tempdir().unwrap();
-    let sweep = "name = \"t\"\nallow_unstable_dt = true\n[set]\nn = 100\nwidth = 20.0\ncycles = 2\n[set.output]\ndensity_every = 5\n\
-                 [[axis]]\nkeys = [\"steps_per_cycle\"]\nvalues = [2500, 20]\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1, 2, 3]\n";
+    let sweep = "name = \"t\"\nallow_unstable_dt = true\n\
+                 [set]\nn = 100\nwidth = 20.0\ncycles = 2\n[set.output]\ndensity_every = 5\n\
+                 [[axis]]\nkeys = [\"steps_per_cycle\"]\nvalues = [2500, 20]\n\
+                 [[axis]]\nkeys = [\"seed\"]\nvalues = [1, 2, 3]\n";
     std::fs::write(dir.path().join("t.toml"), sweep).unwrap();
     let o = vibrobed(&["sweep", "t.toml", "--out", "s", "--jobs", "2"], dir.path());
     assert!(o.status.success(), "{}", text(&o));
@@ -251,8 +317,17 @@ fn a_sweep_records_every_run_and_an_interrupted_one_does_only_what_is_missing() 
     let rows_of = |text: &str| {
         let mut r = csv::Reader::from_reader(text.as_bytes());
         let seconds = r.headers().unwrap().iter().position(|h| h == "wall_seconds").unwrap();
-        let mut rows: Vec<Vec<String>> =
-            r.records().map(|rec| rec.unwrap().iter().enumerate().filter(|(k, _)| *k != seconds).map(|(_, f)| f.to_string()).collect()).collect();
+        let mut rows: Vec<Vec<String>> = r
+            .records()
+            .map(|rec| {
+                rec.unwrap()
+                    .iter()
+                    .enumerate()
+                    .filter(|(k, _)| *k != seconds)
+                    .map(|(_, f)| f.to_string())
+                    .collect()
+            })
+            .collect();
         rows.sort();
         rows
     };
@@ -262,10 +337,18 @@ fn a_sweep_records_every_run_and_an_interrupted_one_does_only_what_is_missing() 
 #[test]
 fn a_sweep_file_with_a_bad_value_is_refused_before_anything_runs() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("bad.toml"), "name = \"t\"\n[[axis]]\nkeys = [\"n\"]\nvalues = [100, 1000000000000]\n").unwrap();
+    std::fs::write(
+        dir.path().join("bad.toml"),
+        "name = \"t\"\n[[axis]]\nkeys = [\"n\"]\nvalues = [100, 1000000000000]\n",
+    )
+    .unwrap();
     let o = vibrobed(&["sweep", "bad.toml", "--out", "s"], dir.path());
     assert!(!o.status.success());
-    assert!(text(&o).contains("bad.toml") && text(&o).contains("`n`") && text(&o).contains("between 1 and"), "{}", text(&o));
+    assert!(
+        text(&o).contains("bad.toml") && text(&o).contains("`n`") && text(&o).contains("between 1 and"),
+        "{}",
+        text(&o)
+    );
     assert!(!dir.path().join("s").exists(), "nothing ran");
 }
 
@@ -322,7 +405,8 @@ fn every_cli_error_path_says_what_is_wrong_without_panicking() {
 #[test]
 fn two_sweeps_never_write_into_the_same_folder_at_once() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("s.toml"), "name = \"s\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 1\n").unwrap();
+    std::fs::write(dir.path().join("s.toml"), "name = \"s\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 1\n")
+        .unwrap();
     std::fs::create_dir_all(dir.path().join("out")).unwrap();
     // A live process (this test) holds the lock.
     std::fs::write(dir.path().join("out/sweep.lock"), std::process::id().to_string()).unwrap();

@@ -47,7 +47,11 @@ fn decks_carry_the_scene_in_each_engines_words() {
         assert!(wca.contains(must), "wca deck lacks `{must}`:\n{wca}");
     }
     // Hertz, Eq. (10): k_N = (5/2) k / sqrt(R_eff), R_eff = 1/4 for pairs, 1/2 on walls.
-    let hertz = deck_text(Engine::Lammps, &scene(&["model=hertz", "frame=container", "k=1e4"]), &dir.path().join("hertz"));
+    let hertz = deck_text(
+        Engine::Lammps,
+        &scene(&["model=hertz", "frame=container", "k=1e4"]),
+        &dir.path().join("hertz"),
+    );
     for must in [
         "atom_style      sphere",
         "set             type 1 mass 1.0",
@@ -59,7 +63,11 @@ fn decks_carry_the_scene_in_each_engines_words() {
     ] {
         assert!(hertz.contains(must), "hertz deck lacks `{must}`:\n{hertz}");
     }
-    let lig = deck_text(Engine::Liggghts, &scene(&["model=hooke", "frame=container", "k=2e4", "gamma_s=3"]), &dir.path().join("lig"));
+    let lig = deck_text(
+        Engine::Liggghts,
+        &scene(&["model=hooke", "frame=container", "k=2e4", "gamma_s=3"]),
+        &dir.path().join("lig"),
+    );
     for must in [
         "hooke/stiffness tangential no_history absolute_damping on",
         "kn peratomtypepair 1 2e4",
@@ -77,14 +85,32 @@ fn decks_carry_the_scene_in_each_engines_words() {
     let sc = scene(&["model=hooke", "frame=container"]);
     let lab = vibrobed::scene::initial::initial_state(&sc).unwrap();
     let unsorted = DeckSettings { sort_atoms: false, ..DeckSettings::for_scene(&sc) };
-    let deck = std::fs::read_to_string(write_deck(Engine::Lammps, &sc, &lab, &unsorted, &dir.path().join("unsorted")).unwrap()).unwrap();
+    let deck = std::fs::read_to_string(
+        write_deck(Engine::Lammps, &sc, &lab, &unsorted, &dir.path().join("unsorted")).unwrap(),
+    )
+    .unwrap();
     assert!(deck.contains("atom_modify     sort 0 0.0"), "{deck}");
     // What an engine cannot run is refused with the reason.
     let lab = vibrobed::scene::initial::initial_state(&scene(&["model=hooke"])).unwrap();
-    let e = write_deck(Engine::Lammps, &scene(&["model=hooke"]), &lab, &DeckSettings::for_scene(&scene(&[])), dir.path()).unwrap_err().to_string();
+    let e = write_deck(
+        Engine::Lammps,
+        &scene(&["model=hooke"]),
+        &lab,
+        &DeckSettings::for_scene(&scene(&[])),
+        dir.path(),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("frame = \"container\""), "{e}");
-    let e =
-        write_deck(Engine::Liggghts, &scene(&["frame=container"]), &lab, &DeckSettings::for_scene(&scene(&[])), dir.path()).unwrap_err().to_string();
+    let e = write_deck(
+        Engine::Liggghts,
+        &scene(&["frame=container"]),
+        &lab,
+        &DeckSettings::for_scene(&scene(&[])),
+        dir.path(),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("only the hooke law"), "{e}");
 }
 
@@ -94,7 +120,9 @@ fn a_deck_the_engine_rejects_is_an_error_with_its_message() {
     let sc = scene(&[]);
     let lab = vibrobed::scene::initial::initial_state(&sc).unwrap();
     let deck = write_deck(Engine::Lammps, &sc, &lab, &DeckSettings::for_scene(&sc), dir.path()).unwrap();
-    let text = std::fs::read_to_string(&deck).unwrap().replace("pair_modify     pair lj/cut shift yes", "pair_modify     pair lj/cut shift sideways");
+    let text = std::fs::read_to_string(&deck)
+        .unwrap()
+        .replace("pair_modify     pair lj/cut shift yes", "pair_modify     pair lj/cut shift sideways");
     std::fs::write(&deck, text).unwrap();
     let e = run_deck(Engine::Lammps, &deck).unwrap_err().to_string();
     assert!(e.contains("LAMMPS rejected") && e.contains("ERROR"), "{e}");
@@ -120,10 +148,13 @@ fn a_missing_engine_names_the_install_script_or_the_variable() {
 #[test]
 fn engine_output_is_parsed_and_starts_from_the_deck_state_exactly() {
     let dir = tempfile::tempdir().unwrap();
-    for (engine, sets) in [(Engine::Lammps, vec!["frame=lab"]), (Engine::Liggghts, vec!["model=hooke", "frame=container"])] {
+    for (engine, sets) in
+        [(Engine::Lammps, vec!["frame=lab"]), (Engine::Liggghts, vec!["model=hooke", "frame=container"])]
+    {
         let sc = scene(&sets);
         let lab = vibrobed::scene::initial::initial_state(&sc).unwrap();
-        let settings = DeckSettings { steps: 500, skin: SKIN, dump_every: 100, thermo_every: 25, sort_atoms: true };
+        let settings =
+            DeckSettings { steps: 500, skin: SKIN, dump_every: 100, thermo_every: 25, sort_atoms: true };
         let run = run_engine(engine, &sc, &lab, &settings, &dir.path().join(engine.name())).unwrap();
         assert_eq!(run.frames.len(), 6);
         assert_eq!(run.frames[5].step, 500);
@@ -147,7 +178,8 @@ fn a_ten_percent_wrong_gamma_s_fails_the_exactness_check() {
     assert!(right.worst_floor_ratio() <= 1.0, "{right:?}");
     let mut wrong_scene = sc.clone();
     wrong_scene.gamma_s *= 1.1;
-    let wrong = compare_scenes(Engine::Lammps, &sc, &wrong_scene, &lab, 1000, 100, &dir.path().join("wrong")).unwrap();
+    let wrong = compare_scenes(Engine::Lammps, &sc, &wrong_scene, &lab, 1000, 100, &dir.path().join("wrong"))
+        .unwrap();
     println!(
         "right: worst {:.3}, wrong gamma_s: worst {:.3e}, after 1000 steps {:.2e}",
         right.worst_floor_ratio(),
@@ -162,11 +194,30 @@ fn the_container_work_from_the_momentum_balance_matches_the_native_ledger() {
     // D = W_in - dE with W_in from the centre-of-mass velocity every 25 steps (what
     // the engines report) against the ledger's exact booking, in both frames.
     for frame in ["lab", "container"] {
-        let sc =
-            Scene::load(None, &["n=300".into(), "width=40".into(), "cycles=4".into(), "output.transient_cycles=1".into(), format!("frame={frame}")])
-                .unwrap();
+        let sc = Scene::load(
+            None,
+            &[
+                "n=300".into(),
+                "width=40".into(),
+                "cycles=4".into(),
+                "output.transient_cycles=1".into(),
+                format!("frame={frame}"),
+            ],
+        )
+        .unwrap();
         let lab = vibrobed::scene::initial::initial_state(&sc).unwrap();
-        let run = native_run(&sc, &lab, &DeckSettings { steps: sc.steps, skin: SKIN, dump_every: 125, thermo_every: 25, sort_atoms: true }).unwrap();
+        let run = native_run(
+            &sc,
+            &lab,
+            &DeckSettings {
+                steps: sc.steps,
+                skin: SKIN,
+                dump_every: 125,
+                thermo_every: 25,
+                sort_atoms: true,
+            },
+        )
+        .unwrap();
         let observed = statistics::observe(&sc, &run).unwrap().dissipated_per_cycle;
         let mut sim = vibrobed::sim::integrator::Simulation::new(sc.setup(), &lab).unwrap();
         for _ in 0..sc.steps_per_cycle {

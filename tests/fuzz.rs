@@ -91,7 +91,8 @@ proptest! {
         match resolve(&text) {
             Ok(s) => {
                 prop_assert!(s.n as u64 <= MAX_N && s.width > 0.0 && s.width.is_finite() && s.steps >= 1);
-                prop_assert!(s.g_s.is_finite() && s.gamma_n.is_finite() && s.gamma_s.is_finite() && s.amplitude().is_finite());
+                prop_assert!(s.g_s.is_finite() && s.gamma_n.is_finite() && s.gamma_s.is_finite());
+                prop_assert!(s.amplitude().is_finite());
             }
             Err(e) => {
                 prop_assert_eq!(&e.source_name, "fuzz.toml");
@@ -115,7 +116,8 @@ proptest! {
     fn a_mangled_data_file_is_read_or_refused_with_its_line(
         edits in proptest::collection::vec((0usize..40, 0u8..3, "[-+0-9a-z.e]{0,8}"), 1..5)
     ) {
-        let state = vibrobed::scene::initial::Lattice::new(vibrobed::physics::law::ModelKind::Wca, 10.0).unwrap().generate(6, 1);
+        let lattice = vibrobed::scene::initial::Lattice::new(vibrobed::physics::law::ModelKind::Wca, 10.0);
+        let state = lattice.unwrap().generate(6, 1);
         let text = lammps_data::render(&state, (0.0, 10.0), (-1.0, 20.0), "fuzz");
         let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
         for (at, how, token) in edits {
@@ -133,7 +135,10 @@ proptest! {
         }
         let mangled = lines.join("\n");
         match lammps_data::parse(Path::new("fuzz.data"), &mangled) {
-            Ok(d) => prop_assert!(d.state.x.len() as u64 <= MAX_N && d.state.x.iter().all(|p| p.x.is_finite() && p.y.is_finite())),
+            Ok(d) => {
+                prop_assert!(d.state.x.len() as u64 <= MAX_N);
+                prop_assert!(d.state.x.iter().all(|p| p.x.is_finite() && p.y.is_finite()));
+            }
             Err(e) => prop_assert!(e.to_string().starts_with("fuzz.data"), "{e}"),
         }
     }
@@ -148,7 +153,12 @@ fn bad_data_files_get_clear_errors_naming_file_and_line() {
     for entry in std::fs::read_dir(&bad).unwrap() {
         let path = entry.unwrap().path();
         let body = std::fs::read_to_string(&path).unwrap();
-        let says = body.lines().next().and_then(|l| l.strip_prefix("# expect:")).map(str::trim).expect("first line: # expect: ...");
+        let says = body
+            .lines()
+            .next()
+            .and_then(|l| l.strip_prefix("# expect:"))
+            .map(str::trim)
+            .expect("first line: # expect: ...");
         let set = format!("initial.lammps_data={}", path.display());
         let dir = tempfile::tempdir().unwrap();
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_vibrobed"))
@@ -160,7 +170,9 @@ fn bad_data_files_get_clear_errors_naming_file_and_line() {
         let msg = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{}: {msg}", path.display());
         assert!(
-            msg.contains(path.file_name().unwrap().to_str().unwrap()) && msg.contains(says) && !msg.contains("panicked"),
+            msg.contains(path.file_name().unwrap().to_str().unwrap())
+                && msg.contains(says)
+                && !msg.contains("panicked"),
             "{}: {msg}",
             path.display()
         );

@@ -38,7 +38,11 @@ fn assert_stable(scene: &Scene, dir: &Path) -> f64 {
     let last = dump::read(&out.join("final.lammpstrj")).unwrap().pop().unwrap();
     let bottom = scene.container().y_b(last.time.unwrap());
     for (id, p) in last.id.iter().zip(&last.x) {
-        assert!(p.x > 0.0 && p.x < scene.width && p.y > bottom, "{}: disc {id} ends outside the container at {p:?}", scene.name);
+        assert!(
+            p.x > 0.0 && p.x < scene.width && p.y > bottom,
+            "{}: disc {id} ends outside the container at {p:?}",
+            scene.name
+        );
     }
     let mut reader = csv::Reader::from_path(out.join("thermo.csv")).unwrap();
     let head = reader.headers().unwrap().clone();
@@ -48,7 +52,10 @@ fn assert_stable(scene: &Scene, dir: &Path) -> f64 {
     let worst = rows
         .windows(2)
         .map(|w| {
-            let dissipated: f64 = ["dissipated_pair_normal", "dissipated_pair_shear", "dissipated_wall"].iter().map(|c| value(&w[1], c)).sum();
+            let dissipated: f64 = ["dissipated_pair_normal", "dissipated_pair_shear", "dissipated_wall"]
+                .iter()
+                .map(|c| value(&w[1], c))
+                .sum();
             let through = dissipated + value(&w[0], "kinetic") + value(&w[1], "kinetic");
             value(&w[1], "budget_error").abs() / through
         })
@@ -60,11 +67,20 @@ fn assert_stable(scene: &Scene, dir: &Path) -> f64 {
 #[test]
 fn a_disc_thrown_at_the_bottom_at_50_d_per_cycle_bounces_back() {
     let dir = tempfile::tempdir().unwrap();
-    let state = State { id: vec![1, 2], x: vec![Vec2::new(5.0, 6.0), Vec2::new(8.0, 0.9)], v: vec![Vec2::new(3.0, -50.0), Vec2::zeros()] };
-    std::fs::write(dir.path().join("thrown.data"), lammps_data::render(&state, (0.0, 10.0), (-2.0, 20.0), "thrown")).unwrap();
+    let state = State {
+        id: vec![1, 2],
+        x: vec![Vec2::new(5.0, 6.0), Vec2::new(8.0, 0.9)],
+        v: vec![Vec2::new(3.0, -50.0), Vec2::zeros()],
+    };
+    std::fs::write(
+        dir.path().join("thrown.data"),
+        lammps_data::render(&state, (0.0, 10.0), (-2.0, 20.0), "thrown"),
+    )
+    .unwrap();
     for model in ["wca", "hertz", "hooke"] {
         let data = format!("initial.lammps_data={}", dir.path().join("thrown.data").display());
-        let s = scene(&["width=10", "cycles=2", "gamma_n=0.5", "gamma_s=0.5", &format!("model={model}"), &data]);
+        let s =
+            scene(&["width=10", "cycles=2", "gamma_n=0.5", "gamma_s=0.5", &format!("model={model}"), &data]);
         let sub = dir.path().join(model);
         let worst = assert_stable(&s, &sub);
         println!("thrown disc, {model}: worst budget error {worst:.2e}");
@@ -82,7 +98,8 @@ fn a_bed_driven_at_gamma_6_stays_stable() {
 fn twenty_layers_under_three_g_with_gamma_20_stay_stable() {
     let dir = tempfile::tempdir().unwrap();
     let g = format!("g_s={}", 3.0 * OMEGA * OMEGA);
-    let worst = assert_stable(&scene(&["n=800", "width=40", &g, "gamma_n=20", "gamma_s=20", "cycles=5"]), dir.path());
+    let worst =
+        assert_stable(&scene(&["n=800", "width=40", &g, "gamma_n=20", "gamma_s=20", "cycles=5"]), dir.path());
     println!("20 layers at 3 g, gamma 20: worst budget error {worst:.2e}");
 }
 
@@ -108,7 +125,9 @@ fn bed(model: &str, k: f64) -> Scene {
 fn hertz_and_hooke_at_the_stiffest_accurate_k_stay_stable() {
     let dir = tempfile::tempdir().unwrap();
     for model in ["hertz", "hooke"] {
-        let k = stiffest_k(model, |b, dt| b.omega * dt <= vibrobed::scene::stability::ACCURATE_OMEGA_DT && b.dt_max > dt);
+        let k = stiffest_k(model, |b, dt| {
+            b.omega * dt <= vibrobed::scene::stability::ACCURATE_OMEGA_DT && b.dt_max > dt
+        });
         let worst = assert_stable(&bed(model, k), &dir.path().join(model));
         println!("{model} at k = {k:.3e}: worst budget error {worst:.2e}");
     }
@@ -123,9 +142,14 @@ fn hertz_and_hooke_at_the_edge_of_the_bound_do_not_blow_up_and_beyond_it_are_ref
         let k = stiffest_k(model, |b, dt| b.dt_max > dt);
         let s = bed(model, k);
         let out = dir.path().join(model);
-        let summary = run(&s, &RunOptions::new(&out)).unwrap_or_else(|e| panic!("{model} at k = {k:.3e}: {e:#}"));
-        println!("{model} at the edge, k = {k:.3e}: budget error {:.2e} of the dissipation", summary.budget_error_rel);
-        let e = run(&bed(model, 1.1 * k), &RunOptions::new(dir.path().join(format!("{model}-over")))).unwrap_err();
+        let summary =
+            run(&s, &RunOptions::new(&out)).unwrap_or_else(|e| panic!("{model} at k = {k:.3e}: {e:#}"));
+        println!(
+            "{model} at the edge, k = {k:.3e}: budget error {:.2e} of the dissipation",
+            summary.budget_error_rel
+        );
+        let e = run(&bed(model, 1.1 * k), &RunOptions::new(dir.path().join(format!("{model}-over"))))
+            .unwrap_err();
         assert!(e.to_string().contains("--allow-unstable-dt"), "{e}");
     }
 }
@@ -145,8 +169,11 @@ fn the_time_step_bound_is_where_the_integrator_turns_unstable() {
             let rest = 1.0 - container.g_s / k;
             let state = State { id: vec![1], x: vec![Vec2::new(5.0, rest - 1e-5)], v: vec![Vec2::zeros()] };
             let d = Dissipation { gamma_n, gamma_s: 0.0 };
-            let mut sim =
-                Simulation::new(Setup { law: Model::Hooke(Hooke { k }), dissipation: d, container, frame: Frame::Lab, dt }, &state).unwrap();
+            let mut sim = Simulation::new(
+                Setup { law: Model::Hooke(Hooke { k }), dissipation: d, container, frame: Frame::Lab, dt },
+                &state,
+            )
+            .unwrap();
             let mut peak = 0.0f64;
             for i in 0..3000 {
                 if sim.step().is_err() {
@@ -159,7 +186,10 @@ fn the_time_step_bound_is_where_the_integrator_turns_unstable() {
             peak / 1e-5
         };
         let (below, above) = (growth(0.95 * dt_max), growth(1.05 * dt_max));
-        println!("gamma_n = {gamma_n}: displacement grows {below:.2e} times at 0.95 dt_max, {above:.2e} at 1.05 dt_max");
+        println!(
+            "gamma_n = {gamma_n}: displacement grows {below:.2e} times at 0.95 dt_max, {above:.2e} at 1.05 \
+             dt_max"
+        );
         assert!(below <= 1.01, "stable below the bound: {below}");
         assert!(above > 4.0, "unstable above the bound: {above}");
     }
@@ -168,7 +198,11 @@ fn the_time_step_bound_is_where_the_integrator_turns_unstable() {
 #[test]
 fn a_deeply_overlapping_data_file_is_refused_with_the_atoms_named() {
     let dir = tempfile::tempdir().unwrap();
-    let state = State { id: vec![2, 1], x: vec![Vec2::new(5.0, 3.0), Vec2::new(5.3, 3.0)], v: vec![Vec2::zeros(); 2] };
+    let state = State {
+        id: vec![2, 1],
+        x: vec![Vec2::new(5.0, 3.0), Vec2::new(5.3, 3.0)],
+        v: vec![Vec2::zeros(); 2],
+    };
     let data = dir.path().join("squashed.data");
     std::fs::write(&data, lammps_data::render(&state, (0.0, 10.0), (-2.0, 20.0), "squashed")).unwrap();
     let s = scene(&["width=10", "cycles=1", &format!("initial.lammps_data={}", data.display())]);

@@ -71,7 +71,9 @@ fn simulated(law: &Model, d: &Dissipation, r0: Vec2, v0: Vec2, dt: f64) -> Outco
     let c = Vec2::new(50.0, 50.0);
     let state = State { id: vec![1, 2], x: vec![c + 0.5 * r0, c - 0.5 * r0], v: vec![0.5 * v0, -0.5 * v0] };
     let container = Container { width: 100.0, amplitude: 0.0, g_s: 0.0 };
-    let mut sim = Simulation::new(Setup { law: *law, dissipation: *d, container, frame: Frame::Lab, dt }, &state).unwrap();
+    let mut sim =
+        Simulation::new(Setup { law: *law, dissipation: *d, container, frame: Frame::Lab, dt }, &state)
+            .unwrap();
     let range = law.range();
     let (mut t_in, mut t_out) = (None, None);
     let mut prev = r0.norm() - range;
@@ -99,7 +101,10 @@ fn collision_errors(law: &Model, d: &Dissipation, r0: Vec2, v0: Vec2) -> Vec<(f6
         .iter()
         .map(|k| {
             let s = simulated(law, d, r0, v0, dt / k);
-            ((s.v_out - reference.v_out).norm() / v0.norm(), (s.contact_time - reference.contact_time).abs() / reference.contact_time)
+            (
+                (s.v_out - reference.v_out).norm() / v0.norm(),
+                (s.contact_time - reference.contact_time).abs() / reference.contact_time,
+            )
         })
         .collect()
 }
@@ -112,7 +117,11 @@ fn assert_converges(label: &str, errors: &[(f64, f64)]) {
     // with dt but not monotonically.
     for (k, (dv, dtc)) in errors.iter().enumerate() {
         let bound = 6.0 / 2500.0 / (1 << k) as f64;
-        assert!(*dv < bound && *dtc < bound, "{label}: error beyond {bound:.1e} at dt/{}: {errors:?}", 1 << k);
+        assert!(
+            *dv < bound && *dtc < bound,
+            "{label}: error beyond {bound:.1e} at dt/{}: {errors:?}",
+            1 << k
+        );
     }
 }
 
@@ -166,7 +175,15 @@ fn oblique_collisions_match_a_high_accuracy_integration() {
 }
 
 /// A bed from the lattice, in a small container.
-fn bed(law: Model, d: Dissipation, amplitude: f64, n: usize, width: f64, dt: f64, frame: Frame) -> Simulation {
+fn bed(
+    law: Model,
+    d: Dissipation,
+    amplitude: f64,
+    n: usize,
+    width: f64,
+    dt: f64,
+    frame: Frame,
+) -> Simulation {
     let kind = match law {
         Model::Wca(_) => vibrobed::physics::law::ModelKind::Wca,
         Model::Hertz(_) => vibrobed::physics::law::ModelKind::Hertz,
@@ -198,7 +215,10 @@ fn energy_is_conserved_to_second_order_without_dissipation_or_drive() {
             worst / kinetic
         };
         let (a, b) = (drift(2500), drift(5000));
-        println!("{law:?}: max |E - E0| / max KE = {a:.3e} (dt = 1/2500), {b:.3e} (1/5000), ratio {:.2}", a / b);
+        println!(
+            "{law:?}: max |E - E0| / max KE = {a:.3e} (dt = 1/2500), {b:.3e} (1/5000), ratio {:.2}",
+            a / b
+        );
         assert!(a < 1e-3, "{law:?}: energy error {a}");
         assert!(a / b > 3.0, "{law:?}: not second order: {a} then {b}");
     }
@@ -219,7 +239,11 @@ fn energy_budget_closes_to_second_order_with_dissipation_and_drive() {
                     sim.step().unwrap();
                 }
                 let booked = sim.ledger.since(&l0);
-                assert!(booked.dissipated_pair_normal > 0.0 && booked.dissipated_pair_shear > 0.0 && booked.dissipated_wall > 0.0);
+                assert!(
+                    booked.dissipated_pair_normal > 0.0
+                        && booked.dissipated_pair_shear > 0.0
+                        && booked.dissipated_wall > 0.0
+                );
                 assert!(booked.work_container > 0.0, "the drive feeds the bed");
                 budget_error(&e0, &sim.energies(), &booked).1
             };
@@ -241,7 +265,10 @@ fn the_neighbour_list_never_misses_a_contact_in_a_driven_bed() {
         for step in 0..1500 {
             sim.step().unwrap();
             if let Some((i, j)) = sim.neighbours().missing_pair(&sim.x) {
-                panic!("{law:?}: step {step}: pair ({i}, {j}) at {} is not listed", (sim.x[i] - sim.x[j]).norm());
+                panic!(
+                    "{law:?}: step {step}: pair ({i}, {j}) at {} is not listed",
+                    (sim.x[i] - sim.x[j]).norm()
+                );
             }
         }
         assert!(sim.neighbours().builds() > 10, "the test must exercise rebuilds");
@@ -254,7 +281,9 @@ fn lab_and_container_frames_integrate_the_same_motion() {
     // dissipation they differ by O(dt^2). With it, by O(dt): in the lab frame the
     // wall dissipation sees v_{n+1/2} - v_b(t_{n+1}), in the container frame in effect
     // v_{n+1/2} - v_b(t_{n+1/2}), the same half-step lag the dissipation has anyway.
-    for (d, order) in [(Dissipation { gamma_n: 0.0, gamma_s: 0.0 }, 2.0), (Dissipation { gamma_n: 2.0, gamma_s: 2.0 }, 1.0)] {
+    for (d, order) in
+        [(Dissipation { gamma_n: 0.0, gamma_s: 0.0 }, 2.0), (Dissipation { gamma_n: 2.0, gamma_s: 2.0 }, 1.0)]
+    {
         for law in laws() {
             let gap = |spc: u64| {
                 let mut lab = bed(law, d, 1.2, 60, 10.0, 1.0 / spc as f64, Frame::Lab);
@@ -268,7 +297,10 @@ fn lab_and_container_frames_integrate_the_same_motion() {
             };
             let (a, b, c) = (gap(2500), gap(5000), gap(10000));
             let observed = (a / c).log2() / 2.0;
-            println!("{law:?} {d:?}: frames differ by {a:.3e}, {b:.3e}, {c:.3e} at dt = 1/2500, 1/5000, 1/10000: order {observed:.2}");
+            println!(
+                "{law:?} {d:?}: frames differ by {a:.3e}, {b:.3e}, {c:.3e} at dt = 1/2500, 1/5000, 1/10000: \
+                 order {observed:.2}"
+            );
             assert!(a < 1e-5 && c > 0.0, "{law:?}: frames differ by {a}");
             assert!((observed - order).abs() < 0.35, "{law:?} {d:?}: order {observed}, expected {order}");
         }
@@ -281,7 +313,15 @@ fn results_are_bit_identical_for_one_and_two_threads() {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
             // A bed of many layers, so two threads really split it, with contacts across the split.
-            let mut sim = bed(Model::Wca(Wca), Dissipation { gamma_n: 2.0, gamma_s: 2.0 }, 1.2, 1100, 60.0, 1.0 / 2500.0, Frame::Lab);
+            let mut sim = bed(
+                Model::Wca(Wca),
+                Dissipation { gamma_n: 2.0, gamma_s: 2.0 },
+                1.2,
+                1100,
+                60.0,
+                1.0 / 2500.0,
+                Frame::Lab,
+            );
             for _ in 0..2500 {
                 sim.step().unwrap();
             }
@@ -298,18 +338,31 @@ fn results_are_bit_identical_for_one_and_two_threads() {
 /// pass; that must change nothing, bit for bit, for any thread count and law.
 #[test]
 fn fused_steps_give_the_bits_of_single_steps() {
-    for (model, frame) in [(Model::Wca(Wca), Frame::Lab), (Model::Hooke(Hooke { k: 2e4 }), Frame::Container)] {
+    for (model, frame) in [(Model::Wca(Wca), Frame::Lab), (Model::Hooke(Hooke { k: 2e4 }), Frame::Container)]
+    {
         let run = |threads: usize, block: u64| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             pool.install(|| {
-                let mut sim = bed(model, Dissipation { gamma_n: 2.0, gamma_s: 2.0 }, 1.2, 1100, 60.0, 1.0 / 2500.0, frame);
+                let mut sim = bed(
+                    model,
+                    Dissipation { gamma_n: 2.0, gamma_s: 2.0 },
+                    1.2,
+                    1100,
+                    60.0,
+                    1.0 / 2500.0,
+                    frame,
+                );
                 for _ in 0..(2500 / block) {
                     sim.advance(block).unwrap();
                 }
                 if threads == 2 && block == 25 {
                     // The team times both of its sizes, so this run mixes blocks
                     // done by one thread and by two.
-                    assert!(sim.pace.steps_shared > 0 && sim.pace.steps_shared < sim.pace.steps, "{:?}", sim.pace);
+                    assert!(
+                        sim.pace.steps_shared > 0 && sim.pace.steps_shared < sim.pace.steps,
+                        "{:?}",
+                        sim.pace
+                    );
                 }
                 (sim.lab_state(), sim.ledger, sim.energies(), sim.neighbours().builds())
             })
@@ -350,7 +403,13 @@ fn wca_wall_force_is_the_pair_law_at_the_wall_distance() {
     let state = State { id: vec![1], x: vec![Vec2::new(5.0, 1.0)], v: vec![Vec2::zeros()] };
     let container = Container { width: 10.0, amplitude: 0.0, g_s: TAU * TAU };
     let mut sim = Simulation::new(
-        Setup { law: Model::Wca(Wca), dissipation: Dissipation { gamma_n: 20.0, gamma_s: 20.0 }, container, frame: Frame::Lab, dt: 1.0 / 2500.0 },
+        Setup {
+            law: Model::Wca(Wca),
+            dissipation: Dissipation { gamma_n: 20.0, gamma_s: 20.0 },
+            container,
+            frame: Frame::Lab,
+            dt: 1.0 / 2500.0,
+        },
         &state,
     )
     .unwrap();

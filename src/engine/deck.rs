@@ -23,7 +23,11 @@ const TEMPLATES: &[(&str, &str)] = &[
 ];
 
 fn template(name: &str) -> &'static str {
-    TEMPLATES.iter().find(|(n, _)| *n == name).map(|(_, t)| *t).expect("every fragment a law names is embedded")
+    TEMPLATES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, t)| *t)
+        .expect("every fragment a law names is embedded")
 }
 
 /// What a deck runs and writes, beyond the scene itself.
@@ -41,8 +45,15 @@ pub struct DeckSettings {
 
 impl DeckSettings {
     pub fn for_scene(scene: &Scene) -> DeckSettings {
-        let dump_every = if scene.output.dump_every > 0 { scene.output.dump_every } else { scene.steps_per_cycle };
-        DeckSettings { steps: scene.steps, skin: SKIN, dump_every, thermo_every: 25.min(scene.steps_per_cycle), sort_atoms: true }
+        let dump_every =
+            if scene.output.dump_every > 0 { scene.output.dump_every } else { scene.steps_per_cycle };
+        DeckSettings {
+            steps: scene.steps,
+            skin: SKIN,
+            dump_every,
+            thermo_every: 25.min(scene.steps_per_cycle),
+            sort_atoms: true,
+        }
     }
 }
 
@@ -54,7 +65,10 @@ pub fn render(text: &str, values: &[(&str, String)]) -> Result<String, String> {
         out.push_str(&rest[..at]);
         let end = rest[at..].find("}}").ok_or("unclosed {{ in a template")? + at;
         let key = &rest[at + 2..end];
-        let v = values.iter().find(|(k, _)| *k == key).ok_or_else(|| format!("the template needs {{{{{key}}}}}, which nothing provides"))?;
+        let v = values
+            .iter()
+            .find(|(k, _)| *k == key)
+            .ok_or_else(|| format!("the template needs {{{{{key}}}}}, which nothing provides"))?;
         out.push_str(&v.1);
         rest = &rest[end + 2..];
     }
@@ -63,11 +77,18 @@ pub fn render(text: &str, values: &[(&str, String)]) -> Result<String, String> {
 }
 
 /// Write `in.bed` and `bed.data` for the engine into `dir`; returns the deck's path.
-pub fn write_deck(engine: Engine, scene: &Scene, lab: &State, settings: &DeckSettings, dir: &Path) -> anyhow::Result<PathBuf> {
+pub fn write_deck(
+    engine: Engine,
+    scene: &Scene,
+    lab: &State,
+    settings: &DeckSettings,
+    dir: &Path,
+) -> anyhow::Result<PathBuf> {
     let law = engine.law(&scene.setup()).map_err(anyhow::Error::msg)?;
     if !law.moving_walls && scene.frame == Frame::Lab {
         bail!(
-            "{} cannot move its {} walls as A sin(2 pi t): run this scene with frame = \"container\" (--set frame=container)",
+            "{} cannot move its {} walls as A sin(2 pi t): run this scene with frame = \"container\" (--set \
+             frame=container)",
             engine.name(),
             scene.model.name()
         );
@@ -75,7 +96,8 @@ pub fn write_deck(engine: Engine, scene: &Scene, lab: &State, settings: &DeckSet
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let n = engine_number;
     let state = scene.container().shift(lab, Frame::Lab, scene.frame, 0.0);
-    let (lo, hi) = state.x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    let (lo, hi) =
+        state.x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
     let y_box = ((lo - scene.amplitude() - 2.0).min(-scene.amplitude() - 2.0), hi + 2.0);
     let data = lammps_data::render_style(
         &state,
@@ -92,10 +114,24 @@ pub fn write_deck(engine: Engine, scene: &Scene, lab: &State, settings: &DeckSet
         ("frame", scene.frame.name().to_string()),
         ("atom_style", if law.atom_style == AtomStyle::Sphere { "sphere".into() } else { "atomic".into() }),
         ("data_file", "bed.data".into()),
-        ("mass", if law.atom_style == AtomStyle::Sphere { "set             type 1 mass 1.0".into() } else { "mass            1 1.0".into() }),
+        (
+            "mass",
+            if law.atom_style == AtomStyle::Sphere {
+                "set             type 1 mass 1.0".into()
+            } else {
+                "mass            1 1.0".into()
+            },
+        ),
         ("dt", n(scene.dt())),
         ("skin", n(settings.skin)),
-        ("atom_sort", if settings.sort_atoms { "# atoms sorted in space (LAMMPS's default)".into() } else { "atom_modify     sort 0 0.0".into() }),
+        (
+            "atom_sort",
+            if settings.sort_atoms {
+                "# atoms sorted in space (LAMMPS's default)".into()
+            } else {
+                "atom_modify     sort 0 0.0".into()
+            },
+        ),
         ("amplitude", n(scene.amplitude())),
         ("g_s", n(scene.g_s)),
         ("width", n(scene.width)),

@@ -26,7 +26,10 @@ impl ThermoLog {
 /// Parse the thermo block of a LAMMPS or LIGGGHTS log (the one after `run`).
 pub fn parse_log(text: &str) -> anyhow::Result<ThermoLog> {
     let mut lines = text.lines();
-    let header = lines.by_ref().find(|l| l.trim_start().starts_with("Step ")).context("no thermo header (a line starting with `Step`) in the log")?;
+    let header = lines
+        .by_ref()
+        .find(|l| l.trim_start().starts_with("Step "))
+        .context("no thermo header (a line starting with `Step`) in the log")?;
     let columns: Vec<String> = header.split_whitespace().map(str::to_string).collect();
     let mut rows = Vec::new();
     for l in lines {
@@ -51,7 +54,8 @@ mod tests {
 
     #[test]
     fn parses_a_thermo_block() {
-        let log = "LAMMPS\nStep v_t v_vcmx v_vcmy KinEng PotEng \n0 0 1.5 -2 3 4\n25 0.01 1.25 -2.5 3 4\nLoop time of 0.1\n";
+        let log = "LAMMPS\nStep v_t v_vcmx v_vcmy KinEng PotEng \n0 0 1.5 -2 3 4\n25 0.01 1.25 -2.5 3 \
+         4\nLoop time of 0.1\n";
         let t = parse_log(log).unwrap();
         assert_eq!(t.rows.len(), 2);
         assert_eq!(t.column("v_vcmy").unwrap(), vec![-2.0, -2.5]);

@@ -41,18 +41,32 @@ impl Engine {
     pub fn binary(self) -> anyhow::Result<PathBuf> {
         if let Some(p) = std::env::var_os(self.env_var()) {
             let p = PathBuf::from(p);
-            return if p.is_file() { Ok(p) } else { bail!("{} = {} is not a file", self.env_var(), p.display()) };
+            return if p.is_file() {
+                Ok(p)
+            } else {
+                bail!("{} = {} is not a file", self.env_var(), p.display())
+            };
         }
         let candidates: Vec<PathBuf> = match self {
-            Engine::Lammps => vec![Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/lmp"), PathBuf::from(".venv/bin/lmp")],
-            Engine::Liggghts => std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default()).map(|d| d.join("liggghts")).collect(),
+            Engine::Lammps => vec![
+                Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/lmp"),
+                PathBuf::from(".venv/bin/lmp"),
+            ],
+            Engine::Liggghts => std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default())
+                .map(|d| d.join("liggghts"))
+                .collect(),
         };
         candidates.into_iter().find(|p| p.is_file()).ok_or_else(|| {
             let what = match self {
-                Engine::Lammps => "LAMMPS 22 Jul 2025 (lmp from the pip package lammps[mpi]==2025.7.22.4.0 in .venv/)",
+                Engine::Lammps => {
+                    "LAMMPS 22 Jul 2025 (lmp from the pip package lammps[mpi]==2025.7.22.4.0 in .venv/)"
+                }
                 Engine::Liggghts => "LIGGGHTS 3.8.0 (the Debian package liggghts, on the PATH)",
             };
-            anyhow::anyhow!("{what} was not found: run scripts/install-engines.sh, or set {} to the binary", self.env_var())
+            anyhow::anyhow!(
+                "{what} was not found: run scripts/install-engines.sh, or set {} to the binary",
+                self.env_var()
+            )
         })
     }
 
@@ -60,7 +74,10 @@ impl Engine {
     pub fn version(self) -> anyhow::Result<String> {
         let out = Command::new(self.binary()?).arg("-h").output()?;
         let text = String::from_utf8_lossy(&out.stdout);
-        let line = text.lines().find(|l| l.contains("Large-scale") || l.contains("LIGGGHTS (Version")).unwrap_or("unknown version");
+        let line = text
+            .lines()
+            .find(|l| l.contains("Large-scale") || l.contains("LIGGGHTS (Version"))
+            .unwrap_or("unknown version");
         Ok(line.trim().to_string())
     }
 
@@ -111,8 +128,12 @@ pub fn run_deck_with(engine: Engine, deck: &Path, launch: &Launch) -> anyhow::Re
     let out = cmd.output().with_context(|| format!("cannot start {}", engine.name()))?;
     if !out.status.success() {
         let log = std::fs::read_to_string(dir.join("log.txt")).unwrap_or_default();
-        let err =
-            log.lines().chain(String::from_utf8_lossy(&out.stderr).lines()).find(|l| l.contains("ERROR")).unwrap_or("no ERROR line").to_string();
+        let err = log
+            .lines()
+            .chain(String::from_utf8_lossy(&out.stderr).lines())
+            .find(|l| l.contains("ERROR"))
+            .unwrap_or("no ERROR line")
+            .to_string();
         bail!("{} rejected {}: {err}", engine.name(), deck.display());
     }
     Ok(())
@@ -126,12 +147,19 @@ pub struct EngineRun {
 
 pub fn read_run(dir: &Path) -> anyhow::Result<EngineRun> {
     let frames = dump::read(&dir.join("traj.dump"))?;
-    let log = std::fs::read_to_string(dir.join("log.txt")).with_context(|| format!("no log in {}", dir.display()))?;
+    let log = std::fs::read_to_string(dir.join("log.txt"))
+        .with_context(|| format!("no log in {}", dir.display()))?;
     Ok(EngineRun { frames, thermo: parse_log(&log)? })
 }
 
 /// Write, run and read back a deck in `dir`.
-pub fn run_engine(engine: Engine, scene: &Scene, lab: &State, settings: &DeckSettings, dir: &Path) -> anyhow::Result<EngineRun> {
+pub fn run_engine(
+    engine: Engine,
+    scene: &Scene,
+    lab: &State,
+    settings: &DeckSettings,
+    dir: &Path,
+) -> anyhow::Result<EngineRun> {
     let deck = write_deck(engine, scene, lab, settings, dir)?;
     run_deck(engine, &deck)?;
     read_run(dir)

@@ -15,7 +15,11 @@ pub fn render(out: &mut String, frame: &Snapshot, width: f64, y_range: (f64, f64
         let _ = write!(out, "ITEM: TIME\n{t:.16e}\n");
     }
     let _ = write!(out, "ITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS ff ff pp\n", frame.id.len());
-    let _ = write!(out, "0 {width:.16e}\n{:.16e} {:.16e}\n-0.5 0.5\nITEM: ATOMS id x y vx vy\n", y_range.0, y_range.1);
+    let _ = write!(
+        out,
+        "0 {width:.16e}\n{:.16e} {:.16e}\n-0.5 0.5\nITEM: ATOMS id x y vx vy\n",
+        y_range.0, y_range.1
+    );
     for ((id, x), v) in frame.id.iter().zip(&frame.x).zip(&frame.v) {
         let _ = writeln!(out, "{id} {:.16e} {:.16e} {:.16e} {:.16e}", x.x, x.y, v.x, v.y);
     }
@@ -30,7 +34,11 @@ pub struct DumpError {
 }
 
 pub fn read(path: &Path) -> Result<Vec<Snapshot>, DumpError> {
-    let text = std::fs::read_to_string(path).map_err(|e| DumpError { file: path.display().to_string(), line: 0, message: e.to_string() })?;
+    let text = std::fs::read_to_string(path).map_err(|e| DumpError {
+        file: path.display().to_string(),
+        line: 0,
+        message: e.to_string(),
+    })?;
     parse(&path.display().to_string(), &text)
 }
 
@@ -40,22 +48,32 @@ pub fn parse(file: &str, text: &str) -> Result<Vec<Snapshot>, DumpError> {
     let mut frames = Vec::new();
     let mut at = 0;
     let (mut step, mut time, mut count) = (None, None, None);
-    let value = |at: usize| lines.get(at + 1).map(|l| l.trim()).ok_or_else(|| bad(at + 1, "file ends after an ITEM line".into()));
+    let value = |at: usize| {
+        lines.get(at + 1).map(|l| l.trim()).ok_or_else(|| bad(at + 1, "file ends after an ITEM line".into()))
+    };
     while at < lines.len() {
         let l = lines[at].trim();
         if l.is_empty() {
             at += 1;
             continue;
         }
-        let item = l.strip_prefix("ITEM: ").ok_or_else(|| bad(at + 1, format!("expected an ITEM line, got `{l}`")))?;
+        let item = l
+            .strip_prefix("ITEM: ")
+            .ok_or_else(|| bad(at + 1, format!("expected an ITEM line, got `{l}`")))?;
         if item == "TIMESTEP" {
-            step = Some(value(at)?.parse::<u64>().map_err(|_| bad(at + 2, "timestep is not a whole number".into()))?);
+            step = Some(
+                value(at)?
+                    .parse::<u64>()
+                    .map_err(|_| bad(at + 2, "timestep is not a whole number".into()))?,
+            );
             at += 2;
         } else if item == "TIME" {
             time = Some(value(at)?.parse::<f64>().map_err(|_| bad(at + 2, "time is not a number".into()))?);
             at += 2;
         } else if item == "NUMBER OF ATOMS" {
-            let n = value(at)?.parse::<u64>().map_err(|_| bad(at + 2, "atom count is not a whole number".into()))?;
+            let n = value(at)?
+                .parse::<u64>()
+                .map_err(|_| bad(at + 2, "atom count is not a whole number".into()))?;
             if n > MAX_N {
                 return Err(bad(at + 2, format!("atom count {n} is beyond {}", MAX_N)));
             }
@@ -65,18 +83,28 @@ pub fn parse(file: &str, text: &str) -> Result<Vec<Snapshot>, DumpError> {
             at += 4;
         } else if let Some(cols) = item.strip_prefix("ATOMS ") {
             let cols: Vec<&str> = cols.split_whitespace().collect();
-            let col = |name: &str| cols.iter().position(|c| *c == name).ok_or_else(|| bad(at + 1, format!("no `{name}` column")));
+            let col = |name: &str| {
+                cols.iter().position(|c| *c == name).ok_or_else(|| bad(at + 1, format!("no `{name}` column")))
+            };
             let (ci, cx, cy, cvx, cvy) = (col("id")?, col("x")?, col("y")?, col("vx")?, col("vy")?);
             let n = count.ok_or_else(|| bad(at + 1, "ATOMS before NUMBER OF ATOMS".into()))?;
             let mut rows = Vec::with_capacity(n);
             for k in 0..n {
                 let ln = at + 1 + k;
-                let w: Vec<&str> = lines.get(ln).ok_or_else(|| bad(ln, format!("frame ends after {k} of {n} atoms")))?.split_whitespace().collect();
+                let w: Vec<&str> = lines
+                    .get(ln)
+                    .ok_or_else(|| bad(ln, format!("frame ends after {k} of {n} atoms")))?
+                    .split_whitespace()
+                    .collect();
                 if w.len() < cols.len() {
                     return Err(bad(ln + 1, format!("{} columns, the header names {}", w.len(), cols.len())));
                 }
-                let f = |c: usize| w[c].parse::<f64>().map_err(|_| bad(ln + 1, format!("`{}` is not a number", w[c])));
-                let id = w[ci].parse::<u64>().map_err(|_| bad(ln + 1, format!("id `{}` is not a whole number", w[ci])))?;
+                let f = |c: usize| {
+                    w[c].parse::<f64>().map_err(|_| bad(ln + 1, format!("`{}` is not a number", w[c])))
+                };
+                let id = w[ci]
+                    .parse::<u64>()
+                    .map_err(|_| bad(ln + 1, format!("id `{}` is not a whole number", w[ci])))?;
                 rows.push((id, Vec2::new(f(cx)?, f(cy)?), Vec2::new(f(cvx)?, f(cvy)?)));
             }
             rows.sort_by_key(|r| r.0);
@@ -120,7 +148,8 @@ mod tests {
     #[test]
     fn reads_lammps_custom_dumps_in_any_column_order() {
         // As written by LAMMPS: `dump d all custom 100 f.dump id type vx vy x y z`, unsorted.
-        let text = "ITEM: TIMESTEP\n100\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS ff ff pp\n0 10\n0 10\n-0.5 0.5\nITEM: ATOMS id type vx vy x y z\n2 1 0.5 0.6 3 4 0\n1 1 -1 -2 1 2 0\n";
+        let text = "ITEM: TIMESTEP\n100\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS ff ff pp\n0 10\n0 \
+         10\n-0.5 0.5\nITEM: ATOMS id type vx vy x y z\n2 1 0.5 0.6 3 4 0\n1 1 -1 -2 1 2 0\n";
         let f = &parse("t", text).unwrap()[0];
         assert_eq!(f.id, vec![1, 2]);
         assert_eq!(f.x[1], Vec2::new(3.0, 4.0));

@@ -30,7 +30,8 @@ pub fn atom_count(path: &Path) -> Result<u64, DataError> {
 }
 
 pub fn read(path: &Path) -> Result<Data, DataError> {
-    let text = std::fs::read_to_string(path).map_err(|source| DataError::Io { file: path.to_path_buf(), source })?;
+    let text =
+        std::fs::read_to_string(path).map_err(|source| DataError::Io { file: path.to_path_buf(), source })?;
     parse(path, &text)
 }
 
@@ -56,7 +57,8 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
         }
         let w: Vec<&str> = l.split_whitespace().collect();
         if w.len() == 2 && w[1] == "atoms" {
-            let count: u64 = w[0].parse().map_err(|_| bad(ln, format!("atom count `{}` is not a whole number", w[0])))?;
+            let count: u64 =
+                w[0].parse().map_err(|_| bad(ln, format!("atom count `{}` is not a whole number", w[0])))?;
             if count == 0 || count > MAX_N {
                 return Err(bad(ln, format!("atom count {count} is outside 1..={MAX_N}")));
             }
@@ -97,7 +99,8 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
             return Err(bad(
                 ln,
                 format!(
-                    "line `{keyword}` is outside any section: a section has more lines than the header's {n} atoms, or a section keyword is missing"
+                    "line `{keyword}` is outside any section: a section has more lines than the header's {n} \
+                     atoms, or a section keyword is missing"
                 ),
             ));
         }
@@ -105,7 +108,10 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
             "Masses" => 1,
             "Atoms" | "Velocities" => n,
             _ => {
-                return Err(bad(ln, format!("section `{keyword}` is not supported (expected Masses, Atoms, Velocities)")));
+                return Err(bad(
+                    ln,
+                    format!("section `{keyword}` is not supported (expected Masses, Atoms, Velocities)"),
+                ));
             }
         };
         if keyword == "Atoms" && !style.is_empty() && style != "atomic" {
@@ -126,7 +132,8 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
             }
             let w: Vec<&str> = l.split_whitespace().collect();
             let id = |s: &str| -> Result<usize, DataError> {
-                let id: usize = s.parse().map_err(|_| bad(ln, format!("atom id `{s}` is not a whole number")))?;
+                let id: usize =
+                    s.parse().map_err(|_| bad(ln, format!("atom id `{s}` is not a whole number")))?;
                 if id == 0 || id > n {
                     return Err(bad(ln, format!("atom id {id} is outside 1..={n} (ids must be 1..N)")));
                 }
@@ -142,19 +149,33 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
                     if w.len() != 5 && w.len() != 8 {
                         return Err(bad(
                             ln,
-                            format!("atom line has {} columns; atom style atomic has 5 (id type x y z) or 8 (with image flags)", w.len()),
+                            format!(
+                                "atom line has {} columns; atom style atomic has 5 (id type x y z) or 8 \
+                                 (with image flags)",
+                                w.len()
+                            ),
                         ));
                     }
                     let i = id(w[0])?;
                     if w[1] != "1" {
-                        return Err(bad(ln, format!("atom {} has type `{}`: vibrobed beds have one atom type, 1", i + 1, w[1])));
+                        return Err(bad(
+                            ln,
+                            format!(
+                                "atom {} has type `{}`: vibrobed beds have one atom type, 1",
+                                i + 1,
+                                w[1]
+                            ),
+                        ));
                     }
                     if x[i].is_some() {
                         return Err(bad(ln, format!("atom id {} appears twice", i + 1)));
                     }
                     let mut p = Vec2::new(num(ln, w[2], "x")?, num(ln, w[3], "y")?);
                     if w.len() == 8 {
-                        let image = |s: &str| s.parse::<i64>().map_err(|_| bad(ln, format!("image flag `{s}` is not an integer")));
+                        let image = |s: &str| {
+                            s.parse::<i64>()
+                                .map_err(|_| bad(ln, format!("image flag `{s}` is not an integer")))
+                        };
                         p.x += image(w[5])? as f64 * (xhi - xlo);
                         p.y += image(w[6])? as f64 * (yhi - ylo);
                     }
@@ -162,7 +183,10 @@ pub fn parse(path: &Path, text: &str) -> Result<Data, DataError> {
                 }
                 _ => {
                     if w.len() != 4 {
-                        return Err(bad(ln, format!("velocity line has {} columns; expected 4 (id vx vy vz)", w.len())));
+                        return Err(bad(
+                            ln,
+                            format!("velocity line has {} columns; expected 4 (id vx vy vz)", w.len()),
+                        ));
                     }
                     let i = id(w[0])?;
                     if v[i].is_some() {
@@ -197,10 +221,20 @@ pub fn render(state: &State, xlo_xhi: (f64, f64), ylo_yhi: (f64, f64), title: &s
 
 /// As [`render`], in the given atom style: `Sphere` writes discs of diameter d
 /// and density 1 (decks then set the mass to 1) and zero angular velocities.
-pub fn render_style(state: &State, xlo_xhi: (f64, f64), ylo_yhi: (f64, f64), title: &str, style: AtomStyle) -> String {
+pub fn render_style(
+    state: &State,
+    xlo_xhi: (f64, f64),
+    ylo_yhi: (f64, f64),
+    title: &str,
+    style: AtomStyle,
+) -> String {
     let mut s = String::with_capacity(120 * state.x.len() + 400);
     let _ = writeln!(s, "LAMMPS data file: {title}\n\n{} atoms\n1 atom types\n", state.x.len());
-    let _ = writeln!(s, "{:.16e} {:.16e} xlo xhi\n{:.16e} {:.16e} ylo yhi\n-0.5 0.5 zlo zhi\n", xlo_xhi.0, xlo_xhi.1, ylo_yhi.0, ylo_yhi.1);
+    let _ = writeln!(
+        s,
+        "{:.16e} {:.16e} xlo xhi\n{:.16e} {:.16e} ylo yhi\n-0.5 0.5 zlo zhi\n",
+        xlo_xhi.0, xlo_xhi.1, ylo_yhi.0, ylo_yhi.1
+    );
     match style {
         AtomStyle::Atomic => {
             let _ = writeln!(s, "Masses\n\n1 1\n\nAtoms # atomic\n");
@@ -244,7 +278,8 @@ mod tests {
 
     #[test]
     fn image_flags_and_any_order_are_read() {
-        let text = "title\n\n2 atoms\n1 atom types\n0 10 xlo xhi\n0 5 ylo yhi\n-0.5 0.5 zlo zhi\n\nAtoms # atomic\n\n2 1 1.5 2.0 0.0 1 0 0\n1 1 3.0 4.0 0.0 0 0 0\n\nVelocities\n\n1 0.5 0.25 0\n2 -1 -2 0\n";
+        let text = "title\n\n2 atoms\n1 atom types\n0 10 xlo xhi\n0 5 ylo yhi\n-0.5 0.5 zlo zhi\n\nAtoms # \
+         atomic\n\n2 1 1.5 2.0 0.0 1 0 0\n1 1 3.0 4.0 0.0 0 0 0\n\nVelocities\n\n1 0.5 0.25 0\n2 -1 -2 0\n";
         let d = parse(Path::new("t.data"), text).unwrap();
         assert_eq!(d.state.x, vec![Vec2::new(3.0, 4.0), Vec2::new(11.5, 2.0)]);
         assert_eq!(d.state.v[1], Vec2::new(-1.0, -2.0));

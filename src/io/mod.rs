@@ -5,6 +5,7 @@
 pub mod dump;
 pub mod lammps_data;
 pub mod plot;
+pub mod template;
 
 /// Largest particle count a scene or a file may ask for (memory is bounded
 /// before anything is allocated).

@@ -27,12 +27,19 @@ pub fn ready() -> Result<(), String> {
         let path = from_env
             .clone()
             .or_else(|| FONT_PATHS.iter().map(std::path::PathBuf::from).find(|p| p.is_file()))
-            .ok_or_else(|| format!("no TrueType font found (looked in {}); set VIBROBED_FONT to a .ttf file", FONT_PATHS.join(", ")))?;
-        let bytes = std::fs::read(&path).map_err(|e| format!("cannot read the font {}: {e}", path.display()))?;
+            .ok_or_else(|| {
+                format!(
+                    "no TrueType font found (looked in {}); set VIBROBED_FONT to a .ttf file",
+                    FONT_PATHS.join(", ")
+                )
+            })?;
+        let bytes =
+            std::fs::read(&path).map_err(|e| format!("cannot read the font {}: {e}", path.display()))?;
         // plotters keeps fonts for the life of the process.
         let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
         for style in [FontStyle::Normal, FontStyle::Bold] {
-            plotters::style::register_font("sans-serif", style, bytes).map_err(|_| format!("{} is not a TrueType font", path.display()))?;
+            plotters::style::register_font("sans-serif", style, bytes)
+                .map_err(|_| format!("{} is not a TrueType font", path.display()))?;
         }
         Ok(())
     })
@@ -40,7 +47,11 @@ pub fn ready() -> Result<(), String> {
 }
 
 /// Draw into a PNG file.
-pub fn png(path: &Path, size: (u32, u32), draw: impl FnOnce(&DrawingArea<BitMapBackend, Shift>)) -> anyhow::Result<()> {
+pub fn png(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend, Shift>),
+) -> anyhow::Result<()> {
     ready().map_err(anyhow::Error::msg)?;
     let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
@@ -61,7 +72,14 @@ pub struct Series {
 }
 
 /// An x-y chart of series, with a legend.
-pub fn xy_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str, axes: (&str, &str), x: (f64, f64), y: (f64, f64), series: &[Series]) {
+pub fn xy_chart<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    axes: (&str, &str),
+    x: (f64, f64),
+    y: (f64, f64),
+    series: &[Series],
+) {
     let Ok(mut chart) = ChartBuilder::on(area)
         .caption(title, ("sans-serif", 18))
         .margin(12)
@@ -74,18 +92,30 @@ pub fn xy_chart<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, title: &str, 
     chart.configure_mesh().x_desc(axes.0).y_desc(axes.1).draw().ok();
     for s in series {
         let c = s.colour;
-        let drawn = if s.line {
-            let style = if s.thin { c.stroke_width(1) } else { c.stroke_width(2) };
-            chart.draw_series(LineSeries::new(s.points.iter().map(|p| (p.0, p.1)), style)).ok()
-        } else {
-            chart.draw_series(s.points.iter().map(|p| PathElement::new(vec![(p.0, p.1 - p.2), (p.0, p.1 + p.2)], c.stroke_width(1)))).ok();
-            chart.draw_series(s.points.iter().map(|p| Circle::new((p.0, p.1), 4, c.filled()))).ok()
-        };
+        let drawn =
+            if s.line {
+                let style = if s.thin { c.stroke_width(1) } else { c.stroke_width(2) };
+                chart.draw_series(LineSeries::new(s.points.iter().map(|p| (p.0, p.1)), style)).ok()
+            } else {
+                chart
+                    .draw_series(s.points.iter().map(|p| {
+                        PathElement::new(vec![(p.0, p.1 - p.2), (p.0, p.1 + p.2)], c.stroke_width(1))
+                    }))
+                    .ok();
+                chart.draw_series(s.points.iter().map(|p| Circle::new((p.0, p.1), 4, c.filled()))).ok()
+            };
         if let Some(a) = drawn {
-            a.label(s.label.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
+            a.label(s.label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
         }
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).position(SeriesLabelPosition::UpperLeft).draw().ok();
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .ok();
 }
 
 const PANEL_H: u32 = 150;
@@ -112,7 +142,13 @@ pub fn bed_snapshots(frames: &[Snapshot], width: f64, bottom_at: &dyn Fn(f64) ->
 }
 
 /// One panel per frame, stacked, each labelled with its phase in units of pi.
-pub fn draw_bed<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, frames: &[Snapshot], width: f64, bottom_at: &dyn Fn(f64) -> f64, title: &str) {
+pub fn draw_bed<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    frames: &[Snapshot],
+    width: f64,
+    bottom_at: &dyn Fn(f64) -> f64,
+    title: &str,
+) {
     {
         let (head, body) = root.split_vertically(40);
         head.titled(&format!("{title}: bed at the last dumped phases"), ("sans-serif", 20)).ok();
@@ -131,7 +167,14 @@ pub fn draw_bed<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, frames: &[Sna
                 Err(_) => continue,
             };
             let phase = 2.0 * (t - t0);
-            chart.configure_mesh().disable_mesh().y_labels(3).x_labels(0).y_desc(format!("{phase:.1} pi")).draw().ok();
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .y_labels(3)
+                .x_labels(0)
+                .y_desc(format!("{phase:.1} pi"))
+                .draw()
+                .ok();
             let px_per_d = (WIDTH_PX - 80) as f64 / width;
             let r = (0.5 * px_per_d).max(1.0) as i32;
             chart.draw_series(f.x.iter().map(|p| Circle::new((p.x, p.y), r, BLUE.mix(0.7).filled()))).ok();
@@ -142,7 +185,13 @@ pub fn draw_bed<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, frames: &[Sna
 
 /// h(x) of the last sampled cycle (and the one before, dashed), with the fitted
 /// wavelength in the caption.
-pub fn surface_profile(xs: &[f64], last: &[f64], previous: Option<&[f64]>, wave: Option<Wave>, width: f64) -> String {
+pub fn surface_profile(
+    xs: &[f64],
+    last: &[f64],
+    previous: Option<&[f64]>,
+    wave: Option<Wave>,
+    width: f64,
+) -> String {
     // Without a font the text is left out (ready() has said why).
     ready().ok();
     let mut svg = String::new();
@@ -152,7 +201,10 @@ pub fn surface_profile(xs: &[f64], last: &[f64], previous: Option<&[f64]>, wave:
         let all = last.iter().chain(previous.unwrap_or(&[]));
         let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &h| (lo.min(h), hi.max(h)));
         let caption = match wave {
-            Some(w) => format!("surface h(x): lambda = {:.2} d, {:.2} heaps, contrast {:.2}", w.wavelength, w.heaps, w.contrast),
+            Some(w) => format!(
+                "surface h(x): lambda = {:.2} d, {:.2} heaps, contrast {:.2}",
+                w.wavelength, w.heaps, w.contrast
+            ),
             None => "surface h(x)".to_string(),
         };
         if let Ok(mut chart) = ChartBuilder::on(&root)
@@ -164,12 +216,18 @@ pub fn surface_profile(xs: &[f64], last: &[f64], previous: Option<&[f64]>, wave:
         {
             chart.configure_mesh().x_desc("x / d").y_desc("h / d").draw().ok();
             chart
-                .draw_series(LineSeries::new(xs.iter().copied().zip(last.iter().copied()), BLUE.stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    xs.iter().copied().zip(last.iter().copied()),
+                    BLUE.stroke_width(2),
+                ))
                 .ok()
                 .map(|a| a.label("last cycle"));
             if let Some(p) = previous {
                 chart
-                    .draw_series(LineSeries::new(xs.iter().copied().zip(p.iter().copied()), RED.stroke_width(1)))
+                    .draw_series(LineSeries::new(
+                        xs.iter().copied().zip(p.iter().copied()),
+                        RED.stroke_width(1),
+                    ))
                     .ok()
                     .map(|a| a.label("cycle before"));
             }

@@ -21,7 +21,13 @@ pub struct DensityProfile {
 
 impl DensityProfile {
     pub fn new(bin: f64, phase_bins: usize, width: f64) -> DensityProfile {
-        DensityProfile { bin, width, counts: vec![Vec::new(); phase_bins], samples: vec![0; phase_bins], above: 0 }
+        DensityProfile {
+            bin,
+            width,
+            counts: vec![Vec::new(); phase_bins],
+            samples: vec![0; phase_bins],
+            above: 0,
+        }
     }
 
     pub fn phase_bins(&self) -> usize {
@@ -91,7 +97,8 @@ mod tests {
     #[test]
     fn a_uniform_slab_has_the_expected_density() {
         // 10 x 4 particles, one per unit area, from the bottom up to height 4.
-        let x: Vec<Vec2> = (0..40).map(|i| Vec2::new((i % 10) as f64 + 0.5, 2.0 + (i / 10) as f64 + 0.25)).collect();
+        let x: Vec<Vec2> =
+            (0..40).map(|i| Vec2::new((i % 10) as f64 + 0.5, 2.0 + (i / 10) as f64 + 0.25)).collect();
         let mut d = DensityProfile::new(0.5, 8, 10.0);
         d.sample(3.01, &x, 2.0);
         d.sample(3.06, &x, 2.0);

@@ -14,7 +14,8 @@ pub struct Estimate {
 pub fn estimate(xs: &[f64]) -> Estimate {
     let n = xs.len() as f64;
     let mean = xs.iter().sum::<f64>() / n;
-    let var = if xs.len() > 1 { xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { f64::NAN };
+    let var =
+        if xs.len() > 1 { xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { f64::NAN };
     Estimate { mean, se: (var / n).sqrt(), n: xs.len() }
 }
 
@@ -73,10 +74,24 @@ pub fn compare(metric: &str, native: Vec<Estimate>, engine: Vec<Estimate>, alpha
     // The two-sided quantile of Student's t at 1 - alpha/(2k).
     let bound = |dof: f64| student_t_quantile(1.0 - alpha / (2.0 * k), dof);
     // The worst bin is the one furthest beyond its own bound.
-    let (worst_z, threshold) =
-        tests.iter().map(|&(t, dof)| (t, bound(dof))).max_by(|a, b| (a.0 / a.1).total_cmp(&(b.0 / b.1))).unwrap_or((0.0, bound(1e6)));
-    let tolerance = format!("Welch t per bin within the two-sided Bonferroni bound over {k} bin(s) at false-alarm rate {alpha:.1e}");
-    Comparison { metric: metric.to_string(), tolerance, native, engine, worst_z, threshold, agree: worst_z <= threshold }
+    let (worst_z, threshold) = tests
+        .iter()
+        .map(|&(t, dof)| (t, bound(dof)))
+        .max_by(|a, b| (a.0 / a.1).total_cmp(&(b.0 / b.1)))
+        .unwrap_or((0.0, bound(1e6)));
+    let tolerance = format!(
+        "Welch t per bin within the two-sided Bonferroni bound over {k} bin(s) at false-alarm rate \
+         {alpha:.1e}"
+    );
+    Comparison {
+        metric: metric.to_string(),
+        tolerance,
+        native,
+        engine,
+        worst_z,
+        threshold,
+        agree: worst_z <= threshold,
+    }
 }
 
 #[cfg(test)]

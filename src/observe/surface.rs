@@ -42,7 +42,11 @@ impl Sampling {
     /// The profiles of the dumped snapshots it is due at; `bottom_at(t)` is the
     /// bottom's height in the snapshots' frame.
     pub fn profiles(&self, snapshots: &[Snapshot], dt: f64, bottom_at: impl Fn(f64) -> f64) -> Vec<Vec<f64>> {
-        snapshots.iter().filter(|f| self.due(f.step)).map(|f| self.profile(&f.x, bottom_at(f.step as f64 * dt))).collect()
+        snapshots
+            .iter()
+            .filter(|f| self.due(f.step))
+            .map(|f| self.profile(&f.x, bottom_at(f.step as f64 * dt)))
+            .collect()
     }
 }
 
@@ -220,7 +224,10 @@ mod tests {
             .map(|c| {
                 let sign = if c % 2 == 0 { 1.0 } else { -1.0 };
                 xs.iter()
-                    .map(|x| 10.0 + sign * 2.0 * (std::f64::consts::TAU * 5.5 * x / width + 0.3).cos() + 0.5 * (rng.random::<f64>() - 0.5))
+                    .map(|x| {
+                        10.0 + sign * 2.0 * (std::f64::consts::TAU * 5.5 * x / width + 0.3).cos()
+                            + 0.5 * (rng.random::<f64>() - 0.5)
+                    })
                     .collect()
             })
             .collect();
@@ -236,7 +243,8 @@ mod tests {
     fn a_flat_noisy_bed_has_no_contrast() {
         let xs = columns(150.0, 2.0);
         let mut rng = ChaCha8Rng::seed_from_u64(2);
-        let profiles: Vec<Vec<f64>> = (0..10).map(|_| xs.iter().map(|_| 10.0 + rng.random::<f64>()).collect()).collect();
+        let profiles: Vec<Vec<f64>> =
+            (0..10).map(|_| xs.iter().map(|_| 10.0 + rng.random::<f64>()).collect()).collect();
         let wave = dominant_wave(&profiles, &xs, 150.0).unwrap();
         assert!(wave.contrast < 0.3, "{wave:?}");
         assert!(lag_correlation(&profiles, 1).unwrap().abs() < 0.2);

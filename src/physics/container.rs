@@ -105,8 +105,15 @@ impl Container {
 
     pub fn walls_at(&self, frame: Frame, t: f64) -> WallsAt {
         match frame {
-            Frame::Lab => WallsAt { bottom: self.y_b(t), width: self.width, velocity: self.v_b(t), body_accel: -self.g_s },
-            Frame::Container => WallsAt { bottom: 0.0, width: self.width, velocity: 0.0, body_accel: -self.g_s - self.a_b(t) },
+            Frame::Lab => WallsAt {
+                bottom: self.y_b(t),
+                width: self.width,
+                velocity: self.v_b(t),
+                body_accel: -self.g_s,
+            },
+            Frame::Container => {
+                WallsAt { bottom: 0.0, width: self.width, velocity: 0.0, body_accel: -self.g_s - self.a_b(t) }
+            }
         }
     }
 
@@ -169,7 +176,11 @@ mod tests {
     #[test]
     fn a_shift_there_and_back_is_the_identity_up_to_roundoff() {
         let c = Container { width: 10.0, amplitude: 1.2, g_s: OMEGA * OMEGA };
-        let s = State { id: vec![1, 2], x: vec![Vec2::new(1.0, 2.0), Vec2::new(3.0, 4.5)], v: vec![Vec2::new(0.5, -1.0); 2] };
+        let s = State {
+            id: vec![1, 2],
+            x: vec![Vec2::new(1.0, 2.0), Vec2::new(3.0, 4.5)],
+            v: vec![Vec2::new(0.5, -1.0); 2],
+        };
         let t = 0.3;
         let there = c.shift(&s, Frame::Lab, Frame::Container, t);
         // Seen from the container, the bottom is at 0: heights drop by y_b(t).

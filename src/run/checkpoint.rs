@@ -45,10 +45,10 @@ impl Progress {
     /// The checkpoint in `dir`.
     pub fn load(dir: &Path) -> anyhow::Result<Progress> {
         let path = dir.join(CHECKPOINT);
-        let bytes = std::fs::read(&path).with_context(|| format!("{}: no checkpoint to resume from", path.display()))?;
-        postcard::from_bytes(&bytes)
-            .ok()
-            .filter(|p: &Progress| p.format == FORMAT)
-            .with_context(|| format!("{}: not a checkpoint of this version of vibrobed ({FORMAT})", path.display()))
+        let bytes = std::fs::read(&path)
+            .with_context(|| format!("{}: no checkpoint to resume from", path.display()))?;
+        postcard::from_bytes(&bytes).ok().filter(|p: &Progress| p.format == FORMAT).with_context(|| {
+            format!("{}: not a checkpoint of this version of vibrobed ({FORMAT})", path.display())
+        })
     }
 }

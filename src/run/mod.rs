@@ -52,7 +52,13 @@ pub struct RunOptions {
 impl RunOptions {
     /// Into `out`, which must not hold results; no progress bar; dt checked.
     pub fn new(out: impl Into<PathBuf>) -> RunOptions {
-        RunOptions { out: out.into(), force: false, progress: false, allow_unstable_dt: false, checkpoint_cycles: 0 }
+        RunOptions {
+            out: out.into(),
+            force: false,
+            progress: false,
+            allow_unstable_dt: false,
+            checkpoint_cycles: 0,
+        }
     }
 }
 
@@ -99,7 +105,11 @@ pub fn prepare_out_dir(out: &Path, force: bool) -> anyhow::Result<()> {
         }
         let present: Vec<&str> = RESULT_FILES.iter().copied().filter(|f| out.join(f).exists()).collect();
         if !present.is_empty() && !force {
-            bail!("{} already holds results ({}): choose another --out, or pass --force to overwrite them", out.display(), present.join(", "));
+            bail!(
+                "{} already holds results ({}): choose another --out, or pass --force to overwrite them",
+                out.display(),
+                present.join(", ")
+            );
         }
     }
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))
@@ -119,7 +129,8 @@ pub fn default_out_dir(scene: &Scene) -> PathBuf {
 }
 
 fn write(out: &Path, name: &str, contents: &str) -> anyhow::Result<()> {
-    write_atomic(&out.join(name), contents.as_bytes()).with_context(|| format!("cannot write {}", out.join(name).display()))
+    write_atomic(&out.join(name), contents.as_bytes())
+        .with_context(|| format!("cannot write {}", out.join(name).display()))
 }
 
 /// Set by Ctrl-C: the run writes a checkpoint and stops.
@@ -145,10 +156,19 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> anyhow::Result<Summary> {
     let path = dir.join(CHECKPOINT);
     let scene = Scene::load(Some(&dir.join("scene.toml")), &[])?;
     if scene.to_toml() != progress.scene {
-        bail!("{}: the checkpoint belongs to another scene than {}", path.display(), dir.join("scene.toml").display());
+        bail!(
+            "{}: the checkpoint belongs to another scene than {}",
+            path.display(),
+            dir.join("scene.toml").display()
+        );
     }
     if progress.sim.x.len() != scene.n {
-        bail!("{}: the checkpoint holds {} discs, the scene {}", path.display(), progress.sim.x.len(), scene.n);
+        bail!(
+            "{}: the checkpoint holds {} discs, the scene {}",
+            path.display(),
+            progress.sim.x.len(),
+            scene.n
+        );
     }
     let sim = Simulation::resume(scene.setup(), progress.sim.clone())?;
     drive(&scene, &RunOptions { out: dir.to_path_buf(), ..*opts }, sim, progress)
@@ -160,7 +180,11 @@ fn drive(scene: &Scene, opts: &RunOptions, mut sim: Simulation, mut p: Progress)
     let spc = scene.steps_per_cycle;
     let checkpoint_every = opts.checkpoint_cycles * spc;
 
-    let bar = if opts.progress { indicatif::ProgressBar::new(scene.steps) } else { indicatif::ProgressBar::hidden() };
+    let bar = if opts.progress {
+        indicatif::ProgressBar::new(scene.steps)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
     let style = indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {per_sec}, eta {eta}");
     bar.set_style(style.expect("template"));
     bar.set_position(sim.step);
@@ -183,7 +207,8 @@ fn drive(scene: &Scene, opts: &RunOptions, mut sim: Simulation, mut p: Progress)
         if interrupted {
             bar.abandon();
             bail!(
-                "interrupted at step {step} of {}: the state is saved in {}; go on with: vibrobed run --resume {}",
+                "interrupted at step {step} of {}: the state is saved in {}; go on with: vibrobed run \
+                 --resume {}",
                 scene.steps,
                 out.join(CHECKPOINT).display(),
                 out.display()
@@ -213,7 +238,11 @@ fn drive(scene: &Scene, opts: &RunOptions, mut sim: Simulation, mut p: Progress)
         atom_steps_per_second: scene.n as f64 * scene.steps as f64 / seconds,
         neighbour_builds: sim.neighbours().builds(),
         threads: sim.threads(),
-        steps_on_both_threads: if sim.threads() > 1 { sim.pace.steps_shared as f64 / sim.pace.steps.max(1) as f64 } else { 0.0 },
+        steps_on_both_threads: if sim.threads() > 1 {
+            sim.pace.steps_shared as f64 / sim.pace.steps.max(1) as f64
+        } else {
+            0.0
+        },
         version: env!("CARGO_PKG_VERSION").to_string(),
         git_commit: env!("VIBROBED_GIT_COMMIT").to_string(),
     };
@@ -235,7 +264,8 @@ fn check_time_step(scene: &Scene, state: &State, allow: bool) -> anyhow::Result<
             Initial::Lattice => "the lattice".to_string(),
         };
         bail!(
-            "{source}: atom {id} starts at ({}, {}), outside the container (0 < x < W = {}, y > the bottom at {bottom}): \
+            "{source}: atom {id} starts at ({}, {}), outside the container \
+             (0 < x < W = {}, y > the bottom at {bottom}): \
              the container's walls are the paper's, at x = 0, x = W and y = y_b(t)",
             p.x,
             p.y,
@@ -265,8 +295,9 @@ fn check_time_step(scene: &Scene, state: &State, allow: bool) -> anyhow::Result<
     }
     if scene.dt() > b.dt_max && !allow {
         bail!(
-            "`steps_per_cycle` = {} gives dt = {:.4e} cycle, beyond the stability bound dt < {:.4e} set by the {} {} \
-             (impact at {:.1} d/cycle reaching r = {:.4} d from a disc and {:.4} d from a wall; load {:.3e} carried at r = {:.4} d): \
+            "`steps_per_cycle` = {} gives dt = {:.4e} cycle, beyond the stability bound dt < {:.4e} \
+             set by the {} {} (impact at {:.1} d/cycle reaching r = {:.4} d from a disc and {:.4} d \
+             from a wall; load {:.3e} carried at r = {:.4} d): \
              set steps_per_cycle >= {}, or pass --allow-unstable-dt to run anyway",
             scene.steps_per_cycle,
             scene.dt(),
@@ -283,8 +314,8 @@ fn check_time_step(scene: &Scene, state: &State, allow: bool) -> anyhow::Result<
     }
     if b.omega * scene.dt() > stability::ACCURATE_OMEGA_DT {
         eprintln!(
-            "warning: omega dt = {:.2} for the {} ({}): stable, but the energy budget may close only to ~{:.0e} of the dissipation; \
-             steps_per_cycle >= {} keeps omega dt <= {}",
+            "warning: omega dt = {:.2} for the {} ({}): stable, but the energy budget may close \
+             only to ~{:.0e} of the dissipation; steps_per_cycle >= {} keeps omega dt <= {}",
             b.omega * scene.dt(),
             b.mode.describe(),
             scene.model.name(),
@@ -296,7 +327,13 @@ fn check_time_step(scene: &Scene, state: &State, allow: bool) -> anyhow::Result<
     Ok(b)
 }
 
-fn write_outputs(out: &Path, scene: &Scene, sim: &Simulation, obs: &Observers, summary: &Summary) -> anyhow::Result<()> {
+fn write_outputs(
+    out: &Path,
+    scene: &Scene,
+    sim: &Simulation,
+    obs: &Observers,
+    summary: &Summary,
+) -> anyhow::Result<()> {
     write(out, "thermo.csv", &obs.thermo.csv()?)?;
     write(out, "density.csv", &obs.density.profile.to_csv())?;
     let first_profile_cycle = scene.output.transient_cycles + 1;
@@ -340,9 +377,13 @@ fn unstable(out: &Path, scene: &Scene, sim: &Simulation, thermo: &Thermo, e: Uns
     };
     let (lo, hi) = frame.x.iter().fold((0.0f64, 0.0f64), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
     dump::render(&mut text, &frame, scene.width, (lo - 1.0, hi + 1.0));
-    let saved = write(out, "last_good.lammpstrj", &text).and_then(|_| write(out, "thermo.csv", &thermo.csv()?));
+    let saved =
+        write(out, "last_good.lammpstrj", &text).and_then(|_| write(out, "thermo.csv", &thermo.csv()?));
     let note = match saved {
-        Ok(()) => format!("the last good state (step {good_step}) is in {}", out.join("last_good.lammpstrj").display()),
+        Ok(()) => format!(
+            "the last good state (step {good_step}) is in {}",
+            out.join("last_good.lammpstrj").display()
+        ),
         Err(w) => format!("the last good state could not be written: {w}"),
     };
     RunUnstable { unstable: e, note }.into()

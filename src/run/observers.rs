@@ -37,7 +37,10 @@ pub struct Every {
 
 impl Every {
     fn due(&self, step: u64) -> bool {
-        self.every > 0 && step >= self.from && (step - self.from) % self.every == 0 && self.after.is_none_or(|a| step > a)
+        self.every > 0
+            && step >= self.from
+            && (step - self.from) % self.every == 0
+            && self.after.is_none_or(|a| step > a)
     }
 }
 
@@ -76,7 +79,10 @@ fn kinetic_per_disc(sim: &Simulation) -> (f64, f64) {
     let shift = Vec2::new(0.0, sim.setup.container.offset(sim.setup.frame, Frame::Lab, sim.time()).1);
     let n = sim.len() as f64;
     let vcm = sim.v.iter().fold(Vec2::zeros(), |a, v| a + v) / n;
-    let (lab, relative) = sim.v.iter().fold((0.0, 0.0), |(l, r), v| (l + (v + shift).norm_squared(), r + (v - vcm).norm_squared()));
+    let (lab, relative) = sim
+        .v
+        .iter()
+        .fold((0.0, 0.0), |(l, r), v| (l + (v + shift).norm_squared(), r + (v - vcm).norm_squared()));
     (0.5 * M * lab / n, 0.5 * M * relative / n)
 }
 
@@ -244,7 +250,8 @@ impl Observer for Dump {
 /// Append the simulation's state, seen from `frame`, as one dump frame.
 pub fn dump_state(out: &mut String, sim: &Simulation, frame: Frame, width: f64) {
     let s = sim.state_in(frame);
-    let (lo, hi) = s.x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    let (lo, hi) =
+        s.x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
     let bottom = sim.setup.container.walls_at(frame, sim.time()).bottom;
     let snapshot = Snapshot { step: sim.step, time: Some(sim.time()), id: s.id, x: s.x, v: s.v };
     dump::render(out, &snapshot, width, (lo.min(bottom), hi + 0.5));
@@ -274,7 +281,12 @@ impl Observers {
                 profile: DensityProfile::new(o.density_bin, o.phase_bins as usize, scene.width),
                 kinetic: (0.0, 0.0, 0),
             },
-            trajectory: Dump { at: Every { every: o.dump_every, from: 0, after: None }, frame: o.frame, width: scene.width, text: String::new() },
+            trajectory: Dump {
+                at: Every { every: o.dump_every, from: 0, after: None },
+                frame: o.frame,
+                width: scene.width,
+                text: String::new(),
+            },
             snapshots: Dump {
                 at: Every { every: snapshot_every, from: snapshot_from, after: None },
                 frame: o.frame,
@@ -282,7 +294,11 @@ impl Observers {
                 text: String::new(),
             },
             thermo: Thermo::new(sim, spc, scene.steps, transient),
-            surface: Surface { at: scene.surface_sampling(), xs: scene.surface_sampling().columns(), profiles: Vec::new() },
+            surface: Surface {
+                at: scene.surface_sampling(),
+                xs: scene.surface_sampling().columns(),
+                profiles: Vec::new(),
+            },
         };
         if o.dump_every > 0 {
             obs.trajectory.write(sim);
@@ -297,7 +313,9 @@ impl Observers {
     /// Steps from `step` to the next one any observer is due at.
     pub fn ahead(&mut self, step: u64) -> u64 {
         let all = self.all();
-        (1..).find(|k| all.iter().any(|o| o.due(step + k))).expect("the thermo observer is due at the last step")
+        (1..)
+            .find(|k| all.iter().any(|o| o.due(step + k)))
+            .expect("the thermo observer is due at the last step")
     }
 
     /// Every observer due at the simulation's step looks at it.

@@ -59,7 +59,9 @@ impl Lattice {
 /// The scene's initial state, lab frame at t = 0.
 pub fn initial_state(scene: &Scene) -> anyhow::Result<State> {
     match &scene.initial {
-        Initial::Lattice => Ok(Lattice::new(scene.model, scene.width).map_err(anyhow::Error::msg)?.generate(scene.n, scene.seed)),
+        Initial::Lattice => Ok(Lattice::new(scene.model, scene.width)
+            .map_err(anyhow::Error::msg)?
+            .generate(scene.n, scene.seed)),
         Initial::LammpsData(path) => Ok(crate::io::lammps_data::read(path)?.state),
     }
 }

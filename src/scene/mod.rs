@@ -127,19 +127,25 @@ impl Layer {
     pub fn from_table(source_name: &str, base: &Path, table: toml::Table) -> Result<Layer, SceneError> {
         let raw = toml::Value::Table(table).try_into::<RawScene>().map_err(|e| {
             let message = e.to_string().trim().to_string();
-            let key = message.strip_prefix("unknown field `").and_then(|m| m.split('`').next()).unwrap_or("-").to_string();
+            let key = message
+                .strip_prefix("unknown field `")
+                .and_then(|m| m.split('`').next())
+                .unwrap_or("-")
+                .to_string();
             err(source_name, &key, message)
         })?;
         Ok(Layer { source_name: source_name.to_string(), base: base.to_path_buf(), raw })
     }
 
     pub fn default_scene() -> Layer {
-        Layer::parse(DEFAULT_SOURCE, Path::new("."), DEFAULT_SCENE).expect("the embedded default scene parses")
+        Layer::parse(DEFAULT_SOURCE, Path::new("."), DEFAULT_SCENE)
+            .expect("the embedded default scene parses")
     }
 
     pub fn from_file(path: &Path) -> Result<Layer, SceneError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| err(&name, "-", format!("cannot read the scene file: {e}")))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| err(&name, "-", format!("cannot read the scene file: {e}")))?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Layer::parse(&name, &base, &text)
     }
@@ -159,9 +165,12 @@ impl Layer {
             // Check each override alone, so an error names the one that is wrong.
             let mut single = toml::Table::new();
             insert_dotted(&mut single, key, value).map_err(|m| err(&source, key, m))?;
-            toml::Value::Table(single).try_into::<RawScene>().map_err(|e| err(&source, key, e.to_string().trim().to_string()))?;
+            toml::Value::Table(single)
+                .try_into::<RawScene>()
+                .map_err(|e| err(&source, key, e.to_string().trim().to_string()))?;
         }
-        let raw = toml::Value::Table(table).try_into::<RawScene>().map_err(|e| err("--set", "-", e.to_string()))?;
+        let raw =
+            toml::Value::Table(table).try_into::<RawScene>().map_err(|e| err("--set", "-", e.to_string()))?;
         Ok(Layer { source_name: "--set".to_string(), base: std::env::current_dir().unwrap_or_default(), raw })
     }
 }
@@ -172,7 +181,11 @@ pub(crate) fn insert_dotted(table: &mut toml::Table, key: &str, value: toml::Val
     let last = parts.pop().unwrap_or_default();
     let mut at = table;
     for part in parts {
-        at = at.entry(part).or_insert_with(|| toml::Value::Table(toml::Table::new())).as_table_mut().ok_or(format!("`{part}` is not a table"))?;
+        at = at
+            .entry(part)
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .ok_or(format!("`{part}` is not a table"))?;
     }
     at.insert(last.to_string(), value);
     Ok(())
@@ -184,7 +197,11 @@ fn toml_error(source_name: &str, text: &str, e: &toml::de::Error) -> SceneError 
     let at = e.span().map(|s| s.start.min(text.len())).unwrap_or(0);
     let line_start = text[..at].rfind('\n').map_or(0, |i| i + 1);
     let line = text[line_start..].lines().next().unwrap_or("");
-    let table = text[..line_start].lines().rev().find_map(|l| l.trim().strip_prefix('[').and_then(|l| l.strip_suffix(']'))).map(str::trim);
+    let table = text[..line_start]
+        .lines()
+        .rev()
+        .find_map(|l| l.trim().strip_prefix('[').and_then(|l| l.strip_suffix(']')))
+        .map(str::trim);
     let unknown = e.message().strip_prefix("unknown field `").and_then(|m| m.split('`').next());
     let key = match (unknown, line.split_once('=')) {
         (Some(k), _) => k.to_string(),
@@ -256,7 +273,11 @@ fn pick<'a, T: Clone>(layers: &'a [Layer], get: impl Fn(&RawScene) -> Option<T>)
     layers.iter().rev().find_map(|l| get(&l.raw).map(|v| (v, l.source_name.as_str())))
 }
 
-fn require<'a, T: Clone>(layers: &'a [Layer], key: &str, get: impl Fn(&RawScene) -> Option<T>) -> Result<(T, &'a str), SceneError> {
+fn require<'a, T: Clone>(
+    layers: &'a [Layer],
+    key: &str,
+    get: impl Fn(&RawScene) -> Option<T>,
+) -> Result<(T, &'a str), SceneError> {
     pick(layers, get).ok_or_else(|| err("scene", key, "is missing"))
 }
 
@@ -265,15 +286,27 @@ fn finite(source: &str, key: &str, v: f64) -> Result<f64, SceneError> {
 }
 
 fn non_negative(source: &str, key: &str, v: f64) -> Result<f64, SceneError> {
-    if finite(source, key, v)? >= 0.0 { Ok(v) } else { Err(err(source, key, format!("must be >= 0 (got {v})"))) }
+    if finite(source, key, v)? >= 0.0 {
+        Ok(v)
+    } else {
+        Err(err(source, key, format!("must be >= 0 (got {v})")))
+    }
 }
 
 fn positive(source: &str, key: &str, v: f64) -> Result<f64, SceneError> {
-    if finite(source, key, v)? > 0.0 { Ok(v) } else { Err(err(source, key, format!("must be > 0 (got {v})"))) }
+    if finite(source, key, v)? > 0.0 {
+        Ok(v)
+    } else {
+        Err(err(source, key, format!("must be > 0 (got {v})")))
+    }
 }
 
 fn in_range(source: &str, key: &str, v: u64, lo: u64, hi: u64) -> Result<u64, SceneError> {
-    if (lo..=hi).contains(&v) { Ok(v) } else { Err(err(source, key, format!("must be between {lo} and {hi} (got {v})"))) }
+    if (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(err(source, key, format!("must be between {lo} and {hi} (got {v})")))
+    }
 }
 
 impl Scene {
@@ -319,16 +352,28 @@ impl Scene {
         let src = drive_layer.source_name.as_str();
         let drive = match (drive_layer.raw.amplitude, drive_layer.raw.accel) {
             (Some(_), Some(_)) => {
-                return Err(err(src, "amplitude", "and `accel` are both given: give exactly one (accel = A (2 pi)^2 / g_s)"));
+                return Err(err(
+                    src,
+                    "amplitude",
+                    "and `accel` are both given: give exactly one (accel = A (2 pi)^2 / g_s)",
+                ));
             }
             (Some(a), None) => Drive::Amplitude(non_negative(src, "amplitude", a)?),
             (None, Some(g)) => {
                 if g_s == 0.0 {
-                    return Err(err(src, "accel", "needs g_s > 0 (accel = A (2 pi)^2 / g_s); give `amplitude` instead"));
+                    return Err(err(
+                        src,
+                        "accel",
+                        "needs g_s > 0 (accel = A (2 pi)^2 / g_s); give `amplitude` instead",
+                    ));
                 }
                 let accel = non_negative(src, "accel", g)?;
                 if !(accel * g_s / (OMEGA * OMEGA)).is_finite() {
-                    return Err(err(src, "accel", format!("gives an infinite amplitude A = accel g_s / (2 pi)^2 (got accel = {g})")));
+                    return Err(err(
+                        src,
+                        "accel",
+                        format!("gives an infinite amplitude A = accel g_s / (2 pi)^2 (got accel = {g})"),
+                    ));
                 }
                 Drive::Accel(accel)
             }
@@ -351,12 +396,18 @@ impl Scene {
             .iter()
             .rev()
             .find(|l| l.raw.initial.as_ref().is_some_and(|i| i.lattice.is_some() || i.lammps_data.is_some()))
-            .ok_or_else(|| err("scene", "initial", "is missing: set `lattice = true` or `lammps_data = \"FILE\"`"))?;
+            .ok_or_else(|| {
+                err("scene", "initial", "is missing: set `lattice = true` or `lammps_data = \"FILE\"`")
+            })?;
         let raw_init = init_layer.raw.initial.clone().unwrap();
         let src = init_layer.source_name.as_str();
         let initial = match (raw_init.lattice, raw_init.lammps_data) {
             (Some(true), Some(_)) => {
-                return Err(err(src, "initial.lattice", "and `initial.lammps_data` are both given: choose one"));
+                return Err(err(
+                    src,
+                    "initial.lattice",
+                    "and `initial.lammps_data` are both given: choose one",
+                ));
             }
             (_, Some(p)) => {
                 let path = init_layer.base.join(&p);
@@ -378,9 +429,14 @@ impl Scene {
         let n_explicit = layers.iter().skip(1).any(|l| l.raw.n.is_some());
         let n = match &initial {
             Initial::LammpsData(path) => {
-                let atoms = crate::io::lammps_data::atom_count(path).map_err(|e| err(src, "initial.lammps_data", e.to_string()))?;
+                let atoms = crate::io::lammps_data::atom_count(path)
+                    .map_err(|e| err(src, "initial.lammps_data", e.to_string()))?;
                 if n_explicit && atoms != n_given {
-                    return Err(err(n_src, "n", format!("is {n_given} but {} holds {atoms} atoms", path.display())));
+                    return Err(err(
+                        n_src,
+                        "n",
+                        format!("is {n_given} but {} holds {atoms} atoms", path.display()),
+                    ));
                 }
                 atoms
             }
@@ -388,35 +444,47 @@ impl Scene {
         };
         let n = in_range(n_src, "n", n, 1, MAX_N)? as usize;
         if initial == Initial::Lattice {
-            initial::Lattice::new(model, width).map_err(|m| err(pick(layers, |r| r.width).unwrap().1, "width", m))?;
+            initial::Lattice::new(model, width)
+                .map_err(|m| err(pick(layers, |r| r.width).unwrap().1, "width", m))?;
         }
 
         let out = |get: &dyn Fn(&RawOutput) -> Option<f64>| pick(layers, |r| r.output.as_ref().and_then(get));
-        let outu = |get: &dyn Fn(&RawOutput) -> Option<u64>| pick(layers, |r| r.output.as_ref().and_then(get));
+        let outu =
+            |get: &dyn Fn(&RawOutput) -> Option<u64>| pick(layers, |r| r.output.as_ref().and_then(get));
         let cycles_total = steps / steps_per_cycle;
         let transient_cycles = match outu(&|o| o.transient_cycles) {
             Some((t, src)) => in_range(src, "output.transient_cycles", t, 0, cycles_total.saturating_sub(1))?,
             None => cycles_total / 2,
         };
-        let (density_bin, src) = out(&|o| o.density_bin).ok_or_else(|| err("scene", "output.density_bin", "is missing"))?;
+        let (density_bin, src) =
+            out(&|o| o.density_bin).ok_or_else(|| err("scene", "output.density_bin", "is missing"))?;
         let density_bin = positive(src, "output.density_bin", density_bin)?;
-        let (phase_bins, src) = outu(&|o| o.phase_bins).ok_or_else(|| err("scene", "output.phase_bins", "is missing"))?;
+        let (phase_bins, src) =
+            outu(&|o| o.phase_bins).ok_or_else(|| err("scene", "output.phase_bins", "is missing"))?;
         let phase_bins = in_range(src, "output.phase_bins", phase_bins, 1, 1000)?;
-        let (density_every, src) = outu(&|o| o.density_every).ok_or_else(|| err("scene", "output.density_every", "is missing"))?;
+        let (density_every, src) =
+            outu(&|o| o.density_every).ok_or_else(|| err("scene", "output.density_every", "is missing"))?;
         let density_every = in_range(src, "output.density_every", density_every, 1, steps_per_cycle)?;
-        let (surface_bin, src) = out(&|o| o.surface_bin).ok_or_else(|| err("scene", "output.surface_bin", "is missing"))?;
+        let (surface_bin, src) =
+            out(&|o| o.surface_bin).ok_or_else(|| err("scene", "output.surface_bin", "is missing"))?;
         let surface_bin = positive(src, "output.surface_bin", surface_bin)?;
         if surface_bin > width {
-            return Err(err(src, "output.surface_bin", format!("must not exceed the width {width} (got {surface_bin})")));
+            return Err(err(
+                src,
+                "output.surface_bin",
+                format!("must not exceed the width {width} (got {surface_bin})"),
+            ));
         }
-        let (snapshot_cycles, src) = outu(&|o| o.snapshot_cycles).ok_or_else(|| err("scene", "output.snapshot_cycles", "is missing"))?;
+        let (snapshot_cycles, src) = outu(&|o| o.snapshot_cycles)
+            .ok_or_else(|| err("scene", "output.snapshot_cycles", "is missing"))?;
         // The default scene's two snapshot cycles shrink to fit a shorter run.
         let snapshot_cycles = if src == DEFAULT_SOURCE {
             snapshot_cycles.min(cycles_total)
         } else {
             in_range(src, "output.snapshot_cycles", snapshot_cycles, 0, cycles_total)?
         };
-        let (snapshots_per_cycle, src) = outu(&|o| o.snapshots_per_cycle).ok_or_else(|| err("scene", "output.snapshots_per_cycle", "is missing"))?;
+        let (snapshots_per_cycle, src) = outu(&|o| o.snapshots_per_cycle)
+            .ok_or_else(|| err("scene", "output.snapshots_per_cycle", "is missing"))?;
         let snapshots_per_cycle = in_range(src, "output.snapshots_per_cycle", snapshots_per_cycle, 1, 64)?;
         if steps_per_cycle % snapshots_per_cycle != 0 {
             return Err(err(
@@ -425,9 +493,11 @@ impl Scene {
                 format!("must divide steps_per_cycle = {steps_per_cycle} (got {snapshots_per_cycle})"),
             ));
         }
-        let (dump_every, src) = outu(&|o| o.dump_every).ok_or_else(|| err("scene", "output.dump_every", "is missing"))?;
+        let (dump_every, src) =
+            outu(&|o| o.dump_every).ok_or_else(|| err("scene", "output.dump_every", "is missing"))?;
         let dump_every = in_range(src, "output.dump_every", dump_every, 0, MAX_STEPS)?;
-        let (out_frame, _) = pick(layers, |r| r.output.as_ref().and_then(|o| o.frame)).ok_or_else(|| err("scene", "output.frame", "is missing"))?;
+        let (out_frame, _) = pick(layers, |r| r.output.as_ref().and_then(|o| o.frame))
+            .ok_or_else(|| err("scene", "output.frame", "is missing"))?;
 
         let scene = Scene {
             name,
@@ -485,7 +555,12 @@ impl Scene {
     /// Where and when h(x) is sampled.
     pub fn surface_sampling(&self) -> Sampling {
         let spc = self.steps_per_cycle;
-        Sampling { width: self.width, bin: self.output.surface_bin, steps_per_cycle: spc, after: self.output.transient_cycles * spc }
+        Sampling {
+            width: self.width,
+            bin: self.output.surface_bin,
+            steps_per_cycle: spc,
+            after: self.output.transient_cycles * spc,
+        }
     }
     /// The bottom's height at time t in the frame of integration.
     pub fn bottom_at(&self, t: f64) -> f64 {
@@ -493,7 +568,13 @@ impl Scene {
     }
     /// What the simulation of this scene steps with.
     pub fn setup(&self) -> Setup {
-        Setup { law: self.law(), dissipation: self.dissipation(), container: self.container(), frame: self.frame, dt: self.dt() }
+        Setup {
+            law: self.law(),
+            dissipation: self.dissipation(),
+            container: self.container(),
+            frame: self.frame,
+            dt: self.dt(),
+        }
     }
 
     /// The resolved scene as TOML that reads back to the same scene.
@@ -572,7 +653,8 @@ mod tests {
 
     #[test]
     fn resolved_scene_reads_back_identically() {
-        for text in ["accel = 2.5\ncycles = 7", "steps = 1234\nmodel = \"hooke\"\nframe = \"container\"", ""] {
+        for text in ["accel = 2.5\ncycles = 7", "steps = 1234\nmodel = \"hooke\"\nframe = \"container\"", ""]
+        {
             let s = with(text).unwrap();
             let again = with(&s.to_toml()).unwrap();
             assert_eq!(s, again);
@@ -587,7 +669,11 @@ mod tests {
 
     #[test]
     fn overrides_win_and_replace_the_drive() {
-        let layers = [Layer::default_scene(), Layer::from_overrides(&["cycles=3".into(), "accel=2".into(), "output.phase_bins=4".into()]).unwrap()];
+        let layers = [
+            Layer::default_scene(),
+            Layer::from_overrides(&["cycles=3".into(), "accel=2".into(), "output.phase_bins=4".into()])
+                .unwrap(),
+        ];
         let s = Scene::resolve(&layers).unwrap();
         assert_eq!((s.steps, s.output.phase_bins, s.drive), (7500, 4, Drive::Accel(2.0)));
         let e = Layer::from_overrides(&["cycle=3".into()]).unwrap_err();

@@ -146,7 +146,8 @@ fn depth(law: &Model, energy: f64, force: f64) -> Result<f64, String> {
     let (mut lo, mut hi) = (0.0, range);
     if law.energy(1e-9 * range) < energy || law.force(1e-9 * range) < force {
         return Err(format!(
-            "the {} law cannot stop an impact of energy {energy:.4e} or hold a load of {force:.4e}: discs would pass through each other",
+            "the {} law cannot stop an impact of energy {energy:.4e} or hold a load of {force:.4e}: discs \
+             would pass through each other",
             law.kind().name()
         ));
     }
@@ -162,7 +163,13 @@ pub fn bound(law: &Model, d: &Dissipation, impact_speed: f64, load: f64) -> Resu
     bound_from(law, d, impact_speed, load, (None, None))
 }
 
-fn bound_from(law: &Model, d: &Dissipation, impact_speed: f64, load: f64, initial: (Option<Deepest>, Option<Deepest>)) -> Result<StepBound, String> {
+fn bound_from(
+    law: &Model,
+    d: &Dissipation,
+    impact_speed: f64,
+    load: f64,
+    initial: (Option<Deepest>, Option<Deepest>),
+) -> Result<StepBound, String> {
     // Impacts: a disc on a disc (reduced mass m/2) and a disc on a wall (m).
     let (m_pair, m_wall) = (0.5 * M, M);
     let mut closest_pair = depth(law, 0.5 * m_pair * impact_speed * impact_speed, 0.0)?;
@@ -179,7 +186,8 @@ fn bound_from(law: &Model, d: &Dissipation, impact_speed: f64, load: f64, initia
             deeper = Some(w);
         }
     }
-    let (k_pair, k_wall, k_loaded) = (law.stiffness(closest_pair), law.stiffness(closest_wall), law.stiffness(loaded));
+    let (k_pair, k_wall, k_loaded) =
+        (law.stiffness(closest_pair), law.stiffness(closest_wall), law.stiffness(loaded));
     let rows = 2.0 * NEIGHBOURS + 1.0;
     let (gamma_n, gamma_s) = (d.gamma_n, d.gamma_s);
     let modes = [
@@ -263,7 +271,10 @@ mod tests {
         let light = bound(&wca, &diss(2.0, 2.0), 1.0, 10.0).unwrap();
         let heavy = bound(&wca, &diss(2.0, 2.0), 1.0, 1e4).unwrap();
         assert!(heavy.dt_max < light.dt_max && heavy.mode == Mode::Packed && heavy.loaded < light.loaded);
-        assert!(bound(&wca, &diss(2.0, 2.0), 10.0, 0.0).unwrap().dt_max > bound(&wca, &diss(200.0, 2.0), 10.0, 0.0).unwrap().dt_max);
+        assert!(
+            bound(&wca, &diss(2.0, 2.0), 10.0, 0.0).unwrap().dt_max
+                > bound(&wca, &diss(200.0, 2.0), 10.0, 0.0).unwrap().dt_max
+        );
         let soft = bound(&Model::new(ModelKind::Hooke, 1e4), &diss(0.0, 0.0), 10.0, 0.0).unwrap();
         let stiff = bound(&Model::new(ModelKind::Hooke, 1e6), &diss(0.0, 0.0), 10.0, 0.0).unwrap();
         assert!((soft.dt_max / stiff.dt_max - 10.0).abs() < 1e-9, "hooke: dt_max ~ 1/sqrt(k)");

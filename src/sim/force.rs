@@ -101,7 +101,14 @@ impl<L: ContactLaw> ForceField<L> {
     /// evaluated once and added to i, subtracted from j. Contacts that cross to the
     /// other half are evaluated here too, for this half's particle only (see
     /// [`HalfList`]), with the same arguments as there, so the same bits.
-    fn pair_half(&self, x: &[Vec2], v: &[Vec2], half: &HalfList, crossing: &[(u32, u32)], buf: &mut [PairSum]) {
+    fn pair_half(
+        &self,
+        x: &[Vec2],
+        v: &[Vec2],
+        half: &HalfList,
+        crossing: &[(u32, u32)],
+        buf: &mut [PairSum],
+    ) {
         let range = self.law.range();
         let rc2 = range * range;
         let diss = self.dissipation;
@@ -136,17 +143,29 @@ impl<L: ContactLaw> ForceField<L> {
     /// `v` are the velocities the dissipation sees (the half-step velocities, as in
     /// LAMMPS's velocity Verlet).
     #[inline(always)]
-    pub fn finish(&self, i: usize, pair: &PairSum, xi: Vec2, vi: Vec2, walls: &WallsAt) -> Result<ParticleForce, Fault> {
+    pub fn finish(
+        &self,
+        i: usize,
+        pair: &PairSum,
+        xi: Vec2,
+        vi: Vec2,
+        walls: &WallsAt,
+    ) -> Result<ParticleForce, Fault> {
         let range = self.law.range();
         let diss = self.dissipation;
-        let mut f = ParticleForce { pair_normal: pair.normal, pair_shear: pair.shear, ..ParticleForce::default() };
+        let mut f =
+            ParticleForce { pair_normal: pair.normal, pair_shear: pair.shear, ..ParticleForce::default() };
 
         // Walls: the same law at the centre-to-wall distance, with the velocity
         // relative to the walls (which all move with the bottom).
         let rel = vi - Vec2::new(0.0, walls.velocity);
         for (wall, distance, inward) in walls.distances(xi) {
             if !(distance > 0.0) {
-                return Err(if distance.is_finite() { Fault::ThroughWall { index: i, wall, distance } } else { Fault::NotFinite { index: i } });
+                return Err(if distance.is_finite() {
+                    Fault::ThroughWall { index: i, wall, distance }
+                } else {
+                    Fault::NotFinite { index: i }
+                });
             }
             if distance < range {
                 let w = self.law.wall(distance, inward, rel, &diss);
@@ -219,8 +238,13 @@ impl<L: ContactLaw> ForceField<L> {
             let (x, v) = unsafe { (views.x[cur].whole(), views.v[cur].whole()) };
             let buf = unsafe { views.pairs.part(own.clone()) };
             self.pair_half(x, v, half, nl.crossing(h), buf);
-            let (x_next, v_next, out) =
-                unsafe { (views.x[1 - cur].part(own.clone()), views.v[1 - cur].part(own.clone()), views.out.part(own.clone())) };
+            let (x_next, v_next, out) = unsafe {
+                (
+                    views.x[1 - cur].part(own.clone()),
+                    views.v[1 - cur].part(own.clone()),
+                    views.out.part(own.clone()),
+                )
+            };
             let mut finish = || -> Result<HalfSums, Fault> {
                 let mut sums = HalfSums::default();
                 for (k, i) in own.clone().enumerate() {
@@ -231,7 +255,14 @@ impl<L: ContactLaw> ForceField<L> {
                         vi += (h / M) * f.total;
                     }
                     if let Some(d) = &drift {
-                        sums.moved = sums.moved.max(d.kick_and_drift(i, &f, &mut vi, &mut xi, half.reference(i), &mut sums.next)?);
+                        sums.moved = sums.moved.max(d.kick_and_drift(
+                            i,
+                            &f,
+                            &mut vi,
+                            &mut xi,
+                            half.reference(i),
+                            &mut sums.next,
+                        )?);
                     }
                     (x_next[k], v_next[k]) = (xi, vi);
                     // A fused step has used its forces already; only the last step
@@ -382,7 +413,15 @@ impl Drift {
     /// Kick and drift particle i; its squared displacement from `x_ref`, its
     /// position at the last list build.
     #[inline(always)]
-    pub fn kick_and_drift(&self, i: usize, f: &ParticleForce, v: &mut Vec2, x: &mut Vec2, x_ref: Vec2, p: &mut Powers) -> Result<f64, Fault> {
+    pub fn kick_and_drift(
+        &self,
+        i: usize,
+        f: &ParticleForce,
+        v: &mut Vec2,
+        x: &mut Vec2,
+        x_ref: Vec2,
+        p: &mut Powers,
+    ) -> Result<f64, Fault> {
         *v += (self.half / M) * f.total;
         *x += self.dt * *v;
         if !(x.x.is_finite() && x.y.is_finite()) {
@@ -396,7 +435,12 @@ impl Drift {
 impl Scratch {
     /// The step's arrays, with the state's second copy, the pair sums and the
     /// halves' sums sized for them.
-    pub fn views<'a>(&'a mut self, x: &'a mut [Vec2], v: &'a mut [Vec2], out: &'a mut [ParticleForce]) -> StepViews<'a> {
+    pub fn views<'a>(
+        &'a mut self,
+        x: &'a mut [Vec2],
+        v: &'a mut [Vec2],
+        out: &'a mut [ParticleForce],
+    ) -> StepViews<'a> {
         let n = x.len();
         self.x.resize(n, Vec2::zeros());
         self.v.resize(n, Vec2::zeros());
@@ -413,7 +457,8 @@ impl Scratch {
 
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
-        (self.x.capacity() + self.v.capacity()) * size_of::<Vec2>() + self.pairs.capacity() * size_of::<PairSum>()
+        (self.x.capacity() + self.v.capacity()) * size_of::<Vec2>()
+            + self.pairs.capacity() * size_of::<PairSum>()
     }
 }
 
@@ -428,7 +473,12 @@ mod tests {
     }
 
     /// Forces on every particle, through the full computation.
-    fn forces<L: ContactLaw>(field: &ForceField<L>, x: &[Vec2], v: &[Vec2], w: &WallsAt) -> Result<Vec<ParticleForce>, Fault> {
+    fn forces<L: ContactLaw>(
+        field: &ForceField<L>,
+        x: &[Vec2],
+        v: &[Vec2],
+        w: &WallsAt,
+    ) -> Result<Vec<ParticleForce>, Fault> {
         let mut nl = NeighbourList::new(field.law.range(), 0.3);
         nl.build(x).unwrap();
         let mut out = vec![ParticleForce::default(); x.len()];
@@ -465,7 +515,11 @@ mod tests {
         // Right wall pushes towards -x.
         let x = vec![Vec2::new(9.2, 5.0)];
         let f = forces(&field, &x, &v, &w).unwrap()[0];
-        assert_relative_eq!(f.wall_total.x - f.wall_dissipation.x, -Wca.force(10.0 - 9.2), max_relative = 1e-14);
+        assert_relative_eq!(
+            f.wall_total.x - f.wall_dissipation.x,
+            -Wca.force(10.0 - 9.2),
+            max_relative = 1e-14
+        );
         assert_eq!(f.wall_total.y - f.wall_dissipation.y, 0.0);
     }
 
@@ -489,7 +543,11 @@ mod tests {
         assert_relative_eq!(f0.pair_normal, -2.0 * dv.dot(&rhat) * rhat, max_relative = 1e-14);
         assert_relative_eq!(f0.pair_shear, -3.0 * dv.dot(&that) * that, max_relative = 1e-14);
         let spring = law.force(r.norm()) * rhat;
-        assert_relative_eq!(f0.total, spring + f0.pair_normal + f0.pair_shear + Vec2::new(0.0, -3.0), max_relative = 1e-13);
+        assert_relative_eq!(
+            f0.total,
+            spring + f0.pair_normal + f0.pair_shear + Vec2::new(0.0, -3.0),
+            max_relative = 1e-13
+        );
     }
 
     #[test]
@@ -499,7 +557,8 @@ mod tests {
             // Bottom at 0.5, distance 0.96; left wall distance 0.93; walls moving at 1.5.
             let x = vec![Vec2::new(0.93, 0.5 + 0.96)];
             let v = vec![Vec2::new(0.7, -0.4)];
-            let f = forces(&ForceField { law, dissipation: diss }, &x, &v, &walls(0.5, 1.5, 10.0)).unwrap()[0];
+            let f =
+                forces(&ForceField { law, dissipation: diss }, &x, &v, &walls(0.5, 1.5, 10.0)).unwrap()[0];
             let rel = Vec2::new(0.7, -1.9);
             let expect = Vec2::new(law.force(0.93), law.force(0.96)) - 7.0 * rel;
             assert_relative_eq!(f.wall_total, expect, max_relative = 1e-12);

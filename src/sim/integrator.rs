@@ -14,7 +14,9 @@ use crate::physics::dissipation::Dissipation;
 use crate::physics::law::with_law;
 use crate::physics::setup::Setup;
 use crate::physics::state::State;
-use crate::sim::force::{Drift, Fault, ForceField, HalfSums, LedgerVelocities, ParticleForce, Powers, Scratch, StepViews, slot};
+use crate::sim::force::{
+    Drift, Fault, ForceField, HalfSums, LedgerVelocities, ParticleForce, Powers, Scratch, StepViews, slot,
+};
 use crate::sim::ledger::{Energies, Ledger};
 use crate::sim::neighbour::{GridTooLarge, NeighbourList};
 use crate::sim::team::{Member, Pace, Phased, Team};
@@ -25,7 +27,10 @@ pub const SKIN: f64 = 0.3;
 
 /// A run that can no longer go on: where and why.
 #[derive(Debug, Clone, thiserror::Error)]
-#[error("unstable at step {step} (t = {time:.6} cycles): particle {id} at ({x:.6}, {y:.6}) with velocity ({vx:.6}, {vy:.6}) (lab frame): {why}")]
+#[error(
+    "unstable at step {step} (t = {time:.6} cycles): particle {id} at ({x:.6}, {y:.6}) with velocity \
+     ({vx:.6}, {vy:.6}) (lab frame): {why}"
+)]
 pub struct Unstable {
     pub step: u64,
     pub time: f64,
@@ -169,7 +174,12 @@ impl Simulation {
         if steps == 0 {
             return Ok(());
         }
-        let stepper = Stepper { setup: self.setup, start: self.step, ledger: self.ledger, timed: self.profile.is_some() };
+        let stepper = Stepper {
+            setup: self.setup,
+            start: self.step,
+            ledger: self.ledger,
+            timed: self.profile.is_some(),
+        };
         let mut binned = Ok(());
         let members = self.pace.members(self.team.size(), steps);
         let clock = std::time::Instant::now();
@@ -242,8 +252,10 @@ impl Simulation {
     fn compute_forces(&mut self, t: f64, booked_at: LedgerVelocities) -> Result<(), Unstable> {
         let walls = self.setup.walls_at(t);
         let dissipation = self.setup.dissipation;
-        let result = with_law!(self.setup.law, law => ForceField { law, dissipation }.compute(
-            &self.team, &mut self.x, &mut self.v, &self.nl, &walls, booked_at, None, None, &mut self.forces, &mut self.scratch));
+        let (team, x, v, nl) = (&self.team, &mut self.x, &mut self.v, &self.nl);
+        let (forces, scratch) = (&mut self.forces, &mut self.scratch);
+        let result = with_law!(self.setup.law, law => ForceField { law, dissipation }
+            .compute(team, x, v, nl, &walls, booked_at, None, None, forces, scratch));
         result.map(|_| ()).map_err(|f| self.fault(f))
     }
 
@@ -270,7 +282,11 @@ impl Simulation {
     fn fault(&self, f: Fault) -> Unstable {
         let why = match f {
             Fault::ThroughWall { wall, distance, .. } => {
-                format!("its centre reached the {} (distance {distance:.3e} d; the law's range is {:.4} d)", wall.name(), self.setup.law.range())
+                format!(
+                    "its centre reached the {} (distance {distance:.3e} d; the law's range is {:.4} d)",
+                    wall.name(),
+                    self.setup.law.range()
+                )
             }
             Fault::NotFinite { .. } => "its position, velocity or force is not finite".to_string(),
         };
@@ -361,7 +377,8 @@ impl Stepper {
     /// One member's part of `steps` steps. The state alternates between its two
     /// copies step by step and is left in copy 0.
     fn run(&self, shared: &Shared, steps: u64, m: &Member) -> BlockEnd {
-        let mut end = BlockEnd { step: self.start, ledger: self.ledger, timings: Timings::default(), outcome: Ok(()) };
+        let mut end =
+            BlockEnd { step: self.start, ledger: self.ledger, timings: Timings::default(), outcome: Ok(()) };
         let (mut pending, mut cur) = (None, 0);
         for k in 0..steps {
             match self.step(shared, &mut end, pending, cur, k + 1 < steps, m) {
@@ -379,7 +396,10 @@ impl Stepper {
     /// The mid-step wall and container velocities of the step starting at `step`.
     fn booked_at(&self, step: u64) -> LedgerVelocities {
         let t_mid = (step as f64 + 0.5) * self.setup.dt;
-        LedgerVelocities { wall: self.setup.walls_at(t_mid).velocity, container: self.setup.container.v_b(t_mid) }
+        LedgerVelocities {
+            wall: self.setup.walls_at(t_mid).velocity,
+            container: self.setup.container.v_b(t_mid),
+        }
     }
 
     /// One step; `pending` is its first half kick and drift if the previous step
@@ -439,18 +459,32 @@ impl Shared<'_> {
 /// Each member's part of v += dt/2 f/m; x += dt v on state copy `cur` in place,
 /// booked with v_{n+1/2}; the powers and the largest squared displacement since
 /// the last list build.
-fn kick_and_drift(views: &StepViews, cur: usize, nl: &NeighbourList, d: Drift, m: &Member) -> Result<(Powers, f64), Fault> {
+fn kick_and_drift(
+    views: &StepViews,
+    cur: usize,
+    nl: &NeighbourList,
+    d: Drift,
+    m: &Member,
+) -> Result<(Powers, f64), Fault> {
     for h in m.halves() {
         let half = &nl.halves()[h];
         let own = half.particles.clone();
         // SAFETY: a half's particles are its member's; the forces are only read,
         // and the sums slot of the other copy is free until the next step's barrier.
-        let (x, v, f) = unsafe { (views.x[cur].part(own.clone()), views.v[cur].part(own.clone()), &views.out.whole()[own.clone()]) };
+        let (x, v, f) = unsafe {
+            (views.x[cur].part(own.clone()), views.v[cur].part(own.clone()), &views.out.whole()[own.clone()])
+        };
         let mut half_kick = || -> Result<HalfSums, Fault> {
             let mut sums = HalfSums::default();
             for k in 0..x.len() {
-                sums.moved =
-                    sums.moved.max(d.kick_and_drift(own.start + k, &f[k], &mut v[k], &mut x[k], half.reference(own.start + k), &mut sums.next)?);
+                sums.moved = sums.moved.max(d.kick_and_drift(
+                    own.start + k,
+                    &f[k],
+                    &mut v[k],
+                    &mut x[k],
+                    half.reference(own.start + k),
+                    &mut sums.next,
+                )?);
             }
             Ok(sums)
         };
@@ -474,7 +508,9 @@ fn energies_with(setup: &Setup, t: f64, x: &[Vec2], v: &[Vec2], nl: &NeighbourLi
     let (dy, dvy) = c.offset(setup.frame, Frame::Lab, t);
     let walls = setup.walls_at(t);
     // Potential energies need no dissipation.
-    let (pair, wall) = with_law!(setup.law, law => ForceField { law, dissipation: Dissipation::NONE }.potential(x, nl, &walls));
+    let none = Dissipation::NONE;
+    let (pair, wall) =
+        with_law!(setup.law, law => ForceField { law, dissipation: none }.potential(x, nl, &walls));
     let kinetic = v.iter().map(|v| 0.5 * M * (v.x * v.x + (v.y + dvy) * (v.y + dvy))).sum();
     let gravity = x.iter().map(|x| M * c.g_s * (x.y + dy)).sum();
     Energies { kinetic, pair, wall, gravity }

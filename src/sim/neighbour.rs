@@ -13,7 +13,10 @@ use crate::sim::team::{Member, Phased, Team};
 const MAX_CELLS_PER_PARTICLE: usize = 64;
 
 #[derive(Debug, Clone, thiserror::Error)]
-#[error("particle {index} at ({x:.6e}, {y:.6e}) is far outside the bed or not finite (a cell grid over it would need {cells:.3e} cells)")]
+#[error(
+    "particle {index} at ({x:.6e}, {y:.6e}) is far outside the bed or not finite (a cell grid over it would \
+     need {cells:.3e} cells)"
+)]
 pub struct GridTooLarge {
     pub index: usize,
     pub x: f64,
@@ -84,15 +87,23 @@ struct Grid {
 
 impl NeighbourList {
     pub fn new(cutoff: f64, skin: f64) -> NeighbourList {
-        NeighbourList { cutoff, skin, halves: Default::default(), crossing: Default::default(), builds: 0, grid: Grid::default() }
+        NeighbourList {
+            cutoff,
+            skin,
+            halves: Default::default(),
+            crossing: Default::default(),
+            builds: 0,
+            grid: Grid::default(),
+        }
     }
 
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
-        let lists: usize = self.halves.iter().map(|h| h.start.capacity() + h.neighbours.capacity()).sum::<usize>()
-            + self.grid.cell_start.capacity()
-            + self.grid.cell_items.capacity()
-            + self.grid.fill.capacity();
+        let lists: usize =
+            self.halves.iter().map(|h| h.start.capacity() + h.neighbours.capacity()).sum::<usize>()
+                + self.grid.cell_start.capacity()
+                + self.grid.cell_items.capacity()
+                + self.grid.fill.capacity();
         lists * size_of::<u32>()
             + self.halves.iter().map(|h| h.x_ref.capacity()).sum::<usize>() * size_of::<Vec2>()
             + self.crossing.iter().map(|c| c.capacity()).sum::<usize>() * size_of::<(u32, u32)>()
@@ -132,7 +143,10 @@ impl NeighbourList {
     pub fn needs_rebuild(&self, x: &[Vec2]) -> bool {
         let limit = self.displacement_limit2();
         x.len() != self.halves[1].particles.end
-            || self.halves.iter().any(|h| h.particles.clone().any(|i| (x[i] - h.reference(i)).norm_squared() > limit))
+            || self
+                .halves
+                .iter()
+                .any(|h| h.particles.clone().any(|i| (x[i] - h.reference(i)).norm_squared() > limit))
     }
 
     /// Largest squared displacement allowed before a rebuild.
@@ -154,7 +168,12 @@ impl NeighbourList {
     /// The same build shared by a team: the leader bins and splits, each member
     /// lists its halves, then finds their crossing pairs in the other half's
     /// lists. `binned` is a slot for the leader's outcome.
-    pub fn build_shared(list: &Phased<NeighbourList>, binned: &Phased<Result<(), GridTooLarge>>, x: &[Vec2], m: &Member) -> Result<(), GridTooLarge> {
+    pub fn build_shared(
+        list: &Phased<NeighbourList>,
+        binned: &Phased<Result<(), GridTooLarge>>,
+        x: &[Vec2],
+        m: &Member,
+    ) -> Result<(), GridTooLarge> {
         if m.leads() {
             // SAFETY: the leader alone touches the list and the slot in this phase.
             unsafe {
@@ -186,7 +205,8 @@ impl NeighbourList {
     fn bin(&mut self, x: &[Vec2]) -> Result<(), GridTooLarge> {
         let n = x.len();
         let reach = self.cutoff + self.skin;
-        let (mut lo, mut hi) = (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
+        let (mut lo, mut hi) =
+            (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY));
         for (index, p) in x.iter().enumerate() {
             if !(p.x.is_finite() && p.y.is_finite()) {
                 return Err(GridTooLarge { index, x: p.x, y: p.y, cells: f64::INFINITY });
@@ -208,7 +228,11 @@ impl NeighbourList {
             let mut ys: Vec<f64> = x.iter().map(|p| p.y).collect();
             ys.sort_by(f64::total_cmp);
             let mid = ys[n / 2];
-            let (index, p) = x.iter().enumerate().max_by(|a, b| (a.1.y - mid).abs().total_cmp(&(b.1.y - mid).abs())).unwrap();
+            let (index, p) = x
+                .iter()
+                .enumerate()
+                .max_by(|a, b| (a.1.y - mid).abs().total_cmp(&(b.1.y - mid).abs()))
+                .unwrap();
             return Err(GridTooLarge { index, x: p.x, y: p.y, cells: cells_f });
         }
         let g = &mut self.grid;
@@ -279,7 +303,10 @@ impl NeighbourList {
         let c2 = self.cutoff * self.cutoff;
         for i in 0..x.len() {
             for j in i + 1..x.len() {
-                if (x[i] - x[j]).norm_squared() < c2 && !self.of(i).contains(&(j as u32)) && !self.of(j).contains(&(i as u32)) {
+                if (x[i] - x[j]).norm_squared() < c2
+                    && !self.of(i).contains(&(j as u32))
+                    && !self.of(j).contains(&(i as u32))
+                {
                     return Some((i, j));
                 }
             }
@@ -292,7 +319,8 @@ impl NeighbourList {
 fn find_crossing(other: &HalfList, mine: &std::ops::Range<usize>, crossing: &mut Vec<(u32, u32)>) {
     crossing.clear();
     for i in other.particles.clone() {
-        crossing.extend(other.of(i).iter().filter(|&&j| mine.contains(&(j as usize))).map(|&j| (i as u32, j)));
+        crossing
+            .extend(other.of(i).iter().filter(|&&j| mine.contains(&(j as usize))).map(|&j| (i as u32, j)));
     }
 }
 
@@ -325,7 +353,8 @@ impl Grid {
             // met exactly once.
             let own = cy * cols + cx;
             let east = (cx + 1 < cols).then_some(own + 1);
-            let north = (cy + 1 < rows).then(|| (cy + 1) * cols + cx.saturating_sub(1)..(cy + 1) * cols + (cx + 2).min(cols));
+            let north = (cy + 1 < rows)
+                .then(|| (cy + 1) * cols + cx.saturating_sub(1)..(cy + 1) * cols + (cx + 2).min(cols));
             let others = east.into_iter().chain(north.into_iter().flatten());
             // Room for every candidate, then keep the near ones without a branch:
             // whether a candidate is near is a coin toss the predictor loses.
@@ -378,7 +407,9 @@ mod tests {
 
     #[test]
     fn random_states_match_brute_force() {
-        for (seed, (n, w, h)) in [(400, 30.0, 30.0), (1000, 20.0, 5.0), (50, 3.0, 200.0), (1, 1.0, 1.0)].into_iter().enumerate() {
+        for (seed, (n, w, h)) in
+            [(400, 30.0, 30.0), (1000, 20.0, 5.0), (50, 3.0, 200.0), (1, 1.0, 1.0)].into_iter().enumerate()
+        {
             let x = random_state(n, w, h, seed as u64);
             let mut nl = NeighbourList::new(1.122, 0.3);
             nl.build(&x).unwrap();
@@ -396,7 +427,10 @@ mod tests {
         let mut nl = NeighbourList::new(1.122, 0.3);
         nl.build(&x).unwrap();
         let [low, high] = nl.halves().clone();
-        assert_eq!((low.particles.start, low.particles.end, high.particles.end), (0, high.particles.start, x.len()));
+        assert_eq!(
+            (low.particles.start, low.particles.end, high.particles.end),
+            (0, high.particles.start, x.len())
+        );
         // Balanced: neither half has more than 60 % of the list. And the build
         // shared by a team of two makes the same list.
         let mut shared = NeighbourList::new(1.122, 0.3);
@@ -413,7 +447,12 @@ mod tests {
             let expected: Vec<(u32, u32)> = other
                 .particles
                 .clone()
-                .flat_map(|i| nl.of(i).iter().filter(|&&j| me.particles.contains(&(j as usize))).map(move |&j| (i as u32, j)))
+                .flat_map(|i| {
+                    nl.of(i)
+                        .iter()
+                        .filter(|&&j| me.particles.contains(&(j as usize)))
+                        .map(move |&j| (i as u32, j))
+                })
                 .collect();
             assert!(!expected.is_empty());
             assert_eq!(nl.crossing(h), expected);
@@ -429,7 +468,10 @@ mod tests {
         for row in 0..20 {
             for col in 0..40 {
                 let off = if row % 2 == 0 { 0.0 } else { 0.45 };
-                x.push(Vec2::new(col as f64 * 0.9 + off + 1e-3 * rng.random::<f64>(), row as f64 * 0.9 * 0.866 + 1e-3 * rng.random::<f64>()));
+                x.push(Vec2::new(
+                    col as f64 * 0.9 + off + 1e-3 * rng.random::<f64>(),
+                    row as f64 * 0.9 * 0.866 + 1e-3 * rng.random::<f64>(),
+                ));
             }
         }
         x.push(Vec2::new(1.422, 1.422));

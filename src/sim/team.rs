@@ -37,7 +37,9 @@ impl Team {
     /// and `size - 1` helper threads that serve only this team.
     pub fn new(size: usize) -> Team {
         let size = size.clamp(1, MAX_TEAM);
-        let helpers = (size > 1).then(|| rayon::ThreadPoolBuilder::new().num_threads(size - 1).build().expect("a helper thread starts"));
+        let helpers = (size > 1).then(|| {
+            rayon::ThreadPoolBuilder::new().num_threads(size - 1).build().expect("a helper thread starts")
+        });
         // A helper that could not start leaves a team of one.
         let size = if helpers.is_some() || size == 1 { size } else { 1 };
         Team { size, helpers, barrier: Barrier::new(size) }
@@ -194,7 +196,12 @@ struct Barrier {
 
 impl Barrier {
     fn new(size: usize) -> Barrier {
-        Barrier { size, arrived: AtomicUsize::new(0), generation: AtomicUsize::new(0), poisoned: AtomicBool::new(false) }
+        Barrier {
+            size,
+            arrived: AtomicUsize::new(0),
+            generation: AtomicUsize::new(0),
+            poisoned: AtomicBool::new(false),
+        }
     }
 
     fn wait(&self) {

@@ -39,7 +39,13 @@ impl Measurement {
 /// of the step loop (with the energy ledger, as a run books it) and the profile.
 /// `block` steps go uninterrupted at a time (fused; 1 attributes the time of each
 /// part of a step to that part).
-pub fn time_native(scene: &Scene, lab: &State, steps: u64, threads: usize, block: u64) -> anyhow::Result<(f64, Timings, usize)> {
+pub fn time_native(
+    scene: &Scene,
+    lab: &State,
+    steps: u64,
+    threads: usize,
+    block: u64,
+) -> anyhow::Result<(f64, Timings, usize)> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     pool.install(|| {
         let mut sim = Simulation::new(scene.setup(), &lab)?;
@@ -59,8 +65,15 @@ pub fn time_native(scene: &Scene, lab: &State, steps: u64, threads: usize, block
 }
 
 /// LAMMPS's own loop time for the same deck under a launch configuration.
-pub fn time_lammps(scene: &Scene, lab: &State, steps: u64, launch: &Launch, dir: &Path) -> anyhow::Result<f64> {
-    let settings = DeckSettings { steps, skin: SKIN, dump_every: steps, thermo_every: steps, sort_atoms: true };
+pub fn time_lammps(
+    scene: &Scene,
+    lab: &State,
+    steps: u64,
+    launch: &Launch,
+    dir: &Path,
+) -> anyhow::Result<f64> {
+    let settings =
+        DeckSettings { steps, skin: SKIN, dump_every: steps, thermo_every: steps, sort_atoms: true };
     let deck = write_deck(Engine::Lammps, scene, lab, &settings, dir)?;
     run_deck_with(Engine::Lammps, &deck, launch)?;
     let log = std::fs::read_to_string(dir.join("log.txt"))?;
@@ -68,7 +81,13 @@ pub fn time_lammps(scene: &Scene, lab: &State, steps: u64, launch: &Launch, dir:
 }
 
 /// The whole benchmark; returns the report text and appends to `history_csv`.
-pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, work: &Path) -> anyhow::Result<String> {
+pub fn bench(
+    scene: &Scene,
+    cycles: u64,
+    scaling: &[usize],
+    history_csv: &Path,
+    work: &Path,
+) -> anyhow::Result<String> {
     let mut out = String::new();
     let lab = equilibrated(scene, 5)?;
     let steps = cycles * scene.steps_per_cycle;
@@ -80,12 +99,19 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
         (
             "OPENMP styles, 1 thread",
             1,
-            Launch { args: vec!["-sf".into(), "omp".into(), "-pk".into(), "omp".into(), "1".into()], ..Launch::default() },
+            Launch {
+                args: vec!["-sf".into(), "omp".into(), "-pk".into(), "omp".into(), "1".into()],
+                ..Launch::default()
+            },
         ),
         (
             "OPENMP styles, 2 threads",
             2,
-            Launch { args: vec!["-sf".into(), "omp".into(), "-pk".into(), "omp".into(), "2".into()], omp_threads: 2, mpi_ranks: 1 },
+            Launch {
+                args: vec!["-sf".into(), "omp".into(), "-pk".into(), "omp".into(), "2".into()],
+                omp_threads: 2,
+                mpi_ranks: 1,
+            },
         ),
         ("MPI, 2 processes", 2, Launch { mpi_ranks: 2, ..Launch::default() }),
     ];
@@ -120,19 +146,34 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
             row.seconds = row.seconds.min(seconds);
         }
     }
-    let best = |code: &str, threads: usize| rows.iter().filter(|r| r.code == code && r.threads == threads).map(Measurement::rate).fold(0.0, f64::max);
+    let best = |code: &str, threads: usize| {
+        rows.iter()
+            .filter(|r| r.code == code && r.threads == threads)
+            .map(Measurement::rate)
+            .fold(0.0, f64::max)
+    };
     let _ = writeln!(
         out,
-        "Bed: {} ({} discs, {} model, W = {}), {} steps from an equilibrated state, same deck for both codes; best of {REPEATS} rounds over all configurations. LAMMPS times are its own loop times.\n",
+        "Bed: {} ({} discs, {} model, W = {}), {} steps from an equilibrated state, same deck for both \
+         codes; best of {REPEATS} rounds over all configurations. LAMMPS times are its own loop times.\n",
         scene.name,
         n,
         scene.model.name(),
         scene.width,
         steps
     );
-    let _ = writeln!(out, "| code | configuration | threads | atom-steps/s | seconds |\n|---|---|---|---|---|");
+    let _ =
+        writeln!(out, "| code | configuration | threads | atom-steps/s | seconds |\n|---|---|---|---|---|");
     for r in &rows {
-        let _ = writeln!(out, "| {} | {} | {} | {:.3e} | {:.2} |", r.code, r.config, r.threads, r.rate(), r.seconds);
+        let _ = writeln!(
+            out,
+            "| {} | {} | {} | {:.3e} | {:.2} |",
+            r.code,
+            r.config,
+            r.threads,
+            r.rate(),
+            r.seconds
+        );
     }
     let (r1, r2) = (best("vibrobed", 1) / best("LAMMPS", 1), best("vibrobed", 2) / best("LAMMPS", 2));
     let _ = writeln!(out, "\nRatio, one thread (native / best LAMMPS on one thread): **{r1:.1}x**");
@@ -143,7 +184,8 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
     let part = |d: std::time::Duration| 100.0 * d.as_secs_f64() / seconds;
     let _ = writeln!(
         out,
-        "Native time per part of the step (one thread): forces with the final kick {:.0} %, kick + drift with the first ledger half {:.0} %, neighbour list {:.0} %.\n",
+        "Native time per part of the step (one thread): forces with the final kick {:.0} %, kick + drift \
+         with the first ledger half {:.0} %, neighbour list {:.0} %.\n",
         part(p.forces),
         part(p.kick_drift),
         part(p.neighbours)
@@ -157,7 +199,10 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
         Ok(best)
     };
     // Cost against N: widen the bed at the Fig. 1 depth (N / W = 9.8).
-    let _ = writeln!(out, "| N | W | atom-steps/s, 1 thread | atom-steps/s, 2 threads | bytes per disc |\n|---|---|---|---|---|");
+    let _ = writeln!(
+        out,
+        "| N | W | atom-steps/s, 1 thread | atom-steps/s, 2 threads | bytes per disc |\n|---|---|---|---|---|"
+    );
     for &m in scaling {
         let mut s = scene.clone();
         s.n = m;
@@ -180,7 +225,10 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
     let new = !history_csv.exists();
     let mut f = std::fs::OpenOptions::new().create(true).append(true).open(history_csv)?;
     if new {
-        writeln!(f, "date,git,machine_cores,lammps,code,configuration,threads,n,steps,atom_steps_per_second")?;
+        writeln!(
+            f,
+            "date,git,machine_cores,lammps,code,configuration,threads,n,steps,atom_steps_per_second"
+        )?;
     }
     let date = chrono::Local::now().format("%Y-%m-%d %H:%M").to_string();
     let cores = std::thread::available_parallelism().map(|c| c.get()).unwrap_or(1);
@@ -201,9 +249,19 @@ pub fn bench(scene: &Scene, cycles: u64, scaling: &[usize], history_csv: &Path, 
     // The processor, where the system names it (Linux).
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|info| info.lines().find_map(|l| l.strip_prefix("model name").and_then(|r| r.split_once(':')).map(|(_, m)| m.trim().to_string())))
+        .and_then(|info| {
+            info.lines().find_map(|l| {
+                l.strip_prefix("model name")
+                    .and_then(|r| r.split_once(':'))
+                    .map(|(_, m)| m.trim().to_string())
+            })
+        })
         .unwrap_or_else(|| "processor not named".to_string());
-    let _ =
-        writeln!(out, "\nMachine: {cores} cores ({cpu}); {lammps}; vibrobed git {}. History: {}", env!("VIBROBED_GIT_COMMIT"), history_csv.display());
+    let _ = writeln!(
+        out,
+        "\nMachine: {cores} cores ({cpu}); {lammps}; vibrobed git {}. History: {}",
+        env!("VIBROBED_GIT_COMMIT"),
+        history_csv.display()
+    );
     Ok(out)
 }

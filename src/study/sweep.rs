@@ -112,14 +112,22 @@ impl Sweep {
     /// reported before anything runs).
     pub fn load(path: &Path) -> Result<Sweep, SceneError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| err(&file, "-", format!("cannot read the sweep file: {e}")))?;
-        let raw: RawSweep = toml::from_str(&text).map_err(|e| err(&file, "-", e.to_string().trim().to_string()))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| err(&file, "-", format!("cannot read the sweep file: {e}")))?;
+        let raw: RawSweep =
+            toml::from_str(&text).map_err(|e| err(&file, "-", e.to_string().trim().to_string()))?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         let engine = match raw.engine.as_deref() {
             None | Some("native") => None,
             Some("lammps") => Some(Engine::Lammps),
             Some("liggghts") => Some(Engine::Liggghts),
-            Some(other) => return Err(err(&file, "engine", format!("must be native, lammps or liggghts (got {other:?})"))),
+            Some(other) => {
+                return Err(err(
+                    &file,
+                    "engine",
+                    format!("must be native, lammps or liggghts (got {other:?})"),
+                ));
+            }
         };
         let mut layers = vec![Layer::default_scene()];
         if let Some(scene) = &raw.scene {
@@ -134,18 +142,31 @@ impl Sweep {
         for (i, axis) in raw.axis.iter().enumerate() {
             let at = format!("axis[{}]", i + 1);
             if axis.keys.is_empty() || axis.values.is_empty() {
-                return Err(err(&file, &format!("{at}.keys"), "an axis needs at least one key and one value"));
+                return Err(err(
+                    &file,
+                    &format!("{at}.keys"),
+                    "an axis needs at least one key and one value",
+                ));
             }
             let unit = match axis.unit.as_deref() {
                 None | Some("1") => 1.0,
                 Some("(2 pi)^2") => OMEGA * OMEGA,
-                Some(other) => return Err(err(&file, &format!("{at}.unit"), format!("must be \"1\" or \"(2 pi)^2\" (got {other:?})"))),
+                Some(other) => {
+                    return Err(err(
+                        &file,
+                        &format!("{at}.unit"),
+                        format!("must be \"1\" or \"(2 pi)^2\" (got {other:?})"),
+                    ));
+                }
             };
-            size = size
-                .checked_mul(axis.values.len())
-                .filter(|&s| s <= MAX_RUNS)
-                .ok_or_else(|| err(&file, &format!("{at}.values"), format!("the grid would hold more than {MAX_RUNS} runs")))?;
-            let unit_note = if unit == 1.0 { String::new() } else { format!(" / {}", axis.unit.as_deref().unwrap_or_default()) };
+            size = size.checked_mul(axis.values.len()).filter(|&s| s <= MAX_RUNS).ok_or_else(|| {
+                err(&file, &format!("{at}.values"), format!("the grid would hold more than {MAX_RUNS} runs"))
+            })?;
+            let unit_note = if unit == 1.0 {
+                String::new()
+            } else {
+                format!(" / {}", axis.unit.as_deref().unwrap_or_default())
+            };
             columns.push(format!("{}{unit_note}", axis.keys.join("+")));
             units.push(unit);
         }
@@ -165,7 +186,9 @@ impl Sweep {
                 let value = &axis.values[picks[a]];
                 // One value for every key, or an array with one value per key.
                 let per_key: Vec<&toml::Value> = match value {
-                    toml::Value::Array(vs) if axis.keys.len() > 1 && vs.len() == axis.keys.len() => vs.iter().collect(),
+                    toml::Value::Array(vs) if axis.keys.len() > 1 && vs.len() == axis.keys.len() => {
+                        vs.iter().collect()
+                    }
                     toml::Value::Array(_) if axis.keys.len() > 1 => {
                         return Err(err(
                             &file,
@@ -177,7 +200,8 @@ impl Sweep {
                 };
                 for (key, v) in axis.keys.iter().zip(&per_key) {
                     let at = format!("axis[{}] {key}", a + 1);
-                    insert_dotted(&mut table, key, scaled(&file, &at, v, units[a])?).map_err(|m| err(&file, &at, m))?;
+                    insert_dotted(&mut table, key, scaled(&file, &at, v, units[a])?)
+                        .map_err(|m| err(&file, &at, m))?;
                 }
                 let shown = match value {
                     toml::Value::Array(vs) => vs.iter().map(label).collect::<Vec<_>>().join("+"),
@@ -302,7 +326,12 @@ fn done_rows(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<(String, Vec<Strin
     let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(whole.as_bytes());
     let found: Vec<String> = reader.headers()?.iter().map(str::to_string).collect();
     if found != head {
-        bail!("{} has the columns {:?}, but this sweep writes {:?}: choose another --out", path.display(), found, head);
+        bail!(
+            "{} has the columns {:?}, but this sweep writes {:?}: choose another --out",
+            path.display(),
+            found,
+            head
+        );
     }
     let id_at = sweep.columns.len();
     let status_at = id_at + 2;
@@ -316,7 +345,8 @@ fn done_rows(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<(String, Vec<Strin
         if let Some(run) = sweep.runs.iter().find(|r| r.id == id) {
             if !scene_matches(&out.join("runs").join(&id), &run.scene) {
                 bail!(
-                    "{} holds run {id} from a different scene than the sweep now plans (see {}): choose another --out",
+                    "{} holds run {id} from a different scene than the sweep now plans (see {}): choose \
+                     another --out",
                     path.display(),
                     out.join("runs").join(&id).join("scene.toml").display()
                 );
@@ -325,6 +355,54 @@ fn done_rows(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<(String, Vec<Strin
         rows.push((id, record.iter().map(str::to_string).collect()));
     }
     Ok(rows)
+}
+
+/// One row of a results.csv as it reads back: the axes' labels (the columns
+/// before `id`) and the run's [`ResultRow`], through the same serde type that
+/// wrote it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepResult {
+    pub axes: Vec<(String, String)>,
+    pub row: ResultRow,
+}
+
+impl SweepResult {
+    /// An axis's value as a number (a tied axis such as `4.0+0.0` is not one).
+    pub fn axis(&self, name: &str) -> Option<f64> {
+        self.label(name)?.parse().ok()
+    }
+    /// An axis's label as written.
+    pub fn label(&self, name: &str) -> Option<&str> {
+        self.axes.iter().find(|(k, _)| k == name).map(|(_, v)| v.as_str())
+    }
+}
+
+/// The rows of `path` (a sweep's results.csv, whatever its axes), in file order;
+/// a torn last line is left out.
+pub fn read_results(path: &Path) -> anyhow::Result<Vec<SweepResult>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let whole = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
+    let mut reader = csv::ReaderBuilder::new().from_reader(whole.as_bytes());
+    let head = reader.headers()?.clone();
+    let axes_end =
+        head.iter().position(|h| h == "id").with_context(|| format!("{}: no `id` column", path.display()))?;
+    let row_head: csv::StringRecord = head.iter().skip(axes_end).collect();
+    let mut out = Vec::new();
+    for (k, record) in reader.records().enumerate() {
+        let record = record.with_context(|| format!("{}: row {}", path.display(), k + 1))?;
+        let tail: csv::StringRecord = record.iter().skip(axes_end).collect();
+        let row: ResultRow = tail
+            .deserialize(Some(&row_head))
+            .with_context(|| format!("{}: row {}", path.display(), k + 1))?;
+        let axes = head
+            .iter()
+            .zip(record.iter())
+            .take(axes_end)
+            .map(|(h, v)| (h.to_string(), v.to_string()))
+            .collect();
+        out.push(SweepResult { axes, row });
+    }
+    Ok(out)
 }
 
 /// Ids of the planned runs already done in `out`.
@@ -356,7 +434,11 @@ impl Lock {
                     let pid = std::fs::read_to_string(&path).unwrap_or_default();
                     let alive = !pid.trim().is_empty() && Path::new("/proc").join(pid.trim()).exists();
                     if alive {
-                        bail!("another sweep (process {}) is writing into {}: wait for it, or stop it first", pid.trim(), out.display());
+                        bail!(
+                            "another sweep (process {}) is writing into {}: wait for it, or stop it first",
+                            pid.trim(),
+                            out.display()
+                        );
                     }
                     std::fs::remove_file(&path)?;
                 }
@@ -375,7 +457,8 @@ impl Drop for Lock {
 
 /// Run what is missing of a sweep into `opts.out`.
 pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutcome> {
-    std::fs::create_dir_all(opts.out.join("runs")).with_context(|| format!("cannot create {}", opts.out.display()))?;
+    std::fs::create_dir_all(opts.out.join("runs"))
+        .with_context(|| format!("cannot create {}", opts.out.display()))?;
     let _lock = Lock::take(&opts.out)?;
     let started = Instant::now();
     let done = done_rows(sweep, &opts.out)?;
@@ -386,13 +469,23 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
     }
     let results = opts.out.join(RESULTS);
     write_atomic(&results, &text).with_context(|| format!("cannot write {}", results.display()))?;
-    let pending: Vec<&PlannedRun> = sweep.runs.iter().filter(|r| !done.iter().any(|(id, _)| id == &r.id)).collect();
+    let pending: Vec<&PlannedRun> =
+        sweep.runs.iter().filter(|r| !done.iter().any(|(id, _)| id == &r.id)).collect();
     let skipped = sweep.runs.len() - pending.len();
 
     let jobs = opts.jobs.clamp(1, pending.len().max(1));
     let inner = (rayon::current_num_threads() / jobs).max(1);
-    let bar = if opts.progress { indicatif::ProgressBar::new(sweep.runs.len() as u64) } else { indicatif::ProgressBar::hidden() };
-    bar.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs, elapsed {elapsed}, eta {eta} {msg}").expect("template"));
+    let bar = if opts.progress {
+        indicatif::ProgressBar::new(sweep.runs.len() as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} runs, elapsed {elapsed}, eta {eta} {msg}",
+        )
+        .expect("template"),
+    );
     bar.set_position(skipped as u64);
     let next = AtomicUsize::new(0);
     let (tx, rx) = std::sync::mpsc::channel::<(usize, ResultRow)>();
@@ -404,7 +497,8 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
             let (next, pending, out) = (&next, &pending, &opts.out);
             let (engine, allow) = (sweep.engine, sweep.allow_unstable_dt);
             scope.spawn(move || {
-                let pool = rayon::ThreadPoolBuilder::new().num_threads(inner).build().expect("a worker pool starts");
+                let pool =
+                    rayon::ThreadPoolBuilder::new().num_threads(inner).build().expect("a worker pool starts");
                 loop {
                     let i = next.fetch_add(1, Ordering::SeqCst);
                     let Some(run) = pending.get(i) else { break };
@@ -426,14 +520,21 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
             bar.inc(1);
             bar.set_message(run.id.clone());
             let heaps = row.heaps.map_or("-".to_string(), |h| format!("{h:.2}"));
-            let line = format!("{} {}: {} heaps {heaps}, {:.1} s", sweep.name, run.id, row.status, row.wall_seconds);
+            let line =
+                format!("{} {}: {} heaps {heaps}, {:.1} s", sweep.name, run.id, row.status, row.wall_seconds);
             // A hidden bar swallows its lines; logs still get one line per run.
             if opts.progress { bar.println(line) } else { println!("{line}") }
         }
         Ok(())
     })?;
     bar.finish_and_clear();
-    Ok(SweepOutcome { seconds: started.elapsed().as_secs_f64(), ran: pending.len(), skipped, errors, results })
+    Ok(SweepOutcome {
+        seconds: started.elapsed().as_secs_f64(),
+        ran: pending.len(),
+        skipped,
+        errors,
+        results,
+    })
 }
 
 /// Cycles between the checkpoints of a sweep's native runs.
@@ -449,24 +550,35 @@ fn execute(engine: Option<Engine>, allow_unstable_dt: bool, run_plan: &PlannedRu
     let result = match engine {
         // A run cut short goes on from its checkpoint (same bits as a whole run).
         None => {
-            let opts = RunOptions { force: true, allow_unstable_dt, checkpoint_cycles: SWEEP_CHECKPOINT_CYCLES, ..RunOptions::new(dir) };
-            let resumable = dir.join(crate::run::checkpoint::CHECKPOINT).is_file() && scene_matches(dir, &run_plan.scene);
+            let opts = RunOptions {
+                force: true,
+                allow_unstable_dt,
+                checkpoint_cycles: SWEEP_CHECKPOINT_CYCLES,
+                ..RunOptions::new(dir)
+            };
+            let resumable =
+                dir.join(crate::run::checkpoint::CHECKPOINT).is_file() && scene_matches(dir, &run_plan.scene);
             if resumable { resume(dir, &opts) } else { run(&run_plan.scene, &opts) }
         }
         .map(|s| {
-            let mut row = ResultRow::new(&run_plan.id, None, "ok", s.wall_seconds, String::new()).with_waves(&s.waves);
+            let mut row =
+                ResultRow::new(&run_plan.id, None, "ok", s.wall_seconds, String::new()).with_waves(&s.waves);
             row.budget_error_rel = Some(s.budget_error_rel);
             row.kinetic_per_disc = Some(s.kinetic_per_disc);
             row.kinetic_per_disc_relative = Some(s.kinetic_per_disc_relative);
             row
         }),
-        Some(e) => engine_point(e, &run_plan.scene, dir)
-            .map(|w| ResultRow::new(&run_plan.id, engine, "ok", started.elapsed().as_secs_f64(), String::new()).with_waves(&w)),
+        Some(e) => engine_point(e, &run_plan.scene, dir).map(|w| {
+            ResultRow::new(&run_plan.id, engine, "ok", started.elapsed().as_secs_f64(), String::new())
+                .with_waves(&w)
+        }),
     };
     let seconds = started.elapsed().as_secs_f64();
     match result {
         Ok(row) => row,
-        Err(e) if e.downcast_ref::<RunUnstable>().is_some() => ResultRow::new(&run_plan.id, engine, "unstable", seconds, format!("{e:#}")),
+        Err(e) if e.downcast_ref::<RunUnstable>().is_some() => {
+            ResultRow::new(&run_plan.id, engine, "unstable", seconds, format!("{e:#}"))
+        }
         Err(e) => ResultRow::new(&run_plan.id, engine, "error", seconds, format!("{e:#}")),
     }
 }
@@ -497,7 +609,8 @@ mod tests {
     #[test]
     fn the_grid_is_the_product_of_the_axes_and_units_scale() {
         let dir = tempfile::tempdir().unwrap();
-        let text = "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\n[[axis]]\nkeys = [\"gamma_n\", \"gamma_s\"]\nvalues = [1.0, 2.0]\n\
+        let text = "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\n\
+                    [[axis]]\nkeys = [\"gamma_n\", \"gamma_s\"]\nvalues = [1.0, 2.0]\n\
                     [[axis]]\nkeys = [\"g_s\"]\nunit = \"(2 pi)^2\"\nvalues = [0.5, 1, 2.0]\n";
         let s = Sweep::load(&sweep_file(dir.path(), text)).unwrap();
         assert_eq!(s.runs.len(), 6);
@@ -508,7 +621,10 @@ mod tests {
         assert_eq!(r.scene.g_s, OMEGA * OMEGA);
         let text = "name = \"t\"\n[[axis]]\nkeys = [\"gamma_n\", \"gamma_s\"]\nvalues = [[4.0, 0.0], 1.0]\n";
         let s = Sweep::load(&sweep_file(dir.path(), text)).unwrap();
-        assert_eq!((s.runs[0].id.as_str(), s.runs[0].scene.gamma_n, s.runs[0].scene.gamma_s), ("gamma_n+gamma_s=4.0+0.0", 4.0, 0.0));
+        assert_eq!(
+            (s.runs[0].id.as_str(), s.runs[0].scene.gamma_n, s.runs[0].scene.gamma_s),
+            ("gamma_n+gamma_s=4.0+0.0", 4.0, 0.0)
+        );
         assert_eq!((s.runs[1].scene.gamma_n, s.runs[1].scene.gamma_s), (1.0, 1.0));
     }
 
@@ -517,8 +633,16 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let cases = [
             ("name = \"t\"\nengine = \"gromacs\"\n", "engine", "native, lammps"),
-            ("name = \"t\"\n[[axis]]\nkeys = [\"g_s\"]\nunit = \"m/s\"\nvalues = [1.0]\n", "axis[1].unit", "(2 pi)^2"),
-            ("name = \"t\"\n[[axis]]\nkeys = [\"g_s\"]\nunit = \"(2 pi)^2\"\nvalues = [\"x\"]\n", "axis[1] g_s", "number"),
+            (
+                "name = \"t\"\n[[axis]]\nkeys = [\"g_s\"]\nunit = \"m/s\"\nvalues = [1.0]\n",
+                "axis[1].unit",
+                "(2 pi)^2",
+            ),
+            (
+                "name = \"t\"\n[[axis]]\nkeys = [\"g_s\"]\nunit = \"(2 pi)^2\"\nvalues = [\"x\"]\n",
+                "axis[1] g_s",
+                "number",
+            ),
             ("name = \"t\"\n[[axis]]\nkeys = [\"gamma_n\"]\nvalues = [-1.0]\n", "gamma_n", ">= 0"),
             ("name = \"t\"\n[set]\ncolour = 1\n", "colour", "unknown field"),
             ("name = \"t\"\n[[axis]]\nkeys = []\nvalues = [1]\n", "axis[1].keys", "at least one"),
@@ -529,9 +653,14 @@ mod tests {
             assert_eq!(e.key, key, "{text}: {e}");
             assert!(e.message.contains(says), "{text}: {e}");
         }
-        let huge =
-            format!("name = \"t\"\n[[axis]]\nkeys = [\"seed\"]\nvalues = [{}]\n", (0..400).map(|i| i.to_string()).collect::<Vec<_>>().join(","));
-        let huge = format!("{huge}[[axis]]\nkeys = [\"n\"]\nvalues = [{}]\n", (1..400).map(|i| i.to_string()).collect::<Vec<_>>().join(","));
+        let huge = format!(
+            "name = \"t\"\n[[axis]]\nkeys = [\"seed\"]\nvalues = [{}]\n",
+            (0..400).map(|i| i.to_string()).collect::<Vec<_>>().join(",")
+        );
+        let huge = format!(
+            "{huge}[[axis]]\nkeys = [\"n\"]\nvalues = [{}]\n",
+            (1..400).map(|i| i.to_string()).collect::<Vec<_>>().join(",")
+        );
         let e = Sweep::load(&sweep_file(dir.path(), &huge)).unwrap_err();
         assert!(e.message.contains("more than"), "{e}");
     }

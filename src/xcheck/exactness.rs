@@ -35,7 +35,12 @@ impl Exactness {
     /// The worst ratio of native-vs-engine to 100 x floor over the dumps after
     /// step 0 (below 1 passes).
     pub fn worst_floor_ratio(&self) -> f64 {
-        self.native_vs_engine.iter().zip(&self.floor).skip(1).map(|(d, f)| d / (100.0 * f.max(f64::MIN_POSITIVE))).fold(0.0, f64::max)
+        self.native_vs_engine
+            .iter()
+            .zip(&self.floor)
+            .skip(1)
+            .map(|(d, f)| d / (100.0 * f.max(f64::MIN_POSITIVE)))
+            .fold(0.0, f64::max)
     }
     pub fn last(&self) -> f64 {
         *self.native_vs_engine.last().unwrap_or(&f64::NAN)
@@ -63,7 +68,14 @@ pub fn one_ulp_moved(lab: &State, range: f64) -> State {
 }
 
 /// Run native, engine and the one-ulp engine run from `lab` for `steps`, dumping every `every`.
-pub fn compare(engine: Engine, scene: &Scene, lab: &State, steps: u64, every: u64, dir: &Path) -> anyhow::Result<Exactness> {
+pub fn compare(
+    engine: Engine,
+    scene: &Scene,
+    lab: &State,
+    steps: u64,
+    every: u64,
+    dir: &Path,
+) -> anyhow::Result<Exactness> {
     compare_scenes(engine, scene, scene, lab, steps, every, dir)
 }
 
@@ -78,10 +90,18 @@ pub fn compare_scenes(
     every: u64,
     dir: &Path,
 ) -> anyhow::Result<Exactness> {
-    let settings = DeckSettings { steps, skin: SKIN, dump_every: every, thermo_every: every, sort_atoms: true };
-    let reference = run_engine(engine, engine_scene, lab, &settings, &dir.join("engine")).with_context(|| format!("{} run", engine.name()))?;
-    let moved = run_engine(engine, engine_scene, &one_ulp_moved(lab, scene.range()), &settings, &dir.join("engine_ulp"))
-        .with_context(|| format!("{} one-ulp run", engine.name()))?;
+    let settings =
+        DeckSettings { steps, skin: SKIN, dump_every: every, thermo_every: every, sort_atoms: true };
+    let reference = run_engine(engine, engine_scene, lab, &settings, &dir.join("engine"))
+        .with_context(|| format!("{} run", engine.name()))?;
+    let moved = run_engine(
+        engine,
+        engine_scene,
+        &one_ulp_moved(lab, scene.range()),
+        &settings,
+        &dir.join("engine_ulp"),
+    )
+    .with_context(|| format!("{} one-ulp run", engine.name()))?;
     let native = super::native_run(scene, lab, &settings)?.frames;
     if native.len() != reference.frames.len() || moved.frames.len() != reference.frames.len() {
         bail!("{} dumped {} frames, the native run {}", engine.name(), reference.frames.len(), native.len());
@@ -111,8 +131,17 @@ pub fn compare_scenes(
 }
 
 /// Same comparison between two engines (no native run): how far apart they are.
-pub fn compare_engines(a: Engine, b: Engine, scene: &Scene, lab: &State, steps: u64, every: u64, dir: &Path) -> anyhow::Result<Vec<(u64, f64)>> {
-    let settings = DeckSettings { steps, skin: SKIN, dump_every: every, thermo_every: every, sort_atoms: true };
+pub fn compare_engines(
+    a: Engine,
+    b: Engine,
+    scene: &Scene,
+    lab: &State,
+    steps: u64,
+    every: u64,
+    dir: &Path,
+) -> anyhow::Result<Vec<(u64, f64)>> {
+    let settings =
+        DeckSettings { steps, skin: SKIN, dump_every: every, thermo_every: every, sort_atoms: true };
     let ra = run_engine(a, scene, lab, &settings, &dir.join(a.name().to_lowercase()))?;
     let rb = run_engine(b, scene, lab, &settings, &dir.join(b.name().to_lowercase()))?;
     ra.frames.iter().zip(&rb.frames).map(|(x, y)| Ok((x.step, max_distance(x, y)?))).collect()

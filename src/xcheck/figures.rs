@@ -31,16 +31,39 @@ pub fn difference_curves(curves: &[Curve]) -> String {
             .y_label_area_size(70)
             .build_cartesian_2d(0.0..last, (lo.max(1e-18) / 2.0..hi * 2.0).log_scale())
         {
-            chart.configure_mesh().x_desc("step").y_desc("distance / d").y_label_formatter(&|v| format!("{v:.0e}")).draw().ok();
+            chart
+                .configure_mesh()
+                .x_desc("step")
+                .y_desc("distance / d")
+                .y_label_formatter(&|v| format!("{v:.0e}"))
+                .draw()
+                .ok();
             for (k, (label, c)) in curves.iter().enumerate() {
                 let colour = palette(k);
-                let pts = |ys: &[f64]| c.steps.iter().zip(ys).filter(|(_, y)| **y > 0.0).map(|(s, y)| (*s as f64, *y)).collect::<Vec<_>>();
-                if let Ok(a) = chart.draw_series(LineSeries::new(pts(&c.native_vs_engine), colour.stroke_width(3))) {
-                    a.label(label.clone()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3)));
+                let pts = |ys: &[f64]| {
+                    c.steps
+                        .iter()
+                        .zip(ys)
+                        .filter(|(_, y)| **y > 0.0)
+                        .map(|(s, y)| (*s as f64, *y))
+                        .collect::<Vec<_>>()
+                };
+                if let Ok(a) =
+                    chart.draw_series(LineSeries::new(pts(&c.native_vs_engine), colour.stroke_width(3)))
+                {
+                    a.label(label.clone()).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3))
+                    });
                 }
                 chart.draw_series(LineSeries::new(pts(&c.floor), colour.stroke_width(1))).ok();
             }
-            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).position(SeriesLabelPosition::UpperLeft).draw().ok();
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::UpperLeft)
+                .draw()
+                .ok();
         }
         root.present().ok();
     }
@@ -59,9 +82,15 @@ pub fn density_overlay(native: &Ensemble, engine: &Ensemble, bin: f64, engine_na
         let panels = root.split_evenly((2, 2));
         for (panel, p) in panels.iter().zip((0..phases).step_by((phases / 4).max(1))) {
             let at = |e: &Ensemble, b: usize| e.density[p * bins + b];
-            let top = (0..bins).flat_map(|b| [at(native, b).mean, at(engine, b).mean]).filter(|v| v.is_finite()).fold(0.0, f64::max);
+            let top = (0..bins)
+                .flat_map(|b| [at(native, b).mean, at(engine, b).mean])
+                .filter(|v| v.is_finite())
+                .fold(0.0, f64::max);
             let Ok(mut chart) = ChartBuilder::on(panel)
-                .caption(format!("phase {p}/{phases}: native (blue) and {engine_name} (red), +-2 SE"), ("sans-serif", 16))
+                .caption(
+                    format!("phase {p}/{phases}: native (blue) and {engine_name} (red), +-2 SE"),
+                    ("sans-serif", 16),
+                )
                 .margin(8)
                 .x_label_area_size(35)
                 .y_label_area_size(50)
@@ -73,13 +102,17 @@ pub fn density_overlay(native: &Ensemble, engine: &Ensemble, bin: f64, engine_na
             for (e, colour) in [(native, BLUE), (engine, RED)] {
                 let band: Vec<(f64, f64)> = (0..bins)
                     .map(|b| ((b as f64 + 0.5) * bin, at(e, b).mean + 2.0 * at(e, b).se))
-                    .chain((0..bins).rev().map(|b| ((b as f64 + 0.5) * bin, at(e, b).mean - 2.0 * at(e, b).se)))
+                    .chain(
+                        (0..bins).rev().map(|b| ((b as f64 + 0.5) * bin, at(e, b).mean - 2.0 * at(e, b).se)),
+                    )
                     .filter(|(_, y)| y.is_finite())
                     .collect();
                 chart.draw_series(std::iter::once(Polygon::new(band, colour.mix(0.2).filled()))).ok();
                 chart
                     .draw_series(LineSeries::new(
-                        (0..bins).map(|b| ((b as f64 + 0.5) * bin, at(e, b).mean)).filter(|(_, y)| y.is_finite()),
+                        (0..bins)
+                            .map(|b| ((b as f64 + 0.5) * bin, at(e, b).mean))
+                            .filter(|(_, y)| y.is_finite()),
                         colour.stroke_width(2),
                     ))
                     .ok();

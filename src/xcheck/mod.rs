@@ -23,7 +23,13 @@ use crate::sim::integrator::{Simulation, next_multiple};
 /// steps (frame of integration), and step, t, vcm_x, vcm_y every `thermo_every`.
 pub fn native_run(scene: &Scene, lab: &State, settings: &DeckSettings) -> anyhow::Result<EngineRun> {
     let mut sim = Simulation::new(scene.setup(), lab)?;
-    let snap = |sim: &Simulation| Snapshot { step: sim.step, time: Some(sim.time()), id: sim.id.clone(), x: sim.x.clone(), v: sim.v.clone() };
+    let snap = |sim: &Simulation| Snapshot {
+        step: sim.step,
+        time: Some(sim.time()),
+        id: sim.id.clone(),
+        x: sim.x.clone(),
+        v: sim.v.clone(),
+    };
     let vcm = |sim: &Simulation| {
         let n = sim.len() as f64;
         let s = sim.v.iter().fold(crate::Vec2::zeros(), |a, v| a + v) / n;
@@ -32,7 +38,8 @@ pub fn native_run(scene: &Scene, lab: &State, settings: &DeckSettings) -> anyhow
     let mut frames = vec![snap(&sim)];
     let mut rows = vec![vcm(&sim)];
     while sim.step < settings.steps {
-        let next = next_multiple(sim.step, settings.dump_every).min(next_multiple(sim.step, settings.thermo_every));
+        let next =
+            next_multiple(sim.step, settings.dump_every).min(next_multiple(sim.step, settings.thermo_every));
         sim.advance(next.min(settings.steps) - sim.step)?;
         if sim.step % settings.dump_every == 0 {
             frames.push(snap(&sim));
@@ -46,7 +53,13 @@ pub fn native_run(scene: &Scene, lab: &State, settings: &DeckSettings) -> anyhow
 }
 
 /// Run a scene in an engine (its deck in `dir`), or natively when `engine` is None.
-pub fn run_code(engine: Option<Engine>, scene: &Scene, lab: &State, settings: &DeckSettings, dir: &std::path::Path) -> anyhow::Result<EngineRun> {
+pub fn run_code(
+    engine: Option<Engine>,
+    scene: &Scene,
+    lab: &State,
+    settings: &DeckSettings,
+    dir: &std::path::Path,
+) -> anyhow::Result<EngineRun> {
     match engine {
         Some(e) => run_engine(e, scene, lab, settings, dir),
         None => native_run(scene, lab, settings),

@@ -41,8 +41,10 @@ pub fn work_by_container(scene: &Scene, t: &[f64], vy: &[f64], i0: usize, i1: us
     let c = scene.container();
     let mass = M * scene.n as f64;
     let (t0, t1) = (t[i0], t[i1]);
-    let integral: f64 = (i0..i1).map(|i| 0.5 * (t[i + 1] - t[i]) * (vy[i] * c.a_b(t[i]) + vy[i + 1] * c.a_b(t[i + 1]))).sum();
-    let mut w = mass * (vy[i1] * c.v_b(t1) - vy[i0] * c.v_b(t0) - integral + scene.g_s * (c.y_b(t1) - c.y_b(t0)));
+    let integral: f64 =
+        (i0..i1).map(|i| 0.5 * (t[i + 1] - t[i]) * (vy[i] * c.a_b(t[i]) + vy[i + 1] * c.a_b(t[i + 1]))).sum();
+    let mut w =
+        mass * (vy[i1] * c.v_b(t1) - vy[i0] * c.v_b(t0) - integral + scene.g_s * (c.y_b(t1) - c.y_b(t0)));
     if scene.frame == Frame::Container {
         w += mass * 0.5 * (c.v_b(t1).powi(2) - c.v_b(t0).powi(2));
     }
@@ -66,7 +68,8 @@ pub fn observe(scene: &Scene, run: &EngineRun) -> anyhow::Result<RunObservables>
             let bottom = setup.walls_at(t).bottom;
             density.sample(t, &f.x, bottom);
             let dv = container.offset(scene.frame, Frame::Lab, t).1;
-            let k: f64 = f.v.iter().map(|v| 0.5 * M * (v.x * v.x + (v.y + dv) * (v.y + dv))).sum::<f64>() / f.x.len() as f64;
+            let k: f64 = f.v.iter().map(|v| 0.5 * M * (v.x * v.x + (v.y + dv) * (v.y + dv))).sum::<f64>()
+                / f.x.len() as f64;
             let p = density.phase_bin(t);
             ke[p].0 += k;
             ke[p].1 += 1;
@@ -115,7 +118,12 @@ pub fn free_cooling_scene(scene: &Scene) -> Scene {
 /// the still container.
 pub fn free_cooling_start(scene: &Scene, run: &EngineRun) -> anyhow::Result<State> {
     let spc = scene.steps_per_cycle;
-    let f: &Snapshot = run.frames.iter().rev().find(|f| f.step % spc == spc / 4).context("no frame at a quarter-cycle phase")?;
+    let f: &Snapshot = run
+        .frames
+        .iter()
+        .rev()
+        .find(|f| f.step % spc == spc / 4)
+        .context("no frame at a quarter-cycle phase")?;
     let t = f.step as f64 * scene.dt();
     Ok(scene.container().shift(&f.state(), scene.frame, Frame::Container, t))
 }
@@ -136,26 +144,39 @@ pub const MIN_COUNTS_PER_SEED: f64 = 10.0;
 /// least [`MIN_COUNTS_PER_SEED`] discs in the bin; per phase, the sparser bins (the
 /// tail above the bed, the air gap below it) are pooled into one bin, so they are
 /// compared too, with counts large enough for the test to mean something.
-pub fn compare_density(a: &[RunObservables], b: &[RunObservables], height_bins: usize, alpha: f64) -> Comparison {
+pub fn compare_density(
+    a: &[RunObservables],
+    b: &[RunObservables],
+    height_bins: usize,
+    alpha: f64,
+) -> Comparison {
     let d0 = &a[0].density;
     let per_bin = |r: &RunObservables, p: usize, bin: usize| r.density.rho(p, bin);
     let counts = |runs: &[RunObservables], p: usize, bin: usize| {
-        runs.iter().map(|r| per_bin(r, p, bin) * r.density.width * r.density.bin * r.density.samples(p) as f64).fold(f64::INFINITY, f64::min)
+        runs.iter()
+            .map(|r| per_bin(r, p, bin) * r.density.width * r.density.bin * r.density.samples(p) as f64)
+            .fold(f64::INFINITY, f64::min)
     };
     let (mut na, mut nb) = (Vec::new(), Vec::new());
     for p in 0..d0.phase_bins() {
-        let populated: Vec<bool> =
-            (0..height_bins).map(|bin| counts(a, p, bin) >= MIN_COUNTS_PER_SEED && counts(b, p, bin) >= MIN_COUNTS_PER_SEED).collect();
+        let populated: Vec<bool> = (0..height_bins)
+            .map(|bin| counts(a, p, bin) >= MIN_COUNTS_PER_SEED && counts(b, p, bin) >= MIN_COUNTS_PER_SEED)
+            .collect();
         for bin in (0..height_bins).filter(|&bin| populated[bin]) {
             na.push(estimate(&a.iter().map(|r| per_bin(r, p, bin)).collect::<Vec<_>>()));
             nb.push(estimate(&b.iter().map(|r| per_bin(r, p, bin)).collect::<Vec<_>>()));
         }
-        let pooled = |r: &RunObservables| (0..height_bins).filter(|&bin| !populated[bin]).map(|bin| per_bin(r, p, bin)).sum::<f64>();
+        let pooled = |r: &RunObservables| {
+            (0..height_bins).filter(|&bin| !populated[bin]).map(|bin| per_bin(r, p, bin)).sum::<f64>()
+        };
         na.push(estimate(&a.iter().map(pooled).collect::<Vec<_>>()));
         nb.push(estimate(&b.iter().map(pooled).collect::<Vec<_>>()));
     }
     let mut c = compare("rho(y, phase)", na, nb, alpha);
-    c.tolerance = format!("{}; bins a seed expects fewer than {MIN_COUNTS_PER_SEED} discs in are pooled per phase", c.tolerance);
+    c.tolerance = format!(
+        "{}; bins a seed expects fewer than {MIN_COUNTS_PER_SEED} discs in are pooled per phase",
+        c.tolerance
+    );
     c
 }
 
@@ -177,7 +198,9 @@ pub fn ensemble(runs: &[RunObservables], cooling: &[f64], height_bins: usize) ->
             density.push(estimate(&runs.iter().map(|r| r.density.rho(p, b)).collect::<Vec<_>>()));
         }
     }
-    let kinetic = (0..phases).map(|p| estimate(&runs.iter().map(|r| r.kinetic_per_phase[p]).collect::<Vec<_>>())).collect();
+    let kinetic = (0..phases)
+        .map(|p| estimate(&runs.iter().map(|r| r.kinetic_per_phase[p]).collect::<Vec<_>>()))
+        .collect();
     let heaps: Vec<f64> = runs.iter().filter_map(|r| r.heaps).collect();
     Ensemble {
         density,

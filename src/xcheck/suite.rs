@@ -1,20 +1,23 @@
 //! The quick and full cross-check suites: which scenes, which engines, which
 //! verdicts, and the report (Markdown beside the CSV behind every number and figure).
 
-use super::exactness::{self, Exactness};
+use super::exactness;
 use super::figures::{density_overlay, difference_curves};
 use super::run_code;
 use super::statistics::{self, Ensemble, RunObservables};
 use crate::engine::deck::DeckSettings;
 use crate::engine::{Engine, EngineRun};
+use crate::io::template;
 use crate::observe::distance::max_distance;
 use crate::observe::statistics::{Comparison, Estimate, compare, estimate};
+use crate::observe::surface::dominant_wave;
 use crate::physics::state::State;
 use crate::scene::Scene;
 use crate::scene::initial::{equilibrated, initial_state};
 use crate::sim::integrator::SKIN;
 use anyhow::Context;
 use rayon::prelude::*;
+use serde_json::json;
 use statrs::distribution::{ContinuousCDF, StudentsT};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -47,15 +50,30 @@ struct EnsembleCase {
 const SMALL: &[&str] = &["n=300", "width=40"];
 
 const EXACT: &[ExactCase] = &[
-    ExactCase { label: "wca, lab frame", sets: &["model=wca", "frame=lab"], engine: Engine::Lammps, bound: Some(1e-8) },
-    ExactCase { label: "wca, container frame", sets: &["model=wca", "frame=container"], engine: Engine::Lammps, bound: Some(1e-8) },
+    ExactCase {
+        label: "wca, lab frame",
+        sets: &["model=wca", "frame=lab"],
+        engine: Engine::Lammps,
+        bound: Some(1e-8),
+    },
+    ExactCase {
+        label: "wca, container frame",
+        sets: &["model=wca", "frame=container"],
+        engine: Engine::Lammps,
+        bound: Some(1e-8),
+    },
     ExactCase {
         label: "hertz (gamma = 5, Fig. 3), container frame",
         sets: &["model=hertz", "frame=container", "gamma_n=5", "gamma_s=5"],
         engine: Engine::Lammps,
         bound: Some(1e-8),
     },
-    ExactCase { label: "hooke (k = 2e4), container frame", sets: &["model=hooke", "k=2e4", "frame=container"], engine: Engine::Lammps, bound: None },
+    ExactCase {
+        label: "hooke (k = 2e4), container frame",
+        sets: &["model=hooke", "k=2e4", "frame=container"],
+        engine: Engine::Lammps,
+        bound: None,
+    },
     ExactCase {
         label: "hooke (k = 2e4), container frame",
         sets: &["model=hooke", "k=2e4", "frame=container"],
@@ -95,8 +113,20 @@ struct Plan {
 
 fn plan(suite: Suite) -> Plan {
     match suite {
-        Suite::Quick => Plan { alpha: 0.01 / statistical_comparisons(false) as f64, seeds: 8, cycles: 10, transient: 4, wide: false },
-        Suite::Full => Plan { alpha: 0.01 / statistical_comparisons(true) as f64, seeds: 16, cycles: 20, transient: 6, wide: true },
+        Suite::Quick => Plan {
+            alpha: 0.01 / statistical_comparisons(false) as f64,
+            seeds: 8,
+            cycles: 10,
+            transient: 4,
+            wide: false,
+        },
+        Suite::Full => Plan {
+            alpha: 0.01 / statistical_comparisons(true) as f64,
+            seeds: 16,
+            cycles: 20,
+            transient: 6,
+            wide: true,
+        },
     }
 }
 
@@ -129,15 +159,8 @@ pub fn run_suite(suite: Suite, out: &Path) -> anyhow::Result<Outcome> {
     header(&mut md, suite)?;
 
     // 1. Exactness.
-    let _ = writeln!(md, "## 1. Exactness: trajectories from the same state\n");
-    let _ = writeln!(
-        md,
-        "Each bed (N = 300, W = 40, g_s = (2 pi)^2, A = 1.2) is first run natively for {EQUILIBRATE_CYCLES} cycles from the seeded lattice; that state is written as a data file and run for {EXACT_STEPS} steps (one cycle) natively, in the engine, and in the engine again with one coordinate of the most contacted disc moved by one ulp (the **floor**). Distances are the largest over discs of |x_native - x_engine|, in d, in the frame of integration, every {EXACT_EVERY} steps. Verdict: native vs engine within 100 x floor at every dump, and below the absolute bound after {EXACT_STEPS} steps where one is set.\n"
-    );
-    let _ = writeln!(
-        md,
-        "| bed | engine | after 2500 steps | floor after 2500 | worst (native vs engine) / (100 x floor) | bound | verdict |\n|---|---|---|---|---|---|---|"
-    );
+    let intro = json!({ "equilibrate": EQUILIBRATE_CYCLES, "steps": EXACT_STEPS, "every": EXACT_EVERY });
+    md.push_str(&template::render("xcheck/exactness.md", intro)?);
     let mut exact_csv = String::from("bed,engine,step,native_vs_engine,floor\n");
     let mut curves = Vec::new();
     for case in EXACT {
@@ -147,7 +170,8 @@ pub fn run_suite(suite: Suite, out: &Path) -> anyhow::Result<Outcome> {
             .join("runs")
             .join(format!("exact-{}-{}", sc.model.name(), case.engine.name().to_lowercase()))
             .join(format!("{:?}", sc.frame).to_lowercase());
-        let r = exactness::compare(case.engine, &sc, &lab, EXACT_STEPS, EXACT_EVERY, &dir).with_context(|| format!("exactness, {}", case.label))?;
+        let r = exactness::compare(case.engine, &sc, &lab, EXACT_STEPS, EXACT_EVERY, &dir)
+            .with_context(|| format!("exactness, {}", case.label))?;
         let ratio = r.worst_floor_ratio();
         let bound_ok = case.bound.is_none_or(|b| r.last() < b);
         let ok = ratio <= 1.0 && bound_ok;
@@ -180,27 +204,35 @@ pub fn run_suite(suite: Suite, out: &Path) -> anyhow::Result<Outcome> {
             ));
         }
         for i in 0..r.steps.len() {
-            let _ = writeln!(exact_csv, "{},{},{},{:e},{:e}", case.label.replace(',', ";"), r.engine, r.steps[i], r.native_vs_engine[i], r.floor[i]);
+            let _ = writeln!(
+                exact_csv,
+                "{},{},{},{:e},{:e}",
+                case.label.replace(',', ";"),
+                r.engine,
+                r.steps[i],
+                r.native_vs_engine[i],
+                r.floor[i]
+            );
         }
         curves.push((format!("{} vs {}", case.label, r.engine), r));
     }
     std::fs::write(out.join("exactness.csv"), &exact_csv)?;
     std::fs::write(out.join("exactness.svg"), difference_curves(&curves))?;
-    let _ = writeln!(md, "\n![difference against step](exactness.svg)\n\nCSV: [exactness.csv](exactness.csv)\n");
+    let _ =
+        writeln!(md, "\n![difference against step](exactness.svg)\n\nCSV: [exactness.csv](exactness.csv)\n");
     engines_section(&mut md, &mut table, &mut failures, out)?;
 
     // 2. Statistics.
-    let _ = writeln!(md, "## 2. Statistics over seeds\n");
+    let intro = json!({
+        "cycles": p.cycles, "seeds": p.seeds, "transient": p.transient,
+        "comparisons": statistical_comparisons(p.wide), "alpha": format!("{:.1e}", p.alpha),
+    });
+    md.push_str(&template::render("xcheck/statistics.md", intro)?);
     let _ = writeln!(
         md,
-        "Each bed runs {} cycles from the lattice of each of {} seeds (the first {} cycles are transient), dumped every 125 steps, centre-of-mass velocity every 25; then one cycle of free cooling (drive off) from its last quarter-cycle phase. Native and engine runs are analysed by the same code: rho(y, phase) and kinetic energy per phase from the dumps; dissipation per cycle D = W_in - dE, with E from the dumped states and W_in from the momentum balance; free-cooling loss -dE.\n\nTolerance: each number (or bin) is compared by Welch's t on the means over seeds (standard errors from the seeds themselves, hence Student's tails); the suite's false-alarm rate, 1 %, is shared by all {} comparisons and, within a profile, by all its bins (Bonferroni): {:.1e} per comparison. The bound shown is that of the worst bin.\n",
-        p.cycles,
-        p.seeds,
-        p.transient,
-        statistical_comparisons(p.wide),
-        p.alpha
+        "| bed | engine | metric | native | engine | worst z | bound | verdict \
+         |\n|---|---|---|---|---|---|---|---|"
     );
-    let _ = writeln!(md, "| bed | engine | metric | native | engine | worst z | bound | verdict |\n|---|---|---|---|---|---|---|---|");
     let mut stats_csv = String::from("bed,engine,metric,bin,native_mean,native_se,engine_mean,engine_se\n");
     let extra = vec![format!("cycles={}", p.cycles), format!("output.transient_cycles={}", p.transient)];
     for case in ENSEMBLES {
@@ -210,7 +242,10 @@ pub fn run_suite(suite: Suite, out: &Path) -> anyhow::Result<Outcome> {
         for &engine in case.engines {
             let theirs = ensemble_runs(Some(engine), &sc, p.seeds, &dir)?;
             let bins = native.0.iter().chain(&theirs.0).map(|r| r.density.height_bins()).max().unwrap_or(0);
-            let (a, b) = (statistics::ensemble(&native.0, &native.1, bins), statistics::ensemble(&theirs.0, &theirs.1, bins));
+            let (a, b) = (
+                statistics::ensemble(&native.0, &native.1, bins),
+                statistics::ensemble(&theirs.0, &theirs.1, bins),
+            );
             let mut found = vec![statistics::compare_density(&native.0, &theirs.0, bins, p.alpha)];
             found.extend(comparisons(&a, &b, p.alpha));
             for c in found {
@@ -219,7 +254,11 @@ pub fn run_suite(suite: Suite, out: &Path) -> anyhow::Result<Outcome> {
             let name = format!("density-{}-{}.svg", sc.model.name(), engine.name().to_lowercase());
             std::fs::write(out.join(&name), density_overlay(&a, &b, sc.output.density_bin, engine.name()))?;
             let _ = writeln!(md, "\n![rho(y, phase), {} vs native]({name})\n", case.label);
-            let _ = write!(md, "| bed | engine | metric | native | engine | worst z | bound | verdict |\n|---|---|---|---|---|---|---|---|\n");
+            let _ = write!(
+                md,
+                "| bed | engine | metric | native | engine | worst z | bound | verdict \
+                 |\n|---|---|---|---|---|---|---|---|\n"
+            );
         }
     }
     if p.wide {
@@ -227,47 +266,59 @@ pub fn run_suite(suite: Suite, out: &Path) -> anyhow::Result<Outcome> {
     }
     std::fs::write(out.join("statistics.csv"), &stats_csv)?;
     let _ = writeln!(md, "\nCSV: [statistics.csv](statistics.csv) (every bin of every metric).\n");
-    let _ = writeln!(
-        md,
-        "## Verdict\n\n{}\n\nSuite time: {:.0} s.",
-        if failures.is_empty() {
-            "Every comparison agrees.".to_string()
-        } else {
-            format!("{} comparison(s) disagree:\n\n- {}", failures.len(), failures.join("\n- "))
-        },
-        started.elapsed().as_secs_f64()
-    );
+    let verdict =
+        json!({ "failures": failures, "seconds": format!("{:.0}", started.elapsed().as_secs_f64()) });
+    md.push_str(&template::render("xcheck/verdict.md", verdict)?);
     let report = out.join("REPORT.md");
     std::fs::write(&report, md)?;
     Ok(Outcome { report, failures, table })
 }
 
 fn header(md: &mut String, suite: Suite) -> anyhow::Result<()> {
-    let _ = writeln!(md, "# vibrobed cross-check report ({:?} suite)\n", suite);
-    let _ = writeln!(md, "- date: {}", chrono::Local::now().format("%Y-%m-%d %H:%M %Z"));
-    let _ = writeln!(md, "- command: `vibrobed xcheck --suite {}`", format!("{suite:?}").to_lowercase());
-    let _ = writeln!(md, "- vibrobed {} (git {})", env!("CARGO_PKG_VERSION"), env!("VIBROBED_GIT_COMMIT"));
-    for e in [Engine::Lammps, Engine::Liggghts] {
-        let _ = writeln!(md, "- {}: {} ({})", e.name(), e.version()?, e.binary()?.display());
-    }
-    let _ = writeln!(md, "- machine: {} cores\n", std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let name = format!("{suite:?}");
+    let engines = [Engine::Lammps, Engine::Liggghts]
+        .iter()
+        .map(|e| {
+            Ok(json!({
+                "name": e.name(), "version": e.version()?, "binary": e.binary()?.display().to_string(),
+            }))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let context = json!({
+        "suite": name, "command": name.to_lowercase(),
+        "date": chrono::Local::now().format("%Y-%m-%d %H:%M %Z").to_string(),
+        "version": env!("CARGO_PKG_VERSION"), "commit": env!("VIBROBED_GIT_COMMIT"), "engines": engines,
+        "cores": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+    });
+    md.push_str(&template::render("xcheck/header.md", context)?);
     Ok(())
 }
 
 /// LAMMPS against LIGGGHTS on the hooke bed: why two engines running the same law
 /// drift apart faster than a one-ulp kick, and where native stands between them.
-fn engines_section(md: &mut String, table: &mut String, failures: &mut Vec<String>, out: &Path) -> anyhow::Result<()> {
+fn engines_section(
+    md: &mut String,
+    table: &mut String,
+    failures: &mut Vec<String>,
+    out: &Path,
+) -> anyhow::Result<()> {
     let _ = writeln!(md, "### LAMMPS against LIGGGHTS (hooke, container frame)\n");
-    let settings = DeckSettings { steps: EXACT_STEPS, skin: SKIN, dump_every: 500, thermo_every: 500, sort_atoms: true };
+    let settings =
+        DeckSettings { steps: EXACT_STEPS, skin: SKIN, dump_every: 500, thermo_every: 500, sort_atoms: true };
     let mut csv = String::from(
-        "start,step,lammps_vs_liggghts,native_vs_liggghts,native_vs_lammps,one_ulp_floor_lammps,one_ulp_floor_liggghts,all_atoms_ulp_floor_lammps,skin_floor_lammps\n",
+        "start,step,lammps_vs_liggghts,native_vs_liggghts,native_vs_lammps,one_ulp_floor_lammps,\
+         one_ulp_floor_liggghts,all_atoms_ulp_floor_lammps,skin_floor_lammps\n",
     );
     let _ = writeln!(
         md,
-        "| start | step | LAMMPS vs LIGGGHTS | native vs LIGGGHTS | native vs LAMMPS | one-ulp floor (LAMMPS, LIGGGHTS) | every disc moved one ulp (LAMMPS) | skin 0.3 vs 0.5 (LAMMPS) |\n|---|---|---|---|---|---|---|---|"
+        "| start | step | LAMMPS vs LIGGGHTS | native vs LIGGGHTS | native vs LAMMPS | one-ulp floor \
+         (LAMMPS, LIGGGHTS) | every disc moved one ulp (LAMMPS) | skin 0.3 vs 0.5 (LAMMPS) \
+         |\n|---|---|---|---|---|---|---|---|"
     );
     let sc = scene(&["model=hooke", "k=2e4", "frame=container", "cycles=1"], &[])?;
-    for (start, lab) in [("falling lattice", initial_state(&sc)?), ("equilibrated", equilibrated(&sc, EQUILIBRATE_CYCLES)?)] {
+    for (start, lab) in
+        [("falling lattice", initial_state(&sc)?), ("equilibrated", equilibrated(&sc, EQUILIBRATE_CYCLES)?)]
+    {
         let dir = out.join("runs").join(format!("engines-{}", start.replace(' ', "-")));
         let runs: Vec<(&str, Option<Engine>, State, f64)> = vec![
             ("lammps", Some(Engine::Lammps), lab.clone(), SKIN),
@@ -287,14 +338,19 @@ fn engines_section(md: &mut String, table: &mut String, failures: &mut Vec<Strin
             .collect::<anyhow::Result<_>>()?;
         let d = |a: usize, b: usize, k: usize| max_distance(&results[a].frames[k], &results[b].frames[k]);
         for k in 1..results[0].frames.len() {
-            let row = [d(0, 1, k)?, d(2, 1, k)?, d(2, 0, k)?, d(0, 3, k)?, d(1, 4, k)?, d(0, 5, k)?, d(0, 6, k)?];
+            let row =
+                [d(0, 1, k)?, d(2, 1, k)?, d(2, 0, k)?, d(0, 3, k)?, d(1, 4, k)?, d(0, 5, k)?, d(0, 6, k)?];
             let step = results[0].frames[k].step;
             let _ = writeln!(
                 md,
                 "| {start} | {step} | {:.2e} | {:.2e} | {:.2e} | {:.2e}, {:.2e} | {:.2e} | {:.2e} |",
                 row[0], row[1], row[2], row[3], row[4], row[5], row[6]
             );
-            let _ = writeln!(csv, "{start},{step},{:e},{:e},{:e},{:e},{:e},{:e},{:e}", row[0], row[1], row[2], row[3], row[4], row[5], row[6]);
+            let _ = writeln!(
+                csv,
+                "{start},{step},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+                row[0], row[1], row[2], row[3], row[4], row[5], row[6]
+            );
         }
     }
     // Verdict over independent starts: is native farther from LIGGGHTS than LAMMPS is?
@@ -311,14 +367,19 @@ fn engines_section(md: &mut String, table: &mut String, failures: &mut Vec<Strin
         s.seed = seed;
         let lab = equilibrated(&s, EQUILIBRATE_CYCLES)?;
         let dir = out.join("runs").join(format!("engines-seed{seed}"));
-        let runs: Vec<EngineRun> = [(Some(Engine::Lammps), true), (Some(Engine::Liggghts), true), (None, true), (Some(Engine::Lammps), false)]
-            .par_iter()
-            .enumerate()
-            .map(|(k, (e, sort_atoms))| {
-                let st = DeckSettings { sort_atoms: *sort_atoms, ..settings.clone() };
-                run_code(*e, &s, &lab, &st, &dir.join(format!("run-{k}")))
-            })
-            .collect::<anyhow::Result<_>>()?;
+        let runs: Vec<EngineRun> = [
+            (Some(Engine::Lammps), true),
+            (Some(Engine::Liggghts), true),
+            (None, true),
+            (Some(Engine::Lammps), false),
+        ]
+        .par_iter()
+        .enumerate()
+        .map(|(k, (e, sort_atoms))| {
+            let st = DeckSettings { sort_atoms: *sort_atoms, ..settings.clone() };
+            run_code(*e, &s, &lab, &st, &dir.join(format!("run-{k}")))
+        })
+        .collect::<anyhow::Result<_>>()?;
         let mean_log = |a: usize, b: usize| -> anyhow::Result<f64> {
             let mut sum = 0.0;
             for k in 1..runs[0].frames.len() {
@@ -338,34 +399,31 @@ fn engines_section(md: &mut String, table: &mut String, failures: &mut Vec<Strin
     let ok = t <= t_crit;
     let verdict = if ok { "agrees" } else { "DISAGREES" };
     let show = |l: &[f64]| l.iter().map(|l| format!("{:.2}", l.exp())).collect::<Vec<_>>().join(", ");
-    let _ = writeln!(
-        md,
-        "\n**Verdict** over {starts} equilibrated starts (seeds 1 to {starts}), as geometric means over the dumps of distances relative to LAMMPS vs LIGGGHTS (both at skin {SKIN}):\n\n- native vs LIGGGHTS: {:.2} (per start {})\n- control, LAMMPS with its atoms unsorted vs LIGGGHTS: {:.2} (per start {})\n\nLIGGGHTS is a fork of LAMMPS: both sort their atoms in space and at equal skins build the same neighbour lists, so they sum their forces in the same order, which keeps them closer than any code that sums in another order. Native sums in the order of its particles (the data file's). The control is LAMMPS itself summing in that order (`atom_modify sort 0 0.0`): a skin change alone reorders only within the lists and stays closer to LIGGGHTS than any code with another atom order. Native against that control: ratio {:.2}, t = {t:.2} against the one-sided 1 % bound {t_crit:.2}, so native is {} farther from LIGGGHTS than LAMMPS is when it sums in native's order. {verdict}.\n",
-        p.mean.exp(),
-        show(&plain),
-        c.mean.exp(),
-        show(&control),
-        v.mean.exp(),
-        if ok { "not significantly" } else { "significantly" }
-    );
+    let context = json!({
+        "starts": starts, "skin": SKIN, "native": format!("{:.2}", p.mean.exp()),
+        "native_per_start": show(&plain),
+        "control": format!("{:.2}", c.mean.exp()), "control_per_start": show(&control),
+        "ratio": format!("{:.2}", v.mean.exp()), "t": format!("{t:.2}"), "t_crit": format!("{t_crit:.2}"),
+        "significance": if ok { "not significantly" } else { "significantly" }, "verdict": verdict,
+    });
+    md.push_str(&template::render("xcheck/engines_verdict.md", context)?);
     let _ = writeln!(
         table,
-        "engines    hooke, {starts} starts: native-vs-LIGGGHTS {:.2}x, LAMMPS(unsorted)-vs-LIGGGHTS {:.2}x of LAMMPS-vs-LIGGGHTS; native/control {:.2} (t {t:.2} <= {t_crit:.2})  {verdict}",
+        "engines    hooke, {starts} starts: native-vs-LIGGGHTS {:.2}x, LAMMPS(unsorted)-vs-LIGGGHTS {:.2}x \
+         of LAMMPS-vs-LIGGGHTS; native/control {:.2} (t {t:.2} <= {t_crit:.2})  {verdict}",
         p.mean.exp(),
         c.mean.exp(),
         v.mean.exp()
     );
     if !ok {
         failures.push(format!(
-            "native vs LIGGGHTS is {:.2} x the control LAMMPS(unsorted) vs LIGGGHTS over {starts} starts (t = {t:.2} > {t_crit:.2})",
+            "native vs LIGGGHTS is {:.2} x the control LAMMPS(unsorted) vs LIGGGHTS over {starts} starts (t \
+             = {t:.2} > {t_crit:.2})",
             v.mean.exp()
         ));
     }
     std::fs::write(out.join("engines.csv"), csv)?;
-    let _ = writeln!(
-        md,
-        "\n**Why two engines running the same law drift apart faster than a one-ulp kick.** Both run the same formula, but round it differently: every contact at every step injects a difference of an ulp or so, and the bed's chaos amplifies each of them. One ulp moved on one disc is a single injection, so it is a low floor. Moving *every* disc by one ulp, a single injection everywhere, already grows as fast as or faster than the engines drift apart; changing only the neighbour skin, i.e. the order of the force sums, grows about like the one-ulp floor. Native computes the hooke and hertz contacts in the arithmetic of LAMMPS's pair granular (n = r/|r|, v_t = v - (v.n) n, f = (F - gamma_n v_n) n - gamma_s v_t), which brings it as close to LIGGGHTS as LAMMPS is; from a single start, which of the two is closer varies from dump to dump by factors of 2 to 3, hence the verdict over independent starts below. Nothing in these curves shows a difference in the physics: they stay within the bed's own sensitivity to roundoff. CSV: [engines.csv](engines.csv)\n"
-    );
+    md.push_str(&template::render("xcheck/engines_why.md", json!({}))?);
     Ok(())
 }
 
@@ -385,18 +443,29 @@ fn every_disc_moved(lab: &State) -> State {
 
 /// Runs of one scene over seeds, native (engine None) or in an engine, with the
 /// free-cooling run that follows each: observables and free-cooling losses.
-fn ensemble_runs(engine: Option<Engine>, sc: &Scene, seeds: u64, dir: &Path) -> anyhow::Result<(Vec<RunObservables>, Vec<f64>)> {
-    let settings = DeckSettings { steps: sc.steps, skin: SKIN, dump_every: 125, thermo_every: 25, sort_atoms: true };
+fn ensemble_runs(
+    engine: Option<Engine>,
+    sc: &Scene,
+    seeds: u64,
+    dir: &Path,
+) -> anyhow::Result<(Vec<RunObservables>, Vec<f64>)> {
+    let settings =
+        DeckSettings { steps: sc.steps, skin: SKIN, dump_every: 125, thermo_every: 25, sort_atoms: true };
     let cooling = statistics::free_cooling_scene(sc);
-    let cooling_settings =
-        DeckSettings { steps: cooling.steps, skin: SKIN, dump_every: cooling.steps, thermo_every: cooling.steps, sort_atoms: true };
+    let cooling_settings = DeckSettings {
+        steps: cooling.steps,
+        skin: SKIN,
+        dump_every: cooling.steps,
+        thermo_every: cooling.steps,
+        sort_atoms: true,
+    };
     let name = engine.map_or("native".to_string(), |e| e.name().to_lowercase());
     let results: Vec<(RunObservables, f64)> = (1..=seeds)
         .into_par_iter()
         .map(|seed| {
             let mut s = sc.clone();
             s.seed = seed;
-            let lab = crate::scene::initial::initial_state(&s)?;
+            let lab = initial_state(&s)?;
             let seed_dir = dir.join(format!("{name}-seed{seed}"));
             let run = run_code(engine, &s, &lab, &settings, &seed_dir.join("driven"))?;
             let obs = statistics::observe(&s, &run)?;
@@ -420,9 +489,21 @@ fn comparisons(a: &Ensemble, b: &Ensemble, alpha: f64) -> Vec<Comparison> {
     out
 }
 
-fn record(md: &mut String, table: &mut String, failures: &mut Vec<String>, csv: &mut String, label: &str, engine: Engine, c: &Comparison) {
+fn record(
+    md: &mut String,
+    table: &mut String,
+    failures: &mut Vec<String>,
+    csv: &mut String,
+    label: &str,
+    engine: Engine,
+    c: &Comparison,
+) {
     let show = |e: &[Estimate]| {
-        if e.len() == 1 { format!("{:.4e} ± {:.1e}", e[0].mean, e[0].se) } else { format!("{} bins", e.len()) }
+        if e.len() == 1 {
+            format!("{:.4e} ± {:.1e}", e[0].mean, e[0].se)
+        } else {
+            format!("{} bins", e.len())
+        }
     };
     let verdict = if c.agree { "agrees" } else { "DISAGREES" };
     let _ = writeln!(
@@ -435,7 +516,14 @@ fn record(md: &mut String, table: &mut String, failures: &mut Vec<String>, csv: 
         c.worst_z,
         c.threshold
     );
-    let _ = writeln!(table, "statistics {label:<30} {:<8} {:<40} z {:.2} <= {:.2}  {verdict}", engine.name(), c.metric, c.worst_z, c.threshold);
+    let _ = writeln!(
+        table,
+        "statistics {label:<30} {:<8} {:<40} z {:.2} <= {:.2}  {verdict}",
+        engine.name(),
+        c.metric,
+        c.worst_z,
+        c.threshold
+    );
     for (i, (a, b)) in c.native.iter().zip(&c.engine).enumerate() {
         let _ = writeln!(
             csv,
@@ -472,32 +560,46 @@ fn wide_bed(
     out: &Path,
 ) -> anyhow::Result<()> {
     let sc = Scene::default_scene();
-    let settings = DeckSettings { steps: sc.steps, skin: SKIN, dump_every: sc.steps_per_cycle, thermo_every: sc.steps_per_cycle, sort_atoms: true };
+    let settings = DeckSettings {
+        steps: sc.steps,
+        skin: SKIN,
+        dump_every: sc.steps_per_cycle,
+        thermo_every: sc.steps_per_cycle,
+        sort_atoms: true,
+    };
     let heaps = |engine: Option<Engine>| -> anyhow::Result<Vec<f64>> {
         (1..=seeds)
             .into_par_iter()
             .map(|seed| {
                 let mut s = sc.clone();
                 s.seed = seed;
-                let lab = crate::scene::initial::initial_state(&s)?;
+                let lab = initial_state(&s)?;
                 let name = engine.map_or("native".to_string(), |e| e.name().to_lowercase());
-                let run = run_code(engine, &s, &lab, &settings, &out.join("runs").join(format!("fig1-{name}-seed{seed}")))?;
-                let frames: Vec<_> = run.frames.iter().filter(|f| f.step > s.output.transient_cycles * s.steps_per_cycle).collect();
-                let profiles: Vec<Vec<f64>> = frames
-                    .iter()
-                    .map(|f| crate::observe::surface::height_profile(&f.x, s.container().y_b(f.step as f64 * s.dt()), s.width, s.output.surface_bin))
-                    .collect();
-                crate::observe::surface::dominant_wave(&profiles, &crate::observe::surface::columns(s.width, s.output.surface_bin), s.width)
-                    .map(|w| w.heaps)
-                    .context("no heaps measured")
+                let run = run_code(
+                    engine,
+                    &s,
+                    &lab,
+                    &settings,
+                    &out.join("runs").join(format!("fig1-{name}-seed{seed}")),
+                )?;
+                let at = s.surface_sampling();
+                let profiles = at.profiles(&run.frames, s.dt(), |t| s.bottom_at(t));
+                dominant_wave(&profiles, &at.columns(), s.width).map(|w| w.heaps).context("no heaps measured")
             })
             .collect()
     };
     let (a, b) = (heaps(None)?, heaps(Some(Engine::Lammps))?);
-    let c = compare("heap count W / lambda (Fig. 1 bed, paper: 5.5)", vec![estimate(&a)], vec![estimate(&b)], alpha);
+    let c = compare(
+        "heap count W / lambda (Fig. 1 bed, paper: 5.5)",
+        vec![estimate(&a)],
+        vec![estimate(&b)],
+        alpha,
+    );
     let _ = writeln!(
         md,
-        "\nThe paper's Fig. 1 bed (N = 1470, W = 150, 50 cycles, {seeds} seeds), heap counts per seed: native {a:.2?}, LAMMPS {b:.2?}.\n\n| bed | engine | metric | native | engine | worst z | bound | verdict |\n|---|---|---|---|---|---|---|---|"
+        "\nThe paper's Fig. 1 bed (N = 1470, W = 150, 50 cycles, {seeds} seeds), heap counts per seed: \
+         native {a:.2?}, LAMMPS {b:.2?}.\n\n| bed | engine | metric | native | engine | worst z | bound | \
+         verdict |\n|---|---|---|---|---|---|---|---|"
     );
     record(md, table, failures, csv, "Fig. 1 bed", Engine::Lammps, &c);
     Ok(())

@@ -35,15 +35,23 @@ pub fn engine_number(x: f64) -> String {
 }
 
 /// LAMMPS pair granular with constant damping: eta_n = gamma_n m, eta_t = x_t eta_n.
-pub(super) fn granular(normal: &str, kn_pair: f64, kn_wall: f64, note: String, d: &Dissipation) -> Result<EngineLaw, String> {
+pub(super) fn granular(
+    normal: &str,
+    kn_pair: f64,
+    kn_wall: f64,
+    note: String,
+    d: &Dissipation,
+) -> Result<EngineLaw, String> {
     let x_t = if d.gamma_n > 0.0 {
         d.gamma_s / d.gamma_n
     } else if d.gamma_s == 0.0 {
         0.0
     } else {
-        return Err("LAMMPS pair granular scales the tangential damping by the normal one (x_t = gamma_s/gamma_n): \
+        return Err(
+            "LAMMPS pair granular scales the tangential damping by the normal one (x_t = gamma_s/gamma_n): \
                     gamma_n = 0 with gamma_s > 0 cannot be written"
-            .into());
+                .into(),
+        );
     };
     let n = engine_number;
     Ok(EngineLaw {

@@ -48,7 +48,12 @@ impl ContactLaw for Hooke {
             fragment: "liggghts/bed.in",
             atom_style: AtomStyle::Sphere,
             moving_walls: false,
-            values: vec![("k", n(self.k)), ("gamma_n", n(d.gamma_n * M)), ("gamma_s", n(d.gamma_s * M)), ("mu", n(NEVER_BINDING_MU))],
+            values: vec![
+                ("k", n(self.k)),
+                ("gamma_n", n(d.gamma_n * M)),
+                ("gamma_s", n(d.gamma_s * M)),
+                ("mu", n(NEVER_BINDING_MU)),
+            ],
         }
     }
     #[inline(always)]

@@ -107,7 +107,14 @@ fn paper_wall(push: f64, e: Vec2, vn: f64, rel: Vec2, d: &Dissipation) -> WallCo
 /// dy = distance - R, r = |dy|, delta = R - r = d - distance, n = dy / r, and
 /// f = (F(delta) - gamma_n m v_n) n e - gamma_s m v_t.
 #[inline(always)]
-fn granular_wall(push: impl Fn(f64) -> f64, distance: f64, e: Vec2, vn: f64, rel: Vec2, d: &Dissipation) -> WallContact {
+fn granular_wall(
+    push: impl Fn(f64) -> f64,
+    distance: f64,
+    e: Vec2,
+    vn: f64,
+    rel: Vec2,
+    d: &Dissipation,
+) -> WallContact {
     let radius = 0.5 * D;
     let dy = distance - radius;
     let r = (dy * dy).sqrt();

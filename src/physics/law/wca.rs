@@ -54,7 +54,12 @@ impl ContactLaw for Wca {
             fragment: "lammps/law_wca.in",
             atom_style: AtomStyle::Atomic,
             moving_walls: true,
-            values: vec![("r0", n(WCA_R0)), ("lj_epsilon", n(EPS / 4.0)), ("gamma_n", n(d.gamma_n * M)), ("gamma_s", n(d.gamma_s * M))],
+            values: vec![
+                ("r0", n(WCA_R0)),
+                ("lj_epsilon", n(EPS / 4.0)),
+                ("gamma_n", n(d.gamma_n * M)),
+                ("gamma_s", n(d.gamma_s * M)),
+            ],
         })
     }
     /// Eq. (2) at the wall distance as LAMMPS's wall/lj126 computes it, Eqs. (3), (4)

@@ -1,0 +1,90 @@
+//! Eq. (9): the particle sizes the fitted slopes imply.
+
+use super::fig2::{PAPER_FITS, PAPER_ONSET, Reading};
+use super::fit::INCONCLUSIVE;
+use super::{render, write_csv};
+use serde::Serialize;
+use serde_json::json;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Eq. (7)-(9): g_eff = 310 cm/s^2 (in mm/s^2) and f0 = 28 Hz of Melo et al.
+const G_EFF_MM: f64 = 3100.0;
+const F0: f64 = 28.0;
+
+/// D = g_eff / (alpha g_s,c f0^2), in mm.
+fn size(alpha: f64, onset: f64) -> f64 {
+    G_EFF_MM / (alpha * onset * F0 * F0)
+}
+
+#[derive(Serialize)]
+struct Row {
+    name: String,
+    alpha: String,
+    at_paper_onset: String,
+    low: String,
+    high: String,
+    measured: String,
+    paper: String,
+    verdict: String,
+}
+
+pub fn section(out: &Path, accel: Option<&Reading>) -> anyhow::Result<String> {
+    let paper_onset = PAPER_ONSET.to_string();
+    let Some(r) = accel else {
+        return render("eq9", json!({ "found": false, "paper_onset": paper_onset }));
+    };
+    let onset = r.span.iter().find(|p| p.0 == 2.0).and_then(|p| p.1).map(|p| p.0);
+    let mut csv = String::from(
+        "case,alpha,alpha_ci95,D_mm_paper_onset,D_mm_ci_low,D_mm_ci_high,D_mm_measured_onset,D_mm_paper\n",
+    );
+    let mut rows = Vec::new();
+    for (name, _, fit) in &r.fits {
+        let (Some(f), Some(p)) = (fit, PAPER_FITS.iter().find(|p| p.0 == name)) else { continue };
+        let half = f.ci(f.se_slope);
+        let lo = size(f.slope + half, PAPER_ONSET);
+        let hi = if f.slope > half { size(f.slope - half, PAPER_ONSET) } else { f64::INFINITY };
+        let measured = onset.map_or("-".into(), |o| format!("{:.2} (g_s,c = {o})", size(f.slope, o)));
+        let verdict = if hi - lo > 2.0 * INCONCLUSIVE * p.4 {
+            "inconclusive (interval too wide)".to_string()
+        } else if (lo..=hi).contains(&p.4) {
+            "**agrees**".to_string()
+        } else {
+            format!("**disagrees** by {:+.2} mm", size(f.slope, PAPER_ONSET) - p.4)
+        };
+        rows.push(Row {
+            name: name.clone(),
+            alpha: format!("{:.1}", f.slope),
+            at_paper_onset: format!("{:.2}", size(f.slope, PAPER_ONSET)),
+            low: format!("{lo:.2}"),
+            high: format!("{hi:.2}"),
+            measured,
+            paper: p.4.to_string(),
+            verdict,
+        });
+        let at_measured = onset.map_or(f64::NAN, |o| size(f.slope, o));
+        let _ = writeln!(
+            csv,
+            "{name},{},{half},{},{lo},{hi},{at_measured},{}",
+            f.slope,
+            size(f.slope, PAPER_ONSET),
+            p.4
+        );
+    }
+    write_csv(out, "eq9.csv", &csv)?;
+    render("eq9", json!({ "found": true, "rows": rows, "paper_onset": paper_onset }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_papers_eq9_sizes_come_back_from_its_own_numbers() {
+        // Eq. (9) with the paper's alpha and g_s,c = 0.75 gives the paper's D.
+        for p in PAPER_FITS {
+            let d = size(p.3, PAPER_ONSET);
+            assert!((d - p.4).abs() < 0.006, "{}: {d}", p.0);
+        }
+    }
+}

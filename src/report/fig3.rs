@@ -1,0 +1,50 @@
+//! Fig. 3: the standard model, Eq. (10), read as Fig. 2 is.
+
+use super::fig2::{CASE_COLOURS, Reading, fit_series, points_series, reading};
+use super::{read_rows, render, write_csv};
+use crate::io::plot::{self, Series};
+use serde_json::json;
+use std::path::Path;
+
+pub fn section(out: &Path, accel: Option<&Reading>) -> anyhow::Result<String> {
+    let Some(rows) = read_rows(out, "fig3-hertz") else {
+        return render("fig3", json!({ "found": false }));
+    };
+    let r = reading(&rows, None);
+    let mut csv = String::from("reading,case,runs,lambda_s0,ci95_lambda_s0,alpha,ci95_alpha\n");
+    let fits = r.fit_rows(&mut csv, "hertz");
+    write_csv(out, "fig3_fits.csv", &csv)?;
+    // The slopes of both laws, for "the same law?".
+    let slopes: Option<Vec<String>> = accel.map(|a| {
+        r.fits
+            .iter()
+            .chain(a.fits.iter().filter(|f| !f.0.contains("all")))
+            .filter_map(|(name, _, fit)| {
+                let f = fit.as_ref()?;
+                Some(format!(
+                    "{name}: alpha = {:.1} ± {:.1}, lambda_s0 = {:.1} ± {:.1}",
+                    f.slope,
+                    f.ci(f.se_slope),
+                    f.intercept,
+                    f.ci(f.se_intercept)
+                ))
+            })
+            .collect()
+    });
+    let series: Vec<Series> = r
+        .fits
+        .iter()
+        .enumerate()
+        .flat_map(|(k, (name, gamma, fit))| {
+            let colour = CASE_COLOURS[k % 3];
+            let mut v = vec![points_series(&r, *gamma, colour, format!("{name}, runs with waves"))];
+            v.extend(fit.as_ref().map(|f| fit_series(f, colour, "fit")));
+            v
+        })
+        .collect();
+    plot::png(&out.join("fig3_lambda.png"), (1100, 520), |a| {
+        let axes = ("g_s / (2 pi)^2", "lambda / d");
+        plot::xy_chart(a, "Fig. 3, Hertz k = 1.82e4: lambda vs g_s", axes, (0.4, 2.6), (0.0, 70.0), &series)
+    })?;
+    render("fig3", json!({ "found": true, "points": r.point_rows(), "fits": fits, "slopes": slopes }))
+}
