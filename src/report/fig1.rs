@@ -128,7 +128,7 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
         let c = scene.container();
         let title = "Fig. 1 bed, seed 1, after 48 cycles";
         plot::png(&out.join("fig1_panel.png"), plot::bed_size(frames.len()), |a| {
-            plot::draw_bed(a, &frames, scene.width, &|t| c.y_b(t), title)
+            plot::draw_bed(a, &frames, scene.width, &|t| c.walls_at(scene.output.frame, t).bottom, title)
         })?;
         panel = true;
     }
