@@ -163,6 +163,12 @@ fn engine_output_is_parsed_and_starts_from_the_deck_state_exactly() {
         let t = run.thermo.column("v_t").unwrap();
         assert!((t[20] - 500.0 * sc.dt()).abs() < 1e-12);
         assert!(run.thermo.column("v_vcmy").is_some());
+        // The smallest centre-to-wall distance, which the harness checks for engine
+        // walls passed beyond their plane: the lattice starts clear of every wall.
+        for wall in ["b", "l", "r"] {
+            let gap = run.thermo.column(&format!("v_gap{wall}")).unwrap();
+            assert!(gap.iter().all(|g| *g > 0.5 && *g < sc.width / 2.0), "{wall}: {gap:?}");
+        }
         // The log parser reads the real log as it is on disk.
         let log = std::fs::read_to_string(dir.path().join(engine.name()).join("log.txt")).unwrap();
         assert_eq!(parse_log(&log).unwrap(), run.thermo);

@@ -219,3 +219,18 @@ fn a_deeply_overlapping_data_file_is_refused_with_the_atoms_named() {
     std::fs::write(&data, lammps_data::render(&state, (0.0, 10.0), (-2.0, 20.0), "fine")).unwrap();
     assert_stable(&s, &dir.path().join("fine"));
 }
+
+/// The paper's walls are half-spaces. LAMMPS's granular wall (and the native wall
+/// before it was made one) flips its normal once a centre passes d/2 from the
+/// wall, so its barrier is k (d/2)^(5/2) ~ 3.2e3 instead of Eq. (10)'s k d^(5/2):
+/// on the Fig. 2 bed with the Hertz law, gamma = 5 and Gamma = 4, a landing column
+/// then pushed a disc through the bottom within 25 cycles in each of these seeds.
+#[test]
+fn a_hertz_bed_at_gamma_4_keeps_every_disc_inside() {
+    let dir = tempfile::tempdir().unwrap();
+    for seed in 1..=3 {
+        let sets = ["n=1960", "width=200", "model=hertz", "k=1.82e4", "gamma_n=5", "gamma_s=5", "accel=4"];
+        let s = scene(&[&sets[..], &["cycles=25", &format!("seed={seed}")]].concat());
+        assert_stable(&s, &dir.path().join(format!("seed{seed}")));
+    }
+}

@@ -152,7 +152,8 @@ pub fn read_run(dir: &Path) -> anyhow::Result<EngineRun> {
     Ok(EngineRun { frames, thermo: parse_log(&log)? })
 }
 
-/// Write, run and read back a deck in `dir`.
+/// Write, run and read back a deck in `dir`. A run in which a disc came closer to
+/// a wall than the engine's wall acts as the paper's is refused ([`WallsLeftBehind`]).
 pub fn run_engine(
     engine: Engine,
     scene: &Scene,
@@ -162,5 +163,97 @@ pub fn run_engine(
 ) -> anyhow::Result<EngineRun> {
     let deck = write_deck(engine, scene, lab, settings, dir)?;
     run_deck(engine, &deck)?;
-    read_run(dir)
+    let run = read_run(dir)?;
+    let setup = scene.setup();
+    if let Some(depth) = engine.law(&setup).map_err(anyhow::Error::msg)?.walls_hold_to {
+        if let Some(e) = walls_left_behind(engine, &setup, depth, &run) {
+            return Err(e.into());
+        }
+    }
+    Ok(run)
+}
+
+/// An engine run in which a disc passed the depth where the engine's wall stops
+/// being the paper's: what was computed there is not the scene.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "{engine}: {who} was {distance:.4} d from {wall} at step {step}, where the engine's wall is no \
+     longer the paper's (it flips its normal within {depth} d of the wall; the native wall is a half-space): \
+     this engine run is not the scene"
+)]
+pub struct WallsLeftBehind {
+    pub engine: &'static str,
+    /// "disc ID", or "a disc" when only the thermo's smallest distance saw it.
+    pub who: String,
+    pub step: u64,
+    pub distance: f64,
+    pub wall: String,
+    pub depth: f64,
+}
+
+/// The first time a disc came closer than `depth` to a wall: in a dumped frame
+/// (frames in the setup's frame of integration), or at a thermo step, whose
+/// `v_gapb`, `v_gapl`, `v_gapr` columns are the smallest centre-to-wall
+/// distances (bottom, left, right; LIGGGHTS cuts names to 8 characters); what
+/// happens between thermo steps is not seen.
+pub fn walls_left_behind(
+    engine: Engine,
+    setup: &Setup,
+    depth: f64,
+    run: &EngineRun,
+) -> Option<WallsLeftBehind> {
+    let in_frames = run.frames.iter().find_map(|f| {
+        let walls = setup.walls_at(f.step as f64 * setup.dt);
+        f.id.iter().zip(&f.x).find_map(|(&id, &x)| {
+            let (wall, distance) = walls.closest(x);
+            (distance < depth)
+                .then(|| (format!("disc {id}"), f.step, distance, format!("the {}", wall.name())))
+        })
+    });
+    let in_thermo = || {
+        let steps = run.thermo.column("Step")?;
+        [("b", "bottom"), ("l", "left"), ("r", "right")].into_iter().find_map(|(key, wall)| {
+            let gaps = run.thermo.column(&format!("v_gap{key}"))?;
+            let (step, gap) = steps.iter().zip(&gaps).find(|(_, g)| !(**g >= depth))?;
+            Some(("a disc".to_string(), *step as u64, *gap, format!("the {wall} wall")))
+        })
+    };
+    let (who, step, distance, wall) = in_frames.or_else(in_thermo)?;
+    Some(WallsLeftBehind { engine: engine.name(), who, step, distance, wall, depth })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Vec2;
+
+    #[test]
+    fn a_disc_past_a_granular_plane_is_seen_in_the_frames_or_in_the_thermo() {
+        let scene = Scene::load(None, &["model=hooke".into(), "frame=container".into()]).unwrap();
+        let setup = scene.setup();
+        let frame = |y: f64| Snapshot {
+            step: 50,
+            time: None,
+            id: vec![3, 7],
+            x: vec![Vec2::new(5.0, 2.0), Vec2::new(6.0, y)],
+            v: vec![Vec2::zeros(); 2],
+        };
+        let thermo = |gap: f64| ThermoLog {
+            columns: vec!["Step".into(), "v_gapb".into()],
+            rows: vec![vec![0.0, 0.9], vec![25.0, gap]],
+        };
+        let depth = 0.5;
+        let fine = EngineRun { frames: vec![frame(0.6)], thermo: thermo(0.6) };
+        assert!(walls_left_behind(Engine::Lammps, &setup, depth, &fine).is_none());
+        let deep = EngineRun { frames: vec![frame(0.3)], thermo: thermo(0.6) };
+        let e = walls_left_behind(Engine::Lammps, &setup, depth, &deep).unwrap();
+        assert_eq!((e.who.as_str(), e.step, e.wall.as_str()), ("disc 7", 50, "the bottom"));
+        let between = EngineRun { frames: vec![frame(0.6)], thermo: thermo(0.45) };
+        let e = walls_left_behind(Engine::Lammps, &setup, depth, &between).unwrap();
+        assert_eq!((e.who.as_str(), e.step), ("a disc", 25));
+        // A gap the engine could not compute is not a pass.
+        let nan = EngineRun { frames: vec![frame(0.6)], thermo: thermo(f64::NAN) };
+        assert!(walls_left_behind(Engine::Lammps, &setup, depth, &nan).is_some());
+        assert!(e.to_string().contains("not the scene"), "{e}");
+    }
 }

@@ -569,6 +569,33 @@ mod tests {
         check(Wca);
     }
 
+    /// Walls are half-spaces: the push grows monotonically with the overlap all
+    /// the way to the wall, past the engines' granular plane at d/2 too, and it
+    /// always points inward.
+    #[test]
+    fn every_wall_pushes_inward_harder_the_deeper_the_disc() {
+        fn check<L: ContactLaw + std::fmt::Debug>(law: L) {
+            let field = ForceField { law, dissipation: Dissipation::NONE };
+            let mut last = 0.0;
+            for k in 1..200 {
+                let distance = law.range() * (1.0 - k as f64 / 200.0);
+                let x = vec![Vec2::new(5.0, distance)];
+                let f = forces(&field, &x, &[Vec2::zeros()], &walls(0.0, 0.0, 10.0)).unwrap()[0];
+                let push = f.wall_total.y;
+                assert!(push > last, "{law:?}: at distance {distance} the push {push} is not above {last}");
+                assert_eq!(f.wall_total.x, 0.0);
+                last = push;
+            }
+            // At the wall itself, the law's full force (Eq. 10: (5/2) k d^(3/2) for hertz).
+            let x = vec![Vec2::new(5.0, 1e-9)];
+            let f = forces(&field, &x, &[Vec2::zeros()], &walls(0.0, 0.0, 10.0)).unwrap()[0];
+            assert_relative_eq!(f.wall_total.y, law.force(1e-9), max_relative = 1e-6);
+        }
+        check(Hooke { k: 2e4 });
+        check(Hertz { k: 1.82e4 });
+        check(Wca);
+    }
+
     #[test]
     fn a_particle_through_a_wall_is_a_fault() {
         let field = ForceField { law: Hooke { k: 10.0 }, dissipation: Dissipation::NONE };

@@ -23,7 +23,7 @@
 //! ["gamma_n", "gamma_s"]`, `values = [[4.0, 0.0], [0.4, 0.0]]`.
 
 use crate::engine::deck::DeckSettings;
-use crate::engine::{Engine, run_engine};
+use crate::engine::{Engine, WallsLeftBehind, run_engine};
 use crate::io::write_atomic;
 use crate::observe::surface::WaveReading;
 use crate::physics::container::OMEGA;
@@ -225,7 +225,8 @@ impl Sweep {
 pub struct ResultRow {
     pub id: String,
     pub engine: String,
-    /// ok | unstable | error (errors are retried on resume, the others are not).
+    /// ok | unstable | invalid (an engine's wall was passed where it is not the
+    /// paper's) | error (errors are retried on resume, the others are not).
     pub status: String,
     pub heaps: Option<f64>,
     pub wavelength: Option<f64>,
@@ -338,7 +339,7 @@ fn done_rows(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<(String, Vec<Strin
     let mut rows = Vec::new();
     for record in reader.records() {
         let Ok(record) = record else { continue };
-        if record.len() != head.len() || !matches!(&record[status_at], "ok" | "unstable") {
+        if record.len() != head.len() || !matches!(&record[status_at], "ok" | "unstable" | "invalid") {
             continue;
         }
         let id = record[id_at].to_string();
@@ -578,6 +579,10 @@ fn execute(engine: Option<Engine>, allow_unstable_dt: bool, run_plan: &PlannedRu
         Ok(row) => row,
         Err(e) if e.downcast_ref::<RunUnstable>().is_some() => {
             ResultRow::new(&run_plan.id, engine, "unstable", seconds, format!("{e:#}"))
+        }
+        // Rerunning would give the same engine run: recorded, not retried.
+        Err(e) if e.downcast_ref::<WallsLeftBehind>().is_some() => {
+            ResultRow::new(&run_plan.id, engine, "invalid", seconds, format!("{e:#}"))
         }
         Err(e) => ResultRow::new(&run_plan.id, engine, "error", seconds, format!("{e:#}")),
     }

@@ -22,12 +22,21 @@ pub struct EngineLaw {
     /// Whether the engine's walls can move as A sin(2 pi t); if not, the deck
     /// needs the container frame.
     pub moving_walls: bool,
+    /// The engine's walls act as the paper's only while every centre stays
+    /// farther than this from them (granular walls flip their normal past their
+    /// plane, d/2 inside the paper's wall); None when they do everywhere.
+    pub walls_hold_to: Option<f64>,
     pub values: Vec<(&'static str, String)>,
 }
 
 /// A friction coefficient far beyond any force ratio in a bed, so the engines'
 /// Coulomb limit on the tangential damping force never binds.
 pub const NEVER_BINDING_MU: f64 = 1e12;
+
+/// How far inside the paper's wall the engines' granular wall planes stand: they
+/// touch a disc of radius d/2 when its centre is within d/2 of the plane, as the
+/// paper's wall does within d.
+pub const GRANULAR_PLANE: f64 = 0.5 * crate::physics::D;
 
 /// A number as the engines read it back bit for bit (shortest round-trip form).
 pub fn engine_number(x: f64) -> String {
@@ -58,6 +67,7 @@ pub(super) fn granular(
         fragment: "lammps/law_granular.in",
         atom_style: AtomStyle::Sphere,
         moving_walls: false,
+        walls_hold_to: Some(GRANULAR_PLANE),
         values: vec![
             ("normal", normal.to_string()),
             ("normal_note", note),

@@ -1,6 +1,6 @@
 //! The linear spring-dashpot.
 
-use super::engine::{AtomStyle, EngineLaw, NEVER_BINDING_MU, engine_number, granular};
+use super::engine::{AtomStyle, EngineLaw, GRANULAR_PLANE, NEVER_BINDING_MU, engine_number, granular};
 use super::{Contact, ContactLaw, WallContact, granular_wall, projected_contact};
 use crate::Vec2;
 use crate::physics::dissipation::Dissipation;
@@ -48,6 +48,7 @@ impl ContactLaw for Hooke {
             fragment: "liggghts/bed.in",
             atom_style: AtomStyle::Sphere,
             moving_walls: false,
+            walls_hold_to: Some(GRANULAR_PLANE),
             values: vec![
                 ("k", n(self.k)),
                 ("gamma_n", n(d.gamma_n * M)),

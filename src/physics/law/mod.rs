@@ -18,7 +18,7 @@ mod hertz;
 mod hooke;
 mod wca;
 
-pub use engine::{AtomStyle, EngineLaw, NEVER_BINDING_MU, engine_number};
+pub use engine::{AtomStyle, EngineLaw, GRANULAR_PLANE, NEVER_BINDING_MU, engine_number};
 pub use hertz::Hertz;
 pub use hooke::Hooke;
 pub use wca::{WCA_R0, Wca};
@@ -106,6 +106,12 @@ fn paper_wall(push: f64, e: Vec2, vn: f64, rel: Vec2, d: &Dissipation) -> WallCo
 /// d/2 inside the container wall touching a disc of radius R = d/2, so
 /// dy = distance - R, r = |dy|, delta = R - r = d - distance, n = dy / r, and
 /// f = (F(delta) - gamma_n m v_n) n e - gamma_s m v_t.
+///
+/// The paper's wall is a half-space: once the centre passes the engines' plane
+/// (distance <= d/2), their |dy| would turn the normal around and pull the disc
+/// through, with a barrier of k (d/2)^(5/2) instead of Eq. (10)'s k d^(5/2). Here
+/// the normal stays the wall's and the overlap d - distance keeps growing, so the
+/// force is monotone in the overlap; before the plane the arithmetic is the engines'.
 #[inline(always)]
 fn granular_wall(
     push: impl Fn(f64) -> f64,
@@ -117,8 +123,12 @@ fn granular_wall(
 ) -> WallContact {
     let radius = 0.5 * D;
     let dy = distance - radius;
-    let r = (dy * dy).sqrt();
-    let n = dy * (1.0 / r);
+    let (r, n) = if dy > 0.0 {
+        let r = (dy * dy).sqrt();
+        (r, dy * (1.0 / r))
+    } else {
+        (dy, 1.0)
+    };
     let v_n = vn * n;
     let damp = -d.gamma_n * M * v_n;
     let shear = -d.gamma_s * M * (rel - (v_n * n) * e);

@@ -54,6 +54,7 @@ impl ContactLaw for Wca {
             fragment: "lammps/law_wca.in",
             atom_style: AtomStyle::Atomic,
             moving_walls: true,
+            walls_hold_to: None,
             values: vec![
                 ("r0", n(WCA_R0)),
                 ("lj_epsilon", n(EPS / 4.0)),
