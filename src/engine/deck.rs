@@ -45,8 +45,9 @@ pub struct DeckSettings {
 
 impl DeckSettings {
     pub fn for_scene(scene: &Scene) -> DeckSettings {
-        let dump_every =
-            if scene.output.dump_every > 0 { scene.output.dump_every } else { scene.steps_per_cycle };
+        // By default, every phase at which h(x) is sampled.
+        let every_phase = scene.steps_per_cycle / scene.output.surface_phases;
+        let dump_every = if scene.output.dump_every > 0 { scene.output.dump_every } else { every_phase };
         DeckSettings {
             steps: scene.steps,
             skin: SKIN,

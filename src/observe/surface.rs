@@ -19,19 +19,28 @@ use serde::{Deserialize, Serialize};
 pub const GAP: f64 = 2.0;
 
 /// Where and when h(x) is sampled: in columns of `bin` across the width, at
-/// phase 0 of every cycle after step `after` (the end of the transient). A native
-/// run and an engine's dump are sampled by the same rule.
+/// `phases` equally spaced phases of every cycle after step `after` (the end of
+/// the transient). A native run and an engine's dump are sampled by the same rule.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sampling {
     pub width: f64,
     pub bin: f64,
     pub steps_per_cycle: u64,
     pub after: u64,
+    /// Phases per cycle (1: phase 0 only); divides `steps_per_cycle`.
+    pub phases: u64,
 }
 
 impl Sampling {
+    fn every(&self) -> u64 {
+        self.steps_per_cycle / self.phases
+    }
     pub fn due(&self, step: u64) -> bool {
-        step > self.after && step % self.steps_per_cycle == 0
+        step > self.after && step % self.every() == 0
+    }
+    /// Which of the phases `step` falls on (0: phase 0, the cycle's end).
+    pub fn phase_of(&self, step: u64) -> usize {
+        ((step % self.steps_per_cycle) / self.every()) as usize
     }
     pub fn columns(&self) -> Vec<f64> {
         columns(self.width, self.bin)
@@ -39,14 +48,23 @@ impl Sampling {
     pub fn profile(&self, x: &[Vec2], bottom: f64) -> Vec<f64> {
         height_profile(x, bottom, self.width, self.bin)
     }
-    /// The profiles of the dumped snapshots it is due at; `bottom_at(t)` is the
-    /// bottom's height in the snapshots' frame.
+    /// The profiles of the dumped snapshots it is due at, per phase and in time
+    /// order; `bottom_at(t)` is the bottom's height in the snapshots' frame.
+    pub fn profiles_by_phase(
+        &self,
+        snapshots: &[Snapshot],
+        dt: f64,
+        bottom_at: impl Fn(f64) -> f64,
+    ) -> Vec<Vec<Vec<f64>>> {
+        let mut by_phase = vec![Vec::new(); self.phases as usize];
+        for f in snapshots.iter().filter(|f| self.due(f.step)) {
+            by_phase[self.phase_of(f.step)].push(self.profile(&f.x, bottom_at(f.step as f64 * dt)));
+        }
+        by_phase
+    }
+    /// The phase-0 profiles of the dumped snapshots.
     pub fn profiles(&self, snapshots: &[Snapshot], dt: f64, bottom_at: impl Fn(f64) -> f64) -> Vec<Vec<f64>> {
-        snapshots
-            .iter()
-            .filter(|f| self.due(f.step))
-            .map(|f| self.profile(&f.x, bottom_at(f.step as f64 * dt)))
-            .collect()
+        self.profiles_by_phase(snapshots, dt, bottom_at).swap_remove(0)
     }
 }
 
@@ -85,7 +103,7 @@ pub fn height_profile(x: &[Vec2], bottom: f64, width: f64, bin: f64) -> Vec<f64>
 }
 
 /// The dominant wave on a set of profiles.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Wave {
     /// lambda, in d.
     pub wavelength: f64,
@@ -184,8 +202,86 @@ pub fn lag_correlation(profiles: &[Vec<f64>], lag: usize) -> Option<f64> {
     Some((0..pairs).map(|i| corr(&profiles[i], &profiles[i + lag])).sum::<f64>() / pairs as f64)
 }
 
+/// Random orderings of the cycles behind each period-doubling p-value: a p-value
+/// resolves 1 / (PERMUTATIONS + 1).
+pub const PERMUTATIONS: usize = 999;
+
+/// The period-doubling statistic corr(lag 2) - corr(lag 1): near +2 for f/2 waves,
+/// near 0 for a pattern that does not alternate.
+fn doubling(profiles: &[Vec<f64>]) -> Option<f64> {
+    Some(lag_correlation(profiles, 2)? - lag_correlation(profiles, 1)?)
+}
+
+/// How likely a pattern that does not alternate from cycle to cycle shows period
+/// doubling as strong as these profiles: the fraction of random orderings of the
+/// cycles (a permutation test; the orderings destroy any period, keep the shapes)
+/// whose statistic is at least the observed one, (1 + k) / (1 + PERMUTATIONS).
+/// Seeded, so a run's p-value is reproducible.
+pub fn doubling_p_value(profiles: &[Vec<f64>]) -> Option<f64> {
+    use rand::SeedableRng;
+    use rand::seq::SliceRandom;
+    let observed = doubling(profiles)?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5eed);
+    let mut order: Vec<usize> = (0..profiles.len()).collect();
+    let mut shuffled: Vec<Vec<f64>> = profiles.to_vec();
+    let mut at_least = 0;
+    for _ in 0..PERMUTATIONS {
+        order.shuffle(&mut rng);
+        for (slot, &i) in shuffled.iter_mut().zip(&order) {
+            slot.clone_from(&profiles[i]);
+        }
+        at_least += usize::from(doubling(&shuffled).is_some_and(|d| d >= observed));
+    }
+    Some((1 + at_least) as f64 / (1 + PERMUTATIONS) as f64)
+}
+
+/// False-positive rate of the period-doubling test of one run, shared by its
+/// sampled phases (Bonferroni).
+pub const DOUBLING_ALPHA: f64 = 0.05;
+
+/// Fewest heaps (W / lambda) of a wave pattern: one tilted surface sloshing from
+/// wall to wall is not one.
+pub const MIN_HEAPS: f64 = 2.0;
+
+/// The strongest wave pattern among a run's phases: the largest contrast among the
+/// phases whose period doubling is significant (p <= DOUBLING_ALPHA / phases) and
+/// that have at least MIN_HEAPS heaps; contrast 0 when no phase qualifies. A run
+/// shows waves when this contrast passes a cut calibrated on beds without waves.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Evidence {
+    pub contrast: f64,
+    /// The phase it was seen at, as a fraction of the cycle (None: no phase qualified).
+    pub phase: Option<f64>,
+    pub heaps: Option<f64>,
+    pub wavelength: Option<f64>,
+}
+
+impl Evidence {
+    pub fn of(readings: &[WaveReading]) -> Evidence {
+        let alpha = DOUBLING_ALPHA / readings.len().max(1) as f64;
+        let qualifies = |r: &&WaveReading| {
+            r.doubling_p.is_some_and(|p| p <= alpha) && r.wave.is_some_and(|w| w.heaps >= MIN_HEAPS)
+        };
+        let best = readings
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| qualifies(r))
+            .filter_map(|(k, r)| r.wave.map(|w| (k, w)))
+            .max_by(|a, b| a.1.contrast.total_cmp(&b.1.contrast));
+        match best {
+            Some((k, w)) => Evidence {
+                contrast: w.contrast,
+                phase: Some(k as f64 / readings.len() as f64),
+                heaps: Some(w.heaps),
+                wavelength: Some(w.wavelength),
+            },
+            None => Evidence { contrast: 0.0, phase: None, heaps: None, wavelength: None },
+        }
+    }
+}
+
 /// What the heaps on a run's profiles (one per cycle, same phase) show.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WaveReading {
     pub wave: Option<Wave>,
     /// Mean correlation of h(x) between cycles n and n+1 (negative for f/2 waves).
@@ -194,6 +290,8 @@ pub struct WaveReading {
     pub corr_lag2: Option<f64>,
     /// The pattern repeats every two cycles and not every one: f/2 waves.
     pub period_doubled: bool,
+    /// The permutation p-value of the period doubling ([`doubling_p_value`]).
+    pub doubling_p: Option<f64>,
 }
 
 impl WaveReading {
@@ -204,6 +302,7 @@ impl WaveReading {
             corr_lag1,
             corr_lag2,
             period_doubled: matches!((corr_lag1, corr_lag2), (Some(a), Some(b)) if a < 0.0 && b > 0.0),
+            doubling_p: doubling_p_value(profiles),
         }
     }
 }
@@ -237,6 +336,27 @@ mod tests {
         assert!(wave.contrast > 0.9);
         assert!(lag_correlation(&profiles, 1).unwrap() < -0.9);
         assert!(lag_correlation(&profiles, 2).unwrap() > 0.9);
+    }
+
+    #[test]
+    fn period_doubling_is_significant_only_when_the_pattern_alternates() {
+        let width = 150.0;
+        let xs = columns(width, 2.0);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let wave = |sign: f64, rng: &mut ChaCha8Rng| -> Vec<f64> {
+            let shape = |x: &f64| sign * (std::f64::consts::TAU * 5.5 * x / width).cos();
+            xs.iter().map(|x| 10.0 + shape(x) + 0.5 * (rng.random::<f64>() - 0.5)).collect()
+        };
+        let alternating: Vec<Vec<f64>> =
+            (0..40).map(|c| wave(if c % 2 == 0 { 1.0 } else { -1.0 }, &mut rng)).collect();
+        let p = doubling_p_value(&alternating).unwrap();
+        assert!(p <= 2.0 / (PERMUTATIONS + 1) as f64, "alternating heaps: p = {p}");
+        // The same heaps standing still, or flipping at random, are not period doubled.
+        let still: Vec<Vec<f64>> = (0..40).map(|_| wave(1.0, &mut rng)).collect();
+        assert!(doubling_p_value(&still).unwrap() > 0.05);
+        let random: Vec<Vec<f64>> =
+            (0..40).map(|_| wave(if rng.random::<bool>() { 1.0 } else { -1.0 }, &mut rng)).collect();
+        assert!(doubling_p_value(&random).unwrap() > 0.01);
     }
 
     #[test]

@@ -120,13 +120,23 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
     render("nowave", json!({ "found": true, "rows": table, "verdicts": verdicts }))
 }
 
-/// Profiles per cycle from a run's surface.csv, and the column centres.
+/// Phase-0 profiles per cycle from a run's surface.csv, and the column centres.
 fn surface_profiles(path: &Path) -> anyhow::Result<(Vec<f64>, Vec<Vec<f64>>)> {
     let mut r = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let head = r.headers()?.clone();
+    let col = |name: &str| {
+        head.iter().position(|h| h == name).with_context(|| format!("{}: no {name}", path.display()))
+    };
+    let (cycle, x, h) = (col("cycle")?, col("x")?, col("h")?);
+    // Phase 0 (surface.csv without a phase column has nothing else).
+    let phase = head.iter().position(|h| h == "phase");
     let mut by_cycle: BTreeMap<u64, Vec<(f64, f64)>> = BTreeMap::new();
     for rec in r.records() {
         let rec = rec?;
-        by_cycle.entry(rec[0].parse()?).or_default().push((rec[1].parse()?, rec[2].parse()?));
+        if phase.is_some_and(|p| rec[p].parse::<f64>().ok() != Some(0.0)) {
+            continue;
+        }
+        by_cycle.entry(rec[cycle].parse()?).or_default().push((rec[x].parse()?, rec[h].parse()?));
     }
     let xs = by_cycle.values().next().map(|v| v.iter().map(|p| p.0).collect()).unwrap_or_default();
     Ok((xs, by_cycle.into_values().map(|v| v.into_iter().map(|p| p.1).collect()).collect()))

@@ -73,6 +73,8 @@ pub struct Summary {
     /// Heaps, wavelength and period doubling from h(x) at phase 0 after the transient.
     #[serde(flatten)]
     pub waves: WaveReading,
+    /// The same at each sampled phase (phase k of P at k/P of the cycle), phase 0 first.
+    pub phases: Vec<WaveReading>,
     pub sampled_cycles: usize,
     /// The scene's stability bound on dt (see `stability`).
     pub dt_bound: StepBound,
@@ -219,6 +221,7 @@ fn drive(scene: &Scene, opts: &RunOptions, mut sim: Simulation, mut p: Progress)
     let seconds = before + started.elapsed().as_secs_f64();
     let obs = &p.obs;
     let (budget_rel, dissipated_per_cycle) = obs.thermo.budget(&sim);
+    let readings = obs.surface.readings();
     let (kinetic_per_disc, kinetic_per_disc_relative) = obs.density.kinetic_per_disc();
     let summary = Summary {
         name: scene.name.clone(),
@@ -227,8 +230,9 @@ fn drive(scene: &Scene, opts: &RunOptions, mut sim: Simulation, mut p: Progress)
         steps: scene.steps,
         cycles: scene.steps as f64 / spc as f64,
         seed: scene.seed,
-        waves: obs.surface.reading(),
-        sampled_cycles: obs.surface.profiles.len(),
+        waves: readings[0],
+        phases: readings,
+        sampled_cycles: obs.surface.phase0().len(),
         dt_bound: p.dt_bound,
         budget_error_rel: budget_rel,
         dissipated_per_cycle,
@@ -336,8 +340,7 @@ fn write_outputs(
 ) -> anyhow::Result<()> {
     write(out, "thermo.csv", &obs.thermo.csv()?)?;
     write(out, "density.csv", &obs.density.profile.to_csv())?;
-    let first_profile_cycle = scene.output.transient_cycles + 1;
-    write(out, "surface.csv", &obs.surface.csv(first_profile_cycle))?;
+    write(out, "surface.csv", &obs.surface.csv())?;
     let mut fin = String::new();
     dump_state(&mut fin, sim, scene.output.frame, scene.width);
     write(out, "final.lammpstrj", &fin)?;
@@ -352,7 +355,7 @@ fn write_outputs(
     if !obs.trajectory.text.is_empty() {
         write(out, "trajectory.lammpstrj", &obs.trajectory.text)?;
     }
-    let profiles = &obs.surface.profiles;
+    let profiles = obs.surface.phase0();
     if let Some(last) = profiles.last().filter(|_| figures) {
         let prev = profiles.len().checked_sub(2).map(|i| profiles[i].as_slice());
         let svg = plot::surface_profile(&obs.surface.xs, last, prev, summary.waves.wave, scene.width);

@@ -86,12 +86,13 @@ fn kinetic_per_disc(sim: &Simulation) -> (f64, f64) {
     (0.5 * M * lab / n, 0.5 * M * relative / n)
 }
 
-/// h(x) at phase 0 of every cycle after the transient.
+/// h(x) at the sampled phases of every cycle after the transient.
 #[derive(Serialize, Deserialize)]
 pub struct Surface {
     pub at: surface::Sampling,
     pub xs: Vec<f64>,
-    pub profiles: Vec<Vec<f64>>,
+    /// Per phase (0 first), one profile per cycle.
+    pub profiles: Vec<Vec<Vec<f64>>>,
 }
 
 impl Observer for Surface {
@@ -99,21 +100,38 @@ impl Observer for Surface {
         self.at.due(step)
     }
     fn write(&mut self, sim: &Simulation) {
-        self.profiles.push(self.at.profile(&sim.x, sim.walls().bottom));
+        let profile = self.at.profile(&sim.x, sim.walls().bottom);
+        self.profiles[self.at.phase_of(sim.step)].push(profile);
     }
 }
 
 impl Surface {
-    pub fn reading(&self) -> WaveReading {
-        WaveReading::of(&self.profiles, &self.xs, self.at.width)
+    pub fn new(at: surface::Sampling) -> Surface {
+        Surface { at, xs: at.columns(), profiles: vec![Vec::new(); at.phases as usize] }
     }
 
-    /// surface.csv: h(x) per sampled cycle, the first being `first_cycle`.
-    pub fn csv(&self, first_cycle: u64) -> String {
-        let mut s = String::from("cycle,x,h\n");
-        for (c, h) in self.profiles.iter().enumerate() {
-            for (x, h) in self.xs.iter().zip(h) {
-                let _ = writeln!(s, "{},{x},{h}", first_cycle + c as u64);
+    /// The reading at each sampled phase, phase 0 first.
+    pub fn readings(&self) -> Vec<WaveReading> {
+        self.profiles.iter().map(|p| WaveReading::of(p, &self.xs, self.at.width)).collect()
+    }
+
+    /// The phase-0 profiles, one per cycle.
+    pub fn phase0(&self) -> &[Vec<f64>] {
+        &self.profiles[0]
+    }
+
+    /// surface.csv: h(x) per sampled cycle and phase (as a fraction of the cycle).
+    pub fn csv(&self) -> String {
+        let mut s = String::from("cycle,phase,x,h\n");
+        let first_cycle = self.at.after / self.at.steps_per_cycle;
+        for (p, profiles) in self.profiles.iter().enumerate() {
+            let phase = p as f64 / self.at.phases as f64;
+            // Phase 0 closes a cycle; the other phases fall inside the next one.
+            let start = if p == 0 { first_cycle + 1 } else { first_cycle };
+            for (c, h) in profiles.iter().enumerate() {
+                for (x, h) in self.xs.iter().zip(h) {
+                    let _ = writeln!(s, "{},{phase},{x},{h}", start + c as u64);
+                }
             }
         }
         s
@@ -294,11 +312,7 @@ impl Observers {
                 text: String::new(),
             },
             thermo: Thermo::new(sim, spc, scene.steps, transient),
-            surface: Surface {
-                at: scene.surface_sampling(),
-                xs: scene.surface_sampling().columns(),
-                profiles: Vec::new(),
-            },
+            surface: Surface::new(scene.surface_sampling()),
         };
         if o.dump_every > 0 {
             obs.trajectory.write(sim);

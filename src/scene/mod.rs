@@ -99,6 +99,8 @@ pub struct RawOutput {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub surface_bin: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
+    pub surface_phases: Option<u64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub snapshot_cycles: Option<u64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub snapshots_per_cycle: Option<u64>,
@@ -234,6 +236,8 @@ pub struct Output {
     pub phase_bins: u64,
     pub density_every: u64,
     pub surface_bin: f64,
+    /// Phases per cycle at which h(x) is sampled.
+    pub surface_phases: u64,
     pub snapshot_cycles: u64,
     pub snapshots_per_cycle: u64,
     pub dump_every: u64,
@@ -475,6 +479,16 @@ impl Scene {
                 format!("must not exceed the width {width} (got {surface_bin})"),
             ));
         }
+        let (surface_phases, src) =
+            outu(&|o| o.surface_phases).ok_or_else(|| err("scene", "output.surface_phases", "is missing"))?;
+        let surface_phases = in_range(src, "output.surface_phases", surface_phases, 1, 64)?;
+        if steps_per_cycle % surface_phases != 0 {
+            return Err(err(
+                src,
+                "output.surface_phases",
+                format!("must divide steps_per_cycle = {steps_per_cycle} (got {surface_phases})"),
+            ));
+        }
         let (snapshot_cycles, src) = outu(&|o| o.snapshot_cycles)
             .ok_or_else(|| err("scene", "output.snapshot_cycles", "is missing"))?;
         // The default scene's two snapshot cycles shrink to fit a shorter run.
@@ -520,6 +534,7 @@ impl Scene {
                 phase_bins,
                 density_every,
                 surface_bin,
+                surface_phases,
                 snapshot_cycles,
                 snapshots_per_cycle,
                 dump_every,
@@ -560,6 +575,7 @@ impl Scene {
             bin: self.output.surface_bin,
             steps_per_cycle: spc,
             after: self.output.transient_cycles * spc,
+            phases: self.output.surface_phases,
         }
     }
     /// The bottom's height at time t in the frame of integration.
@@ -610,6 +626,7 @@ impl Scene {
                 phase_bins: Some(self.output.phase_bins),
                 density_every: Some(self.output.density_every),
                 surface_bin: Some(self.output.surface_bin),
+                surface_phases: Some(self.output.surface_phases),
                 snapshot_cycles: Some(self.output.snapshot_cycles),
                 snapshots_per_cycle: Some(self.output.snapshots_per_cycle),
                 dump_every: Some(self.output.dump_every),

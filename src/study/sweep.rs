@@ -25,7 +25,7 @@
 use crate::engine::deck::DeckSettings;
 use crate::engine::{Engine, WallsLeftBehind, run_engine};
 use crate::io::write_atomic;
-use crate::observe::surface::WaveReading;
+use crate::observe::surface::{Evidence, WaveReading};
 use crate::physics::container::OMEGA;
 use crate::run::{RunOptions, RunUnstable, resume, run};
 use crate::scene::initial::initial_state;
@@ -234,6 +234,18 @@ pub struct ResultRow {
     pub corr_lag1: Option<f64>,
     pub corr_lag2: Option<f64>,
     pub period_doubled: Option<bool>,
+    /// The permutation p-value of the period doubling at phase 0.
+    #[serde(default)]
+    pub doubling_p: Option<f64>,
+    /// The strongest wave pattern among the sampled phases (`surface::Evidence`).
+    #[serde(default)]
+    pub wave_contrast: Option<f64>,
+    #[serde(default)]
+    pub wave_phase: Option<f64>,
+    #[serde(default)]
+    pub wave_heaps: Option<f64>,
+    #[serde(default)]
+    pub wave_wavelength: Option<f64>,
     pub budget_error_rel: Option<f64>,
     pub kinetic_per_disc: Option<f64>,
     pub kinetic_per_disc_relative: Option<f64>,
@@ -253,6 +265,11 @@ impl ResultRow {
             corr_lag1: None,
             corr_lag2: None,
             period_doubled: None,
+            doubling_p: None,
+            wave_contrast: None,
+            wave_phase: None,
+            wave_heaps: None,
+            wave_wavelength: None,
             budget_error_rel: None,
             kinetic_per_disc: None,
             kinetic_per_disc_relative: None,
@@ -262,7 +279,13 @@ impl ResultRow {
         }
     }
 
-    fn with_waves(mut self, w: &WaveReading) -> ResultRow {
+    /// The phase-0 reading and the evidence over all sampled phases.
+    fn with_waves(mut self, phases: &[WaveReading]) -> ResultRow {
+        let w = &phases[0];
+        let e = Evidence::of(phases);
+        (self.wave_contrast, self.wave_phase, self.wave_heaps, self.wave_wavelength) =
+            (Some(e.contrast), e.phase, e.heaps, e.wavelength);
+        self.doubling_p = w.doubling_p;
         self.heaps = w.wave.map(|w| w.heaps);
         self.wavelength = w.wave.map(|w| w.wavelength);
         self.contrast = w.wave.map(|w| w.contrast);
@@ -563,7 +586,7 @@ fn execute(engine: Option<Engine>, allow_unstable_dt: bool, run_plan: &PlannedRu
         }
         .map(|s| {
             let mut row =
-                ResultRow::new(&run_plan.id, None, "ok", s.wall_seconds, String::new()).with_waves(&s.waves);
+                ResultRow::new(&run_plan.id, None, "ok", s.wall_seconds, String::new()).with_waves(&s.phases);
             row.budget_error_rel = Some(s.budget_error_rel);
             row.kinetic_per_disc = Some(s.kinetic_per_disc);
             row.kinetic_per_disc_relative = Some(s.kinetic_per_disc_relative);
@@ -588,17 +611,17 @@ fn execute(engine: Option<Engine>, allow_unstable_dt: bool, run_plan: &PlannedRu
     }
 }
 
-/// An engine run of the scene, read as the native run reads itself: h(x) at
-/// phase 0 of each cycle after the transient.
-fn engine_point(engine: Engine, scene: &Scene, dir: &Path) -> anyhow::Result<WaveReading> {
+/// An engine run of the scene, read as the native run reads itself: h(x) at the
+/// sampled phases of each cycle after the transient.
+fn engine_point(engine: Engine, scene: &Scene, dir: &Path) -> anyhow::Result<Vec<WaveReading>> {
     std::fs::create_dir_all(dir)?;
     write_atomic(&dir.join("scene.toml"), scene.to_toml().as_bytes())?;
     let lab = initial_state(scene)?;
     let settings = DeckSettings::for_scene(scene);
     let done = run_engine(engine, scene, &lab, &settings, dir)?;
     let at = scene.surface_sampling();
-    let profiles = at.profiles(&done.frames, scene.dt(), |t| scene.bottom_at(t));
-    Ok(WaveReading::of(&profiles, &at.columns(), scene.width))
+    let by_phase = at.profiles_by_phase(&done.frames, scene.dt(), |t| scene.bottom_at(t));
+    Ok(by_phase.iter().map(|p| WaveReading::of(p, &at.columns(), scene.width)).collect())
 }
 
 #[cfg(test)]
