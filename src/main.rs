@@ -112,6 +112,18 @@ enum Command {
         #[arg(long)]
         plan: bool,
     },
+    /// Find the wave onset of every point of an onset file (a sweep file with an
+    /// [onset] table): scan a key (Gamma by default), then bisect the lowest edge;
+    /// resumable like a sweep. Writes OUT/onset.csv beside OUT/results.csv.
+    Onset {
+        file: PathBuf,
+        /// Output folder (default: runs/onset-<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Runs at a time (default: one per core).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+        jobs: Option<u64>,
+    },
     /// Reproduce the paper: run what is missing of the sweeps in sweeps/paper/ (long:
     /// hours on two cores) and write REPORT.md with its CSVs and PNG plots.
     Paper {
@@ -318,6 +330,35 @@ fn execute(command: Command) -> anyhow::Result<()> {
             if !o.errors.is_empty() {
                 anyhow::bail!(
                     "{} run(s) failed (run the sweep again to retry them):\n  {}",
+                    o.errors.len(),
+                    o.errors.join("\n  ")
+                );
+            }
+            Ok(())
+        }
+        Command::Onset { file, out, jobs } => {
+            let onset = vibrobed::study::onset::Onset::load(&file)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("onset-{}", onset.name)));
+            let jobs = jobs.map_or_else(rayon::current_num_threads, |j| j as usize);
+            let progress = std::io::stderr().is_terminal();
+            let opts = vibrobed::study::sweep::SweepOptions { out, jobs, progress };
+            let o = vibrobed::study::onset::run_onset(&onset, &opts)?;
+            for b in &o.brackets {
+                let show = |v: Option<f64>| v.map_or("-".to_string(), |v| v.to_string());
+                println!(
+                    "{}: onset {} in ({}, {}], waves up to {}, none again at {}",
+                    b.labels.join(" "),
+                    show(b.onset()),
+                    show(b.low),
+                    show(b.high),
+                    show(b.window_end),
+                    show(b.next_none)
+                );
+            }
+            println!("{}: {} probes run now, brackets in {}", onset.name, o.ran, o.csv.display());
+            if !o.errors.is_empty() {
+                anyhow::bail!(
+                    "{} probe(s) failed (run again to retry them):\n  {}",
                     o.errors.len(),
                     o.errors.join("\n  ")
                 );

@@ -148,17 +148,13 @@ fn explained(profiles: &[Vec<f64>], xs: &[f64], k: f64) -> (f64, f64) {
     (ess, tss)
 }
 
-/// Scan heap counts from 1 to W / (4 d) and refine the best one.
-pub fn dominant_wave(profiles: &[Vec<f64>], xs: &[f64], width: f64) -> Option<Wave> {
-    if profiles.is_empty() || xs.len() < 4 {
-        return None;
-    }
+/// Scan heap counts from 1 to W / (4 d) in steps of `step`: the best (q, contrast).
+fn scan(profiles: &[Vec<f64>], xs: &[f64], width: f64, step: f64) -> (f64, f64) {
     let score = |q: f64| {
         let (e, t) = explained(profiles, xs, std::f64::consts::TAU * q / width);
         if t > 0.0 { e / t } else { 0.0 }
     };
     let q_max = (width / 4.0).min(xs.len() as f64 / 2.0);
-    let step = 0.01;
     let mut best = (1.0, score(1.0));
     let mut q = 1.0;
     while q <= q_max {
@@ -168,6 +164,20 @@ pub fn dominant_wave(profiles: &[Vec<f64>], xs: &[f64], width: f64) -> Option<Wa
         }
         q += step;
     }
+    best
+}
+
+/// Scan heap counts from 1 to W / (4 d) and refine the best one.
+pub fn dominant_wave(profiles: &[Vec<f64>], xs: &[f64], width: f64) -> Option<Wave> {
+    if profiles.is_empty() || xs.len() < 4 {
+        return None;
+    }
+    let score = |q: f64| {
+        let (e, t) = explained(profiles, xs, std::f64::consts::TAU * q / width);
+        if t > 0.0 { e / t } else { 0.0 }
+    };
+    let step = 0.01;
+    let best = scan(profiles, xs, width, step);
     // Golden-section refinement within one scan step either side.
     let (mut a, mut b) = (best.0 - step, best.0 + step);
     let g = 0.5 * (5f64.sqrt() - 1.0);
@@ -206,6 +216,41 @@ pub fn lag_correlation(profiles: &[Vec<f64>], lag: usize) -> Option<f64> {
 /// resolves 1 / (PERMUTATIONS + 1).
 pub const PERMUTATIONS: usize = 999;
 
+/// Random placements of the columns behind each contrast p-value.
+pub const SHUFFLES: usize = 99;
+/// The heap-count step of the contrast scan in the contrast test (coarser than
+/// the wavelength's, the same for the observed profiles and their shuffles).
+const TEST_STEP: f64 = 0.05;
+
+/// How likely a surface without a spatial pattern, as rough as this one, shows a
+/// contrast as high: the fraction of SHUFFLES random placements of each profile's
+/// columns (one placement per shuffle, the same for every cycle, which keeps the
+/// heights and their changes from cycle to cycle and destroys their arrangement
+/// in x) whose best contrast is at least the observed one, (1 + k) / (1 + SHUFFLES).
+/// Seeded, so a run's p-value is reproducible.
+pub fn contrast_p_value(profiles: &[Vec<f64>], xs: &[f64], width: f64) -> Option<f64> {
+    use rand::SeedableRng;
+    use rand::seq::SliceRandom;
+    if profiles.is_empty() || xs.len() < 4 {
+        return None;
+    }
+    let observed = scan(profiles, xs, width, TEST_STEP).1;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0xc0ffee);
+    let mut order: Vec<usize> = (0..xs.len()).collect();
+    let mut shuffled = profiles.to_vec();
+    let mut at_least = 0;
+    for _ in 0..SHUFFLES {
+        order.shuffle(&mut rng);
+        for (to, from) in shuffled.iter_mut().zip(profiles) {
+            for (slot, &i) in to.iter_mut().zip(&order) {
+                *slot = from[i];
+            }
+        }
+        at_least += usize::from(scan(&shuffled, xs, width, TEST_STEP).1 >= observed);
+    }
+    Some((1 + at_least) as f64 / (1 + SHUFFLES) as f64)
+}
+
 /// The period-doubling statistic corr(lag 2) - corr(lag 1): near +2 for f/2 waves,
 /// near 0 for a pattern that does not alternate.
 fn doubling(profiles: &[Vec<f64>]) -> Option<f64> {
@@ -235,21 +280,23 @@ pub fn doubling_p_value(profiles: &[Vec<f64>]) -> Option<f64> {
     Some((1 + at_least) as f64 / (1 + PERMUTATIONS) as f64)
 }
 
-/// False-positive rate of the period-doubling test of one run, shared by its
-/// sampled phases (Bonferroni).
-pub const DOUBLING_ALPHA: f64 = 0.05;
+/// False-positive rate of each test of one run (period doubling; contrast above
+/// a surface without a pattern), shared by its sampled phases (Bonferroni).
+pub const ALPHA: f64 = 0.05;
 
 /// Fewest heaps (W / lambda) of a wave pattern: one tilted surface sloshing from
 /// wall to wall is not one.
 pub const MIN_HEAPS: f64 = 2.0;
 
 /// The strongest wave pattern among a run's phases: the largest contrast among the
-/// phases whose period doubling is significant (p <= DOUBLING_ALPHA / phases) and
-/// that have at least MIN_HEAPS heaps; contrast 0 when no phase qualifies. A run
-/// shows waves when this contrast passes a cut calibrated on beds without waves.
+/// phases whose period doubling and whose contrast are both significant (each
+/// p <= ALPHA / phases: a run without alternation, or without a spatial pattern,
+/// qualifies with probability at most ALPHA) and that have at least MIN_HEAPS
+/// heaps; None when no phase qualifies. A run shows waves when it has evidence
+/// (and, for a stricter reading, when its contrast reaches a stated cut).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Evidence {
-    pub contrast: f64,
+    pub contrast: Option<f64>,
     /// The phase it was seen at, as a fraction of the cycle (None: no phase qualified).
     pub phase: Option<f64>,
     pub heaps: Option<f64>,
@@ -258,9 +305,11 @@ pub struct Evidence {
 
 impl Evidence {
     pub fn of(readings: &[WaveReading]) -> Evidence {
-        let alpha = DOUBLING_ALPHA / readings.len().max(1) as f64;
+        let alpha = ALPHA / readings.len().max(1) as f64;
         let qualifies = |r: &&WaveReading| {
-            r.doubling_p.is_some_and(|p| p <= alpha) && r.wave.is_some_and(|w| w.heaps >= MIN_HEAPS)
+            r.doubling_p.is_some_and(|p| p <= alpha)
+                && r.contrast_p.is_some_and(|p| p <= alpha)
+                && r.wave.is_some_and(|w| w.heaps >= MIN_HEAPS)
         };
         let best = readings
             .iter()
@@ -270,13 +319,29 @@ impl Evidence {
             .max_by(|a, b| a.1.contrast.total_cmp(&b.1.contrast));
         match best {
             Some((k, w)) => Evidence {
-                contrast: w.contrast,
+                contrast: Some(w.contrast),
                 phase: Some(k as f64 / readings.len() as f64),
                 heaps: Some(w.heaps),
                 wavelength: Some(w.wavelength),
             },
-            None => Evidence { contrast: 0.0, phase: None, heaps: None, wavelength: None },
+            None => Evidence { contrast: None, phase: None, heaps: None, wavelength: None },
         }
+    }
+}
+
+/// The rule that says a run shows waves: it has [`Evidence`] (both tests pass
+/// at ALPHA), and its contrast reaches `contrast_cut` (0: any significant
+/// pattern is a wave; a higher cut asks for heaps that stand out more).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Detector {
+    pub contrast_cut: f64,
+}
+
+impl Detector {
+    /// Whether a run whose evidence contrast is `contrast` shows waves; no
+    /// evidence, or a non-finite contrast, shows none.
+    pub fn waves(&self, contrast: Option<f64>) -> bool {
+        contrast.is_some_and(|c| c >= self.contrast_cut)
     }
 }
 
@@ -292,6 +357,9 @@ pub struct WaveReading {
     pub period_doubled: bool,
     /// The permutation p-value of the period doubling ([`doubling_p_value`]).
     pub doubling_p: Option<f64>,
+    /// The shuffle p-value of the contrast against a surface without a pattern
+    /// ([`contrast_p_value`]).
+    pub contrast_p: Option<f64>,
 }
 
 impl WaveReading {
@@ -303,6 +371,7 @@ impl WaveReading {
             corr_lag2,
             period_doubled: matches!((corr_lag1, corr_lag2), (Some(a), Some(b)) if a < 0.0 && b > 0.0),
             doubling_p: doubling_p_value(profiles),
+            contrast_p: contrast_p_value(profiles, xs, width),
         }
     }
 }
@@ -357,6 +426,33 @@ mod tests {
         let random: Vec<Vec<f64>> =
             (0..40).map(|_| wave(if rng.random::<bool>() { 1.0 } else { -1.0 }, &mut rng)).collect();
         assert!(doubling_p_value(&random).unwrap() > 0.01);
+    }
+
+    #[test]
+    fn a_pattern_stands_out_of_shuffled_columns_and_roughness_does_not() {
+        let width = 150.0;
+        let xs = columns(width, 2.0);
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let bed = |amplitude: f64, rng: &mut ChaCha8Rng| -> Vec<Vec<f64>> {
+            (0..30)
+                .map(|c| {
+                    let sign = if c % 2 == 0 { 1.0 } else { -1.0 };
+                    let shape = |x: &f64| sign * amplitude * (std::f64::consts::TAU * 5.5 * x / width).cos();
+                    xs.iter().map(|x| 10.0 + shape(x) + (rng.random::<f64>() - 0.5)).collect()
+                })
+                .collect()
+        };
+        // Heaps as high as the roughness: a pattern beyond any placement of the columns.
+        let p = contrast_p_value(&bed(0.3, &mut rng), &xs, width).unwrap();
+        assert!(p <= 1.0 / (SHUFFLES + 1) as f64, "{p}");
+        // Roughness alone: the best sinusoid explains no more than shuffles do.
+        let p = contrast_p_value(&bed(0.0, &mut rng), &xs, width).unwrap();
+        assert!(p > 0.05, "{p}");
+        // With both tests passing at one phase, the run has evidence; without, none.
+        let waves = WaveReading::of(&bed(0.3, &mut rng), &xs, width);
+        assert!(Evidence::of(&[waves]).contrast.is_some());
+        let flat = WaveReading::of(&bed(0.0, &mut rng), &xs, width);
+        assert_eq!(Evidence::of(&[flat, flat]).contrast, None);
     }
 
     #[test]

@@ -1,6 +1,7 @@
-//! Studies made of many runs: sweeps over scene keys, time-step convergence,
-//! and the speed benchmark against LAMMPS.
+//! Studies made of many runs: sweeps over scene keys, onset searches, time-step
+//! convergence, and the speed benchmark against LAMMPS.
 
 pub mod bench;
 pub mod convergence;
+pub mod onset;
 pub mod sweep;

@@ -40,27 +40,29 @@ use std::time::Instant;
 /// Most runs one sweep may plan (bounded before anything is resolved).
 pub const MAX_RUNS: usize = 100_000;
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawSweep {
-    name: String,
+pub(crate) struct RawSweep {
+    pub(crate) name: String,
     scene: Option<PathBuf>,
     engine: Option<String>,
     /// Run points whose dt is beyond the stability bound (they may go unstable,
     /// and are recorded so).
     #[serde(default)]
-    allow_unstable_dt: bool,
+    pub(crate) allow_unstable_dt: bool,
     set: Option<toml::Table>,
     #[serde(default)]
-    axis: Vec<RawAxis>,
+    pub(crate) axis: Vec<RawAxis>,
+    /// An onset search over the grid's points (`vibrobed onset`, see `onset`).
+    pub(crate) onset: Option<toml::Table>,
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawAxis {
-    keys: Vec<String>,
-    values: Vec<toml::Value>,
-    unit: Option<String>,
+pub(crate) struct RawAxis {
+    pub(crate) keys: Vec<String>,
+    pub(crate) values: Vec<toml::Value>,
+    pub(crate) unit: Option<String>,
 }
 
 /// One run of the grid.
@@ -107,16 +109,30 @@ fn label(v: &toml::Value) -> String {
     }
 }
 
+/// An axis value as its column shows it: a tied axis's values joined by `+`.
+pub(crate) fn axis_label(value: &toml::Value) -> String {
+    match value {
+        toml::Value::Array(vs) => vs.iter().map(label).collect::<Vec<_>>().join("+"),
+        v => label(v),
+    }
+}
+
 impl Sweep {
     /// Read a sweep file and resolve every run's scene (so that any bad value is
     /// reported before anything runs).
     pub fn load(path: &Path) -> Result<Sweep, SceneError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| err(&file, "-", format!("cannot read the sweep file: {e}")))?;
-        let raw: RawSweep =
-            toml::from_str(&text).map_err(|e| err(&file, "-", e.to_string().trim().to_string()))?;
-        let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let (file, base, raw) = read_raw(path)?;
+        if raw.onset.is_some() {
+            return Err(err(&file, "onset", "makes this file an onset search: run it with `vibrobed onset`"));
+        }
+        Sweep::from_raw(&file, &base, raw)
+    }
+
+    /// The sweep of a parsed file; `file` names it in errors, relative paths are
+    /// taken from `base`.
+    pub(crate) fn from_raw(file: &str, base: &Path, raw: RawSweep) -> Result<Sweep, SceneError> {
+        let file = file.to_string();
+        let base = base.to_path_buf();
         let engine = match raw.engine.as_deref() {
             None | Some("native") => None,
             Some("lammps") => Some(Engine::Lammps),
@@ -203,10 +219,7 @@ impl Sweep {
                     insert_dotted(&mut table, key, scaled(&file, &at, v, units[a])?)
                         .map_err(|m| err(&file, &at, m))?;
                 }
-                let shown = match value {
-                    toml::Value::Array(vs) => vs.iter().map(label).collect::<Vec<_>>().join("+"),
-                    v => label(v),
-                };
+                let shown = axis_label(value);
                 labels.push(shown.clone());
                 id.push(format!("{}={shown}", axis.keys.join("+")));
             }
@@ -218,6 +231,17 @@ impl Sweep {
         }
         Ok(Sweep { name: raw.name, engine, allow_unstable_dt: raw.allow_unstable_dt, columns, runs })
     }
+}
+
+/// A sweep file as written: its name for errors, its folder, its contents.
+pub(crate) fn read_raw(path: &Path) -> Result<(String, PathBuf, RawSweep), SceneError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| err(&file, "-", format!("cannot read the sweep file: {e}")))?;
+    let raw: RawSweep =
+        toml::from_str(&text).map_err(|e| err(&file, "-", e.to_string().trim().to_string()))?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    Ok((file, base, raw))
 }
 
 /// One row of results.csv.
@@ -237,7 +261,8 @@ pub struct ResultRow {
     /// The permutation p-value of the period doubling at phase 0.
     #[serde(default)]
     pub doubling_p: Option<f64>,
-    /// The strongest wave pattern among the sampled phases (`surface::Evidence`).
+    /// The strongest wave pattern among the sampled phases (`surface::Evidence`;
+    /// empty when no phase passes both tests).
     #[serde(default)]
     pub wave_contrast: Option<f64>,
     #[serde(default)]
@@ -284,7 +309,7 @@ impl ResultRow {
         let w = &phases[0];
         let e = Evidence::of(phases);
         (self.wave_contrast, self.wave_phase, self.wave_heaps, self.wave_wavelength) =
-            (Some(e.contrast), e.phase, e.heaps, e.wavelength);
+            (e.contrast, e.phase, e.heaps, e.wavelength);
         self.doubling_p = w.doubling_p;
         self.heaps = w.wave.map(|w| w.heaps);
         self.wavelength = w.wave.map(|w| w.wavelength);

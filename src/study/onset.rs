@@ -1,0 +1,440 @@
+//! The wave onset: for every point of a sweep's grid, the lowest value of one key
+//! (Gamma by default) at which the bed shows waves, bracketed and bisected to a
+//! stated resolution.
+//!
+//! An onset file is a sweep file with an `[onset]` table:
+//! ```toml
+//! [onset]
+//! key = "accel"                          # the key whose threshold is sought
+//! scan = [0.6, 0.8, 1.0, 1.2, 1.6, 2.0]  # probed first, at every point
+//! resolution = 0.05                      # bisect the lowest edge to this width
+//! seeds = [1, 2, 3]                      # every probe runs each seed
+//! contrast_cut = 0.0                     # the wave rule (`surface::Detector`)
+//! ```
+//! A probe shows waves when the majority of its seeds do. The scan comes first:
+//! waves need not persist above the onset (a bed may have waves at 1.2 and none
+//! at 1.6), so after it the lowest edge is refined by bisection between the
+//! lowest value with waves and the highest value below it without, and the
+//! window of waves above the onset is reported with it.
+//!
+//! Every probe is a run of a sweep in the output folder; each round of probes is
+//! planned from what `results.csv` already holds, so running the same command
+//! again goes on where it stopped, and the rounds of all points run in parallel.
+
+use super::sweep::{RawAxis, RawSweep, Sweep, SweepOptions, SweepResult, read_raw, read_results, run_sweep};
+use crate::io::write_atomic;
+use crate::observe::surface::Detector;
+use crate::scene::SceneError;
+use anyhow::Context;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Most bisection rounds (a resolution of 1e-6 of the scan's span needs 20).
+const MAX_ROUNDS: usize = 40;
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawOnset {
+    #[serde(default = "default_key")]
+    key: String,
+    scan: Vec<f64>,
+    resolution: f64,
+    seeds: Vec<u64>,
+    #[serde(default)]
+    contrast_cut: f64,
+}
+
+fn default_key() -> String {
+    "accel".to_string()
+}
+
+/// A parsed onset file.
+pub struct Onset {
+    pub name: String,
+    pub key: String,
+    pub scan: Vec<f64>,
+    pub resolution: f64,
+    pub seeds: Vec<u64>,
+    pub detector: Detector,
+    /// The file's name, folder and grid, for planning probes.
+    file: String,
+    base: PathBuf,
+    raw: RawSweep,
+    /// Each point's value index on every axis, in grid order.
+    points: Vec<Vec<usize>>,
+}
+
+fn err(file: &str, key: &str, message: impl Into<String>) -> SceneError {
+    SceneError { source_name: file.to_string(), key: key.to_string(), message: message.into() }
+}
+
+/// Where a point's onset lies, from its probes.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Bracket {
+    /// The point's axis labels.
+    pub labels: Vec<String>,
+    /// The highest value probed without waves below `high` (None: waves already
+    /// at the lowest value probed).
+    pub low: Option<f64>,
+    /// The lowest value probed with waves (None: no waves up to the highest).
+    pub high: Option<f64>,
+    /// The highest value with waves before the next value probed without, above
+    /// `high`: the window of waves starting at the onset.
+    pub window_end: Option<f64>,
+    /// The lowest value above the window probed without waves.
+    pub next_none: Option<f64>,
+    /// Values probed, with (seeds showing waves, seeds run).
+    pub probes: Vec<(f64, usize, usize)>,
+}
+
+impl Bracket {
+    /// Whether the onset is bracketed to the resolution, or cannot be narrowed.
+    fn settled(&self, resolution: f64) -> bool {
+        match (self.low, self.high) {
+            (Some(lo), Some(hi)) => hi - lo <= resolution * (1.0 + 1e-9),
+            _ => true,
+        }
+    }
+    /// The onset estimate: the middle of the bracket.
+    pub fn onset(&self) -> Option<f64> {
+        Some(0.5 * (self.low? + self.high?))
+    }
+}
+
+/// A value on the resolution's grid, with its float noise removed (so that a
+/// probe's id is the same every time it is planned).
+fn on_grid(x: f64, resolution: f64) -> f64 {
+    let snapped = (x / resolution).round() * resolution;
+    (snapped * 1e9).round() / 1e9
+}
+
+impl Onset {
+    pub fn load(path: &Path) -> Result<Onset, SceneError> {
+        let (file, base, mut raw) = read_raw(path)?;
+        let table = raw.onset.take().ok_or_else(|| {
+            err(&file, "onset", "is missing: an onset file is a sweep file with an [onset] table")
+        })?;
+        let o: RawOnset = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| err(&file, "onset", e.to_string().trim().to_string()))?;
+        if raw.axis.iter().any(|a| a.keys.iter().any(|k| *k == o.key || k == "seed")) {
+            return Err(err(
+                &file,
+                "onset.key",
+                format!("`{}` and `seed` are set by the search, not by an axis", o.key),
+            ));
+        }
+        if o.scan.len() < 2
+            || o.scan.iter().any(|v| !v.is_finite())
+            || o.scan.windows(2).any(|w| w[1] <= w[0])
+        {
+            return Err(err(&file, "onset.scan", "needs at least two finite values in increasing order"));
+        }
+        let span = o.scan[o.scan.len() - 1] - o.scan[0];
+        if !(o.resolution > 0.0 && o.resolution.is_finite() && o.resolution >= span / (1u64 << 20) as f64) {
+            return Err(err(
+                &file,
+                "onset.resolution",
+                format!("must be > 0 and at least 1e-6 of the scan's span {span}"),
+            ));
+        }
+        if o.seeds.is_empty() || o.seeds.len() > 64 {
+            return Err(err(&file, "onset.seeds", "needs 1 to 64 seeds"));
+        }
+        if !(0.0..=1.0).contains(&o.contrast_cut) {
+            return Err(err(
+                &file,
+                "onset.contrast_cut",
+                format!("must be in 0..=1 (got {})", o.contrast_cut),
+            ));
+        }
+        let detector = Detector { contrast_cut: o.contrast_cut };
+        // Every point must resolve at every scan value: plan the scan once now.
+        let points = grid(&raw.axis);
+        let onset = Onset {
+            name: raw.name.clone(),
+            key: o.key,
+            scan: o.scan,
+            resolution: o.resolution,
+            seeds: o.seeds,
+            detector,
+            file,
+            base,
+            raw,
+            points,
+        };
+        onset.plan(&vec![onset.scan.clone(); onset.points.len()])?;
+        Ok(onset)
+    }
+
+    /// The sweep of the probes `values[p]` at point p, every seed each.
+    fn plan(&self, values: &[Vec<f64>]) -> Result<Sweep, SceneError> {
+        let mut all: Option<Sweep> = None;
+        for (picks, vals) in self.points.iter().zip(values) {
+            if vals.is_empty() {
+                continue;
+            }
+            let mut raw = self.raw.clone();
+            for (axis, &pick) in raw.axis.iter_mut().zip(picks) {
+                axis.values = vec![axis.values[pick].clone()];
+            }
+            let float = |v: &f64| toml::Value::Float(*v);
+            raw.axis.push(RawAxis {
+                keys: vec![self.key.clone()],
+                values: vals.iter().map(float).collect(),
+                unit: None,
+            });
+            let seeds = self.seeds.iter().map(|s| toml::Value::Integer(*s as i64)).collect();
+            raw.axis.push(RawAxis { keys: vec!["seed".into()], values: seeds, unit: None });
+            let part = Sweep::from_raw(&self.file, &self.base, raw)?;
+            match &mut all {
+                Some(sweep) => sweep.runs.extend(part.runs),
+                None => all = Some(part),
+            }
+        }
+        Ok(all.unwrap_or_else(|| Sweep {
+            name: self.name.clone(),
+            engine: None,
+            allow_unstable_dt: self.raw.allow_unstable_dt,
+            columns: Vec::new(),
+            runs: Vec::new(),
+        }))
+    }
+
+    /// Where each point stands, from the probes in `rows`.
+    pub fn brackets(&self, rows: &[SweepResult]) -> Vec<Bracket> {
+        let axes = self.raw.axis.len();
+        let column = self.key_column();
+        let mut by_point: BTreeMap<Vec<String>, BTreeMap<i64, (f64, usize, usize)>> = BTreeMap::new();
+        for r in rows.iter().filter(|r| matches!(r.row.status.as_str(), "ok" | "unstable" | "invalid")) {
+            let labels: Vec<String> = r.axes.iter().take(axes).map(|(_, v)| v.clone()).collect();
+            let Some(value) = r.axis(&column) else { continue };
+            let e = by_point
+                .entry(labels)
+                .or_default()
+                .entry((value * 1e9).round() as i64)
+                .or_insert((value, 0, 0));
+            e.1 += usize::from(r.row.status == "ok" && self.detector.waves(r.row.wave_contrast));
+            e.2 += 1;
+        }
+        self.point_labels()
+            .into_iter()
+            .map(|labels| {
+                let probes: Vec<(f64, usize, usize)> =
+                    by_point.get(&labels).map(|m| m.values().copied().collect()).unwrap_or_default();
+                bracket(labels, probes, self.seeds.len())
+            })
+            .collect()
+    }
+
+    fn key_column(&self) -> String {
+        self.key.clone()
+    }
+
+    /// Each point's axis labels, as the sweep writes them.
+    fn point_labels(&self) -> Vec<Vec<String>> {
+        let labels = |picks: &Vec<usize>| {
+            self.raw.axis.iter().zip(picks).map(|(a, &p)| super::sweep::axis_label(&a.values[p])).collect()
+        };
+        self.points.iter().map(labels).collect()
+    }
+
+    /// The probes each point still needs: the scan, then the bisection of its
+    /// lowest edge, one value per round.
+    fn next_round(&self, brackets: &[Bracket]) -> Vec<Vec<f64>> {
+        brackets
+            .iter()
+            .map(|b| {
+                let probed =
+                    |v: f64| b.probes.iter().any(|p| (p.0 - v).abs() < 1e-9 && p.2 >= self.seeds.len());
+                let scan: Vec<f64> = self.scan.iter().copied().filter(|v| !probed(*v)).collect();
+                if !scan.is_empty() {
+                    return scan;
+                }
+                match (b.low, b.high) {
+                    (Some(lo), Some(hi)) if !b.settled(self.resolution) => {
+                        let mid = on_grid(0.5 * (lo + hi), self.resolution);
+                        // On a coarse grid the middle may round onto an edge.
+                        let mid = if mid <= lo || mid >= hi { 0.5 * (lo + hi) } else { mid };
+                        if probed(mid) { Vec::new() } else { vec![mid] }
+                    }
+                    _ => Vec::new(),
+                }
+            })
+            .collect()
+    }
+}
+
+/// A probe shows waves when the majority of its seeds do.
+fn shows_waves(p: &(f64, usize, usize)) -> bool {
+    2 * p.1 > p.2
+}
+
+fn bracket(labels: Vec<String>, mut probes: Vec<(f64, usize, usize)>, seeds: usize) -> Bracket {
+    probes.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // Only probes with every seed decide.
+    let whole: Vec<&(f64, usize, usize)> = probes.iter().filter(|p| p.2 >= seeds).collect();
+    let high = whole.iter().find(|p| shows_waves(p)).map(|p| p.0);
+    let low = high.and_then(|h| whole.iter().rev().find(|p| p.0 < h && !shows_waves(p)).map(|p| p.0));
+    let above: Vec<&&(f64, usize, usize)> = whole.iter().filter(|p| high.is_some_and(|h| p.0 >= h)).collect();
+    let gap = above.iter().position(|p| !shows_waves(p));
+    let window_end = high.map(|_| above[..gap.unwrap_or(above.len())].last().map_or(f64::NAN, |p| p.0));
+    let next_none = gap.map(|g| above[g].0);
+    Bracket { labels, low, high, window_end, next_none, probes }
+}
+
+/// Each grid point's value index on every axis, the last axis fastest (the
+/// order of `Sweep::from_raw`).
+fn grid(axes: &[RawAxis]) -> Vec<Vec<usize>> {
+    let size: usize = axes.iter().map(|a| a.values.len()).product();
+    (0..size)
+        .map(|index| {
+            let mut rest = index;
+            let mut picks = vec![0; axes.len()];
+            for (a, axis) in axes.iter().enumerate().rev() {
+                picks[a] = rest % axis.values.len().max(1);
+                rest /= axis.values.len().max(1);
+            }
+            picks
+        })
+        .collect()
+}
+
+pub struct OnsetOutcome {
+    pub brackets: Vec<Bracket>,
+    /// Probes run now, and run before.
+    pub ran: usize,
+    pub skipped: usize,
+    pub errors: Vec<String>,
+    pub csv: PathBuf,
+}
+
+/// Search every point's onset into `opts.out`: probes in `runs/`, one row each in
+/// results.csv, the brackets in onset.csv.
+pub fn run_onset(onset: &Onset, opts: &SweepOptions) -> anyhow::Result<OnsetOutcome> {
+    let (mut ran, mut skipped, mut errors) = (0, 0, Vec::new());
+    let mut planned: Vec<Vec<f64>> = vec![Vec::new(); onset.points.len()];
+    for _ in 0..MAX_ROUNDS {
+        let rows = read_done(&opts.out)?;
+        let round = onset.next_round(&onset.brackets(&rows));
+        if round.iter().all(Vec::is_empty) {
+            break;
+        }
+        for (all, new) in planned.iter_mut().zip(&round) {
+            for &v in new {
+                if !all.iter().any(|a| (a - v).abs() < 1e-9) {
+                    all.push(v);
+                }
+            }
+        }
+        // Every probe planned so far (so the results file keeps every row), of
+        // which the sweep runs only the missing ones.
+        let sweep = onset.plan(&planned)?;
+        let o = run_sweep(&sweep, opts)?;
+        ran += o.ran;
+        skipped = skipped.max(o.skipped);
+        if !o.errors.is_empty() {
+            // An error is retried by running the command again; bisecting past it
+            // would decide on fewer seeds than stated.
+            errors.extend(o.errors);
+            break;
+        }
+    }
+    let brackets = onset.brackets(&read_done(&opts.out)?);
+    let csv = opts.out.join("onset.csv");
+    write_atomic(&csv, onset_csv(onset, &brackets).as_bytes())?;
+    Ok(OnsetOutcome { brackets, ran, skipped, errors, csv })
+}
+
+fn read_done(out: &Path) -> anyhow::Result<Vec<SweepResult>> {
+    let path = out.join(super::sweep::RESULTS);
+    if !path.exists() {
+        return Ok(Vec::new());
+    }
+    read_results(&path).with_context(|| format!("reading {}", path.display()))
+}
+
+/// onset.csv: one row per point.
+fn onset_csv(onset: &Onset, brackets: &[Bracket]) -> String {
+    let axes: Vec<String> = onset.raw.axis.iter().map(|a| a.keys.join("+")).collect();
+    let mut s =
+        format!("{},onset_low,onset_high,onset,window_end,next_none,probes,contrast_cut\n", axes.join(","));
+    let f = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+    for b in brackets {
+        let probes: Vec<String> = b.probes.iter().map(|(v, w, n)| format!("{v}:{w}/{n}")).collect();
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{}",
+            b.labels.iter().map(|l| format!("\"{l}\"")).collect::<Vec<_>>().join(","),
+            f(b.low),
+            f(b.high),
+            f(b.onset()),
+            f(b.window_end),
+            f(b.next_none),
+            probes.join(" "),
+            onset.detector.contrast_cut
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bracket_is_the_lowest_wave_value_and_the_highest_none_below_it() {
+        // Waves at 1.2 and 1.6 (majority of 3), none at 0.8, 1.0 and 2.0; one seed at 0.6.
+        let probes = vec![(0.6, 1, 3), (0.8, 0, 3), (1.0, 1, 3), (1.2, 2, 3), (1.6, 3, 3), (2.0, 1, 3)];
+        let b = bracket(vec!["x".into()], probes, 3);
+        assert_eq!((b.low, b.high, b.window_end, b.next_none), (Some(1.0), Some(1.2), Some(1.6), Some(2.0)));
+        assert!(!b.settled(0.1) && b.settled(0.2 + 1e-12));
+        assert!((b.onset().unwrap() - 1.1).abs() < 1e-12);
+        // No waves anywhere: no onset up to the top; waves from the start: no lower edge.
+        let none = bracket(vec![], vec![(1.0, 0, 3), (2.0, 1, 3)], 3);
+        assert_eq!((none.low, none.high), (None, None));
+        let all = bracket(vec![], vec![(1.0, 3, 3), (2.0, 2, 3)], 3);
+        assert_eq!((all.low, all.high, all.window_end), (None, Some(1.0), Some(2.0)));
+        // A probe missing a seed does not decide.
+        let partial = bracket(vec![], vec![(1.0, 1, 1), (2.0, 3, 3)], 3);
+        assert_eq!(partial.high, Some(2.0));
+    }
+
+    #[test]
+    fn the_scan_comes_first_then_the_lowest_edge_is_bisected_to_the_resolution() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("o.toml");
+        let text = "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 2\n[[axis]]\nkeys = [\"g_s\"]\n\
+                    values = [39.47841760435743]\n[onset]\nscan = [0.8, 1.6, 2.4]\nresolution = 0.2\nseeds = [1, 2, 3]\n";
+        std::fs::write(&file, text).unwrap();
+        let onset = Onset::load(&file).unwrap();
+        let round = |probes: Vec<(f64, usize, usize)>| onset.next_round(&[bracket(vec![], probes, 3)]);
+        assert_eq!(round(vec![]), vec![vec![0.8, 1.6, 2.4]]);
+        assert_eq!(round(vec![(0.8, 0, 3), (1.6, 2, 3)]), vec![vec![2.4]]);
+        let scanned = vec![(0.8, 0, 3), (1.6, 2, 3), (2.4, 0, 3)];
+        assert_eq!(round(scanned.clone()), vec![vec![1.2]]);
+        let mut more = scanned.clone();
+        more.push((1.2, 1, 3));
+        assert_eq!(round(more.clone()), vec![vec![1.4]]);
+        more.push((1.4, 3, 3));
+        assert_eq!(round(more), vec![Vec::<f64>::new()], "(1.2, 1.4] is as narrow as the resolution");
+        // The planned probes resolve to scenes with the key and seed set.
+        let sweep = onset.plan(&[vec![1.2]]).unwrap();
+        assert_eq!(sweep.runs.len(), 3);
+        assert!(
+            (sweep.runs[2].scene.container().accel() - 1.2).abs() < 1e-12 && sweep.runs[2].scene.seed == 3
+        );
+        // The search sets the key and the seed itself.
+        std::fs::write(&file, text.replace("keys = [\"g_s\"]", "keys = [\"accel\"]")).unwrap();
+        assert_eq!(Onset::load(&file).err().unwrap().key, "onset.key");
+    }
+
+    #[test]
+    fn probes_land_on_the_resolution_grid() {
+        assert_eq!(on_grid(0.5 * (1.0 + 1.2), 0.05), 1.1);
+        assert_eq!(on_grid(0.5 * (1.1 + 1.2), 0.05), 1.15);
+        assert_eq!(on_grid(0.30000000000000004, 0.05), 0.3);
+    }
+}
