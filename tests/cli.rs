@@ -418,3 +418,36 @@ fn two_sweeps_never_write_into_the_same_folder_at_once() {
     assert!(o.status.success(), "{}", text(&o));
     assert!(!dir.path().join("out/sweep.lock").exists());
 }
+
+#[test]
+fn an_onset_search_writes_its_brackets_and_resumes_without_running_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let onset = "name = \"t\"\n[set]\nn = 100\nwidth = 20.0\ncycles = 4\n\
+                 [[axis]]\nkeys = [\"gamma_n\", \"gamma_s\"]\nvalues = [2.0, 4.0]\n\
+                 [onset]\nscan = [0.8, 1.6]\nresolution = 0.4\nseeds = [1, 2, 3]\n";
+    std::fs::write(dir.path().join("o.toml"), onset).unwrap();
+    let o = vibrobed(&["onset", "o.toml", "--out", "out", "--jobs", "2"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    let csv = std::fs::read_to_string(dir.path().join("out/onset.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert!(lines[0].starts_with("gamma_n+gamma_s,onset_low,onset_high,onset"), "{csv}");
+    assert_eq!(lines.len(), 3, "one row a point: {csv}");
+    // Every probe of the scan ran with every seed.
+    for line in &lines[1..] {
+        assert!(line.contains("0.8:") && line.contains("1.6:") && line.matches("/3").count() >= 2, "{line}");
+    }
+    let rows = std::fs::read_to_string(dir.path().join("out/results.csv")).unwrap().lines().count();
+    assert!(rows >= 1 + 2 * 2 * 3, "{rows} lines");
+    let again = vibrobed(&["onset", "o.toml", "--out", "out"], dir.path());
+    assert!(again.status.success() && text(&again).contains("0 probes run now"), "{}", text(&again));
+    // An onset file is not a sweep, nor the reverse; a bad [onset] names its key.
+    let o = vibrobed(&["sweep", "o.toml", "--out", "s"], dir.path());
+    assert!(!o.status.success() && text(&o).contains("vibrobed onset"), "{}", text(&o));
+    std::fs::write(dir.path().join("bad.toml"), onset.replace("resolution = 0.4", "resolution = -1"))
+        .unwrap();
+    let o = vibrobed(&["onset", "bad.toml"], dir.path());
+    assert!(!o.status.success() && text(&o).contains("onset.resolution"), "{}", text(&o));
+    std::fs::write(dir.path().join("plain.toml"), "name = \"p\"\n").unwrap();
+    let o = vibrobed(&["onset", "plain.toml"], dir.path());
+    assert!(!o.status.success() && text(&o).contains("[onset]"), "{}", text(&o));
+}

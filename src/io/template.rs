@@ -20,6 +20,8 @@ const TEMPLATES: &[(&str, &str)] = &[
     ("paper/fig3.md", include_str!("../../templates/paper/fig3.md")),
     ("paper/nowave.md", include_str!("../../templates/paper/nowave.md")),
     ("paper/onset.md", include_str!("../../templates/paper/onset.md")),
+    ("paper/near_onset.md", include_str!("../../templates/paper/near_onset.md")),
+    ("paper/detector.md", include_str!("../../templates/paper/detector.md")),
     ("paper/depth.md", include_str!("../../templates/paper/depth.md")),
     ("paper/macros.md", include_str!("../../templates/paper/macros.md")),
     ("xcheck/header.md", include_str!("../../templates/xcheck/header.md")),

@@ -3,7 +3,7 @@
 //! same way ([`reading`]).
 
 use super::fit::{Fit, verdict};
-use super::{G, GAMMA, by_point, case_name, pm, read_rows, render, waves, write_csv};
+use super::{G, GAMMA, by_point, case_name, pm, read_rows, render, wave_length, write_csv};
 use crate::io::plot::{self, Series};
 use crate::observe::statistics::{Estimate, compare, estimate, student_t_quantile};
 use crate::study::sweep::SweepResult;
@@ -34,11 +34,17 @@ pub struct Reading {
     pub points: Vec<(f64, f64, Option<Estimate>, usize, usize)>,
 }
 
-pub fn reading(rows: &[SweepResult], exclude_from: Option<f64>) -> Reading {
+/// The points and fits of `rows`, with `wave_length` the rule that says whether a
+/// run shows waves (and its wavelength if so).
+pub fn reading(
+    rows: &[SweepResult],
+    exclude_from: Option<f64>,
+    wave_length: &dyn Fn(&SweepResult) -> Option<f64>,
+) -> Reading {
     let mut points = Vec::new();
     for ((_, _), rs) in by_point(rows) {
         let (gamma, g) = (rs[0].axis(GAMMA).unwrap_or(f64::NAN), rs[0].axis(G).unwrap_or(f64::NAN));
-        let lambdas: Vec<f64> = rs.iter().filter(|r| waves(r)).filter_map(|r| r.row.wavelength).collect();
+        let lambdas: Vec<f64> = rs.iter().filter_map(|r| wave_length(r)).collect();
         let est = (!lambdas.is_empty()).then(|| estimate(&lambdas));
         points.push((gamma, g, est, lambdas.len(), rs.len()));
     }
@@ -51,8 +57,8 @@ pub fn reading(rows: &[SweepResult], exclude_from: Option<f64>) -> Reading {
         span.push((gamma, all_waves.first().zip(all_waves.last()).map(|(a, b)| (*a, *b))));
         let runs = |limit: f64| -> Vec<(f64, f64)> {
             rows.iter()
-                .filter(|r| r.axis(GAMMA) == Some(gamma) && waves(r) && r.axis(G).is_some_and(|g| g < limit))
-                .filter_map(|r| Some((r.axis(G)?, r.row.wavelength?)))
+                .filter(|r| r.axis(GAMMA) == Some(gamma) && r.axis(G).is_some_and(|g| g < limit))
+                .filter_map(|r| Some((r.axis(G)?, wave_length(r)?)))
                 .collect()
         };
         let name = case_name(gamma).to_string();
@@ -263,7 +269,7 @@ pub fn section(out: &Path) -> anyhow::Result<Fig2> {
             views.push(ReadingView::missing(label, sweep));
             continue;
         };
-        let r = reading(&rows, Some(PAPER_UNSTABLE_I));
+        let r = reading(&rows, Some(PAPER_UNSTABLE_I), &wave_length);
         for (gamma, g, e, w, n) in &r.points {
             let (m, se) = e.map_or((f64::NAN, f64::NAN), |e| (e.mean, e.se));
             let _ = writeln!(pts, "{label},{gamma},{g},{w},{n},{m},{se}");
@@ -387,11 +393,12 @@ pub fn lammps_section(out: &Path) -> anyhow::Result<String> {
         let ns: Vec<&SweepResult> =
             ns.iter().copied().filter(|r| seeds.contains(&r.label("seed").unwrap_or(""))).collect();
         let lam = |v: &[&SweepResult]| {
-            let l: Vec<f64> = v.iter().filter(|r| waves(r)).filter_map(|r| r.row.wavelength).collect();
+            let l: Vec<f64> = v.iter().filter_map(|r| wave_length(r)).collect();
             (!l.is_empty()).then(|| estimate(&l))
         };
         let (en, el) = (lam(&ns), lam(&rs));
-        let (wn, wl) = (ns.iter().filter(|r| waves(r)).count(), rs.iter().filter(|r| waves(r)).count());
+        let shows = |v: &[&SweepResult]| v.iter().filter(|r| wave_length(r).is_some()).count();
+        let (wn, wl) = (shows(&ns), shows(&rs));
         waves_agree &= (wn > 0) == (wl > 0);
         let gamma = rs[0].axis(GAMMA).unwrap_or(f64::NAN);
         let g = rs[0].axis(G).unwrap_or(f64::NAN);

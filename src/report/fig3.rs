@@ -1,7 +1,7 @@
 //! Fig. 3: the standard model, Eq. (10), read as Fig. 2 is.
 
 use super::fig2::{CASE_COLOURS, Reading, fit_series, points_series, reading};
-use super::{read_rows, render, write_csv};
+use super::{read_rows, render, wave_length, write_csv};
 use crate::io::plot::{self, Series};
 use serde_json::json;
 use std::path::Path;
@@ -10,7 +10,7 @@ pub fn section(out: &Path, accel: Option<&Reading>) -> anyhow::Result<String> {
     let Some(rows) = read_rows(out, "fig3-hertz") else {
         return render("fig3", json!({ "found": false }));
     };
-    let r = reading(&rows, None);
+    let r = reading(&rows, None, &wave_length);
     let mut csv = String::from("reading,case,runs,lambda_s0,ci95_lambda_s0,alpha,ci95_alpha\n");
     let fits = r.fit_rows(&mut csv, "hertz");
     write_csv(out, "fig3_fits.csv", &csv)?;

@@ -14,6 +14,10 @@ pub struct Fit {
     pub se_intercept: f64,
     pub se_slope: f64,
     pub n: usize,
+    /// The residual variance s^2 and the design's sums (n, sum x, sum x^2), for
+    /// the joint covariance of intercept and slope.
+    pub s2: f64,
+    pub design: (f64, f64, f64),
 }
 
 impl Fit {
@@ -33,12 +37,54 @@ impl Fit {
         let intercept = my - slope * mx;
         let s2 = points.iter().map(|p| (p.1 - intercept - slope * p.0).powi(2)).sum::<f64>() / (nf - 2.0);
         let se_intercept = (s2 * (1.0 / nf + mx * mx / sxx)).sqrt();
-        Some(Fit { intercept, slope, se_intercept, se_slope: (s2 / sxx).sqrt(), n })
+        let sx: f64 = points.iter().map(|p| p.0).sum();
+        let sxx_raw: f64 = points.iter().map(|p| p.0 * p.0).sum();
+        Some(Fit {
+            intercept,
+            slope,
+            se_intercept,
+            se_slope: (s2 / sxx).sqrt(),
+            n,
+            s2,
+            design: (nf, sx, sxx_raw),
+        })
+    }
+
+    /// The covariance of (intercept, slope): s^2 (X^T X)^-1.
+    pub fn covariance(&self) -> [[f64; 2]; 2] {
+        covariance(self.s2, self.design)
     }
     /// Half-width of the 95 % confidence interval for an estimate with this SE.
     pub fn ci(&self, se: f64) -> f64 {
         student_t_quantile(0.975, (self.n - 2) as f64) * se
     }
+}
+
+/// s^2 (X^T X)^-1 for a straight line through points with sums (n, sum x, sum x^2).
+pub fn covariance(s2: f64, (n, sx, sxx): (f64, f64, f64)) -> [[f64; 2]; 2] {
+    let det = n * sxx - sx * sx;
+    [[s2 * sxx / det, -s2 * sx / det], [-s2 * sx / det, s2 * n / det]]
+}
+
+/// The design sums of the paper's own fit: one run at each of its g_s points.
+pub fn design_of(xs: &[f64]) -> (f64, f64, f64) {
+    (xs.len() as f64, xs.iter().sum(), xs.iter().map(|x| x * x).sum())
+}
+
+/// Whether (intercept, slope) of our fit and of the paper's agree jointly: the
+/// difference against its covariance, ours plus the paper's (a single-seed fit,
+/// estimated from our per-run scatter on the paper's design), in the chi-square
+/// with two degrees of freedom at 95 % (5.991). Intercept and slope of a line
+/// fitted to g_s > 0 are strongly correlated, so separate tests of each say little.
+/// Returns (the statistic, agrees), or None without a finite statistic.
+pub fn joint_verdict(ours: &Fit, paper: (f64, f64), paper_design: (f64, f64, f64)) -> Option<(f64, bool)> {
+    const CHI2_2_95: f64 = 5.991;
+    let (a, b) = (ours.covariance(), covariance(ours.s2, paper_design));
+    let c = [[a[0][0] + b[0][0], a[0][1] + b[0][1]], [a[1][0] + b[1][0], a[1][1] + b[1][1]]];
+    let det = c[0][0] * c[1][1] - c[0][1] * c[1][0];
+    let (d0, d1) = (ours.intercept - paper.0, ours.slope - paper.1);
+    let q = (c[1][1] * d0 * d0 - 2.0 * c[0][1] * d0 * d1 + c[0][0] * d1 * d1) / det;
+    q.is_finite().then_some((q, q <= CHI2_2_95))
 }
 
 /// "agrees" when the paper's value is inside our interval, else by how much it is
@@ -73,5 +119,28 @@ mod tests {
         assert!((f.slope - 16.0).abs() < 0.5 && (f.intercept - 9.0).abs() < 0.6, "{f:?}");
         assert!(f.ci(f.se_slope) > 0.0 && f.ci(f.se_slope) < 1.0);
         assert!(Fit::of(&pts[..2]).is_none());
+        // The covariance's diagonal is the squared standard errors.
+        let c = f.covariance();
+        assert!(
+            (c[0][0].sqrt() - f.se_intercept).abs() < 1e-12 && (c[1][1].sqrt() - f.se_slope).abs() < 1e-12
+        );
+        assert!(c[0][1] < 0.0, "x > 0: intercept and slope anticorrelate");
+    }
+
+    #[test]
+    fn the_joint_verdict_sees_a_shifted_line_and_allows_for_the_papers_own_scatter() {
+        let xs: Vec<f64> = (0..8).map(|i| 0.75 + 0.25 * i as f64).collect();
+        let noise = [0.5, -0.4, 0.3, -0.6, 0.2, 0.4, -0.3, -0.1];
+        let line = |a: f64, b: f64| -> Vec<(f64, f64)> {
+            xs.iter().zip(noise).map(|(x, e)| (*x, a + b * x + 2.0 * e)).collect()
+        };
+        let f = Fit::of(&line(9.0, 16.0)).unwrap();
+        let paper = design_of(&xs);
+        let (q, ok) = joint_verdict(&f, (9.0, 16.0), paper).unwrap();
+        assert!(ok, "the same line: {q}");
+        // Intercept and slope each inside their own interval, but moved together the
+        // wrong way: the joint test says no.
+        let (q, ok) = joint_verdict(&f, (9.0 + 3.0, 16.0 + 2.5), paper).unwrap();
+        assert!(!ok, "moved along the anticorrelation's wrong side: {q}");
     }
 }

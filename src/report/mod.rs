@@ -5,12 +5,11 @@
 //! One file per figure or section; each computes its numbers and renders its
 //! template (`templates/paper/`), where the prose lives.
 //!
-//! Waves are present in a run when the best sinusoid explains at least
-//! `WAVE_CONTRAST` of the variance of h(x) after the transient, it has at least
-//! `MIN_HEAPS` heaps (one tilted surface sloshing from wall to wall is not a
-//! wave pattern), and the pattern is period doubled (h(x) anti-correlated one
-//! cycle on, correlated two cycles on).
+//! A run shows waves by the rule of `detector`: at some sampled phase, a period
+//! doubling and a spatial pattern both significant, with two heaps or more.
 
+mod depth;
+mod detector;
 mod eq9;
 mod fig1;
 mod fig2;
@@ -22,31 +21,32 @@ mod onset;
 use crate::io::template;
 use crate::io::write_atomic;
 use crate::observe::statistics::Estimate;
+use crate::study::onset::{Onset, run_onset};
 use crate::study::sweep::{RESULTS, Sweep, SweepOptions, SweepResult, read_results, run_sweep};
 use anyhow::bail;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// The sweeps of the report, in the order they run.
+/// The sweeps of the report, run after the onset searches, most needed first:
+/// the detector's checks, then the figures.
 pub const SWEEPS: &[&str] = &[
-    "fig1-native",
+    "null-still",
+    "null-gamma1",
     "fig2-accel",
     "fig2-amplitude",
+    "fig1-native",
+    "nowave",
+    "fig3-hertz",
+    "depth",
     "fig2-lammps",
     "fig1-lammps",
-    "nowave",
     "nowave-lammps",
-    "fig3-hertz",
-    "fig3-onset",
-    "onset",
-    "depth",
 ];
 
-/// Fraction of h(x)'s variance the wave must explain.
-pub const WAVE_CONTRAST: f64 = 0.3;
-/// Fewest heaps (W / lambda) of a wave pattern.
-pub const MIN_HEAPS: f64 = 2.0;
+/// The onset searches (`vibrobed onset`), run first: the Fig. 2 reading at the
+/// onset needs them.
+pub const ONSETS: &[&str] = &[onset::ONSET_FIG2, "onset-nowave", "onset-fig3", "onset-fig3-scaled"];
 
 /// The sweeps' axis columns the report reads.
 const GAMMA: &str = "gamma_n+gamma_s";
@@ -61,47 +61,62 @@ pub struct PaperOptions {
     pub run: bool,
 }
 
-/// Run the sweeps (unless told not to) and write the report; returns its path.
+/// Run what is missing (unless told not to) and write the report; returns its
+/// path. Order: the Fig. 2 onset, Fig. 2 at the onset's 1 + delta, the other
+/// onsets, then the sweeps; every stage resumes where it stopped.
 pub fn paper(opts: &PaperOptions) -> anyhow::Result<PathBuf> {
     if opts.run {
         let mut errors = Vec::new();
+        let sweep_opts =
+            |name: &str| SweepOptions { out: opts.out.join(name), jobs: opts.jobs, progress: opts.progress };
+        let onsets = |name: &str, errors: &mut Vec<String>| -> anyhow::Result<()> {
+            let o = Onset::load(&opts.sweeps.join(format!("{name}.toml")))?;
+            errors.extend(run_onset(&o, &sweep_opts(name))?.errors);
+            Ok(())
+        };
+        onsets(ONSETS[0], &mut errors)?;
+        if let Some((o, brackets)) = onset::brackets(&opts.sweeps, &opts.out) {
+            let mut near = o.near_onset(&brackets, onset::DELTAS, onset::NEAR_SEEDS)?;
+            near.name = onset::NEAR_ONSET.to_string();
+            errors.extend(run_sweep(&near, &sweep_opts(onset::NEAR_ONSET))?.errors);
+        }
+        for name in &ONSETS[1..] {
+            onsets(name, &mut errors)?;
+        }
         for name in SWEEPS {
             let sweep = Sweep::load(&opts.sweeps.join(format!("{name}.toml")))?;
-            let o = run_sweep(
-                &sweep,
-                &SweepOptions { out: opts.out.join(name), jobs: opts.jobs, progress: opts.progress },
-            )?;
-            errors.extend(o.errors);
+            errors.extend(run_sweep(&sweep, &sweep_opts(name))?.errors);
         }
         if !errors.is_empty() {
             bail!("{} run(s) failed (run again to retry them):\n  {}", errors.len(), errors.join("\n  "));
         }
     }
-    let text = build(&opts.out)?;
+    let text = build(&opts.sweeps, &opts.out)?;
     let path = opts.out.join("REPORT.md");
     write_atomic(&path, text.as_bytes())?;
     Ok(path)
 }
 
 /// The whole report, section by section.
-fn build(out: &Path) -> anyhow::Result<String> {
+fn build(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
     let fig2 = fig2::section(out)?;
     let sections = vec![
+        detector::section(out)?,
+        onset::section(sweeps, out)?,
+        onset::near_section(sweeps, out)?,
         fig1::section(out)?,
         fig2.text.clone(),
         fig2::lammps_section(out)?,
         eq9::section(out, fig2.accel.as_ref())?,
         fig3::section(out, fig2.accel.as_ref())?,
-        onset::section(out, "fig3-onset", "hertz")?,
         nowave::section(out)?,
-        onset::section(out, "onset", "wca")?,
-        onset::depth_section(out)?,
+        depth::section(out)?,
     ];
     template::render(
         "paper/report.md",
         serde_json::json!({
             "version": env!("CARGO_PKG_VERSION"), "commit": env!("VIBROBED_GIT_COMMIT"),
-            "wave_contrast": WAVE_CONTRAST.to_string(), "min_heaps": MIN_HEAPS.to_string(),
+
             "sections": sections,
         }),
     )
@@ -112,13 +127,9 @@ fn read_rows(out: &Path, sweep: &str) -> Option<Vec<SweepResult>> {
     read_results(&out.join(sweep).join(RESULTS)).ok().filter(|rows| !rows.is_empty())
 }
 
-/// Whether a run shows the wave pattern (see the module's doc).
-fn waves(r: &SweepResult) -> bool {
-    let row = &r.row;
-    ok(r)
-        && row.contrast.is_some_and(|c| c >= WAVE_CONTRAST)
-        && row.heaps.is_some_and(|h| h >= MIN_HEAPS)
-        && row.period_doubled == Some(true)
+/// A run's wavelength when it shows waves (see `detector`), None otherwise.
+fn wave_length(r: &SweepResult) -> Option<f64> {
+    detector::waves(r).then_some(r.row.wave_wavelength).flatten()
 }
 
 fn ok(r: &SweepResult) -> bool {

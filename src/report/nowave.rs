@@ -1,6 +1,6 @@
 //! The paper's no-wave cases, followed over time.
 
-use super::{GAMMA, MIN_HEAPS, WAVE_CONTRAST, read_rows, render, write_csv};
+use super::{GAMMA, read_rows, render, write_csv};
 use crate::io::dump;
 use crate::io::plot::{self, Series};
 use crate::observe::surface;
@@ -65,8 +65,8 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
         let peak = profiles.chunks(2).map(contrast).fold(0.0, f64::max);
         let last = surface::WaveReading::of(&profiles[profiles.len().saturating_sub(50)..], &xs, width);
         let lc = last.wave.map_or(f64::NAN, |w| w.contrast);
-        let waves =
-            lc >= WAVE_CONTRAST && last.period_doubled && last.wave.is_some_and(|w| w.heaps >= MIN_HEAPS);
+        // The detector's rule on phase 0 of the last 50 cycles.
+        let waves = surface::Evidence::of(&[last]).contrast.is_some();
         if engine == "native" {
             cases.entry(case.clone()).or_default().push((waves, peak));
         }

@@ -1,99 +1,215 @@
-//! Beyond the paper: where the waves begin in Gamma, and lambda against the
-//! layer's depth.
+//! Near the threshold: each Fig. 2 point's wave onset in Gamma, and Fig. 2 read
+//! at Gamma = Gamma_c (1 + delta), with the fits' joint verdicts.
 
-use super::{G, GAMMA, by_point, distinct, pm, read_rows, render, waves, write_csv};
-use crate::observe::statistics::estimate;
-use crate::study::sweep::SweepResult;
+use super::fig2::{CASE_COLOURS, PAPER_FITS, PAPER_UNSTABLE_I, fit_series, points_series, reading};
+use super::fit::{design_of, joint_verdict};
+use super::{case_name, read_rows, render, wave_length, write_csv};
+use crate::io::plot::{self, Series};
+use crate::study::onset::{Bracket, Onset};
 use serde::Serialize;
 use serde_json::json;
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// The onset search of Fig. 2's bed, and the readings made from it.
+pub const ONSET_FIG2: &str = "onset-fig2";
+pub const NEAR_ONSET: &str = "fig2-near-onset";
+/// Gamma = Gamma_c (1 + delta) for these deltas, with these seeds.
+pub const DELTAS: &[f64] = &[0.1, 0.2];
+pub const NEAR_SEEDS: &[u64] = &[1, 2, 3, 4];
+
+/// The g_s points of the paper's own fits (single runs): case I without its last
+/// two points, and with them; cases II and III over the whole range. Read off
+/// Fig. 2 (0.25 apart above the paper's lower limit 0.75); the estimate of the
+/// paper's uncertainty rests on them.
+fn paper_design(case: &str) -> Vec<f64> {
+    let upto =
+        |hi: f64| (0..).map(|k| 1.0 + 0.25 * k as f64).take_while(|g| *g <= hi + 1e-9).collect::<Vec<_>>();
+    match case {
+        "I" => upto(2.0),
+        _ => upto(2.5),
+    }
+}
+
 #[derive(Serialize)]
-struct OnsetRow {
-    gamma: String,
+struct Row {
+    case: &'static str,
     g: String,
-    cells: Vec<String>,
+    bracket: String,
     onset: String,
+    window: String,
+    probes: String,
 }
 
-/// The onset table of `sweep` (an axis over `accel`); `law` picks the section's heading.
-pub fn section(out: &Path, sweep: &str, law: &str) -> anyhow::Result<String> {
-    let Some(rows) = read_rows(out, sweep) else {
-        return render("onset", json!({ "found": false, "sweep": sweep, "law": law }));
+fn show(v: Option<f64>) -> String {
+    v.map_or("-".into(), |v| format!("{v}"))
+}
+
+/// The brackets of the onset search in `out`, planned from its file in `sweeps`.
+pub fn brackets(sweeps: &Path, out: &Path) -> Option<(Onset, Vec<Bracket>)> {
+    let onset = Onset::load(&sweeps.join(format!("{ONSET_FIG2}.toml"))).ok()?;
+    let rows = read_rows(out, ONSET_FIG2)?;
+    let b = onset.brackets(&rows);
+    Some((onset, b))
+}
+
+pub fn section(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
+    let Some((onset, brackets)) = brackets(sweeps, out) else {
+        return render("onset", json!({ "found": false, "sweep": ONSET_FIG2 }));
     };
-    let accels = distinct(&rows, "accel");
-    let mut csv = String::from("gamma,g_s_over_2pi2,accel,waves,contrast,heaps\n");
-    let mut table = Vec::new();
-    for ((_, _), rs) in by_point(&rows) {
-        let (gamma, g) = (rs[0].axis(GAMMA).unwrap_or(f64::NAN), rs[0].axis(G).unwrap_or(f64::NAN));
-        let mut cells = Vec::new();
-        let mut onset = None;
-        for a in &accels {
-            let r = rs.iter().find(|r| r.axis("accel") == Some(*a));
-            let contrast = |r: &SweepResult| r.row.contrast.unwrap_or(f64::NAN);
-            let cell = r.map_or("-".into(), |r| {
-                format!("{} ({:.2})", if waves(r) { "**waves**" } else { "none" }, contrast(r))
-            });
-            if let Some(r) = r {
-                let _ = writeln!(
-                    csv,
-                    "{gamma},{g},{a},{},{},{}",
-                    waves(r),
-                    contrast(r),
-                    r.row.heaps.unwrap_or(f64::NAN)
-                );
-                if waves(r) && onset.is_none() {
-                    onset = Some(*a);
-                }
+    let mut csv = String::from("gamma,g_s_over_2pi2,onset_low,onset_high,onset,window_end,next_none\n");
+    let mut rows = Vec::new();
+    let mut series: Vec<Series> = Vec::new();
+    for b in &brackets {
+        let (gamma, g) = (b.labels[0].clone(), b.labels[1].clone());
+        let case = case_name(
+            gamma.replace("+", " ").split(' ').next().and_then(|v| v.parse().ok()).unwrap_or(f64::NAN),
+        );
+        let bracket = match (b.low, b.high) {
+            (Some(lo), Some(hi)) => format!("({lo}, {hi}]"),
+            (None, Some(hi)) => format!("<= {hi} (waves at the lowest value probed)"),
+            _ if b.probes.is_empty() => "not probed yet".into(),
+            _ => format!("none up to {}", show(b.probes.iter().map(|p| p.0).reduce(f64::max))),
+        };
+        let window = match (b.window_end, b.next_none) {
+            (Some(end), Some(none)) => format!("waves to {end}, none at {none}"),
+            (Some(end), None) => format!("waves to {end} (the highest probed)"),
+            _ => "-".into(),
+        };
+        let probes = b.probes.iter().map(|(v, w, n)| format!("{v}: {w}/{n}")).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(
+            csv,
+            "{gamma},{g},{},{},{},{},{}",
+            show(b.low),
+            show(b.high),
+            show(b.onset()),
+            show(b.window_end),
+            show(b.next_none)
+        );
+        rows.push(Row { case, g: g.clone(), bracket, onset: show(b.onset()), window, probes });
+        let k = ["I", "II", "III"].iter().position(|c| *c == case).unwrap_or(0);
+        if let (Some(o), Ok(x)) = (b.onset(), g.parse::<f64>()) {
+            let lo = b.low.unwrap_or(o);
+            let half = o - lo;
+            match series.iter_mut().find(|s| s.label.starts_with(&format!("case {case} "))) {
+                Some(s) => s.points.push((x, o, half)),
+                None => series.push(Series {
+                    label: format!("case {case} (gamma = {gamma}): Gamma_c"),
+                    colour: CASE_COLOURS[k % 3],
+                    points: vec![(x, o, half)],
+                    line: false,
+                    thin: false,
+                }),
             }
-            cells.push(cell);
         }
-        table.push(OnsetRow {
-            gamma: gamma.to_string(),
-            g: if g.is_nan() { "1 (fixed)".to_string() } else { g.to_string() },
-            cells,
-            onset: onset.map_or("none".into(), |o| o.to_string()),
-        });
     }
-    write_csv(out, &format!("{sweep}.csv"), &csv)?;
-    let accels: Vec<String> = accels.iter().map(f64::to_string).collect();
-    render("onset", json!({ "found": true, "sweep": sweep, "law": law, "accels": accels, "rows": table }))
+    write_csv(out, "onset_fig2.csv", &csv)?;
+    let chart = !series.is_empty();
+    if chart {
+        plot::png(&out.join("onset_fig2.png"), (1100, 520), |a| {
+            let axes = ("g_s / (2 pi)^2", "Gamma_c");
+            plot::xy_chart(
+                a,
+                "Fig. 2 bed: wave onset Gamma_c (bar: the bracket)",
+                axes,
+                (0.4, 2.6),
+                (0.0, 2.6),
+                &series,
+            )
+        })?;
+    }
+    let settled = brackets.iter().filter(|b| b.low.is_some() && b.high.is_some()).count();
+    render(
+        "onset",
+        json!({
+            "found": true, "sweep": ONSET_FIG2, "rows": rows, "chart": chart, "settled": settled,
+            "points": brackets.len(), "scan": onset.scan, "resolution": onset.resolution,
+            "seeds": onset.seeds.len(), "key": onset.key,
+        }),
+    )
 }
 
 #[derive(Serialize)]
-struct DepthRow {
-    n: String,
-    depth: String,
-    waves: usize,
-    seeds: usize,
-    lambda: String,
+struct JointRow {
+    delta: String,
+    case: String,
+    runs: usize,
+    fit: String,
+    paper: String,
+    statistic: String,
+    verdict: &'static str,
 }
 
-/// Container width of the depth sweep's bed (`scenes/fig2.toml`).
-const DEPTH_WIDTH: f64 = 200.0;
-
-pub fn depth_section(out: &Path) -> anyhow::Result<String> {
-    let Some(rows) = read_rows(out, "depth") else {
-        return render("depth", json!({ "found": false }));
+/// Fig. 2's third reading: Gamma held at Gamma_c (1 + delta).
+pub fn near_section(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
+    let (Some(rows), Some((_, brackets))) = (read_rows(out, NEAR_ONSET), brackets(sweeps, out)) else {
+        return render("near_onset", json!({ "found": false, "sweep": NEAR_ONSET }));
     };
-    let mut csv = String::from("n,n_over_w,seeds_with_waves,seeds,lambda_mean,lambda_se\n");
-    let mut table = Vec::new();
-    for n in distinct(&rows, "n") {
-        let rs: Vec<&SweepResult> = rows.iter().filter(|r| r.axis("n") == Some(n)).collect();
-        let l: Vec<f64> = rs.iter().filter(|r| waves(r)).filter_map(|r| r.row.wavelength).collect();
-        let e = (!l.is_empty()).then(|| estimate(&l));
-        let depth = n / DEPTH_WIDTH;
-        table.push(DepthRow {
-            n: n.to_string(),
-            depth: format!("{depth:.2}"),
-            waves: l.len(),
-            seeds: rs.len(),
-            lambda: e.as_ref().map_or("-".into(), pm),
-        });
-        let (mean, se) = e.map_or((f64::NAN, f64::NAN), |e| (e.mean, e.se));
-        let _ = writeln!(csv, "{n},{depth},{},{},{mean},{se}", l.len(), rs.len());
+    // Each run's delta, from its Gamma over its point's onset.
+    let onset_of = |r: &crate::study::sweep::SweepResult| {
+        let labels: Vec<&str> = r.axes.iter().take(2).map(|(_, v)| v.as_str()).collect();
+        brackets.iter().find(|b| b.labels.iter().map(String::as_str).eq(labels.iter().copied()))?.onset()
+    };
+    let delta_of = |r: &crate::study::sweep::SweepResult| {
+        Some(((r.axis("accel")? / onset_of(r)? - 1.0) * 100.0).round() / 100.0)
+    };
+    let mut joint = Vec::new();
+    let mut csv = String::from("delta,case,runs,lambda_s0,alpha,chi2,agrees\n");
+    let mut charts = Vec::new();
+    for &delta in DELTAS {
+        let mine: Vec<_> =
+            rows.iter().filter(|r| delta_of(r).is_some_and(|d| (d - delta).abs() < 1e-9)).cloned().collect();
+        let r = reading(&mine, Some(PAPER_UNSTABLE_I), &wave_length);
+        for (name, _, fit) in &r.fits {
+            let Some(p) = PAPER_FITS.iter().find(|p| p.0 == name) else { continue };
+            let case = name.split(',').next().unwrap_or(name);
+            let mut design = paper_design(case);
+            if name.contains("all") {
+                design.extend([2.25, 2.5]);
+            }
+            let (text, stat, verdict) =
+                match fit.as_ref().and_then(|f| Some((f, joint_verdict(f, (p.2, p.3), design_of(&design))?)))
+                {
+                    Some((f, (q, ok))) => {
+                        let _ = writeln!(csv, "{delta},{name},{},{},{},{q},{ok}", f.n, f.intercept, f.slope);
+                        (
+                            format!("{:.1} + {:.1} g", f.intercept, f.slope),
+                            format!("{q:.2}"),
+                            if ok { "**agrees**" } else { "**disagrees**" },
+                        )
+                    }
+                    None => ("no fit".into(), "-".into(), "-"),
+                };
+            joint.push(JointRow {
+                delta: delta.to_string(),
+                case: name.to_string(),
+                runs: fit.map_or(0, |f| f.n),
+                fit: text,
+                paper: format!("{} + {} g", p.2, p.3),
+                statistic: stat,
+                verdict,
+            });
+        }
+        let series: Vec<Series> = r
+            .fits
+            .iter()
+            .filter(|f| !f.0.contains("all"))
+            .enumerate()
+            .flat_map(|(k, (name, gamma, fit))| {
+                let colour = CASE_COLOURS[k % 3];
+                let mut v = vec![points_series(&r, *gamma, colour, format!("case {name}, runs with waves"))];
+                v.extend(fit.as_ref().map(|f| fit_series(f, colour, "fit")));
+                v
+            })
+            .collect();
+        charts.push((delta, series));
     }
-    write_csv(out, "depth.csv", &csv)?;
-    render("depth", json!({ "found": true, "rows": table }))
+    write_csv(out, "fig2_near_onset.csv", &csv)?;
+    plot::png(&out.join("fig2_near_onset.png"), (1100, 520 * charts.len() as u32), |a| {
+        for (area, (delta, series)) in a.split_evenly((charts.len(), 1)).iter().zip(&charts) {
+            let title = format!("Fig. 2 at Gamma = Gamma_c (1 + {delta}): lambda vs g_s");
+            plot::xy_chart(area, &title, ("g_s / (2 pi)^2", "lambda / d"), (0.4, 2.6), (0.0, 70.0), series);
+        }
+    })?;
+    render("near_onset", json!({ "found": true, "rows": joint, "deltas": DELTAS, "seeds": NEAR_SEEDS.len() }))
 }

@@ -171,6 +171,11 @@ impl Onset {
 
     /// The sweep of the probes `values[p]` at point p, every seed each.
     fn plan(&self, values: &[Vec<f64>]) -> Result<Sweep, SceneError> {
+        let seeds: Vec<toml::Value> = self.seeds.iter().map(|s| toml::Value::Integer(*s as i64)).collect();
+        self.plan_with(values, &seeds)
+    }
+
+    fn plan_with(&self, values: &[Vec<f64>], seeds: &[toml::Value]) -> Result<Sweep, SceneError> {
         let mut all: Option<Sweep> = None;
         for (picks, vals) in self.points.iter().zip(values) {
             if vals.is_empty() {
@@ -186,8 +191,7 @@ impl Onset {
                 values: vals.iter().map(float).collect(),
                 unit: None,
             });
-            let seeds = self.seeds.iter().map(|s| toml::Value::Integer(*s as i64)).collect();
-            raw.axis.push(RawAxis { keys: vec!["seed".into()], values: seeds, unit: None });
+            raw.axis.push(RawAxis { keys: vec!["seed".into()], values: seeds.to_vec(), unit: None });
             let part = Sweep::from_raw(&self.file, &self.base, raw)?;
             match &mut all {
                 Some(sweep) => sweep.runs.extend(part.runs),
@@ -227,6 +231,29 @@ impl Onset {
                 bracket(labels, probes, self.seeds.len())
             })
             .collect()
+    }
+
+    /// Runs at `1 + delta` times each point's onset (the middle of its bracket),
+    /// for every delta and seed: the points with no bracketed onset are left out.
+    /// The key's values are on the resolution's grid / 10, so ids are stable.
+    pub fn near_onset(
+        &self,
+        brackets: &[Bracket],
+        deltas: &[f64],
+        seeds: &[u64],
+    ) -> Result<Sweep, SceneError> {
+        let values: Vec<Vec<f64>> = brackets
+            .iter()
+            .map(|b| {
+                let onset = b.onset();
+                deltas
+                    .iter()
+                    .filter_map(|d| onset.map(|o| on_grid(o * (1.0 + d), self.resolution / 10.0)))
+                    .collect()
+            })
+            .collect();
+        let seeds: Vec<toml::Value> = seeds.iter().map(|s| toml::Value::Integer(*s as i64)).collect();
+        self.plan_with(&values, &seeds)
     }
 
     fn key_column(&self) -> String {

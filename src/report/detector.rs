@@ -1,0 +1,100 @@
+//! The wave detector: its two tests, checked on beds that cannot have waves, the
+//! paper's no-wave case gamma = 1 on the Fig. 2 bed, and how the fits of the
+//! first campaign moved with the contrast cut it used.
+
+use super::fig2::{PAPER_UNSTABLE_I, reading};
+use super::{G, read_rows, render};
+use crate::observe::surface::{ALPHA, Detector, MIN_HEAPS, PERMUTATIONS, SHUFFLES};
+use crate::study::sweep::SweepResult;
+use serde::Serialize;
+use serde_json::json;
+use std::path::Path;
+
+/// The detector the report reads every run with: any significant pattern.
+pub const DETECTOR: Detector = Detector { contrast_cut: 0.0 };
+
+/// Whether a run of the current campaign shows waves.
+pub fn waves(r: &SweepResult) -> bool {
+    r.row.status == "ok" && DETECTOR.waves(r.row.wave_contrast)
+}
+
+#[derive(Serialize)]
+struct NullRow {
+    point: String,
+    runs: usize,
+    detected: usize,
+    contrast: String,
+}
+
+#[derive(Serialize)]
+struct CutRow {
+    cut: String,
+    fits: Vec<String>,
+}
+
+pub fn section(out: &Path) -> anyhow::Result<String> {
+    let points = |rows: &[SweepResult], label: &dyn Fn(&SweepResult) -> String| -> Vec<NullRow> {
+        let mut keys: Vec<String> = rows.iter().map(label).collect();
+        keys.dedup();
+        keys.into_iter()
+            .map(|k| {
+                let rs: Vec<&SweepResult> = rows.iter().filter(|r| label(r) == k).collect();
+                let c: Vec<String> =
+                    rs.iter().map(|r| r.row.contrast.map_or("-".into(), |c| format!("{c:.2}"))).collect();
+                NullRow {
+                    point: k,
+                    runs: rs.len(),
+                    detected: rs.iter().filter(|r| waves(r)).count(),
+                    contrast: c.join(", "),
+                }
+            })
+            .collect()
+    };
+    let still = read_rows(out, "null-still");
+    let still_rows = still.as_ref().map(|rows| {
+        points(rows, &|r: &SweepResult| {
+            format!(
+                "gamma = {}, g_s = {}",
+                r.label("gamma_n+gamma_s").unwrap_or("-"),
+                r.label(G).unwrap_or("-")
+            )
+        })
+    });
+    let still_detected = still.as_ref().map(|rows| (rows.iter().filter(|r| waves(r)).count(), rows.len()));
+    let gamma1 = read_rows(out, "null-gamma1")
+        .map(|rows| points(&rows, &|r: &SweepResult| format!("g_s = {}", r.label(G).unwrap_or("-"))));
+    // The first campaign's Gamma-held reading, refitted with other contrast cuts
+    // under its own rule (phase 0, contrast, heaps, period doubled by sign).
+    let v1 = out.parent().map(|p| p.join("paper-v1")).and_then(|p| read_rows(&p, "fig2-accel"));
+    let cuts = v1.map(|rows| {
+        [0.1, 0.2, 0.3, 0.4]
+            .iter()
+            .map(|&cut| {
+                let v1 = |r: &SweepResult| {
+                    let w = &r.row;
+                    let shows = w.contrast.is_some_and(|c| c >= cut)
+                        && w.heaps.is_some_and(|h| h >= MIN_HEAPS)
+                        && w.period_doubled == Some(true)
+                        && w.status == "ok";
+                    shows.then_some(w.wavelength).flatten()
+                };
+                let fits = reading(&rows, Some(PAPER_UNSTABLE_I), &v1)
+                    .fits
+                    .iter()
+                    .map(|(name, _, f)| match f {
+                        Some(f) => format!("{name}: {:.1} + {:.1} g ({} runs)", f.intercept, f.slope, f.n),
+                        None => format!("{name}: no fit"),
+                    })
+                    .collect();
+                CutRow { cut: cut.to_string(), fits }
+            })
+            .collect::<Vec<_>>()
+    });
+    render(
+        "detector",
+        json!({
+            "alpha": ALPHA, "permutations": PERMUTATIONS, "shuffles": SHUFFLES, "min_heaps": MIN_HEAPS,
+            "still": still_rows, "still_detected": still_detected, "gamma1": gamma1, "cuts": cuts,
+        }),
+    )
+}
