@@ -451,3 +451,18 @@ fn an_onset_search_writes_its_brackets_and_resumes_without_running_again() {
     let o = vibrobed(&["onset", "plain.toml"], dir.path());
     assert!(!o.status.success() && text(&o).contains("[onset]"), "{}", text(&o));
 }
+
+#[test]
+fn the_paper_report_renders_from_a_folder_without_results_and_says_what_is_missing() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweeps = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/paper");
+    let o =
+        vibrobed(&["paper", "--report-only", "--out", "p", "--sweeps", sweeps.to_str().unwrap()], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    let report = std::fs::read_to_string(dir.path().join("p/REPORT.md")).unwrap();
+    for sweep in
+        ["null-still", "onset-fig2", "fig2-near-onset", "fig1-native", "fig2-accel", "nowave", "depth"]
+    {
+        assert!(report.contains(&format!("`{sweep}` has no results")), "{sweep}:\n{report}");
+    }
+}

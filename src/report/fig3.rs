@@ -16,18 +16,19 @@ pub fn section(out: &Path, accel: Option<&Reading>) -> anyhow::Result<String> {
     write_csv(out, "fig3_fits.csv", &csv)?;
     // The slopes of both laws, for "the same law?".
     let slopes: Option<Vec<String>> = accel.map(|a| {
-        r.fits
-            .iter()
-            .chain(a.fits.iter().filter(|f| !f.0.contains("all")))
-            .filter_map(|(name, _, fit)| {
-                let f = fit.as_ref()?;
-                Some(format!(
-                    "{name}: alpha = {:.1} ± {:.1}, lambda_s0 = {:.1} ± {:.1}",
+        let hertz = r.fits.iter().map(|f| ("Hertz", f));
+        let wca = a.fits.iter().filter(|f| !f.0.contains("all")).map(|f| ("WCA", f));
+        hertz
+            .chain(wca)
+            .map(|(law, (name, _, fit))| match fit {
+                Some(f) => format!(
+                    "{law}, {name}: alpha = {:.1} ± {:.1}, lambda_s0 = {:.1} ± {:.1}",
                     f.slope,
                     f.ci(f.se_slope),
                     f.intercept,
                     f.ci(f.se_intercept)
-                ))
+                ),
+                None => format!("{law}, {name}: fewer than 3 runs with waves, no fit"),
             })
             .collect()
     });

@@ -23,7 +23,7 @@ use crate::io::write_atomic;
 use crate::observe::statistics::Estimate;
 use crate::study::onset::{Onset, run_onset};
 use crate::study::sweep::{RESULTS, Sweep, SweepOptions, SweepResult, read_results, run_sweep};
-use anyhow::bail;
+use anyhow::{Context, bail};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -91,6 +91,7 @@ pub fn paper(opts: &PaperOptions) -> anyhow::Result<PathBuf> {
             bail!("{} run(s) failed (run again to retry them):\n  {}", errors.len(), errors.join("\n  "));
         }
     }
+    std::fs::create_dir_all(&opts.out).with_context(|| format!("cannot create {}", opts.out.display()))?;
     let text = build(&opts.sweeps, &opts.out)?;
     let path = opts.out.join("REPORT.md");
     write_atomic(&path, text.as_bytes())?;

@@ -22,7 +22,7 @@ struct Row {
     case: String,
     seed: String,
     windows: String,
-    peak: String,
+    windows_with_waves: String,
     last: String,
     waves: &'static str,
 }
@@ -39,43 +39,58 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
     let Some(rows) = read_rows(out, "nowave") else {
         return render("nowave", json!({ "found": false }));
     };
-    let mut csv = String::from("engine,case,seed,window_start_cycle,contrast,corr_lag1\n");
+    let mut csv = String::from("engine,case,seed,window_start_cycle,contrast,corr_lag1,waves\n");
     let mut series = Vec::new();
     let mut table = Vec::new();
-    let mut cases: BTreeMap<String, Vec<(bool, f64)>> = BTreeMap::new();
+    let mut missing = Vec::new();
+    let mut cases: BTreeMap<String, Vec<(bool, usize)>> = BTreeMap::new();
     let lammps = read_rows(out, "nowave-lammps").unwrap_or_default();
     let all = rows.iter().map(|r| ("native", r)).chain(lammps.iter().map(|r| ("LAMMPS", r)));
     for (k, (engine, r)) in all.enumerate() {
         let case = r.label(GAMMA).unwrap_or_default().to_string();
         let seed = r.label("seed").unwrap_or("1").to_string();
-        let (xs, profiles) = if engine == "native" {
-            surface_profiles(&out.join("nowave/runs").join(&r.row.id).join("surface.csv"))?
+        let read = if engine == "native" {
+            surface_profiles(&out.join("nowave/runs").join(&r.row.id).join("surface.csv"))
         } else {
-            dump_profiles(&out.join("nowave-lammps/runs").join(&r.row.id))?
+            dump_profiles(&out.join("nowave-lammps/runs").join(&r.row.id))
+        };
+        // Run folders are not committed: a report from a clone says which are missing.
+        let (xs, profiles) = match read {
+            Ok(p) => p,
+            Err(e) => {
+                missing.push(format!("{engine} {}: {e:#}", r.row.id));
+                continue;
+            }
         };
         let width = xs.last().map_or(150.0, |x| x + xs[0]);
         let contrast =
             |chunk: &[Vec<f64>]| surface::dominant_wave(chunk, &xs, width).map_or(f64::NAN, |w| w.contrast);
         let mut contrasts = Vec::new();
+        // The detector's rule on each window (phase 0): heaps that appear and die
+        // show in some windows and not at the end.
+        let mut windows_with_waves = 0;
         for (w, chunk) in profiles.chunks(WINDOW).enumerate() {
             let c1 = surface::lag_correlation(chunk, 1).unwrap_or(f64::NAN);
-            let _ = writeln!(csv, "{engine},{case},{seed},{},{},{c1}", w * WINDOW + 1, contrast(chunk));
+            let shows =
+                surface::Evidence::of(&[surface::WaveReading::of(chunk, &xs, width)]).contrast.is_some();
+            windows_with_waves += usize::from(shows);
+            let start = w * WINDOW + 1;
+            let _ = writeln!(csv, "{engine},{case},{seed},{start},{},{c1},{shows}", contrast(chunk));
             contrasts.push(((w * WINDOW + WINDOW / 2) as f64, contrast(chunk), 0.0));
         }
-        let peak = profiles.chunks(2).map(contrast).fold(0.0, f64::max);
         let last = surface::WaveReading::of(&profiles[profiles.len().saturating_sub(50)..], &xs, width);
         let lc = last.wave.map_or(f64::NAN, |w| w.contrast);
         // The detector's rule on phase 0 of the last 50 cycles.
         let waves = surface::Evidence::of(&[last]).contrast.is_some();
         if engine == "native" {
-            cases.entry(case.clone()).or_default().push((waves, peak));
+            cases.entry(case.clone()).or_default().push((waves, windows_with_waves));
         }
         table.push(Row {
             engine,
             case: case.clone(),
             seed: seed.clone(),
             windows: contrasts.iter().map(|c| format!("{:.2}", c.1)).collect::<Vec<_>>().join(" "),
-            peak: format!("{peak:.2}"),
+            windows_with_waves: format!("{windows_with_waves}/{}", contrasts.len()),
             last: format!(
                 "{lc:.2}, {:+.2}, {:+.2}",
                 last.corr_lag1.unwrap_or(f64::NAN),
@@ -88,23 +103,18 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
         series.push(Series { label, colour, points: contrasts, line: true, thin: k % 2 == 1 });
     }
     write_csv(out, "nowave_series.csv", &csv)?;
-    // The noise floor of the 2-cycle peak: the case the paper and this project agree has no waves.
-    let floor = cases.get("1.0+1.0").map_or(f64::NAN, |v| v.iter().map(|r| r.1).fold(0.0, f64::max));
     let verdicts: Vec<Verdict> = cases
         .iter()
         .map(|(case, runs)| {
             let ends = runs.iter().filter(|r| r.0).count();
-            let peak = runs.iter().map(|r| r.1).fold(0.0, f64::max);
+            let windows: usize = runs.iter().map(|r| r.1).sum();
             let (paper, ok) = match case.as_str() {
                 "2.0+2.0" => ("waves (Fig. 1)", ends == runs.len()),
-                "0.4+0.0" => ("heaps appear, do not last", ends == 0 && peak > floor),
+                "0.4+0.0" => ("heaps appear, do not last", ends == 0 && windows > 0),
                 _ => ("no waves", ends == 0),
             };
-            let measured = format!(
-                "waves at the end in {ends}/{} seeds; peak 2-cycle contrast {peak:.2} (no-wave floor \
-                 {floor:.2})",
-                runs.len()
-            );
+            let measured =
+                format!("waves at the end in {ends}/{} seeds; {windows} windows with waves", runs.len());
             Verdict {
                 case: case.clone(),
                 paper,
@@ -117,7 +127,7 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
         let title = "wave contrast over 10-cycle windows (thin: second seed or run)";
         plot::xy_chart(a, title, ("cycle", "contrast"), (0.0, 100.0), (0.0, 1.0), &series)
     })?;
-    render("nowave", json!({ "found": true, "rows": table, "verdicts": verdicts }))
+    render("nowave", json!({ "found": true, "rows": table, "verdicts": verdicts, "missing": missing }))
 }
 
 /// Phase-0 profiles per cycle from a run's surface.csv, and the column centres.

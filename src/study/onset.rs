@@ -434,7 +434,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("o.toml");
         let text = "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 2\n[[axis]]\nkeys = [\"g_s\"]\n\
-                    values = [39.47841760435743]\n[onset]\nscan = [0.8, 1.6, 2.4]\nresolution = 0.2\nseeds = [1, 2, 3]\n";
+                    values = [39.47841760435743]\n\
+                    [onset]\nscan = [0.8, 1.6, 2.4]\nresolution = 0.2\nseeds = [1, 2, 3]\n";
         std::fs::write(&file, text).unwrap();
         let onset = Onset::load(&file).unwrap();
         let round = |probes: Vec<(f64, usize, usize)>| onset.next_round(&[bracket(vec![], probes, 3)]);
