@@ -94,9 +94,54 @@ pub fn compare(metric: &str, native: Vec<Estimate>, engine: Vec<Estimate>, alpha
     }
 }
 
+/// The antimode of a sample with two groups: the lowest point of its Gaussian
+/// kernel density (Silverman's bandwidth, 0.9 min(SD, IQR / 1.34) n^(-1/5))
+/// between its two highest modes, on a grid of 1000 steps over the sample's range;
+/// None for fewer than 10 values or a density with one mode.
+pub fn antimode(xs: &[f64]) -> Option<f64> {
+    let mut v: Vec<f64> = xs.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.len() < 10 {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len() as f64;
+    let e = estimate(&v);
+    let sd = e.se * n.sqrt();
+    let iqr = v[(0.75 * n) as usize] - v[(0.25 * n) as usize];
+    let h = 0.9 * sd.min(iqr / 1.34) * n.powf(-0.2);
+    if !(h > 0.0) {
+        return None;
+    }
+    let (lo, hi) = (v[0], v[v.len() - 1]);
+    let grid: Vec<f64> = (0..=1000).map(|k| lo + (hi - lo) * k as f64 / 1000.0).collect();
+    let density: Vec<f64> =
+        grid.iter().map(|x| v.iter().map(|xi| (-0.5 * ((x - xi) / h).powi(2)).exp()).sum()).collect();
+    let mut modes: Vec<usize> = (1..grid.len() - 1)
+        .filter(|&k| density[k] > density[k - 1] && density[k] >= density[k + 1])
+        .collect();
+    if modes.len() < 2 {
+        return None;
+    }
+    modes.sort_by(|a, b| density[*b].total_cmp(&density[*a]));
+    let (a, b) = (modes[0].min(modes[1]), modes[0].max(modes[1]));
+    (a..=b).min_by(|x, y| density[*x].total_cmp(&density[*y])).map(|k| grid[k])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_antimode_lies_between_two_groups_and_one_group_has_none() {
+        let two: Vec<f64> = (0..40)
+            .map(|i| if i % 2 == 0 { 0.1 + 0.001 * i as f64 } else { 0.6 - 0.001 * i as f64 })
+            .collect();
+        let a = antimode(&two).unwrap();
+        assert!(a > 0.2 && a < 0.5, "{a}");
+        let one: Vec<f64> = (0..40).map(|i| 0.3 + 0.001 * i as f64).collect();
+        assert_eq!(antimode(&one), None);
+        assert_eq!(antimode(&[0.1, 0.9]), None);
+    }
 
     #[test]
     fn estimates_and_comparisons() {

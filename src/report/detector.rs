@@ -4,18 +4,30 @@
 
 use super::fig2::{PAPER_UNSTABLE_I, reading};
 use super::{G, read_rows, render};
+use crate::observe::statistics::antimode;
 use crate::observe::surface::{ALPHA, Detector, MIN_HEAPS, PERMUTATIONS, SHUFFLES};
 use crate::study::sweep::SweepResult;
 use serde::Serialize;
 use serde_json::json;
 use std::path::Path;
 
-/// The detector the report reads every run with: any significant pattern.
-pub const DETECTOR: Detector = Detector { contrast_cut: 0.0 };
+/// The onset file whose wave rule every section reads runs with: the one
+/// source of the contrast cut.
+const RULE_FILE: &str = include_str!("../../sweeps/paper/onset-fig2.toml");
+
+/// The detector of the committed Fig. 2 onset search.
+pub fn detector() -> Detector {
+    static RULE: std::sync::OnceLock<Detector> = std::sync::OnceLock::new();
+    *RULE.get_or_init(|| {
+        let table: toml::Table = toml::from_str(RULE_FILE).expect("the committed onset file parses");
+        let cut = table.get("onset").and_then(|o| o.get("contrast_cut")).and_then(toml::Value::as_float);
+        Detector { contrast_cut: cut.expect("the committed onset file states its contrast cut") }
+    })
+}
 
 /// Whether a run of the current campaign shows waves.
 pub fn waves(r: &SweepResult) -> bool {
-    r.row.status == "ok" && DETECTOR.waves(r.row.wave_contrast)
+    r.row.status == "ok" && detector().waves(r.row.wave_contrast)
 }
 
 #[derive(Serialize)]
@@ -90,9 +102,18 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
             })
             .collect::<Vec<_>>()
     });
+    // The cut's derivation, redone on every evidence contrast now on disk.
+    let contrasts: Vec<f64> = [super::onset::ONSET_FIG2, super::onset::NEAR_ONSET]
+        .iter()
+        .filter_map(|s| read_rows(out, s))
+        .flatten()
+        .filter_map(|r| r.row.wave_contrast)
+        .collect();
+    let antimode = antimode(&contrasts).map(|a| format!("{a:.2}"));
     render(
         "detector",
         json!({
+            "cut": detector().contrast_cut, "antimode": antimode, "evidence_runs": contrasts.len(),
             "alpha": ALPHA, "permutations": PERMUTATIONS, "shuffles": SHUFFLES, "min_heaps": MIN_HEAPS,
             "still": still_rows, "still_detected": still_detected, "gamma1": gamma1, "cuts": cuts,
         }),

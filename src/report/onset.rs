@@ -60,6 +60,9 @@ pub fn section(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
     let mut csv = String::from("gamma,g_s_over_2pi2,onset_low,onset_high,onset,window_end,next_none\n");
     let mut rows = Vec::new();
     let mut series: Vec<Series> = Vec::new();
+    let scanned = |b: &Bracket| {
+        onset.scan.iter().all(|v| b.probes.iter().any(|p| (p.0 - v).abs() < 1e-9 && p.2 >= onset.seeds.len()))
+    };
     for b in &brackets {
         let (gamma, g) = (b.labels[0].clone(), b.labels[1].clone());
         let case = case_name(
@@ -69,6 +72,7 @@ pub fn section(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
             (Some(lo), Some(hi)) => format!("({lo}, {hi}]"),
             (None, Some(hi)) => format!("<= {hi} (waves at the lowest value probed)"),
             _ if b.probes.is_empty() => "not probed yet".into(),
+            _ if !scanned(b) => "scan in progress".into(),
             _ => format!("none up to {}", show(b.probes.iter().map(|p| p.0).reduce(f64::max))),
         };
         let window = match (b.window_end, b.next_none) {
