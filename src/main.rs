@@ -1,7 +1,8 @@
 //! The `vibrobed` command line.
 
+use anyhow::Context;
 use clap::{Parser, Subcommand};
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use vibrobed::engine::Engine;
@@ -158,6 +159,21 @@ enum Command {
     },
 }
 
+/// A line to standard output; a failed write (a closed pipe, a full disk) is an
+/// error that ends the command, not a panic.
+macro_rules! say {
+    ($($t:tt)*) => {
+        writeln!(std::io::stdout(), $($t)*).context("cannot write to standard output")?
+    };
+}
+
+/// The same without the newline.
+macro_rules! say_raw {
+    ($($t:tt)*) => {
+        write!(std::io::stdout(), $($t)*).context("cannot write to standard output")?
+    };
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     if let Some(t) = cli.threads {
@@ -207,27 +223,27 @@ fn execute(command: Command) -> anyhow::Result<()> {
                     (run(&scene, &opts)?, out)
                 }
             };
-            println!(
-                "{}: {} discs, {} model, {} steps ({:.1} cycles)",
-                s.name, s.n, s.model, s.steps, s.cycles
-            );
+            say!("{}: {} discs, {} model, {} steps ({:.1} cycles)", s.name, s.n, s.model, s.steps, s.cycles);
             match s.waves.wave {
                 Some(w) => {
-                    println!(
+                    say!(
                         "heaps: {:.2} (wavelength {:.2} d, contrast {:.2}) over {} cycles",
-                        w.heaps, w.wavelength, w.contrast, s.sampled_cycles
+                        w.heaps,
+                        w.wavelength,
+                        w.contrast,
+                        s.sampled_cycles
                     )
                 }
-                None => println!("heaps: none measured (no cycles sampled after the transient)"),
+                None => say!("heaps: none measured (no cycles sampled after the transient)"),
             }
             let f = |c: Option<f64>| c.map_or("n/a".to_string(), |c| format!("{c:+.2}"));
-            println!(
+            say!(
                 "period doubling: {} (h(x) correlation {} at one cycle, {} at two)",
                 if s.waves.period_doubled { "yes, f/2" } else { "no" },
                 f(s.waves.corr_lag1),
                 f(s.waves.corr_lag2)
             );
-            println!(
+            say!(
                 "energy budget error: {:.2e} of the energy dissipated after the transient",
                 s.budget_error_rel
             );
@@ -236,11 +252,13 @@ fn execute(command: Command) -> anyhow::Result<()> {
             } else {
                 String::new()
             };
-            println!(
+            say!(
                 "speed: {:.3e} atom-steps/s on {} threads{both} ({:.1} s)",
-                s.atom_steps_per_second, s.threads, s.wall_seconds
+                s.atom_steps_per_second,
+                s.threads,
+                s.wall_seconds
             );
-            println!("files: {}", out.display());
+            say!("files: {}", out.display());
             Ok(())
         }
         Command::Deck { scene, set, engine, out, force } => {
@@ -253,7 +271,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             }
             let state = vibrobed::scene::initial::initial_state(&scene)?;
             let deck = write_deck(engine, &scene, &state, &DeckSettings::for_scene(&scene), &out)?;
-            println!(
+            say!(
                 "wrote {} and {}; run it with: {} -in in.bed (in {})",
                 deck.display(),
                 out.join("bed.data").display(),
@@ -277,8 +295,8 @@ fn execute(command: Command) -> anyhow::Result<()> {
                 );
             }
             let outcome = run_suite(suite, &out)?;
-            println!("{}", outcome.table);
-            println!("report: {}", outcome.report.display());
+            say!("{}", outcome.table);
+            say!("report: {}", outcome.report.display());
             if !outcome.failures.is_empty() {
                 anyhow::bail!(
                     "{} cross-check comparison(s) disagree:\n  {}",
@@ -286,14 +304,14 @@ fn execute(command: Command) -> anyhow::Result<()> {
                     outcome.failures.join("\n  ")
                 );
             }
-            println!("every comparison agrees");
+            say!("every comparison agrees");
             Ok(())
         }
         Command::Bench { scene, set, cycles, scaling, history } => {
             let scene = Scene::load(scene.as_deref(), &set)?;
             let work = tempfile::tempdir()?;
             let scaling: Vec<usize> = scaling.into_iter().map(|n| n as usize).collect();
-            print!("{}", vibrobed::study::bench::bench(&scene, cycles, &scaling, &history, work.path())?);
+            say_raw!("{}", vibrobed::study::bench::bench(&scene, cycles, &scaling, &history, work.path())?);
             Ok(())
         }
         Command::Sweep { sweep, out, jobs, plan: only_plan } => {
@@ -302,15 +320,9 @@ fn execute(command: Command) -> anyhow::Result<()> {
             if only_plan {
                 let done = vibrobed::study::sweep::done_ids(&plan, &out)?;
                 for r in &plan.runs {
-                    println!("{} {}", if done.contains(&r.id) { "done   " } else { "pending" }, r.id);
+                    say!("{} {}", if done.contains(&r.id) { "done   " } else { "pending" }, r.id);
                 }
-                println!(
-                    "{}: {} runs, {} done, into {}",
-                    plan.name,
-                    plan.runs.len(),
-                    done.len(),
-                    out.display()
-                );
+                say!("{}: {} runs, {} done, into {}", plan.name, plan.runs.len(), done.len(), out.display());
                 return Ok(());
             }
             let jobs = jobs.map_or_else(rayon::current_num_threads, |j| j as usize);
@@ -319,7 +331,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
                 &plan,
                 &vibrobed::study::sweep::SweepOptions { out, jobs, progress },
             )?;
-            println!(
+            say!(
                 "{}: {} runs done now in {:.0} s on {jobs} job(s), {} already done; results in {}",
                 plan.name,
                 o.ran,
@@ -345,7 +357,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             let o = vibrobed::study::onset::run_onset(&onset, &opts)?;
             for b in &o.brackets {
                 let show = |v: Option<f64>| v.map_or("-".to_string(), |v| v.to_string());
-                println!(
+                say!(
                     "{}: onset {} in ({}, {}], waves up to {}, none again at {}",
                     b.labels.join(" "),
                     show(b.onset()),
@@ -355,7 +367,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
                     show(b.next_none)
                 );
             }
-            println!("{}: {} probes run now, brackets in {}", onset.name, o.ran, o.csv.display());
+            say!("{}: {} probes run now, brackets in {}", onset.name, o.ran, o.csv.display());
             if !o.errors.is_empty() {
                 anyhow::bail!(
                     "{} probe(s) failed (run again to retry them):\n  {}",
@@ -375,7 +387,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
                 progress,
                 run: !report_only,
             })?;
-            println!("report: {}", report.display());
+            say!("report: {}", report.display());
             Ok(())
         }
         Command::Convergence { out, no_lammps, force } => {
@@ -385,11 +397,11 @@ fn execute(command: Command) -> anyhow::Result<()> {
                     out.display()
                 );
             }
-            print!("{}", vibrobed::study::convergence::convergence(&out, !no_lammps)?);
+            say_raw!("{}", vibrobed::study::convergence::convergence(&out, !no_lammps)?);
             Ok(())
         }
         Command::Scene { scene, set } => {
-            print!("{}", Scene::load(scene.as_deref(), &set)?.to_toml());
+            say_raw!("{}", Scene::load(scene.as_deref(), &set)?.to_toml());
             Ok(())
         }
     }

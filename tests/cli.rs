@@ -375,6 +375,8 @@ fn every_cli_error_path_says_what_is_wrong_without_panicking() {
         (&["run", "--out", "a-file"], 1, "exists and is not a folder"),
         (&["run", "--set", "steps_per_cycle=100", "--out", "r"], 1, "--allow-unstable-dt"),
         (&["scene", "--set", "width=-1"], 1, "`width`: must be > 0"),
+        (&["run", "--set", "width=1e308", "--out", "w"], 1, "`width`: must be at most"),
+        (&["run", "--set", "name=../../escape"], 1, "`name`: must be 1 to 100 letters"),
         (&["deck", "--engine", "liggghts", "--out", "dk"], 1, "LIGGGHTS runs only the hooke law"),
         (&["deck", "--engine", "lammps", "--out", "has-deck"], 1, "already holds a deck"),
         (&["deck", "--engine", "gromacs", "--out", "dk2"], 2, "invalid value"),
@@ -397,7 +399,7 @@ fn every_cli_error_path_says_what_is_wrong_without_panicking() {
     }
     assert_eq!(std::fs::read_to_string(d.join("has-report/REPORT.md")).unwrap(), "mine");
     assert_eq!(std::fs::read_to_string(d.join("has-deck/in.bed")).unwrap(), "mine");
-    for never in ["r", "dk", "dk2", "p"] {
+    for never in ["r", "dk", "dk2", "p", "w", "../escape"] {
         assert!(!d.join(never).exists(), "{never} was written by a refused command");
     }
 }
@@ -464,5 +466,36 @@ fn the_paper_report_renders_from_a_folder_without_results_and_says_what_is_missi
         ["null-still", "onset-fig2", "fig2-near-onset", "fig1-native", "fig2-accel", "nowave", "depth"]
     {
         assert!(report.contains(&format!("`{sweep}` has no results")), "{sweep}:\n{report}");
+    }
+}
+
+#[test]
+fn results_take_the_umask_and_a_failed_write_to_stdout_is_an_error_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = vibrobed(
+        &["run", "--set", "cycles=1", "--set", "n=50", "--set", "width=20", "--out", "r"],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let status = std::fs::read_to_string("/proc/self/status").unwrap();
+        let umask = status
+            .lines()
+            .find_map(|l| l.strip_prefix("Umask:"))
+            .map(|u| u32::from_str_radix(u.trim(), 8).unwrap());
+        let expected = 0o666 & !umask.unwrap_or(0o022);
+        for f in ["scene.toml", "summary.json", "thermo.csv", "final.lammpstrj"] {
+            let mode = std::fs::metadata(dir.path().join("r").join(f)).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode, expected, "{f}: {mode:o}, the umask gives {expected:o}");
+        }
+    }
+    if Path::new("/dev/full").exists() {
+        let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_vibrobed")).arg("scene").stdout(full).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(err.contains("cannot write to standard output") && !err.contains("panicked"), "{err}");
     }
 }

@@ -17,6 +17,10 @@ use crate::physics::setup::Setup;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+/// Widest container, in d: ten times the 10^7 discs side by side, so that every
+/// cell grid and surface profile over it stays bounded.
+pub const MAX_WIDTH: f64 = 1e8;
+
 /// The embedded default scene: the paper's Fig. 1 bed.
 pub const DEFAULT_SCENE: &str = include_str!("../../scenes/fig1.toml");
 
@@ -332,12 +336,26 @@ impl Scene {
     }
 
     pub fn resolve(layers: &[Layer]) -> Result<Scene, SceneError> {
-        let (name, _) = require(layers, "name", |r| r.name.clone())?;
+        let (name, src) = require(layers, "name", |r| r.name.clone())?;
+        // The name becomes a folder under runs/: one plain path component.
+        let plain = |c: char| c.is_ascii_alphanumeric() || "._-+=".contains(c);
+        if name.is_empty() || name.len() > 100 || name.starts_with('.') || !name.chars().all(plain) {
+            return Err(err(
+                src,
+                "name",
+                format!(
+                    "must be 1 to 100 letters, digits or . _ - + = and not start with a dot (got {name:?})"
+                ),
+            ));
+        }
         let (model, _) = require(layers, "model", |r| r.model)?;
         let (k, src) = require(layers, "k", |r| r.k)?;
         let k = positive(src, "k", k)?;
         let (width, src) = require(layers, "width", |r| r.width)?;
         let width = positive(src, "width", width)?;
+        if width > MAX_WIDTH {
+            return Err(err(src, "width", format!("must be at most {MAX_WIDTH:e} d (got {width:e})")));
+        }
         let (g_s, src) = require(layers, "g_s", |r| r.g_s)?;
         let g_s = non_negative(src, "g_s", g_s)?;
         let (gamma_n, src) = require(layers, "gamma_n", |r| r.gamma_n)?;
