@@ -288,6 +288,9 @@ fn execute(command: Command) -> anyhow::Result<()> {
                     chrono::Local::now().format("%Y%m%d-%H%M%S")
                 )),
             });
+            if out.exists() && !out.is_dir() {
+                anyhow::bail!("{} exists and is not a folder: choose another --out", out.display());
+            }
             if out.join("REPORT.md").exists() && !force {
                 anyhow::bail!(
                     "{} already holds a report: choose another --out, or pass --force to overwrite it",

@@ -377,6 +377,9 @@ fn every_cli_error_path_says_what_is_wrong_without_panicking() {
         (&["scene", "--set", "width=-1"], 1, "`width`: must be > 0"),
         (&["run", "--set", "width=1e308", "--out", "w"], 1, "`width`: must be at most"),
         (&["run", "--set", "name=../../escape"], 1, "`name`: must be 1 to 100 letters"),
+        (&["run", "--set", "gamma_n=1e12", "--out", "g"], 1, "the largest a scene allows, is not stable"),
+        (&["run", "--set", "steps_per_cycle=10", "--out", "s10"], 1, "`steps_per_cycle` = 10 gives dt"),
+        (&["xcheck", "--out", "a-file"], 1, "exists and is not a folder"),
         (&["deck", "--engine", "liggghts", "--out", "dk"], 1, "LIGGGHTS runs only the hooke law"),
         (&["deck", "--engine", "lammps", "--out", "has-deck"], 1, "already holds a deck"),
         (&["deck", "--engine", "gromacs", "--out", "dk2"], 2, "invalid value"),
@@ -399,7 +402,7 @@ fn every_cli_error_path_says_what_is_wrong_without_panicking() {
     }
     assert_eq!(std::fs::read_to_string(d.join("has-report/REPORT.md")).unwrap(), "mine");
     assert_eq!(std::fs::read_to_string(d.join("has-deck/in.bed")).unwrap(), "mine");
-    for never in ["r", "dk", "dk2", "p", "w", "../escape"] {
+    for never in ["r", "dk", "dk2", "p", "w", "../escape", "g", "s10"] {
         assert!(!d.join(never).exists(), "{never} was written by a refused command");
     }
 }

@@ -11,7 +11,7 @@ use crate::physics::container::Frame;
 use crate::physics::state::{Snapshot, State};
 use crate::scene::initial::initial_state;
 use crate::scene::stability::{self, StepBound};
-use crate::scene::{Initial, Scene};
+use crate::scene::{Initial, MAX_STEPS_PER_CYCLE, Scene};
 use crate::sim::integrator::{Simulation, Unstable};
 use anyhow::{Context, bail};
 use checkpoint::{CHECKPOINT, Progress};
@@ -156,7 +156,11 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
 pub fn resume(dir: &Path, opts: &RunOptions) -> anyhow::Result<Summary> {
     let progress = Progress::load(dir)?;
     let path = dir.join(CHECKPOINT);
-    let scene = Scene::load(Some(&dir.join("scene.toml")), &[])?;
+    let scene_file = dir.join("scene.toml");
+    if !scene_file.is_file() {
+        bail!("{}: missing: a run folder keeps its scene beside its checkpoint", scene_file.display());
+    }
+    let scene = Scene::load(Some(&scene_file), &[])?;
     if scene.to_toml() != progress.scene {
         bail!(
             "{}: the checkpoint belongs to another scene than {}",
@@ -287,13 +291,13 @@ fn check_time_step(scene: &Scene, state: &State, allow: bool) -> anyhow::Result<
             bail!(
                 "{}: {what}, deeper than any impact or load of the scene reaches (V = {:.4e}, V'' = {:.4e}); \
                  at dt = {:.4e} the run would explode (stable only for dt < {:.4e}): relax the state first \
-                 (for instance LAMMPS `minimize` with the same law), or set steps_per_cycle >= {}",
+                 (for instance LAMMPS `minimize` with the same law), or set {}",
                 file.display(),
                 law.energy(deep.distance),
                 law.stiffness(deep.distance),
                 scene.dt(),
                 b.dt_max,
-                (1.0 / b.dt_max).ceil() as u64
+                steps_needed(b.dt_max)
             );
         }
     }
@@ -302,7 +306,7 @@ fn check_time_step(scene: &Scene, state: &State, allow: bool) -> anyhow::Result<
             "`steps_per_cycle` = {} gives dt = {:.4e} cycle, beyond the stability bound dt < {:.4e} \
              set by the {} {} (impact at {:.1} d/cycle reaching r = {:.4} d from a disc and {:.4} d \
              from a wall; load {:.3e} carried at r = {:.4} d): \
-             set steps_per_cycle >= {}, or pass --allow-unstable-dt to run anyway",
+             set {}, or pass --allow-unstable-dt to run anyway",
             scene.steps_per_cycle,
             scene.dt(),
             b.dt_max,
@@ -313,7 +317,7 @@ fn check_time_step(scene: &Scene, state: &State, allow: bool) -> anyhow::Result<
             b.closest_wall,
             b.load,
             b.loaded,
-            (1.0 / b.dt_max).ceil() as u64
+            steps_needed(b.dt_max)
         );
     }
     if b.omega * scene.dt() > stability::ACCURATE_OMEGA_DT {
@@ -363,6 +367,20 @@ fn write_outputs(
     }
     write(out, "summary.json", &serde_json::to_string_pretty(summary)?)?;
     Ok(())
+}
+
+/// What to set for a stable dt: steps_per_cycle >= N, or, beyond the scene's
+/// largest steps_per_cycle, that no step the scene allows is stable.
+fn steps_needed(dt_max: f64) -> String {
+    let n = (1.0 / dt_max).ceil();
+    if n <= MAX_STEPS_PER_CYCLE as f64 {
+        format!("steps_per_cycle >= {n}")
+    } else {
+        format!(
+            "a softer or less damped contact: even steps_per_cycle = {MAX_STEPS_PER_CYCLE}, the largest a scene \
+             allows, is not stable (it would need {n:.3e})"
+        )
+    }
 }
 
 /// Stop an unstable run: keep the last good state (end of the last whole cycle)

@@ -17,6 +17,9 @@ use crate::physics::setup::Setup;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+/// Finest time step a scene may ask for: 1 / MAX_STEPS_PER_CYCLE cycle.
+pub const MAX_STEPS_PER_CYCLE: u64 = 100_000_000;
+
 /// Widest container, in d: ten times the 10^7 discs side by side, so that every
 /// cell grid and surface profile over it stays bounded.
 pub const MAX_WIDTH: f64 = 1e8;
@@ -403,7 +406,7 @@ impl Scene {
         };
 
         let (spc, src) = require(layers, "steps_per_cycle", |r| r.steps_per_cycle)?;
-        let steps_per_cycle = in_range(src, "steps_per_cycle", spc, 10, 100_000_000)?;
+        let steps_per_cycle = in_range(src, "steps_per_cycle", spc, 10, MAX_STEPS_PER_CYCLE)?;
         let steps = match pick(layers, |r| r.steps) {
             Some((s, src)) => in_range(src, "steps", s, 1, MAX_STEPS)?,
             None => {
@@ -486,7 +489,12 @@ impl Scene {
         let phase_bins = in_range(src, "output.phase_bins", phase_bins, 1, 1000)?;
         let (density_every, src) =
             outu(&|o| o.density_every).ok_or_else(|| err("scene", "output.density_every", "is missing"))?;
-        let density_every = in_range(src, "output.density_every", density_every, 1, steps_per_cycle)?;
+        // The default scene's 25 steps shrink to fit a coarser time step.
+        let density_every = if src == DEFAULT_SOURCE {
+            density_every.min(steps_per_cycle)
+        } else {
+            in_range(src, "output.density_every", density_every, 1, steps_per_cycle)?
+        };
         let (surface_bin, src) =
             out(&|o| o.surface_bin).ok_or_else(|| err("scene", "output.surface_bin", "is missing"))?;
         let surface_bin = positive(src, "output.surface_bin", surface_bin)?;
@@ -500,6 +508,12 @@ impl Scene {
         let (surface_phases, src) =
             outu(&|o| o.surface_phases).ok_or_else(|| err("scene", "output.surface_phases", "is missing"))?;
         let surface_phases = in_range(src, "output.surface_phases", surface_phases, 1, 64)?;
+        // The default scene's 4 phases shrink to what a coarse time step can place.
+        let surface_phases = if src == DEFAULT_SOURCE {
+            (1..=surface_phases).rev().find(|p| steps_per_cycle % p == 0).unwrap_or(1)
+        } else {
+            surface_phases
+        };
         if steps_per_cycle % surface_phases != 0 {
             return Err(err(
                 src,
@@ -518,6 +532,12 @@ impl Scene {
         let (snapshots_per_cycle, src) = outu(&|o| o.snapshots_per_cycle)
             .ok_or_else(|| err("scene", "output.snapshots_per_cycle", "is missing"))?;
         let snapshots_per_cycle = in_range(src, "output.snapshots_per_cycle", snapshots_per_cycle, 1, 64)?;
+        // So do its 4 snapshots per cycle.
+        let snapshots_per_cycle = if src == DEFAULT_SOURCE {
+            (1..=snapshots_per_cycle).rev().find(|p| steps_per_cycle % p == 0).unwrap_or(1)
+        } else {
+            snapshots_per_cycle
+        };
         if steps_per_cycle % snapshots_per_cycle != 0 {
             return Err(err(
                 src,

@@ -136,7 +136,8 @@ pub fn mode_bound(omega2: f64, gamma: f64) -> f64 {
     }
     let omega = omega2.sqrt();
     let zeta = gamma / (2.0 * omega);
-    2.0 / omega * ((1.0 + zeta * zeta).sqrt() - zeta)
+    // sqrt(1 + zeta^2) - zeta, written without the cancellation at large zeta.
+    2.0 / omega / ((1.0 + zeta * zeta).sqrt() + zeta)
 }
 
 /// Where the law's energy reaches `energy` (or its force reaches `force`), by
