@@ -377,8 +377,8 @@ fn steps_needed(dt_max: f64) -> String {
         format!("steps_per_cycle >= {n}")
     } else {
         format!(
-            "a softer or less damped contact: even steps_per_cycle = {MAX_STEPS_PER_CYCLE}, the largest a scene \
-             allows, is not stable (it would need {n:.3e})"
+            "a softer or less damped contact: even steps_per_cycle = {MAX_STEPS_PER_CYCLE}, the largest \
+             a scene allows, is not stable (it would need {n:.3e})"
         )
     }
 }
