@@ -209,6 +209,29 @@ pub fn fit_series(f: &Fit, colour: RGBColor, label: &str) -> Series {
     }
 }
 
+impl Reading {
+    /// Each case's points and fitted line, one colour a case (the fits with all
+    /// points left out), labelled `case_label(name)`.
+    pub fn case_series(&self, case_label: &dyn Fn(&str) -> String) -> Vec<Series> {
+        self.fits
+            .iter()
+            .filter(|f| !f.0.contains("all"))
+            .enumerate()
+            .flat_map(|(k, (name, gamma, fit))| {
+                let colour = CASE_COLOURS[k % 3];
+                let mut v = vec![points_series(
+                    self,
+                    *gamma,
+                    colour,
+                    format!("{}, runs with waves", case_label(name)),
+                )];
+                v.extend(fit.as_ref().map(|f| fit_series(f, colour, "fit")));
+                v
+            })
+            .collect()
+    }
+}
+
 fn lambda_series(r: &Reading) -> Vec<Series> {
     let mut series = Vec::new();
     for (name, gamma, fit) in &r.fits {

@@ -1,8 +1,8 @@
 //! Fig. 3: the standard model, Eq. (10), read as Fig. 2 is.
 
-use super::fig2::{CASE_COLOURS, Reading, fit_series, points_series, reading};
+use super::fig2::{Reading, reading};
 use super::{read_rows, render, wave_length, write_csv};
-use crate::io::plot::{self, Series};
+use crate::io::plot;
 use serde_json::json;
 use std::path::Path;
 
@@ -32,17 +32,7 @@ pub fn section(out: &Path, accel: Option<&Reading>) -> anyhow::Result<String> {
             })
             .collect()
     });
-    let series: Vec<Series> = r
-        .fits
-        .iter()
-        .enumerate()
-        .flat_map(|(k, (name, gamma, fit))| {
-            let colour = CASE_COLOURS[k % 3];
-            let mut v = vec![points_series(&r, *gamma, colour, format!("{name}, runs with waves"))];
-            v.extend(fit.as_ref().map(|f| fit_series(f, colour, "fit")));
-            v
-        })
-        .collect();
+    let series = r.case_series(&|name| name.to_string());
     plot::png(&out.join("fig3_lambda.png"), (1100, 520), |a| {
         let axes = ("g_s / (2 pi)^2", "lambda / d");
         plot::xy_chart(a, "Fig. 3, Hertz k = 1.82e4: lambda vs g_s", axes, (0.4, 2.6), (0.0, 70.0), &series)

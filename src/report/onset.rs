@@ -1,7 +1,7 @@
 //! Near the threshold: each Fig. 2 point's wave onset in Gamma, and Fig. 2 read
 //! at Gamma = Gamma_c (1 + delta), with the fits' joint verdicts.
 
-use super::fig2::{CASE_COLOURS, PAPER_FITS, PAPER_UNSTABLE_I, fit_series, points_series, reading};
+use super::fig2::{CASE_COLOURS, PAPER_FITS, PAPER_UNSTABLE_I, reading};
 use super::fit::{design_of, joint_verdict};
 use super::{case_name, read_rows, render, wave_length, write_csv};
 use crate::io::plot::{self, Series};
@@ -194,18 +194,7 @@ pub fn near_section(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
                 verdict,
             });
         }
-        let series: Vec<Series> = r
-            .fits
-            .iter()
-            .filter(|f| !f.0.contains("all"))
-            .enumerate()
-            .flat_map(|(k, (name, gamma, fit))| {
-                let colour = CASE_COLOURS[k % 3];
-                let mut v = vec![points_series(&r, *gamma, colour, format!("case {name}, runs with waves"))];
-                v.extend(fit.as_ref().map(|f| fit_series(f, colour, "fit")));
-                v
-            })
-            .collect();
+        let series = r.case_series(&|name| format!("case {name}"));
         charts.push((delta, series));
     }
     write_csv(out, "fig2_near_onset.csv", &csv)?;

@@ -279,6 +279,11 @@ pub struct Scene {
     pub output: Output,
 }
 
+/// The largest divisor of `steps` that is at most `at_most` (>= 1).
+fn largest_divisor(steps: u64, at_most: u64) -> u64 {
+    (1..=at_most).rev().find(|p| steps % p == 0).unwrap_or(1)
+}
+
 /// The last layer that sets a field, with that layer's name.
 fn pick<'a, T: Clone>(layers: &'a [Layer], get: impl Fn(&RawScene) -> Option<T>) -> Option<(T, &'a str)> {
     layers.iter().rev().find_map(|l| get(&l.raw).map(|v| (v, l.source_name.as_str())))
@@ -510,7 +515,7 @@ impl Scene {
         let surface_phases = in_range(src, "output.surface_phases", surface_phases, 1, 64)?;
         // The default scene's 4 phases shrink to what a coarse time step can place.
         let surface_phases = if src == DEFAULT_SOURCE {
-            (1..=surface_phases).rev().find(|p| steps_per_cycle % p == 0).unwrap_or(1)
+            largest_divisor(steps_per_cycle, surface_phases)
         } else {
             surface_phases
         };
@@ -534,7 +539,7 @@ impl Scene {
         let snapshots_per_cycle = in_range(src, "output.snapshots_per_cycle", snapshots_per_cycle, 1, 64)?;
         // So do its 4 snapshots per cycle.
         let snapshots_per_cycle = if src == DEFAULT_SOURCE {
-            (1..=snapshots_per_cycle).rev().find(|p| steps_per_cycle % p == 0).unwrap_or(1)
+            largest_divisor(steps_per_cycle, snapshots_per_cycle)
         } else {
             snapshots_per_cycle
         };
