@@ -121,11 +121,17 @@ pub fn run_deck_with(engine: Engine, deck: &Path, launch: &Launch) -> anyhow::Re
     } else {
         Command::new(&bin)
     };
+    // A short private TMPDIR per launch: Open MPI (LIGGGHTS's) keeps its session
+    // directory there, and singletons started at the same moment can otherwise
+    // collide on one ("ORTE_ERROR_LOG ... session_dir.c").
+    let tmp = tempfile::Builder::new().prefix("vb").tempdir_in(std::env::temp_dir())?;
     cmd.args(["-in", deck.file_name().unwrap().to_str().unwrap(), "-log", "log.txt", "-screen", "none"])
         .args(&launch.args)
         .current_dir(dir)
-        .env("OMP_NUM_THREADS", launch.omp_threads.to_string());
+        .env("OMP_NUM_THREADS", launch.omp_threads.to_string())
+        .env("TMPDIR", tmp.path());
     let out = cmd.output().with_context(|| format!("cannot start {}", engine.name()))?;
+    drop(tmp);
     if !out.status.success() {
         let log = std::fs::read_to_string(dir.join("log.txt")).unwrap_or_default();
         let err = log
