@@ -210,11 +210,12 @@ impl Onset {
     /// Where each point stands, from the probes in `rows`.
     pub fn brackets(&self, rows: &[SweepResult]) -> Vec<Bracket> {
         let axes = self.raw.axis.len();
-        let column = self.key_column();
+        // The key's column is named by the key itself (it has no unit).
+        let column = &self.key;
         let mut by_point: BTreeMap<Vec<String>, BTreeMap<i64, (f64, usize, usize)>> = BTreeMap::new();
         for r in rows.iter().filter(|r| matches!(r.row.status.as_str(), "ok" | "unstable" | "invalid")) {
             let labels: Vec<String> = r.axes.iter().take(axes).map(|(_, v)| v.clone()).collect();
-            let Some(value) = r.axis(&column) else { continue };
+            let Some(value) = r.axis(column) else { continue };
             let e = by_point
                 .entry(labels)
                 .or_default()
@@ -234,7 +235,8 @@ impl Onset {
     }
 
     /// Runs at `1 + delta` times each point's onset (the middle of its bracket),
-    /// for every delta and seed: the points with no bracketed onset are left out.
+    /// for every delta and seed: the points without an onset bisected to the
+    /// resolution are left out.
     /// The key's values are on the resolution's grid / 10, so ids are stable.
     pub fn near_onset(
         &self,
@@ -245,7 +247,9 @@ impl Onset {
         let values: Vec<Vec<f64>> = brackets
             .iter()
             .map(|b| {
-                let onset = b.onset();
+                // Only an onset bisected to the resolution: a bracket still being
+                // narrowed would place these runs at a provisional Gamma.
+                let onset = b.onset().filter(|_| b.settled(self.resolution));
                 deltas
                     .iter()
                     .filter_map(|d| onset.map(|o| on_grid(o * (1.0 + d), self.resolution / 10.0)))
@@ -254,10 +258,6 @@ impl Onset {
             .collect();
         let seeds: Vec<toml::Value> = seeds.iter().map(|s| toml::Value::Integer(*s as i64)).collect();
         self.plan_with(&values, &seeds)
-    }
-
-    fn key_column(&self) -> String {
-        self.key.clone()
     }
 
     /// Each point's axis labels, as the sweep writes them.
