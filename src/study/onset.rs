@@ -99,7 +99,8 @@ impl Bracket {
     }
     /// The onset estimate: the middle of the bracket.
     pub fn onset(&self) -> Option<f64> {
-        Some(0.5 * (self.low? + self.high?))
+        // Without the float noise of the halving (1.1749999999999998 for 1.175).
+        Some((0.5 * (self.low? + self.high?) * 1e9).round() / 1e9)
     }
 }
 
