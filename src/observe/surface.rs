@@ -148,12 +148,16 @@ fn explained(profiles: &[Vec<f64>], xs: &[f64], k: f64) -> (f64, f64) {
     (ess, tss)
 }
 
+/// The contrast of `q` heaps across the width: the fraction of the profiles'
+/// variance that a + b cos(kx) + c sin(kx) explains, k = 2 pi q / W.
+fn contrast_at(profiles: &[Vec<f64>], xs: &[f64], width: f64, q: f64) -> f64 {
+    let (e, t) = explained(profiles, xs, std::f64::consts::TAU * q / width);
+    if t > 0.0 { e / t } else { 0.0 }
+}
+
 /// Scan heap counts from 1 to W / (4 d) in steps of `step`: the best (q, contrast).
 fn scan(profiles: &[Vec<f64>], xs: &[f64], width: f64, step: f64) -> (f64, f64) {
-    let score = |q: f64| {
-        let (e, t) = explained(profiles, xs, std::f64::consts::TAU * q / width);
-        if t > 0.0 { e / t } else { 0.0 }
-    };
+    let score = |q: f64| contrast_at(profiles, xs, width, q);
     let q_max = (width / 4.0).min(xs.len() as f64 / 2.0);
     let mut best = (1.0, score(1.0));
     let mut q = 1.0;
@@ -172,10 +176,7 @@ pub fn dominant_wave(profiles: &[Vec<f64>], xs: &[f64], width: f64) -> Option<Wa
     if profiles.is_empty() || xs.len() < 4 {
         return None;
     }
-    let score = |q: f64| {
-        let (e, t) = explained(profiles, xs, std::f64::consts::TAU * q / width);
-        if t > 0.0 { e / t } else { 0.0 }
-    };
+    let score = |q: f64| contrast_at(profiles, xs, width, q);
     let step = 0.01;
     let best = scan(profiles, xs, width, step);
     // Golden-section refinement within one scan step either side.
