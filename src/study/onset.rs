@@ -172,11 +172,11 @@ impl Onset {
 
     /// The sweep of the probes `values[p]` at point p, every seed each.
     fn plan(&self, values: &[Vec<f64>]) -> Result<Sweep, SceneError> {
-        let seeds: Vec<toml::Value> = self.seeds.iter().map(|s| toml::Value::Integer(*s as i64)).collect();
-        self.plan_with(values, &seeds)
+        self.plan_with(values, &self.seeds)
     }
 
-    fn plan_with(&self, values: &[Vec<f64>], seeds: &[toml::Value]) -> Result<Sweep, SceneError> {
+    fn plan_with(&self, values: &[Vec<f64>], seeds: &[u64]) -> Result<Sweep, SceneError> {
+        let seeds: Vec<toml::Value> = seeds.iter().map(|s| toml::Value::Integer(*s as i64)).collect();
         let mut all: Option<Sweep> = None;
         for (picks, vals) in self.points.iter().zip(values) {
             if vals.is_empty() {
@@ -192,7 +192,7 @@ impl Onset {
                 values: vals.iter().map(float).collect(),
                 unit: None,
             });
-            raw.axis.push(RawAxis { keys: vec!["seed".into()], values: seeds.to_vec(), unit: None });
+            raw.axis.push(RawAxis { keys: vec!["seed".into()], values: seeds.clone(), unit: None });
             let part = Sweep::from_raw(&self.file, &self.base, raw)?;
             match &mut all {
                 Some(sweep) => sweep.runs.extend(part.runs),
@@ -257,8 +257,7 @@ impl Onset {
                     .collect()
             })
             .collect();
-        let seeds: Vec<toml::Value> = seeds.iter().map(|s| toml::Value::Integer(*s as i64)).collect();
-        self.plan_with(&values, &seeds)
+        self.plan_with(&values, seeds)
     }
 
     /// Each point's axis labels, as the sweep writes them.
