@@ -20,8 +20,8 @@ use vibrobed::xcheck::suite::{Suite, run_suite};
 struct Cli {
     /// Worker threads (default: all cores). A run shares its steps between at most two of
     /// them; sweeps spread runs over all. Results are identical for any count.
-    #[arg(long, global = true)]
-    threads: Option<usize>,
+    #[arg(long, global = true, value_parser = clap::value_parser!(u64).range(1..=256))]
+    threads: Option<u64>,
     #[command(subcommand)]
     command: Command,
 }
@@ -52,6 +52,10 @@ enum Command {
         /// Run even when dt exceeds the scene's stability bound.
         #[arg(long)]
         allow_unstable_dt: bool,
+        /// Run even when the estimated work (2 days on one core) or memory (8 GiB)
+        /// is beyond the stated limits.
+        #[arg(long)]
+        allow_long: bool,
     },
     /// Write an engine deck (in.bed plus bed.data) for the scene's initial state.
     Deck {
@@ -112,6 +116,15 @@ enum Command {
         /// Print the planned runs and what is already done, and run nothing.
         #[arg(long)]
         plan: bool,
+        /// Run only shard I of N (I from 0): the runs whose place in the plan is I
+        /// modulo N. Shards run as separate processes (on one machine, or on many
+        /// sharing OUT) and record into the one OUT/results.csv.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<vibrobed::study::sweep::Shard>,
+        /// Write OUT/sweep.slurm, a Slurm job array of N shards (one task each),
+        /// and run nothing.
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=10_000))]
+        slurm: Option<u64>,
     },
     /// Find the wave onset of every point of an onset file (a sweep file with an
     /// [onset] table): scan a key (Gamma by default), then bisect the lowest edge;
@@ -177,7 +190,7 @@ macro_rules! say_raw {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     if let Some(t) = cli.threads {
-        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(t).build_global() {
+        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(t as usize).build_global() {
             eprintln!("error: cannot start {t} threads: {e}");
             return ExitCode::FAILURE;
         }
@@ -191,13 +204,23 @@ fn main() -> ExitCode {
     }
 }
 
+/// Ctrl-C or SIGTERM (what batch schedulers send before a kill): runs save a
+/// checkpoint at the end of the step and stop, sweeps start nothing new, engine
+/// runs are stopped. A second one exits at once.
+fn on_interrupt_checkpoint() -> anyhow::Result<()> {
+    use std::sync::atomic::Ordering;
+    ctrlc::set_handler(|| {
+        if vibrobed::io::interrupt::INTERRUPTED.swap(true, Ordering::Relaxed) {
+            std::process::exit(130);
+        }
+    })?;
+    Ok(())
+}
+
 fn execute(command: Command) -> anyhow::Result<()> {
     match command {
-        Command::Run { scene, set, out, resume, checkpoint_every, force, allow_unstable_dt } => {
-            // Ctrl-C: the run saves a checkpoint at the end of the step and stops.
-            ctrlc::set_handler(|| {
-                vibrobed::run::INTERRUPTED.store(true, std::sync::atomic::Ordering::Relaxed)
-            })?;
+        Command::Run { scene, set, out, resume, checkpoint_every, force, allow_unstable_dt, allow_long } => {
+            on_interrupt_checkpoint()?;
             let progress = std::io::stderr().is_terminal();
             let (s, out) = match resume {
                 Some(dir) => {
@@ -207,6 +230,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
                         progress,
                         allow_unstable_dt,
                         checkpoint_cycles: checkpoint_every,
+                        allow_long,
                     };
                     (vibrobed::run::resume(&dir, &opts)?, dir)
                 }
@@ -219,34 +243,36 @@ fn execute(command: Command) -> anyhow::Result<()> {
                         progress,
                         allow_unstable_dt,
                         checkpoint_cycles: checkpoint_every,
+                        allow_long,
                     };
                     (run(&scene, &opts)?, out)
                 }
             };
             say!("{}: {} discs, {} model, {} steps ({:.1} cycles)", s.name, s.n, s.model, s.steps, s.cycles);
-            match s.waves.wave {
-                Some(w) => {
+            match (&s.waves_absent, s.waves.wave) {
+                (Some(why), _) => say!("heaps: absent ({why})"),
+                (None, Some(w)) => {
                     say!(
                         "heaps: {:.2} (wavelength {:.2} d, contrast {:.2}) over {} cycles",
                         w.heaps,
                         w.wavelength,
                         w.contrast,
                         s.sampled_cycles
-                    )
+                    );
+                    let f = |c: Option<f64>| c.map_or("n/a".to_string(), |c| format!("{c:+.2}"));
+                    say!(
+                        "period doubling: {} (h(x) correlation {} at one cycle, {} at two)",
+                        if s.waves.period_doubled { "yes, f/2" } else { "no" },
+                        f(s.waves.corr_lag1),
+                        f(s.waves.corr_lag2)
+                    );
                 }
-                None => say!("heaps: none measured (no cycles sampled after the transient)"),
+                (None, None) => say!("heaps: none measured (no cycles sampled after the transient)"),
             }
-            let f = |c: Option<f64>| c.map_or("n/a".to_string(), |c| format!("{c:+.2}"));
-            say!(
-                "period doubling: {} (h(x) correlation {} at one cycle, {} at two)",
-                if s.waves.period_doubled { "yes, f/2" } else { "no" },
-                f(s.waves.corr_lag1),
-                f(s.waves.corr_lag2)
-            );
-            say!(
-                "energy budget error: {:.2e} of the energy dissipated after the transient",
-                s.budget_error_rel
-            );
+            match s.budget_error_rel {
+                Some(e) => say!("energy budget error: {e:.2e} of the energy dissipated after the transient"),
+                None => say!("energy budget error: absent (nothing was dissipated after the transient)"),
+            }
             let both = if s.threads > 1 {
                 format!(", both on {:.0} % of the steps", 100.0 * s.steps_on_both_threads)
             } else {
@@ -317,9 +343,31 @@ fn execute(command: Command) -> anyhow::Result<()> {
             say_raw!("{}", vibrobed::study::bench::bench(&scene, cycles, &scaling, &history, work.path())?);
             Ok(())
         }
-        Command::Sweep { sweep, out, jobs, plan: only_plan } => {
+        Command::Sweep { sweep, out, jobs, plan: only_plan, shard, slurm } => {
+            use vibrobed::study::sweep::{SLURM_SCRIPT, Shard, SweepOptions, run_sweep, slurm_script};
             let plan = vibrobed::study::sweep::Sweep::load(&sweep)?;
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("sweep-{}", plan.name)));
+            if let Some(count) = slurm {
+                let shards = Shard { index: 0, count: count as usize };
+                let script = slurm_script(&plan, &sweep, &out, shards)?;
+                std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+                let path = out.join(SLURM_SCRIPT);
+                match std::fs::read_to_string(&path) {
+                    Ok(old) if old != script => anyhow::bail!(
+                        "{} exists with other contents: remove it to write a new one",
+                        path.display()
+                    ),
+                    _ => vibrobed::io::write_atomic(&path, script.as_bytes())
+                        .with_context(|| format!("cannot write {}", path.display()))?,
+                }
+                say!(
+                    "{}: {} runs in {count} shards; submit with: sbatch {}",
+                    plan.name,
+                    plan.runs.len(),
+                    path.display()
+                );
+                return Ok(());
+            }
             if only_plan {
                 let done = vibrobed::study::sweep::done_ids(&plan, &out)?;
                 for r in &plan.runs {
@@ -330,10 +378,9 @@ fn execute(command: Command) -> anyhow::Result<()> {
             }
             let jobs = jobs.map_or_else(rayon::current_num_threads, |j| j as usize);
             let progress = std::io::stderr().is_terminal();
-            let o = vibrobed::study::sweep::run_sweep(
-                &plan,
-                &vibrobed::study::sweep::SweepOptions { out, jobs, progress },
-            )?;
+            on_interrupt_checkpoint()?;
+            let shard = shard.unwrap_or(Shard::WHOLE);
+            let o = run_sweep(&plan, &SweepOptions { progress, shard, ..SweepOptions::new(out, jobs) })?;
             say!(
                 "{}: {} runs done now in {:.0} s on {jobs} job(s), {} already done; results in {}",
                 plan.name,
@@ -356,7 +403,11 @@ fn execute(command: Command) -> anyhow::Result<()> {
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("onset-{}", onset.name)));
             let jobs = jobs.map_or_else(rayon::current_num_threads, |j| j as usize);
             let progress = std::io::stderr().is_terminal();
-            let opts = vibrobed::study::sweep::SweepOptions { out, jobs, progress };
+            let opts = vibrobed::study::sweep::SweepOptions {
+                progress,
+                ..vibrobed::study::sweep::SweepOptions::new(out, jobs)
+            };
+            on_interrupt_checkpoint()?;
             let o = vibrobed::study::onset::run_onset(&onset, &opts)?;
             for b in &o.brackets {
                 let show = |v: Option<f64>| v.map_or("-".to_string(), |v| v.to_string());
@@ -383,6 +434,9 @@ fn execute(command: Command) -> anyhow::Result<()> {
         Command::Paper { sweeps, out, jobs, report_only } => {
             let jobs = jobs.map_or_else(rayon::current_num_threads, |j| j as usize);
             let progress = std::io::stderr().is_terminal();
+            if !report_only {
+                on_interrupt_checkpoint()?;
+            }
             let report = vibrobed::report::paper(&vibrobed::report::PaperOptions {
                 sweeps,
                 out,

@@ -1,20 +1,11 @@
 //! The command line, end to end through the real binary.
 
+mod common;
+
+use common::{text, vibrobed};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 use vibrobed::io::{dump, lammps_data};
-
-fn vibrobed(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vibrobed"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("the binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
 
 #[test]
 fn default_scene_runs_end_to_end_and_writes_every_file() {
@@ -196,96 +187,6 @@ fn bad_overrides_name_the_override() {
     assert!(!dir.path().join("r").exists(), "nothing is written for a bad scene");
 }
 
-/// Wait until `path` exists (the run has written its first checkpoint).
-fn wait_for(path: &std::path::Path) {
-    let t0 = std::time::Instant::now();
-    while !path.exists() {
-        assert!(t0.elapsed().as_secs() < 120, "{} never appeared", path.display());
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-}
-
-const RESUMED_BED: &[&str] =
-    &["--set", "cycles=30", "--set", "n=600", "--set", "width=60", "--checkpoint-every", "1"];
-const RESULTS_COMPARED: &[&str] =
-    &["thermo.csv", "density.csv", "surface.csv", "final.lammpstrj", "snapshots.lammpstrj"];
-
-fn assert_same_results(a: &std::path::Path, b: &std::path::Path) {
-    for f in RESULTS_COMPARED {
-        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
-        assert!(x == y, "{f} differs between the whole run and the resumed one");
-    }
-    assert!(!b.join("checkpoint.bin").exists(), "a finished run leaves no checkpoint");
-}
-
-/// The resumable bed run in the background into `dir/cut`, to be cut short.
-fn start_cut_run(dir: &Path, stderr: std::process::Stdio) -> std::process::Child {
-    std::process::Command::new(env!("CARGO_BIN_EXE_vibrobed"))
-        .args([&["run", "--out", "cut"], RESUMED_BED].concat())
-        .current_dir(dir)
-        .stdout(std::process::Stdio::null())
-        .stderr(stderr)
-        .spawn()
-        .unwrap()
-}
-
-#[test]
-fn a_killed_run_resumes_bit_identically() {
-    let dir = tempfile::tempdir().unwrap();
-    let whole = vibrobed(&[&["run", "--out", "whole"], RESUMED_BED].concat(), dir.path());
-    assert!(whole.status.success(), "{}", String::from_utf8_lossy(&whole.stderr));
-    let mut child = start_cut_run(dir.path(), std::process::Stdio::null());
-    wait_for(&dir.path().join("cut/checkpoint.bin"));
-    child.kill().unwrap(); // SIGKILL: no chance to save anything more
-    child.wait().unwrap();
-    assert!(
-        !dir.path().join("cut/summary.json").exists(),
-        "the run must be cut before its end for the test to mean anything"
-    );
-    let resumed = vibrobed(&["run", "--resume", "cut"], dir.path());
-    assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
-    assert_same_results(&dir.path().join("whole"), &dir.path().join("cut"));
-}
-
-#[test]
-fn ctrl_c_saves_a_checkpoint_and_says_how_to_go_on() {
-    let dir = tempfile::tempdir().unwrap();
-    let child = start_cut_run(dir.path(), std::process::Stdio::piped());
-    wait_for(&dir.path().join("cut/checkpoint.bin"));
-    let kill = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
-    assert!(kill.success());
-    let out = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && err.contains("interrupted at step") && err.contains("--resume cut"),
-        "{err}"
-    );
-    let resumed = vibrobed(&["run", "--resume", "cut"], dir.path());
-    assert!(resumed.status.success(), "{}", String::from_utf8_lossy(&resumed.stderr));
-    let whole = vibrobed(&[&["run", "--out", "whole"], RESUMED_BED].concat(), dir.path());
-    assert!(whole.status.success());
-    assert_same_results(&dir.path().join("whole"), &dir.path().join("cut"));
-}
-
-#[test]
-fn resume_refuses_a_folder_without_a_good_checkpoint() {
-    let dir = tempfile::tempdir().unwrap();
-    let o = vibrobed(&["run", "--resume", "nowhere"], dir.path());
-    assert!(
-        !o.status.success() && String::from_utf8_lossy(&o.stderr).contains("no checkpoint to resume from")
-    );
-    std::fs::create_dir(dir.path().join("junk")).unwrap();
-    std::fs::write(dir.path().join("junk/checkpoint.bin"), b"not a checkpoint").unwrap();
-    std::fs::write(dir.path().join("junk/scene.toml"), "").unwrap();
-    let o = vibrobed(&["run", "--resume", "junk"], dir.path());
-    assert!(
-        !o.status.success()
-            && String::from_utf8_lossy(&o.stderr).contains("not a checkpoint of this version"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-}
-
 #[test]
 fn a_sweep_records_every_run_and_an_interrupted_one_does_only_what_is_missing() {
     let dir = tempfile::tempdir().unwrap();
@@ -405,23 +306,6 @@ fn every_cli_error_path_says_what_is_wrong_without_panicking() {
     for never in ["r", "dk", "dk2", "p", "w", "../escape", "g", "s10"] {
         assert!(!d.join(never).exists(), "{never} was written by a refused command");
     }
-}
-
-#[test]
-fn two_sweeps_never_write_into_the_same_folder_at_once() {
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("s.toml"), "name = \"s\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 1\n")
-        .unwrap();
-    std::fs::create_dir_all(dir.path().join("out")).unwrap();
-    // A live process (this test) holds the lock.
-    std::fs::write(dir.path().join("out/sweep.lock"), std::process::id().to_string()).unwrap();
-    let o = vibrobed(&["sweep", "s.toml", "--out", "out"], dir.path());
-    assert!(!o.status.success() && text(&o).contains("another sweep"), "{}", text(&o));
-    // A lock left by a process that is gone is taken over, and released at the end.
-    std::fs::write(dir.path().join("out/sweep.lock"), "999999999").unwrap();
-    let o = vibrobed(&["sweep", "s.toml", "--out", "out"], dir.path());
-    assert!(o.status.success(), "{}", text(&o));
-    assert!(!dir.path().join("out/sweep.lock").exists());
 }
 
 #[test]

@@ -238,3 +238,46 @@ fn the_container_work_from_the_momentum_balance_matches_the_native_ledger() {
         assert!(((observed - ledger) / ledger).abs() < 2e-3, "{frame}: {observed} vs {ledger}");
     }
 }
+
+/// Processes whose working folder lies under `dir` (the engine runs of a sweep there).
+fn processes_in(dir: &Path) -> Vec<String> {
+    let Ok(dir) = dir.canonicalize() else { return Vec::new() };
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .filter_map(|e| {
+            let p = e.ok()?.path();
+            let cwd = std::fs::read_link(p.join("cwd")).ok()?;
+            cwd.starts_with(&dir).then(|| std::fs::read_to_string(p.join("comm")).unwrap_or_default())
+        })
+        .collect()
+}
+
+#[test]
+fn a_stopped_sweep_stops_its_engine_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sweep = "name = \"t\"\nengine = \"lammps\"\n[set]\nn = 300\nwidth = 40.0\ncycles = 400\n\
+                 [[axis]]\nkeys = [\"seed\"]\nvalues = [1, 2, 3, 4]\n";
+    std::fs::write(d.join("t.toml"), sweep).unwrap();
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_vibrobed"))
+        .args(["sweep", "t.toml", "--out", "s", "--jobs", "2"])
+        .current_dir(d)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while processes_in(&d.join("s/runs")).iter().filter(|c| c.trim() == "lmp").count() < 2 {
+        assert!(t0.elapsed().as_secs() < 120, "the engine runs never started");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let term = std::process::Command::new("kill").args(["-TERM", &child.id().to_string()]).status();
+    assert!(term.unwrap().success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("interrupted"), "{err}");
+    let left = processes_in(&d.join("s/runs"));
+    assert!(left.is_empty(), "engine processes outlived the sweep: {left:?}");
+    let results = std::fs::read_to_string(d.join("s/results.csv")).unwrap();
+    assert_eq!(results.lines().count(), 1, "a stopped engine run was recorded: {results}");
+}

@@ -145,7 +145,7 @@ fn hertz_and_hooke_at_the_edge_of_the_bound_do_not_blow_up_and_beyond_it_are_ref
         let summary =
             run(&s, &RunOptions::new(&out)).unwrap_or_else(|e| panic!("{model} at k = {k:.3e}: {e:#}"));
         println!(
-            "{model} at the edge, k = {k:.3e}: budget error {:.2e} of the dissipation",
+            "{model} at the edge, k = {k:.3e}: budget error {:?} of the dissipation",
             summary.budget_error_rel
         );
         let e = run(&bed(model, 1.1 * k), &RunOptions::new(dir.path().join(format!("{model}-over"))))

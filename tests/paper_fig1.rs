@@ -26,7 +26,7 @@ fn default_scene_forms_f2_heaps_like_fig1() {
         // correlated two cycles on.
         assert!(s.waves.period_doubled, "seed {seed}");
         assert!(s.waves.corr_lag1.unwrap() < -0.3 && s.waves.corr_lag2.unwrap() > 0.3, "seed {seed}: {s:?}");
-        assert!(s.budget_error_rel < 1e-3, "seed {seed}: {s:?}");
+        assert!(s.budget_error_rel.is_some_and(|b| b < 1e-3), "seed {seed}: {s:?}");
         heaps.push(wave.heaps);
     }
     let mean = heaps.iter().sum::<f64>() / heaps.len() as f64;

@@ -6,6 +6,7 @@ pub mod log;
 
 use self::log::{ThermoLog, parse_log};
 use crate::io::dump;
+use crate::io::interrupt;
 use crate::physics::law::EngineLaw;
 use crate::physics::setup::Setup;
 use crate::physics::state::{Snapshot, State};
@@ -13,7 +14,8 @@ use crate::scene::Scene;
 use anyhow::{Context, bail};
 use deck::{DeckSettings, write_deck};
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Child, Command, ExitStatus};
+use std::time::{Duration, Instant};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Engine {
@@ -130,13 +132,20 @@ pub fn run_deck_with(engine: Engine, deck: &Path, launch: &Launch) -> anyhow::Re
         .current_dir(dir)
         .env("OMP_NUM_THREADS", launch.omp_threads.to_string())
         .env("TMPDIR", tmp.path());
-    let out = cmd.output().with_context(|| format!("cannot start {}", engine.name()))?;
+    let stderr_path = dir.join("stderr.txt");
+    let stderr = std::fs::File::create(&stderr_path)
+        .with_context(|| format!("cannot create {}", stderr_path.display()))?;
+    cmd.stdout(std::process::Stdio::null()).stderr(stderr);
+    stop_with_parent(&mut cmd);
+    let mut child = cmd.spawn().with_context(|| format!("cannot start {}", engine.name()))?;
+    let status = wait_unless_interrupted(&mut child, engine)?;
     drop(tmp);
-    if !out.status.success() {
+    if !status.success() {
         let log = std::fs::read_to_string(dir.join("log.txt")).unwrap_or_default();
+        let stderr = std::fs::read_to_string(&stderr_path).unwrap_or_default();
         let err = log
             .lines()
-            .chain(String::from_utf8_lossy(&out.stderr).lines())
+            .chain(stderr.lines())
             .find(|l| l.contains("ERROR"))
             .unwrap_or("no ERROR line")
             .to_string();
@@ -145,6 +154,76 @@ pub fn run_deck_with(engine: Engine, deck: &Path, launch: &Launch) -> anyhow::Re
     Ok(())
 }
 
+/// An engine run stopped by an interrupt (Ctrl-C, SIGTERM): nothing to record.
+#[derive(Debug, thiserror::Error)]
+#[error("{engine} stopped: interrupted")]
+pub struct EngineStopped {
+    pub engine: &'static str,
+}
+
+/// How long a stopped engine gets to end on SIGTERM before it is killed.
+const STOP_GRACE: Duration = Duration::from_secs(10);
+
+/// Wait for the engine; on an interrupt stop it (SIGTERM, which mpirun passes on
+/// to its ranks, then SIGKILL) and say so.
+fn wait_unless_interrupted(child: &mut Child, engine: Engine) -> anyhow::Result<ExitStatus> {
+    loop {
+        if let Some(status) = child.try_wait()? {
+            return Ok(status);
+        }
+        if interrupt::requested() {
+            terminate(child);
+            let asked = Instant::now();
+            while child.try_wait()?.is_none() {
+                if asked.elapsed() > STOP_GRACE {
+                    let _ = child.kill();
+                    child.wait()?;
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            return Err(EngineStopped { engine: engine.name() }.into());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[cfg(unix)]
+fn terminate(child: &Child) {
+    // SAFETY: kill(2) on the pid of a child not yet reaped (so not reused).
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
+    }
+}
+#[cfg(not(unix))]
+fn terminate(child: &mut Child) {
+    let _ = child.kill();
+}
+
+/// The engine gets SIGTERM when vibrobed dies, however it dies (Linux): no
+/// engine outlives the run that started it.
+fn stop_with_parent(cmd: &mut Command) {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::process::CommandExt;
+        let parent = std::process::id() as libc::pid_t;
+        // SAFETY: prctl and getppid are async-signal-safe, as pre_exec requires.
+        unsafe {
+            cmd.pre_exec(move || {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                // The parent may have died before the prctl.
+                if libc::getppid() != parent {
+                    libc::raise(libc::SIGTERM);
+                }
+                Ok(())
+            });
+        }
+    }
+}
+
+/// The dump file an engine deck writes, in the deck's folder.
+pub const TRAJECTORY: &str = "traj.dump";
+
 /// What an engine run left: its dumped frames and its thermo log.
 pub struct EngineRun {
     pub frames: Vec<Snapshot>,
@@ -152,7 +231,7 @@ pub struct EngineRun {
 }
 
 pub fn read_run(dir: &Path) -> anyhow::Result<EngineRun> {
-    let frames = dump::read(&dir.join("traj.dump"))?;
+    let frames = dump::read(&dir.join(TRAJECTORY))?;
     let log = std::fs::read_to_string(dir.join("log.txt"))
         .with_context(|| format!("no log in {}", dir.display()))?;
     Ok(EngineRun { frames, thermo: parse_log(&log)? })

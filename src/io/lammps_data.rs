@@ -30,8 +30,8 @@ pub fn atom_count(path: &Path) -> Result<u64, DataError> {
 }
 
 pub fn read(path: &Path) -> Result<Data, DataError> {
-    let text =
-        std::fs::read_to_string(path).map_err(|source| DataError::Io { file: path.to_path_buf(), source })?;
+    let text = super::read_bounded(path, super::MAX_DATA_FILE)
+        .map_err(|source| DataError::Io { file: path.to_path_buf(), source })?;
     parse(path, &text)
 }
 

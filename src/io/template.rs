@@ -31,6 +31,7 @@ const TEMPLATES: &[(&str, &str)] = &[
     ("xcheck/engines_why.md", include_str!("../../templates/xcheck/engines_why.md")),
     ("xcheck/verdict.md", include_str!("../../templates/xcheck/verdict.md")),
     ("convergence/report.md", include_str!("../../templates/convergence/report.md")),
+    ("slurm/sweep.sh", include_str!("../../templates/slurm/sweep.sh")),
 ];
 
 fn environment() -> &'static Environment<'static> {

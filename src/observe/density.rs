@@ -7,7 +7,7 @@ use std::fmt::Write as _;
 
 /// Heights beyond this many bins are counted as `above` (a particle thrown far up
 /// must not grow the profile without bound).
-const MAX_BINS: usize = 20_000;
+pub const MAX_BINS: usize = 20_000;
 
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct DensityProfile {

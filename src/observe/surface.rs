@@ -347,7 +347,7 @@ impl Detector {
 }
 
 /// What the heaps on a run's profiles (one per cycle, same phase) show.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WaveReading {
     pub wave: Option<Wave>,
     /// Mean correlation of h(x) between cycles n and n+1 (negative for f/2 waves).

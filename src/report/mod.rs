@@ -67,8 +67,10 @@ pub struct PaperOptions {
 pub fn paper(opts: &PaperOptions) -> anyhow::Result<PathBuf> {
     if opts.run {
         let mut errors = Vec::new();
-        let sweep_opts =
-            |name: &str| SweepOptions { out: opts.out.join(name), jobs: opts.jobs, progress: opts.progress };
+        let sweep_opts = |name: &str| SweepOptions {
+            progress: opts.progress,
+            ..SweepOptions::new(opts.out.join(name), opts.jobs)
+        };
         let onsets = |name: &str, errors: &mut Vec<String>| -> anyhow::Result<()> {
             let o = Onset::load(&opts.sweeps.join(format!("{name}.toml")))?;
             errors.extend(run_onset(&o, &sweep_opts(name))?.errors);

@@ -1,24 +1,27 @@
 //! Checkpoints: everything a run in flight carries, so that a resumed run goes
 //! on bit for bit. Binary (postcard), so that every f64, NaN included, comes
-//! back with the same bits.
+//! back with the same bits, behind a header with the payload's length and
+//! CRC-32, so that damage is named as damage. Dumps already on disk are not
+//! carried: the checkpoint holds their lengths (see [`Observers::flush`]).
 
 use super::observers::Observers;
 use crate::io::write_atomic;
 use crate::scene::stability::StepBound;
 use crate::sim::integrator::{SimState, Simulation};
-use anyhow::Context;
+use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The checkpoint file in a run's folder.
 pub const CHECKPOINT: &str = "checkpoint.bin";
-/// Written first in every checkpoint; a checkpoint of another layout is refused.
-const FORMAT: &str = "vibrobed checkpoint 2";
+/// The first line of every checkpoint; one of another layout is refused.
+const MAGIC: &str = "vibrobed checkpoint 3\n";
+const FAMILY: &str = "vibrobed checkpoint ";
+/// Header after the magic line: payload length (u64) and CRC-32 (u32), little-endian.
+const HEADER: usize = 12;
 
 #[derive(Serialize, Deserialize)]
 pub struct Progress {
-    /// [`FORMAT`].
-    format: String,
     /// The resolved scene it belongs to, as in scene.toml.
     pub scene: String,
     pub sim: SimState,
@@ -30,25 +33,81 @@ pub struct Progress {
 
 impl Progress {
     pub fn new(scene: String, sim: &Simulation, obs: Observers, dt_bound: StepBound) -> Progress {
-        Progress { format: FORMAT.to_string(), scene, sim: sim.state(), obs, dt_bound, seconds: 0.0 }
+        Progress { scene, sim: sim.state(), obs, dt_bound, seconds: 0.0 }
     }
 
-    /// Write the checkpoint of `sim` into `out`.
+    /// Write the checkpoint of `sim` into `out`, after the dumps so far.
     pub fn save(&mut self, out: &Path, sim: &Simulation, seconds: f64) -> anyhow::Result<()> {
+        self.obs.flush(out)?;
         self.sim = sim.state();
         self.seconds = seconds;
-        let bytes = postcard::to_stdvec(self)?;
+        let payload = postcard::to_stdvec(self)?;
+        let mut bytes = Vec::with_capacity(MAGIC.len() + HEADER + payload.len());
+        bytes.extend(MAGIC.as_bytes());
+        bytes.extend((payload.len() as u64).to_le_bytes());
+        bytes.extend(crc32fast::hash(&payload).to_le_bytes());
+        bytes.extend(payload);
         let path = out.join(CHECKPOINT);
         write_atomic(&path, &bytes).with_context(|| format!("cannot write {}", path.display()))
     }
 
-    /// The checkpoint in `dir`.
+    /// The checkpoint in `dir`, checked against its own header.
     pub fn load(dir: &Path) -> anyhow::Result<Progress> {
         let path = dir.join(CHECKPOINT);
         let bytes = std::fs::read(&path)
             .with_context(|| format!("{}: no checkpoint to resume from", path.display()))?;
-        postcard::from_bytes(&bytes).ok().filter(|p: &Progress| p.format == FORMAT).with_context(|| {
-            format!("{}: not a checkpoint of this version of vibrobed ({FORMAT})", path.display())
-        })
+        decode(&bytes).with_context(|| format!("{}", path.display()))
+    }
+}
+
+/// The progress in a checkpoint's bytes, or what is wrong with them.
+fn decode(bytes: &[u8]) -> anyhow::Result<Progress> {
+    let Some(rest) = bytes.strip_prefix(MAGIC.as_bytes()) else {
+        if bytes.starts_with(FAMILY.as_bytes()) {
+            let line = bytes.split(|&b| b == b'\n').next().unwrap_or_default();
+            bail!(
+                "a checkpoint of another version of vibrobed (\"{}\", this one reads \"{}\")",
+                String::from_utf8_lossy(line),
+                MAGIC.trim()
+            );
+        }
+        bail!("not a vibrobed checkpoint (it does not begin with \"{}\")", MAGIC.trim());
+    };
+    if rest.len() < HEADER {
+        bail!("damaged: truncated within its header ({} bytes)", bytes.len());
+    }
+    let (header, payload) = rest.split_at(HEADER);
+    let length = u64::from_le_bytes(header[..8].try_into().expect("8 bytes"));
+    let crc = u32::from_le_bytes(header[8..].try_into().expect("4 bytes"));
+    if payload.len() as u64 != length {
+        bail!(
+            "damaged: {} bytes of state where its header says {length} (truncated or extended)",
+            payload.len()
+        );
+    }
+    if crc32fast::hash(payload) != crc {
+        bail!("damaged: its contents do not match their checksum (CRC-32)");
+    }
+    postcard::from_bytes(payload).context("damaged: its checksum holds but its contents do not decode")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn damage_is_named_as_damage() {
+        let good = [MAGIC.as_bytes(), &4u64.to_le_bytes(), &crc32fast::hash(b"abcd").to_le_bytes(), b"abcd"]
+            .concat();
+        let says = |b: &[u8]| format!("{:#}", decode(b).err().expect("refused"));
+        // The payload is not a Progress: intact bytes that do not decode.
+        assert!(says(&good).contains("do not decode"), "{}", says(&good));
+        let mut flipped = good.clone();
+        *flipped.last_mut().unwrap() ^= 1;
+        assert!(says(&flipped).contains("checksum"));
+        assert!(says(&good[..good.len() - 1]).contains("truncated"));
+        assert!(says(&good[..MAGIC.len() + 3]).contains("header"));
+        assert!(says(b"vibrobed checkpoint 2\nxyz").contains("another version"));
+        assert!(says(b"hello").contains("not a vibrobed checkpoint"));
     }
 }

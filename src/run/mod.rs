@@ -2,23 +2,25 @@
 //! checkpoints (`checkpoint`) and the files it writes into its output folder.
 
 pub mod checkpoint;
+pub mod folder;
 pub mod observers;
 
 use crate::Vec2;
-use crate::io::{dump, plot, write_atomic};
+use crate::io::{dump, interrupt, plot, write_atomic};
 use crate::observe::surface::WaveReading;
 use crate::physics::container::Frame;
 use crate::physics::state::{Snapshot, State};
+use crate::scene::budget::{self, Budget};
 use crate::scene::initial::initial_state;
 use crate::scene::stability::{self, StepBound};
 use crate::scene::{Initial, MAX_STEPS_PER_CYCLE, Scene};
 use crate::sim::integrator::{Simulation, Unstable};
 use anyhow::{Context, bail};
 use checkpoint::{CHECKPOINT, Progress};
+use folder::Claim;
 use observers::{Observers, Thermo, dump_state};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// Files a run writes; a folder holding any of them holds results.
@@ -47,6 +49,8 @@ pub struct RunOptions {
     pub allow_unstable_dt: bool,
     /// Cycles between checkpoints (0: only on Ctrl-C).
     pub checkpoint_cycles: u64,
+    /// Run even when the estimated work or memory is beyond the stated limits.
+    pub allow_long: bool,
 }
 
 impl RunOptions {
@@ -58,6 +62,7 @@ impl RunOptions {
             progress: false,
             allow_unstable_dt: false,
             checkpoint_cycles: 0,
+            allow_long: false,
         }
     }
 }
@@ -78,8 +83,12 @@ pub struct Summary {
     pub sampled_cycles: usize,
     /// The scene's stability bound on dt (see `stability`).
     pub dt_bound: StepBound,
-    /// |dE - (W_in - D)| / D over the cycles after the transient.
-    pub budget_error_rel: f64,
+    /// Why the scene has no waves to measure (no drive; fewer discs than
+    /// columns of h(x)): then every reading is absent.
+    pub waves_absent: Option<String>,
+    /// |dE - (W_in - D)| / D over the cycles after the transient; absent when
+    /// nothing was dissipated there.
+    pub budget_error_rel: Option<f64>,
     /// Mean energy dissipated per cycle after the transient.
     pub dissipated_per_cycle: f64,
     /// Mean kinetic energy per disc after the transient (lab frame, all phases),
@@ -97,24 +106,6 @@ pub struct Summary {
     pub steps_on_both_threads: f64,
     pub version: String,
     pub git_commit: String,
-}
-
-/// Refuse to write into a folder that already holds results, unless forced.
-pub fn prepare_out_dir(out: &Path, force: bool) -> anyhow::Result<()> {
-    if out.exists() {
-        if !out.is_dir() {
-            bail!("{} exists and is not a folder", out.display());
-        }
-        let present: Vec<&str> = RESULT_FILES.iter().copied().filter(|f| out.join(f).exists()).collect();
-        if !present.is_empty() && !force {
-            bail!(
-                "{} already holds results ({}): choose another --out, or pass --force to overwrite them",
-                out.display(),
-                present.join(", ")
-            );
-        }
-    }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))
 }
 
 /// A new folder under `runs/` named after the scene and the time.
@@ -135,54 +126,73 @@ fn write(out: &Path, name: &str, contents: &str) -> anyhow::Result<()> {
         .with_context(|| format!("cannot write {}", out.join(name).display()))
 }
 
-/// Set by Ctrl-C: the run writes a checkpoint and stops.
-pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+/// A run stopped by an interrupt ([`interrupt`]), its state saved for `--resume`.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "interrupted at step {step} of {steps}: the state is saved in {checkpoint}; go on with: \
+     vibrobed run --resume {out}"
+)]
+pub struct Interrupted {
+    pub step: u64,
+    pub steps: u64,
+    pub checkpoint: String,
+    pub out: String,
+}
 
 pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
     // Everything that can refuse the scene comes before anything is written.
     let state = initial_state(scene)?;
     let dt_bound = check_time_step(scene, &state, opts.allow_unstable_dt)?;
-    prepare_out_dir(&opts.out, opts.force)?;
-    let out = opts.out.as_path();
-    write(out, "scene.toml", &scene.to_toml())?;
+    check_budget(scene, opts.allow_long)?;
+    let claim = Claim::fresh(&opts.out, opts.force)?;
+    write(claim.dir(), "scene.toml", &scene.to_toml())?;
     let sim = Simulation::new(scene.setup(), &state)?;
     let obs = Observers::new(scene, &sim);
     let progress = Progress::new(scene.to_toml(), &sim, obs, dt_bound);
-    drive(scene, opts, sim, progress)
+    drive(scene, opts, claim, sim, progress)
 }
 
-/// Go on with the run whose folder is `dir`, from its last checkpoint, into the
-/// same folder; the result is the one the uninterrupted run would have written.
+/// Go on with the interrupted run into `dir` from its last checkpoint; the
+/// result is the one the uninterrupted run would have written.
 pub fn resume(dir: &Path, opts: &RunOptions) -> anyhow::Result<Summary> {
-    let progress = Progress::load(dir)?;
-    let path = dir.join(CHECKPOINT);
-    let scene_file = dir.join("scene.toml");
+    let claim = Claim::resume(dir)?;
+    let work = claim.dir();
+    let progress = Progress::load(work)?;
+    let path = work.join(CHECKPOINT);
+    let scene_file = work.join("scene.toml");
     if !scene_file.is_file() {
         bail!("{}: missing: a run folder keeps its scene beside its checkpoint", scene_file.display());
     }
     let scene = Scene::load(Some(&scene_file), &[])?;
     if scene.to_toml() != progress.scene {
+        bail!("{}: the checkpoint belongs to another scene than {}", path.display(), scene_file.display());
+    }
+    if let Some(why) = progress.sim.inconsistency(scene.n) {
+        bail!("{}: damaged: {why}", path.display());
+    }
+    if progress.sim.step >= scene.steps {
         bail!(
-            "{}: the checkpoint belongs to another scene than {}",
+            "{}: damaged: saved at step {}, but the run ends at step {} (a checkpoint is saved before the end)",
             path.display(),
-            dir.join("scene.toml").display()
+            progress.sim.step,
+            scene.steps
         );
     }
-    if progress.sim.x.len() != scene.n {
-        bail!(
-            "{}: the checkpoint holds {} discs, the scene {}",
-            path.display(),
-            progress.sim.x.len(),
-            scene.n
-        );
-    }
+    progress.obs.restore(work)?;
     let sim = Simulation::resume(scene.setup(), progress.sim.clone())?;
-    drive(&scene, &RunOptions { out: dir.to_path_buf(), ..*opts }, sim, progress)
+    drive(&scene, &RunOptions { out: dir.to_path_buf(), ..*opts }, claim, sim, progress)
 }
 
-/// Step the run to its end from where `p` left it, sampling and checkpointing.
-fn drive(scene: &Scene, opts: &RunOptions, mut sim: Simulation, mut p: Progress) -> anyhow::Result<Summary> {
-    let out = opts.out.as_path();
+/// Step the run to its end from where `p` left it, sampling and checkpointing
+/// into the claimed folder, which takes the folder's name once the run is done.
+fn drive(
+    scene: &Scene,
+    opts: &RunOptions,
+    claim: Claim,
+    mut sim: Simulation,
+    mut p: Progress,
+) -> anyhow::Result<Summary> {
+    let work = claim.dir();
     let spc = scene.steps_per_cycle;
     let checkpoint_every = opts.checkpoint_cycles * spc;
 
@@ -195,37 +205,45 @@ fn drive(scene: &Scene, opts: &RunOptions, mut sim: Simulation, mut p: Progress)
     bar.set_style(style.expect("template"));
     bar.set_position(sim.step);
     let (started, before) = (Instant::now(), p.seconds);
+    let stretch = (budget::ATOM_STEPS_PER_SECOND / scene.n as f64).max(1.0) as u64;
 
     while sim.step < scene.steps {
         // Between two observed steps the simulation runs uninterrupted (and fuses
         // each step's kick and drift into the last pass).
-        if let Err(e) = sim.advance(p.obs.ahead(sim.step)) {
+        // ... in stretches of about a second, so that an interrupt is seen soon.
+        if let Err(e) = sim.advance(p.obs.ahead(sim.step).min(stretch)) {
             bar.abandon();
-            return Err(unstable(out, scene, &sim, &p.obs.thermo, e));
+            return Err(unstable(claim, scene, &sim, &p.obs.thermo, e));
         }
         let step = sim.step;
         bar.set_position(step);
         p.obs.write(&sim);
-        let interrupted = INTERRUPTED.load(Ordering::Relaxed);
-        if (checkpoint_every > 0 && step % checkpoint_every == 0 && step < scene.steps) || interrupted {
-            p.save(out, &sim, before + started.elapsed().as_secs_f64())?;
+        p.obs.flush_if_large(work)?;
+        let interrupted = interrupt::requested();
+        if step < scene.steps && ((checkpoint_every > 0 && step % checkpoint_every == 0) || interrupted) {
+            p.save(work, &sim, before + started.elapsed().as_secs_f64())?;
         }
-        if interrupted {
+        if interrupted && step < scene.steps {
             bar.abandon();
-            bail!(
-                "interrupted at step {step} of {}: the state is saved in {}; go on with: vibrobed run \
-                 --resume {}",
-                scene.steps,
-                out.join(CHECKPOINT).display(),
-                out.display()
-            );
+            return Err(Interrupted {
+                step,
+                steps: scene.steps,
+                checkpoint: work.join(CHECKPOINT).display().to_string(),
+                out: opts.out.display().to_string(),
+            }
+            .into());
         }
     }
     bar.finish_and_clear();
     let seconds = before + started.elapsed().as_secs_f64();
+    p.obs.flush(work)?;
     let obs = &p.obs;
     let (budget_rel, dissipated_per_cycle) = obs.thermo.budget(&sim);
-    let readings = obs.surface.readings();
+    let waves_absent = waves_absent(scene);
+    let readings = match waves_absent {
+        Some(_) => vec![WaveReading::default(); scene.output.surface_phases as usize],
+        None => obs.surface.readings(),
+    };
     let (kinetic_per_disc, kinetic_per_disc_relative) = obs.density.kinetic_per_disc();
     let summary = Summary {
         name: scene.name.clone(),
@@ -238,7 +256,8 @@ fn drive(scene: &Scene, opts: &RunOptions, mut sim: Simulation, mut p: Progress)
         phases: readings,
         sampled_cycles: obs.surface.phase0().len(),
         dt_bound: p.dt_bound,
-        budget_error_rel: budget_rel,
+        waves_absent,
+        budget_error_rel: budget_rel.is_finite().then_some(budget_rel),
         dissipated_per_cycle,
         kinetic_per_disc,
         kinetic_per_disc_relative,
@@ -254,10 +273,41 @@ fn drive(scene: &Scene, opts: &RunOptions, mut sim: Simulation, mut p: Progress)
         version: env!("CARGO_PKG_VERSION").to_string(),
         git_commit: env!("VIBROBED_GIT_COMMIT").to_string(),
     };
-    write_outputs(out, scene, &sim, obs, &summary)?;
+    write_outputs(work, scene, &sim, obs, &summary)?;
     // The run is complete: its checkpoint has nothing left to resume.
-    let _ = std::fs::remove_file(out.join(CHECKPOINT));
+    let _ = std::fs::remove_file(work.join(CHECKPOINT));
+    claim.publish()?;
     Ok(summary)
+}
+
+/// Why a scene has no surface waves to read, if it has none.
+fn waves_absent(scene: &Scene) -> Option<String> {
+    let columns = scene.surface_sampling().columns().len();
+    if scene.amplitude() == 0.0 {
+        Some("no drive (amplitude 0): a bed at rest makes no waves".to_string())
+    } else if scene.n < columns {
+        Some(format!("{} discs cannot cover the {columns} columns of h(x): there is no surface", scene.n))
+    } else {
+        None
+    }
+}
+
+/// Refuse a run beyond the stated limits of work and memory unless allowed, and
+/// say what a long one will cost before it starts.
+pub fn check_budget(scene: &Scene, allow: bool) -> anyhow::Result<()> {
+    let budget = Budget::of(scene);
+    if let Some(why) = budget.beyond_limits().filter(|_| !allow) {
+        bail!(
+            "{}: this run would need {}: {why}, beyond the stated limit; shorten it (cycles, n, width), \
+             or pass --allow-long to run it anyway",
+            scene.name,
+            budget.describe()
+        );
+    }
+    if budget.seconds() > 60.0 {
+        eprintln!("estimate: {}", budget.describe());
+    }
+    Ok(())
 }
 
 /// Refuse a dt beyond the scene's stability bound unless allowed, and a start
@@ -349,15 +399,8 @@ fn write_outputs(
     dump_state(&mut fin, sim, scene.output.frame, scene.width);
     write(out, "final.lammpstrj", &fin)?;
     let figures = plot::ready().map_err(|e| eprintln!("warning: figures skipped: {e}")).is_ok();
-    let snapshots = &obs.snapshots.text;
-    if !snapshots.is_empty() {
-        write(out, "snapshots.lammpstrj", snapshots)?;
-    }
-    if !snapshots.is_empty() && figures {
-        write(out, "bed.svg", &obs.bed_figure(scene, sim)?)?;
-    }
-    if !obs.trajectory.text.is_empty() {
-        write(out, "trajectory.lammpstrj", &obs.trajectory.text)?;
+    if obs.has_snapshots() && figures {
+        write(out, "bed.svg", &obs.bed_figure(out, scene, sim)?)?;
     }
     let profiles = obs.surface.phase0();
     if let Some(last) = profiles.last().filter(|_| figures) {
@@ -384,8 +427,9 @@ fn steps_needed(dt_max: f64) -> String {
 }
 
 /// Stop an unstable run: keep the last good state (end of the last whole cycle)
-/// and the thermo so far, and say where and why.
-fn unstable(out: &Path, scene: &Scene, sim: &Simulation, thermo: &Thermo, e: Unstable) -> anyhow::Error {
+/// and the thermo so far, and say where and why. They take the folder's name
+/// unless it holds a finished run, which is left as it was.
+fn unstable(claim: Claim, scene: &Scene, sim: &Simulation, thermo: &Thermo, e: Unstable) -> anyhow::Error {
     let mut text = String::new();
     let good_step = thermo.rows.last().map(|r| r.step).unwrap_or(0);
     let last_good = &thermo.last_good;
@@ -398,12 +442,15 @@ fn unstable(out: &Path, scene: &Scene, sim: &Simulation, thermo: &Thermo, e: Uns
     };
     let (lo, hi) = frame.x.iter().fold((0.0f64, 0.0f64), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
     dump::render(&mut text, &frame, scene.width, (lo - 1.0, hi + 1.0));
-    let saved =
-        write(out, "last_good.lammpstrj", &text).and_then(|_| write(out, "thermo.csv", &thermo.csv()?));
+    let work = claim.dir().to_path_buf();
+    let _ = std::fs::remove_file(work.join(CHECKPOINT));
+    let saved = write(&work, "last_good.lammpstrj", &text)
+        .and_then(|_| write(&work, "thermo.csv", &thermo.csv()?))
+        .and_then(|_| if claim.replaces_finished() { Ok(work) } else { claim.publish() });
     let note = match saved {
-        Ok(()) => format!(
+        Ok(dir) => format!(
             "the last good state (step {good_step}) is in {}",
-            out.join("last_good.lammpstrj").display()
+            dir.join("last_good.lammpstrj").display()
         ),
         Err(w) => format!("the last good state could not be written: {w}"),
     };

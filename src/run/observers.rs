@@ -15,8 +15,11 @@ use crate::physics::state::{Snapshot, State};
 use crate::scene::Scene;
 use crate::sim::integrator::Simulation;
 use crate::sim::ledger::{Energies, Ledger, budget_error};
+use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::Path;
 
 /// Something a run samples.
 pub trait Observer {
@@ -246,22 +249,84 @@ fn thermo_row(sim: &Simulation, before: &Energies, e: &Energies, booked: &Ledger
     }
 }
 
-/// States dumped as LAMMPS text (trajectory.lammpstrj, snapshots.lammpstrj).
+/// States dumped as LAMMPS text (trajectory.lammpstrj, snapshots.lammpstrj),
+/// appended to their file in the run's folder at each checkpoint, so that a
+/// checkpoint carries only the frames since the last one.
 #[derive(Serialize, Deserialize)]
 pub struct Dump {
     pub at: Every,
     /// The frame the positions and velocities are written in.
     pub frame: Frame,
     pub width: f64,
-    pub text: String,
+    /// Its file in the run's folder.
+    pub file: String,
+    /// Frames not yet in the file.
+    pub pending: String,
+    /// Bytes in the file so far: a resume cuts the file back to this length.
+    pub flushed: u64,
 }
+
+/// Pending dump text beyond which it goes to its file between checkpoints.
+const PENDING_LIMIT: usize = 1 << 24;
 
 impl Observer for Dump {
     fn due(&self, step: u64) -> bool {
         self.at.due(step)
     }
     fn write(&mut self, sim: &Simulation) {
-        dump_state(&mut self.text, sim, self.frame, self.width);
+        dump_state(&mut self.pending, sim, self.frame, self.width);
+    }
+}
+
+impl Dump {
+    fn new(at: Every, file: &str, scene: &Scene) -> Dump {
+        Dump {
+            at,
+            frame: scene.output.frame,
+            width: scene.width,
+            file: file.to_string(),
+            pending: String::new(),
+            flushed: 0,
+        }
+    }
+
+    /// Append the pending frames to the file in `dir`.
+    fn flush(&mut self, dir: &Path) -> anyhow::Result<()> {
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let path = dir.join(&self.file);
+        let mut f = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .with_context(|| format!("cannot open {}", path.display()))?;
+        f.write_all(self.pending.as_bytes())
+            .and_then(|_| f.sync_data())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        self.flushed += self.pending.len() as u64;
+        self.pending.clear();
+        Ok(())
+    }
+
+    /// Cut the file in `dir` back to what the checkpoint saw flushed (frames
+    /// written after it are written again).
+    fn restore(&self, dir: &Path) -> anyhow::Result<()> {
+        let path = dir.join(&self.file);
+        let on_disk = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+        if on_disk < self.flushed {
+            bail!(
+                "{}: damaged: {on_disk} bytes, the checkpoint saw {} written",
+                path.display(),
+                self.flushed
+            );
+        }
+        if self.flushed == 0 {
+            let _ = std::fs::remove_file(&path);
+            return Ok(());
+        }
+        let f = std::fs::OpenOptions::new().write(true).open(&path)?;
+        f.set_len(self.flushed).with_context(|| format!("cannot cut {} back", path.display()))
     }
 }
 
@@ -299,18 +364,16 @@ impl Observers {
                 profile: DensityProfile::new(o.density_bin, o.phase_bins as usize, scene.width),
                 kinetic: (0.0, 0.0, 0),
             },
-            trajectory: Dump {
-                at: Every { every: o.dump_every, from: 0, after: None },
-                frame: o.frame,
-                width: scene.width,
-                text: String::new(),
-            },
-            snapshots: Dump {
-                at: Every { every: snapshot_every, from: snapshot_from, after: None },
-                frame: o.frame,
-                width: scene.width,
-                text: String::new(),
-            },
+            trajectory: Dump::new(
+                Every { every: o.dump_every, from: 0, after: None },
+                "trajectory.lammpstrj",
+                scene,
+            ),
+            snapshots: Dump::new(
+                Every { every: snapshot_every, from: snapshot_from, after: None },
+                "snapshots.lammpstrj",
+                scene,
+            ),
             thermo: Thermo::new(sim, spc, scene.steps, transient),
             surface: Surface::new(scene.surface_sampling()),
         };
@@ -341,9 +404,38 @@ impl Observers {
         }
     }
 
-    /// bed.svg: the snapshots stacked like the paper's Fig. 1.
-    pub fn bed_figure(&self, scene: &Scene, sim: &Simulation) -> anyhow::Result<String> {
-        let frames = dump::parse("snapshots", &self.snapshots.text)?;
+    /// Append the dumps' pending frames to their files in `dir`.
+    pub fn flush(&mut self, dir: &Path) -> anyhow::Result<()> {
+        self.trajectory.flush(dir)?;
+        self.snapshots.flush(dir)
+    }
+
+    /// Flush the dumps once their pending text grows large (memory stays bounded
+    /// between checkpoints).
+    pub fn flush_if_large(&mut self, dir: &Path) -> anyhow::Result<()> {
+        if self.trajectory.pending.len() + self.snapshots.pending.len() > PENDING_LIMIT {
+            self.flush(dir)?;
+        }
+        Ok(())
+    }
+
+    /// Make the dump files in `dir` what they were when the checkpoint was saved.
+    pub fn restore(&self, dir: &Path) -> anyhow::Result<()> {
+        self.trajectory.restore(dir)?;
+        self.snapshots.restore(dir)
+    }
+
+    /// Whether any snapshot was dumped.
+    pub fn has_snapshots(&self) -> bool {
+        self.snapshots.flushed > 0 || !self.snapshots.pending.is_empty()
+    }
+
+    /// bed.svg: the snapshots (flushed into `dir`) stacked like the paper's Fig. 1.
+    pub fn bed_figure(&self, dir: &Path, scene: &Scene, sim: &Simulation) -> anyhow::Result<String> {
+        let path = dir.join(&self.snapshots.file);
+        let text =
+            std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+        let frames = dump::parse(&path.display().to_string(), &text)?;
         let bottom_at = |t: f64| sim.setup.container.walls_at(scene.output.frame, t).bottom;
         Ok(plot::bed_snapshots(&frames, scene.width, &bottom_at, &scene.name))
     }

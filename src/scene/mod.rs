@@ -5,10 +5,12 @@
 //! default scene (`scenes/fig1.toml`), the scene file, then `--set KEY=VALUE`
 //! overrides. Every error names the layer (file or `--set`) and the key.
 
+pub mod budget;
 pub mod initial;
 pub mod stability;
 
 use crate::io::{MAX_N, MAX_STEPS};
+use crate::observe::density::MAX_BINS;
 use crate::observe::surface::Sampling;
 use crate::physics::container::{Container, Frame, OMEGA};
 use crate::physics::dissipation::Dissipation;
@@ -17,6 +19,8 @@ use crate::physics::setup::Setup;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
+/// Most columns of h(x) (the wave reading's scans grow with their square).
+pub const MAX_SURFACE_COLUMNS: f64 = 100_000.0;
 /// Finest time step a scene may ask for: 1 / MAX_STEPS_PER_CYCLE cycle.
 pub const MAX_STEPS_PER_CYCLE: u64 = 100_000_000;
 
@@ -30,14 +34,25 @@ pub const DEFAULT_SCENE: &str = include_str!("../../scenes/fig1.toml");
 /// How the embedded default scene is named in errors.
 pub const DEFAULT_SOURCE: &str = "default scene";
 
-#[derive(Debug, thiserror::Error, PartialEq)]
-#[error("{source_name}: `{key}`: {message}")]
+#[derive(Debug, PartialEq)]
 pub struct SceneError {
     /// The file (or `--set`) the offending value came from.
     pub source_name: String,
     pub key: String,
     pub message: String,
 }
+
+impl std::fmt::Display for SceneError {
+    // "-" stands for no key: the whole file is at fault.
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self.key.as_str() {
+            "-" => write!(f, "{}: {}", self.source_name, self.message),
+            key => write!(f, "{}: `{key}`: {}", self.source_name, self.message),
+        }
+    }
+}
+
+impl std::error::Error for SceneError {}
 
 fn err(source_name: &str, key: &str, message: impl Into<String>) -> SceneError {
     SceneError { source_name: source_name.to_string(), key: key.to_string(), message: message.into() }
@@ -153,7 +168,7 @@ impl Layer {
 
     pub fn from_file(path: &Path) -> Result<Layer, SceneError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path)
+        let text = crate::io::read_bounded(path, crate::io::MAX_TEXT_FILE)
             .map_err(|e| err(&name, "-", format!("cannot read the scene file: {e}")))?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Layer::parse(&name, &base, &text)
@@ -489,6 +504,30 @@ impl Scene {
         let (density_bin, src) =
             out(&|o| o.density_bin).ok_or_else(|| err("scene", "output.density_bin", "is missing"))?;
         let density_bin = positive(src, "output.density_bin", density_bin)?;
+        let amplitude = match drive {
+            Drive::Amplitude(a) => a,
+            Drive::Accel(g) => g * g_s / (OMEGA * OMEGA),
+        };
+        let height = budget::profile_height(n as u64, width, amplitude, g_s);
+        // The default scene's bin coarsens to reach a taller bed.
+        let density_bin = if src == DEFAULT_SOURCE {
+            density_bin.max(budget::finest_density_bin(height))
+        } else {
+            density_bin
+        };
+        if density_bin < budget::finest_density_bin(height) {
+            return Err(err(
+                src,
+                "output.density_bin",
+                format!(
+                    "{density_bin:e} d bins reach only {:.3} d in the profile's {} bins, short of the {height:.1} d \
+                     the bed may reach (4 x its packed height, drive travel and flight): set it to at least {:.2e}",
+                    density_bin * MAX_BINS as f64,
+                    MAX_BINS,
+                    budget::finest_density_bin(height)
+                ),
+            ));
+        }
         let (phase_bins, src) =
             outu(&|o| o.phase_bins).ok_or_else(|| err("scene", "output.phase_bins", "is missing"))?;
         let phase_bins = in_range(src, "output.phase_bins", phase_bins, 1, 1000)?;
@@ -503,6 +542,18 @@ impl Scene {
         let (surface_bin, src) =
             out(&|o| o.surface_bin).ok_or_else(|| err("scene", "output.surface_bin", "is missing"))?;
         let surface_bin = positive(src, "output.surface_bin", surface_bin)?;
+        let columns = width / surface_bin;
+        if columns > MAX_SURFACE_COLUMNS {
+            return Err(err(
+                src,
+                "output.surface_bin",
+                format!(
+                    "gives {columns:.3e} columns of h(x) over the width {width}; at most {MAX_SURFACE_COLUMNS:e}: set \
+                     it to at least {:.3e}",
+                    width / MAX_SURFACE_COLUMNS
+                ),
+            ));
+        }
         if surface_bin > width {
             return Err(err(
                 src,
@@ -679,7 +730,11 @@ impl Scene {
         let accel_note = format!(
             "# resolved scene; A = {} d, Gamma = A (2 pi)^2 / g_s = {}, g_s = {} (2 pi)^2, dt = 1/{} cycle\n",
             self.amplitude(),
-            if self.g_s > 0.0 { self.container().accel() } else { f64::INFINITY },
+            if self.g_s > 0.0 {
+                self.container().accel().to_string()
+            } else {
+                "undefined (no gravity)".into()
+            },
             self.g_s / (OMEGA * OMEGA),
             self.steps_per_cycle
         );

@@ -107,8 +107,11 @@ pub struct Deepest {
 /// The deepest pair and wall contacts of a lab-frame state at t = 0.
 pub fn deepest_contacts(setup: &Setup, state: &State) -> Result<(Option<Deepest>, Option<Deepest>), String> {
     let range = setup.law.range();
-    let mut nl = NeighbourList::new(range, 0.0);
-    nl.build(&state.x).map_err(|e| e.to_string())?;
+    let mut nl = NeighbourList::new(range, 0.0).within(setup.container.width);
+    nl.build(&state.x).map_err(|e| {
+        let p = state.x[e.index];
+        format!("atom {} at ({:.6e}, {:.6e}): {e}", state.id[e.index], p.x, p.y)
+    })?;
     let mut pair: Option<Deepest> = None;
     for i in 0..state.x.len() {
         for &j in nl.of(i) {

@@ -78,6 +78,23 @@ pub struct SimState {
     pub ledger: Ledger,
 }
 
+impl SimState {
+    /// Why this state cannot be one of `n` discs, if it cannot.
+    pub fn inconsistency(&self, n: usize) -> Option<String> {
+        let sizes = [self.id.len(), self.x.len(), self.v.len(), self.forces.len(), self.nl_reference.len()];
+        if sizes.iter().any(|&s| s != n) {
+            return Some(format!(
+                "it holds {sizes:?} ids, positions, velocities, forces and list positions for {n} discs"
+            ));
+        }
+        let finite = |p: &Vec2| p.x.is_finite() && p.y.is_finite();
+        if !self.x.iter().chain(&self.v).chain(&self.nl_reference).all(finite) {
+            return Some("it holds a position or velocity that is not finite".to_string());
+        }
+        None
+    }
+}
+
 /// Time spent in each part of the step.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]
 pub struct Timings {
@@ -126,7 +143,7 @@ impl Simulation {
             x: state.x,
             v: state.v,
             forces: state.forces,
-            nl: NeighbourList::new(setup.law.range(), SKIN),
+            nl: NeighbourList::new(setup.law.range(), SKIN).within(setup.container.width),
             ledger: state.ledger,
             scratch: Scratch::default(),
             team: Team::for_current_pool(),
@@ -498,7 +515,7 @@ fn kick_and_drift(
 /// Energies (lab frame) of a state given in `setup.frame` at time t, e.g. one read
 /// from an engine's dump: the same code the native run books its energies with.
 pub fn energies_of(setup: &Setup, t: f64, x: &[Vec2], v: &[Vec2]) -> Result<Energies, GridTooLarge> {
-    let mut nl = NeighbourList::new(setup.law.range(), 0.0);
+    let mut nl = NeighbourList::new(setup.law.range(), 0.0).within(setup.container.width);
     nl.build(x)?;
     Ok(energies_with(setup, t, x, v, &nl))
 }

@@ -10,13 +10,10 @@ use crate::sim::team::{Member, Phased, Team};
 
 /// Largest grid a build may allocate, in cells per particle (plus a constant).
 /// A grid beyond this means a particle has flown far from the bed.
-const MAX_CELLS_PER_PARTICLE: usize = 64;
+pub const MAX_CELLS_PER_PARTICLE: usize = 64;
 
 #[derive(Debug, Clone, thiserror::Error)]
-#[error(
-    "particle {index} at ({x:.6e}, {y:.6e}) is far outside the bed or not finite (a cell grid over it would \
-     need {cells:.3e} cells)"
-)]
+#[error("it is far outside the bed or not finite (a cell grid reaching it would need {cells:.3e} cells)")]
 pub struct GridTooLarge {
     pub index: usize,
     pub x: f64,
@@ -33,6 +30,8 @@ pub struct NeighbourList {
     crossing: [Vec<(u32, u32)>; 2],
     builds: u64,
     grid: Grid,
+    /// The container's width, when known.
+    width: Option<f64>,
 }
 
 /// The cost of finishing one particle, in particles of a cell walked by the pair
@@ -94,7 +93,15 @@ impl NeighbourList {
             crossing: Default::default(),
             builds: 0,
             grid: Grid::default(),
+            width: None,
         }
+    }
+
+    /// For discs in a container `width` wide: a bed as wide as it likes gets its
+    /// grid, and a disc beyond a wall's width from the container is far outside.
+    pub fn within(mut self, width: f64) -> NeighbourList {
+        self.width = Some(width);
+        self
     }
 
     pub fn memory_bytes(&self) -> usize {
@@ -222,16 +229,27 @@ impl NeighbourList {
         let cols_f = (span.x / reach).floor().max(1.0);
         let rows_f = (span.y / reach).floor().max(1.0);
         let cells_f = cols_f * rows_f;
-        let max_cells = (MAX_CELLS_PER_PARTICLE * n + 4096) as f64;
-        if !(cells_f <= max_cells) {
-            // Name the particle farthest from the median height: the one that flew off.
-            let mut ys: Vec<f64> = x.iter().map(|p| p.y).collect();
-            ys.sort_by(f64::total_cmp);
-            let mid = ys[n / 2];
+        // A container wider than its discs need gets MAX_CELLS_PER_PARTICLE rows
+        // over its width; no disc may be a width beyond its walls.
+        let (container_cols, inside) = match self.width {
+            Some(w) => ((3.0 * w / reach).floor(), lo.x > -w && hi.x < 2.0 * w),
+            None => (0.0, true),
+        };
+        let max_cells =
+            ((MAX_CELLS_PER_PARTICLE * n + 4096) as f64).max(MAX_CELLS_PER_PARTICLE as f64 * container_cols);
+        if !(cells_f <= max_cells) || !inside {
+            // Name the particle farthest from the bed's median point: the one that
+            // flew off, sideways or up.
+            let median = |mut c: Vec<f64>| {
+                c.sort_by(f64::total_cmp);
+                c[n / 2]
+            };
+            let mid =
+                Vec2::new(median(x.iter().map(|p| p.x).collect()), median(x.iter().map(|p| p.y).collect()));
             let (index, p) = x
                 .iter()
                 .enumerate()
-                .max_by(|a, b| (a.1.y - mid).abs().total_cmp(&(b.1.y - mid).abs()))
+                .max_by(|a, b| (a.1 - mid).norm().total_cmp(&(b.1 - mid).norm()))
                 .unwrap();
             return Err(GridTooLarge { index, x: p.x, y: p.y, cells: cells_f });
         }
@@ -515,6 +533,17 @@ mod tests {
         assert_eq!(err.index, 42);
         x[42].y = f64::NAN;
         assert!(NeighbourList::new(1.0, 0.3).build(&x).is_err());
+        // Sideways, beyond a wall's width from a container: that disc is named,
+        // not the one highest above the median.
+        x[42].y = 1.0;
+        x[7] = Vec2::new(-4e5, 2.0);
+        x[9].y = 4.0;
+        let err = NeighbourList::new(1.0, 0.3).within(10.0).build(&x).unwrap_err();
+        assert_eq!(err.index, 7);
+        // A wide, sparse bed inside its container is a bed.
+        let wide: Vec<Vec2> = (0..10).map(|i| Vec2::new(0.5 + 2000.0 * i as f64, 0.5)).collect();
+        assert!(NeighbourList::new(1.0, 0.3).build(&wide).is_err(), "without the width the grid is capped");
+        assert!(NeighbourList::new(1.0, 0.3).within(20000.0).build(&wide).is_ok());
     }
 
     #[test]

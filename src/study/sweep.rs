@@ -9,6 +9,7 @@
 //! scene = "../scenes/fig2.toml"   # optional; relative to this file
 //! engine = "native"               # native | lammps | liggghts
 //! allow_unstable_dt = false       # run points beyond the dt bound (recorded if unstable)
+//! allow_long = false              # run points beyond the limits of work and memory
 //! [set]                           # any scene keys, fixed for every run
 //! accel = 1.2
 //! [[axis]]                        # the grid is the product of the axes
@@ -23,16 +24,19 @@
 //! ["gamma_n", "gamma_s"]`, `values = [[4.0, 0.0], [0.4, 0.0]]`.
 
 use crate::engine::deck::DeckSettings;
-use crate::engine::{Engine, WallsLeftBehind, run_engine};
+use crate::engine::{Engine, EngineStopped, WallsLeftBehind, run_engine};
+use crate::io::interrupt;
+use crate::io::lock::Lock;
 use crate::io::write_atomic;
 use crate::observe::surface::{Evidence, WaveReading};
 use crate::physics::container::OMEGA;
-use crate::run::{RunOptions, RunUnstable, resume, run};
+use crate::run::folder::{self, Claim};
+use crate::run::{Interrupted, RunOptions, RunUnstable, resume, run};
+use crate::scene::budget::Budget;
 use crate::scene::initial::initial_state;
 use crate::scene::{Layer, Scene, SceneError, insert_dotted};
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
@@ -50,6 +54,9 @@ pub(crate) struct RawSweep {
     /// and are recorded so).
     #[serde(default)]
     pub(crate) allow_unstable_dt: bool,
+    /// Run points beyond the stated limits of work and memory (see `budget`).
+    #[serde(default)]
+    pub(crate) allow_long: bool,
     set: Option<toml::Table>,
     #[serde(default)]
     pub(crate) axis: Vec<RawAxis>,
@@ -155,6 +162,7 @@ impl Sweep {
         let mut columns = Vec::new();
         let mut units = Vec::new();
         let mut size = 1usize;
+        let mut keys_seen: Vec<(&str, usize)> = Vec::new();
         for (i, axis) in raw.axis.iter().enumerate() {
             let at = format!("axis[{}]", i + 1);
             if axis.keys.is_empty() || axis.values.is_empty() {
@@ -163,6 +171,28 @@ impl Sweep {
                     &format!("{at}.keys"),
                     "an axis needs at least one key and one value",
                 ));
+            }
+            // A key set twice would make one of the two settings a lie.
+            for key in &axis.keys {
+                if let Some((_, j)) = keys_seen.iter().find(|(k, _)| k == key) {
+                    let whose = if *j == i { "this axis".to_string() } else { format!("axis[{}]", j + 1) };
+                    return Err(err(
+                        &file,
+                        &format!("{at}.keys"),
+                        format!("{key:?} is already set by {whose}"),
+                    ));
+                }
+                keys_seen.push((key, i));
+            }
+            // A repeated value would run one run twice, into one folder.
+            for (k, v) in axis.values.iter().enumerate() {
+                if let Some(first) = axis.values[..k].iter().position(|w| same_value(w, v)) {
+                    return Err(err(
+                        &file,
+                        &format!("{at}.values"),
+                        format!("value {} repeats value {} ({})", k + 1, first + 1, axis_label(v)),
+                    ));
+                }
             }
             let unit = match axis.unit.as_deref() {
                 None | Some("1") => 1.0,
@@ -227,16 +257,42 @@ impl Sweep {
             let point = Layer::from_table(&format!("{file} {id}"), &base, table)?;
             let mut all = layers.clone();
             all.push(point);
-            runs.push(PlannedRun { id, labels, scene: Scene::resolve(&all)? });
+            let scene = Scene::resolve(&all)?;
+            let budget = Budget::of(&scene);
+            if let Some(why) = budget.beyond_limits().filter(|_| !raw.allow_long) {
+                return Err(err(
+                    &file,
+                    &id,
+                    format!(
+                        "this run would need {}: {why}; set allow_long = true to run it",
+                        budget.describe()
+                    ),
+                ));
+            }
+            runs.push(PlannedRun { id, labels, scene });
         }
         Ok(Sweep { name: raw.name, engine, allow_unstable_dt: raw.allow_unstable_dt, columns, runs })
+    }
+}
+
+/// Whether two axis values set the same (1 and 1.0 do).
+fn same_value(a: &toml::Value, b: &toml::Value) -> bool {
+    let number = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+    match (a, b) {
+        (toml::Value::Array(x), toml::Value::Array(y)) => {
+            x.len() == y.len() && x.iter().zip(y).all(|(x, y)| same_value(x, y))
+        }
+        _ => match (number(a), number(b)) {
+            (Some(x), Some(y)) => x == y,
+            _ => a == b,
+        },
     }
 }
 
 /// A sweep file as written: its name for errors, its folder, its contents.
 pub(crate) fn read_raw(path: &Path) -> Result<(String, PathBuf, RawSweep), SceneError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path)
+    let text = crate::io::read_bounded(path, crate::io::MAX_TEXT_FILE)
         .map_err(|e| err(&file, "-", format!("cannot read the sweep file: {e}")))?;
     let raw: RawSweep =
         toml::from_str(&text).map_err(|e| err(&file, "-", e.to_string().trim().to_string()))?;
@@ -329,14 +385,59 @@ pub struct SweepOptions {
     /// Runs at a time.
     pub jobs: usize,
     pub progress: bool,
+    /// The share of the planned runs this process runs.
+    pub shard: Shard,
 }
 
+impl SweepOptions {
+    /// The whole sweep into `out`, no progress bar.
+    pub fn new(out: impl Into<PathBuf>, jobs: usize) -> SweepOptions {
+        SweepOptions { out: out.into(), jobs, progress: false, shard: Shard::WHOLE }
+    }
+}
+
+/// Shard `index` of `count` runs the planned runs whose place in the plan is
+/// `index` modulo `count`. Shards run as separate processes, on one machine or
+/// on many sharing the folder, and record into the one results.csv.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
+    /// Most shards a sweep may be split into.
+    pub const MAX: usize = 10_000;
+
+    fn holds(&self, place: usize) -> bool {
+        place % self.count == self.index
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Shard, String> {
+        let bad = || format!("expected I/N with 0 <= I < N <= {} (got {s:?})", Shard::MAX);
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count): (usize, usize) =
+            (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+        if count == 0 || index >= count || count > Shard::MAX {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+#[derive(Debug)]
 pub struct SweepOutcome {
     /// Wall time of this invocation.
     pub seconds: f64,
     pub ran: usize,
     pub skipped: usize,
     pub errors: Vec<String>,
+    /// Runs stopped by an interrupt (saved at their checkpoints, not recorded).
+    pub interrupted: usize,
     pub results: PathBuf,
 }
 
@@ -361,9 +462,9 @@ fn record(sweep: &Sweep, run: &PlannedRun, row: &ResultRow) -> anyhow::Result<Ve
     Ok(fields)
 }
 
-/// Rows already done in `out` (ok or unstable, from the same scene as planned).
-/// A torn last line or an error row is dropped: those runs go again.
-fn done_rows(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<(String, Vec<String>)>> {
+/// The well-formed rows of `out`'s results.csv; a done one (ok, unstable or
+/// invalid) must come from the scene now planned. A torn last line is dropped.
+fn read_rows(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<(String, Vec<String>)>> {
     let path = out.join(RESULTS);
     if !path.exists() {
         return Ok(Vec::new());
@@ -383,15 +484,15 @@ fn done_rows(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<(String, Vec<Strin
         );
     }
     let id_at = sweep.columns.len();
-    let status_at = id_at + 2;
     let mut rows = Vec::new();
     for record in reader.records() {
         let Ok(record) = record else { continue };
-        if record.len() != head.len() || !matches!(&record[status_at], "ok" | "unstable" | "invalid") {
+        if record.len() != head.len() {
             continue;
         }
-        let id = record[id_at].to_string();
-        if let Some(run) = sweep.runs.iter().find(|r| r.id == id) {
+        let fields: Vec<String> = record.iter().map(str::to_string).collect();
+        let id = fields[id_at].clone();
+        if let Some(run) = sweep.runs.iter().find(|r| r.id == id).filter(|_| !is_retried(sweep, &fields)) {
             if !scene_matches(&out.join("runs").join(&id), &run.scene) {
                 bail!(
                     "{} holds run {id} from a different scene than the sweep now plans (see {}): choose \
@@ -401,9 +502,19 @@ fn done_rows(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<(String, Vec<Strin
                 );
             }
         }
-        rows.push((id, record.iter().map(str::to_string).collect()));
+        rows.push((id, fields));
     }
     Ok(rows)
+}
+
+/// Whether a row records a failure that the next sweep retries (an error).
+fn is_retried(sweep: &Sweep, fields: &[String]) -> bool {
+    !matches!(fields[sweep.columns.len() + 2].as_str(), "ok" | "unstable" | "invalid")
+}
+
+/// Rows done in `out`: ok, unstable or invalid, from the same scene as planned.
+fn done_rows(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<(String, Vec<String>)>> {
+    Ok(read_rows(sweep, out)?.into_iter().filter(|(_, f)| !is_retried(sweep, f)).collect())
 }
 
 /// One row of a results.csv as it reads back: the axes' labels (the columns
@@ -466,66 +577,93 @@ fn csv_line(fields: &[String]) -> anyhow::Result<Vec<u8>> {
     Ok(w.into_inner()?)
 }
 
-/// One sweep at a time per folder: `sweep.lock` holds the owner's pid and goes
-/// when the sweep ends. A lock whose process is gone is stale and taken over.
-struct Lock(PathBuf);
-
-impl Lock {
-    fn take(out: &Path) -> anyhow::Result<Lock> {
-        let path = out.join("sweep.lock");
-        for _ in 0..2 {
-            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
-                Ok(mut f) => {
-                    write!(f, "{}", std::process::id())?;
-                    return Ok(Lock(path));
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let pid = std::fs::read_to_string(&path).unwrap_or_default();
-                    let alive = !pid.trim().is_empty() && Path::new("/proc").join(pid.trim()).exists();
-                    if alive {
-                        bail!(
-                            "another sweep (process {}) is writing into {}: wait for it, or stop it first",
-                            pid.trim(),
-                            out.display()
-                        );
-                    }
-                    std::fs::remove_file(&path)?;
-                }
-                Err(e) => return Err(e).with_context(|| format!("cannot create {}", path.display())),
-            }
-        }
-        bail!("cannot take {}", path.display())
+/// One whole sweep at a time per folder, or any number of its distinct shards:
+/// a whole sweep holds `sweep.lock` exclusively, a shard holds it shared and its
+/// own shard lock exclusively (OS locks, gone with their process).
+fn lock_sweep(out: &Path, shard: Shard) -> anyhow::Result<Vec<Lock>> {
+    let whole = out.join("sweep.lock");
+    fn io(path: &Path) -> impl Fn(std::io::Error) -> anyhow::Error + '_ {
+        move |e| anyhow::anyhow!("cannot lock {}: {e}", path.display())
+    }
+    if shard == Shard::WHOLE {
+        return match Lock::try_exclusive(&whole).map_err(io(&whole))? {
+            Some(lock) => Ok(vec![lock]),
+            None => bail!(
+                "another sweep is writing into {} (it holds {}): wait for it, or stop it first",
+                out.display(),
+                whole.display()
+            ),
+        };
+    }
+    let Some(shared) = Lock::try_shared(&whole).map_err(io(&whole))? else {
+        bail!(
+            "a whole (unsharded) sweep, {}, is writing into {}: shards wait until it is done",
+            Lock::holder(&whole),
+            out.display()
+        );
+    };
+    let own = out.join(format!("sweep-shard-{}-of-{}.lock", shard.index, shard.count));
+    match Lock::try_exclusive(&own).map_err(io(&own))? {
+        Some(lock) => Ok(vec![shared, lock]),
+        None => bail!(
+            "shard {}/{} of this sweep already runs into {} ({})",
+            shard.index,
+            shard.count,
+            out.display(),
+            Lock::holder(&own)
+        ),
     }
 }
 
-impl Drop for Lock {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
+/// Rewrite results.csv with `rows` in one order whoever wrote them: rows of
+/// other plans first as found (an onset search adds plans), then this plan's
+/// in plan order. So shards give the file one process gives.
+fn write_rows(sweep: &Sweep, out: &Path, mut rows: Vec<(String, Vec<String>)>) -> anyhow::Result<()> {
+    let place = |id: &str| sweep.runs.iter().position(|r| r.id == id);
+    rows.sort_by_key(|(id, _)| place(id).map_or((0, 0), |p| (1, p)));
+    let mut text = csv_line(&header(sweep))?;
+    for (_, fields) in &rows {
+        text.extend(csv_line(fields)?);
     }
+    let results = out.join(RESULTS);
+    write_atomic(&results, &text).with_context(|| format!("cannot write {}", results.display()))
 }
 
-/// Run what is missing of a sweep into `opts.out`.
+/// Change the rows of results.csv under its lock (shards record into one file).
+fn update_rows(
+    sweep: &Sweep,
+    out: &Path,
+    change: impl FnOnce(&mut Vec<(String, Vec<String>)>) -> anyhow::Result<()>,
+) -> anyhow::Result<Vec<(String, Vec<String>)>> {
+    let path = out.join("results.lock");
+    let _guard = Lock::wait_exclusive(&path).with_context(|| format!("cannot lock {}", path.display()))?;
+    let mut rows = read_rows(sweep, out)?;
+    change(&mut rows)?;
+    write_rows(sweep, out, rows.clone())?;
+    Ok(rows)
+}
+
+/// Run what is missing of a sweep (of its shard) into `opts.out`.
 pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutcome> {
     std::fs::create_dir_all(opts.out.join("runs"))
         .with_context(|| format!("cannot create {}", opts.out.display()))?;
-    let _lock = Lock::take(&opts.out)?;
+    let _locks = lock_sweep(&opts.out, opts.shard)?;
     let started = Instant::now();
-    let done = done_rows(sweep, &opts.out)?;
-    // Rewrite the file with only complete rows, so appends start on a clean line.
-    let mut text = csv_line(&header(sweep))?;
-    for (_, fields) in &done {
-        text.extend(csv_line(fields)?);
-    }
-    let results = opts.out.join(RESULTS);
-    write_atomic(&results, &text).with_context(|| format!("cannot write {}", results.display()))?;
+    let mine: Vec<&PlannedRun> =
+        sweep.runs.iter().enumerate().filter(|(p, _)| opts.shard.holds(*p)).map(|(_, r)| r).collect();
+    // This shard's failed runs go again: their rows go now.
+    let done = update_rows(sweep, &opts.out, |rows| {
+        rows.retain(|(id, f)| !(is_retried(sweep, f) && mine.iter().any(|r| &r.id == id)));
+        Ok(())
+    })?;
     let pending: Vec<&PlannedRun> =
-        sweep.runs.iter().filter(|r| !done.iter().any(|(id, _)| id == &r.id)).collect();
-    let skipped = sweep.runs.len() - pending.len();
+        mine.iter().copied().filter(|r| !done.iter().any(|(id, _)| id == &r.id)).collect();
+    let skipped = mine.len() - pending.len();
 
     let jobs = opts.jobs.clamp(1, pending.len().max(1));
     let inner = (rayon::current_num_threads() / jobs).max(1);
     let bar = if opts.progress {
-        indicatif::ProgressBar::new(sweep.runs.len() as u64)
+        indicatif::ProgressBar::new(mine.len() as u64)
     } else {
         indicatif::ProgressBar::hidden()
     };
@@ -537,9 +675,8 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
     );
     bar.set_position(skipped as u64);
     let next = AtomicUsize::new(0);
-    let (tx, rx) = std::sync::mpsc::channel::<(usize, ResultRow)>();
-    let mut file = std::fs::OpenOptions::new().append(true).open(&results)?;
-    let mut errors = Vec::new();
+    let (tx, rx) = std::sync::mpsc::channel::<(usize, Option<ResultRow>)>();
+    let (mut errors, mut interrupted, mut ran) = (Vec::new(), 0, 0);
     std::thread::scope(|scope| -> anyhow::Result<()> {
         for _ in 0..jobs {
             let tx = tx.clone();
@@ -548,7 +685,8 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
             scope.spawn(move || {
                 let pool =
                     rayon::ThreadPoolBuilder::new().num_threads(inner).build().expect("a worker pool starts");
-                loop {
+                // An interrupt starts no new run.
+                while !interrupt::requested() {
                     let i = next.fetch_add(1, Ordering::SeqCst);
                     let Some(run) = pending.get(i) else { break };
                     let row = pool.install(|| execute(engine, allow, run, &out.join("runs").join(&run.id)));
@@ -561,8 +699,17 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
         drop(tx);
         for (i, row) in rx {
             let run = pending[i];
-            file.write_all(&csv_line(&record(sweep, run, &row)?)?)?;
-            file.flush()?;
+            let Some(row) = row else {
+                interrupted += 1;
+                continue;
+            };
+            let fields = record(sweep, run, &row)?;
+            update_rows(sweep, &opts.out, |rows| {
+                rows.retain(|(id, _)| id != &run.id);
+                rows.push((run.id.clone(), fields));
+                Ok(())
+            })?;
+            ran += 1;
             if row.status == "error" {
                 errors.push(format!("{}: {}", run.id, row.message));
             }
@@ -577,14 +724,70 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
         Ok(())
     })?;
     bar.finish_and_clear();
-    Ok(SweepOutcome {
+    let outcome = SweepOutcome {
         seconds: started.elapsed().as_secs_f64(),
-        ran: pending.len(),
+        ran,
         skipped,
         errors,
-        results,
-    })
+        interrupted,
+        results: opts.out.join(RESULTS),
+    };
+    if interrupt::requested() {
+        return Err(SweepInterrupted { sweep: sweep.name.clone(), out: opts.out.clone(), outcome }.into());
+    }
+    Ok(outcome)
 }
+
+/// A sweep stopped by an interrupt: what was recorded stays, runs in flight
+/// wait at their checkpoints.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "{sweep}: interrupted after {} run(s) recorded now; {} run(s) in flight saved at their checkpoints. \
+     Run the same command again to go on (into {})",
+    outcome.ran,
+    outcome.interrupted,
+    out.display()
+)]
+pub struct SweepInterrupted {
+    pub sweep: String,
+    pub out: PathBuf,
+    pub outcome: SweepOutcome,
+}
+
+/// The Slurm job array that runs `sweep` (from `sweep_file`) into `out` in
+/// `shards` shards, as a script for `sbatch`; the shell sees every path quoted.
+pub fn slurm_script(sweep: &Sweep, sweep_file: &Path, out: &Path, shards: Shard) -> anyhow::Result<String> {
+    let quote = |p: &Path| -> anyhow::Result<String> {
+        let text =
+            p.to_str().with_context(|| format!("{}: not UTF-8, which a script cannot name", p.display()))?;
+        Ok(shlex::try_quote(text)
+            .with_context(|| format!("{text:?} cannot be quoted for the shell"))?
+            .into_owned())
+    };
+    let absolute = |p: &Path| std::path::absolute(p).with_context(|| format!("{}", p.display()));
+    let binary = std::env::current_exe().context("cannot find this vibrobed binary")?;
+    let atom_steps: f64 = sweep.runs.iter().map(|r| r.scene.n as f64 * r.scene.steps as f64).sum();
+    let cpus = 1;
+    let hours = atom_steps / shards.count as f64 / (1.5e7 * cpus as f64) / 3600.0;
+    let context = serde_json::json!({
+        "name": sweep.name,
+        "runs": sweep.runs.len(),
+        "shards": shards.count,
+        "script": quote(&out.join(SLURM_SCRIPT))?,
+        "out": quote(&absolute(out)?)?,
+        "workdir": quote(&absolute(Path::new("."))?)?,
+        "binary": quote(&binary)?,
+        "sweep": quote(&absolute(sweep_file)?)?,
+        "cpus": cpus,
+        "hours_per_shard": format!("{:.2}", hours),
+        // Twice the estimate and an hour more, for slower nodes.
+        "time": format!("{:02}:00:00", (2.0 * hours).ceil() as u64 + 1),
+    });
+    crate::io::template::render("slurm/sweep.sh", context)
+}
+
+/// The script `vibrobed sweep --slurm` writes into the sweep's folder.
+pub const SLURM_SCRIPT: &str = "sweep.slurm";
 
 /// Cycles between the checkpoints of a sweep's native runs.
 const SWEEP_CHECKPOINT_CYCLES: u64 = 10;
@@ -593,8 +796,13 @@ fn scene_matches(dir: &Path, scene: &Scene) -> bool {
     std::fs::read_to_string(dir.join("scene.toml")).is_ok_and(|t| t == scene.to_toml())
 }
 
-/// Run one point; every failure becomes a row.
-fn execute(engine: Option<Engine>, allow_unstable_dt: bool, run_plan: &PlannedRun, dir: &Path) -> ResultRow {
+/// Run one point; every failure becomes a row, and an interrupt none.
+fn execute(
+    engine: Option<Engine>,
+    allow_unstable_dt: bool,
+    run_plan: &PlannedRun,
+    dir: &Path,
+) -> Option<ResultRow> {
     let started = Instant::now();
     let result = match engine {
         // A run cut short goes on from its checkpoint (same bits as a whole run).
@@ -606,13 +814,13 @@ fn execute(engine: Option<Engine>, allow_unstable_dt: bool, run_plan: &PlannedRu
                 ..RunOptions::new(dir)
             };
             let resumable =
-                dir.join(crate::run::checkpoint::CHECKPOINT).is_file() && scene_matches(dir, &run_plan.scene);
+                folder::resumable(dir) && scene_matches(&folder::partial_of(dir), &run_plan.scene);
             if resumable { resume(dir, &opts) } else { run(&run_plan.scene, &opts) }
         }
         .map(|s| {
             let mut row =
                 ResultRow::new(&run_plan.id, None, "ok", s.wall_seconds, String::new()).with_waves(&s.phases);
-            row.budget_error_rel = Some(s.budget_error_rel);
+            row.budget_error_rel = s.budget_error_rel;
             row.kinetic_per_disc = Some(s.kinetic_per_disc);
             row.kinetic_per_disc_relative = Some(s.kinetic_per_disc_relative);
             row
@@ -623,8 +831,13 @@ fn execute(engine: Option<Engine>, allow_unstable_dt: bool, run_plan: &PlannedRu
         }),
     };
     let seconds = started.elapsed().as_secs_f64();
-    match result {
+    Some(match result {
         Ok(row) => row,
+        Err(e)
+            if e.downcast_ref::<Interrupted>().is_some() || e.downcast_ref::<EngineStopped>().is_some() =>
+        {
+            return None;
+        }
         Err(e) if e.downcast_ref::<RunUnstable>().is_some() => {
             ResultRow::new(&run_plan.id, engine, "unstable", seconds, format!("{e:#}"))
         }
@@ -633,17 +846,20 @@ fn execute(engine: Option<Engine>, allow_unstable_dt: bool, run_plan: &PlannedRu
             ResultRow::new(&run_plan.id, engine, "invalid", seconds, format!("{e:#}"))
         }
         Err(e) => ResultRow::new(&run_plan.id, engine, "error", seconds, format!("{e:#}")),
-    }
+    })
 }
 
 /// An engine run of the scene, read as the native run reads itself: h(x) at the
 /// sampled phases of each cycle after the transient.
 fn engine_point(engine: Engine, scene: &Scene, dir: &Path) -> anyhow::Result<Vec<WaveReading>> {
-    std::fs::create_dir_all(dir)?;
-    write_atomic(&dir.join("scene.toml"), scene.to_toml().as_bytes())?;
+    let claim = Claim::owned(dir)?;
+    write_atomic(&claim.dir().join("scene.toml"), scene.to_toml().as_bytes())?;
     let lab = initial_state(scene)?;
     let settings = DeckSettings::for_scene(scene);
-    let done = run_engine(engine, scene, &lab, &settings, dir)?;
+    // The engine's files go into the run's folder whether or not the run is the scene.
+    let done = run_engine(engine, scene, &lab, &settings, claim.dir());
+    claim.publish()?;
+    let done = done?;
     let at = scene.surface_sampling();
     let by_phase = at.profiles_by_phase(&done.frames, scene.dt(), |t| scene.bottom_at(t));
     Ok(by_phase.iter().map(|p| WaveReading::of(p, &at.columns(), scene.width)).collect())
@@ -699,6 +915,17 @@ mod tests {
             ("name = \"t\"\n[[axis]]\nkeys = [\"gamma_n\"]\nvalues = [-1.0]\n", "gamma_n", ">= 0"),
             ("name = \"t\"\n[set]\ncolour = 1\n", "colour", "unknown field"),
             ("name = \"t\"\n[[axis]]\nkeys = []\nvalues = [1]\n", "axis[1].keys", "at least one"),
+            (
+                "name = \"t\"\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1, 1.0, 2]\n",
+                "axis[1].values",
+                "repeats",
+            ),
+            (
+                "name = \"t\"\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1]\n[[axis]]\nkeys = [\"n\", \"seed\"]\nvalues = [2]\n",
+                "axis[2].keys",
+                "already set by axis[1]",
+            ),
+            ("name = \"t\"\n[[axis]]\nkeys = [\"n\", \"n\"]\nvalues = [2]\n", "axis[1].keys", "this axis"),
         ];
         for (text, key, says) in cases {
             let e = Sweep::load(&sweep_file(dir.path(), text)).unwrap_err();

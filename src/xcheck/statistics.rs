@@ -13,9 +13,11 @@ use crate::observe::statistics::{Comparison, Estimate, compare, estimate};
 use crate::observe::surface;
 use crate::physics::M;
 use crate::physics::container::Frame;
+use crate::physics::setup::Setup;
 use crate::physics::state::{Snapshot, State};
 use crate::scene::{Drive, Scene};
 use crate::sim::integrator::energies_of;
+use crate::sim::ledger::Energies;
 use anyhow::{Context, bail};
 
 /// What one run (native or engine) shows.
@@ -75,7 +77,7 @@ pub fn observe(scene: &Scene, run: &EngineRun) -> anyhow::Result<RunObservables>
             ke[p].1 += 1;
         }
         if f.step >= from && f.step % spc == 0 {
-            let e = energies_of(&setup, t, &f.x, &f.v)?;
+            let e = frame_energies(&setup, t, f)?;
             energy_at.push((f.step, e.total()));
         }
     }
@@ -128,11 +130,26 @@ pub fn free_cooling_start(scene: &Scene, run: &EngineRun) -> anyhow::Result<Stat
     Ok(scene.container().shift(&f.state(), scene.frame, Frame::Container, t))
 }
 
+/// The energies of an engine's dumped frame, or which atom of which frame makes
+/// them unmeasurable.
+fn frame_energies(setup: &Setup, t: f64, f: &Snapshot) -> anyhow::Result<Energies> {
+    energies_of(setup, t, &f.x, &f.v).map_err(|e| {
+        anyhow::anyhow!(
+            "{}, frame of step {}: atom {} at ({:.6e}, {:.6e}): {e}",
+            crate::engine::TRAJECTORY,
+            f.step,
+            f.id[e.index],
+            e.x,
+            e.y
+        )
+    })
+}
+
 /// Energy lost over a free-cooling run (no work is done on the bed).
 pub fn free_cooling_loss(cooling: &Scene, run: &EngineRun) -> anyhow::Result<f64> {
     let (a, b) = (run.frames.first().context("no frames")?, run.frames.last().context("no frames")?);
     let setup = cooling.setup();
-    let e = |f: &Snapshot| energies_of(&setup, f.step as f64 * cooling.dt(), &f.x, &f.v).map(|e| e.total());
+    let e = |f: &Snapshot| frame_energies(&setup, f.step as f64 * cooling.dt(), f).map(|e| e.total());
     Ok(e(a)? - e(b)?)
 }
 

@@ -1,0 +1,191 @@
+//! A run's folder is written whole or not at all. The run works in a hidden
+//! sibling, `.NAME.partial`, locked by an OS lock while it writes (one writer per
+//! folder), and only a finished run takes the folder's name, replacing what was
+//! there. An interrupted run waits in its `.partial` folder for `--resume`.
+
+use super::RESULT_FILES;
+use super::checkpoint::CHECKPOINT;
+use crate::io::TEMP_PREFIX;
+use crate::io::lock::Lock;
+use anyhow::{Context, bail};
+use std::path::{Path, PathBuf};
+
+/// The lock file inside the working folder (it moves with it into the result).
+const LOCK: &str = ".lock";
+
+/// The working folder of a run into `out`.
+pub fn partial_of(out: &Path) -> PathBuf {
+    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
+    out.with_file_name(format!(".{name}.partial"))
+}
+
+/// Result files present in `dir`.
+pub fn results_in(dir: &Path) -> Vec<&'static str> {
+    RESULT_FILES.iter().copied().filter(|f| dir.join(f).exists()).collect()
+}
+
+/// Entries of `dir` that are not a run's (a run's folder is replaced whole).
+fn others_in(dir: &Path) -> anyhow::Result<Vec<String>> {
+    if !dir.is_dir() {
+        return Ok(Vec::new());
+    }
+    let mut others = Vec::new();
+    for entry in std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))? {
+        let name = entry?.file_name().to_string_lossy().into_owned();
+        if name != LOCK && !RESULT_FILES.contains(&name.as_str()) {
+            others.push(name);
+        }
+    }
+    others.sort();
+    Ok(others)
+}
+
+/// Whether an interrupted run of `out` can be resumed.
+pub fn resumable(out: &Path) -> bool {
+    partial_of(out).join(CHECKPOINT).is_file()
+}
+
+/// The right to write the run into `out`, held until dropped.
+pub struct Claim {
+    out: PathBuf,
+    work: PathBuf,
+    _lock: Lock,
+}
+
+impl Claim {
+    /// For a new run: `out` must hold no results unless `force`, and an
+    /// interrupted run waiting there is discarded only when forced.
+    pub fn fresh(out: &Path, force: bool) -> anyhow::Result<Claim> {
+        if out.exists() && !out.is_dir() {
+            bail!("{} exists and is not a folder", out.display());
+        }
+        let present = results_in(out);
+        if !present.is_empty() && !force {
+            bail!(
+                "{} already holds results ({}): choose another --out, or pass --force to replace them",
+                out.display(),
+                present.join(", ")
+            );
+        }
+        let others = others_in(out)?;
+        if !others.is_empty() {
+            bail!(
+                "{} holds files that no run writes ({}): a run replaces its folder whole, so choose \
+                 another --out",
+                out.display(),
+                others.join(", ")
+            );
+        }
+        let claim = Claim::take(out)?;
+        if claim.work.join(CHECKPOINT).exists() && !force {
+            bail!(
+                "an interrupted run into {} waits in {}: go on with `vibrobed run --resume {}`, or pass \
+                 --force to discard it",
+                out.display(),
+                claim.work.display(),
+                out.display()
+            );
+        }
+        claim.clear(|_| true)?;
+        Ok(claim)
+    }
+
+    /// For a folder the caller owns outright (a sweep's run): whatever it or an
+    /// earlier attempt left is replaced.
+    pub fn owned(out: &Path) -> anyhow::Result<Claim> {
+        let claim = Claim::take(out)?;
+        claim.clear(|_| true)?;
+        Ok(claim)
+    }
+
+    /// For a resume: the interrupted run's folder, as it was left (bar the
+    /// temporary files of a write that was killed).
+    pub fn resume(out: &Path) -> anyhow::Result<Claim> {
+        if !resumable(out) {
+            bail!(
+                "{}: no interrupted run to resume (its checkpoint would be {})",
+                out.display(),
+                partial_of(out).join(CHECKPOINT).display()
+            );
+        }
+        let claim = Claim::take(out)?;
+        claim.clear(|name| name.starts_with(TEMP_PREFIX))?;
+        Ok(claim)
+    }
+
+    fn take(out: &Path) -> anyhow::Result<Claim> {
+        let work = partial_of(out);
+        let lock_path = work.join(LOCK);
+        // A run that finishes renames its working folder away; a lock taken on
+        // the file as it leaves is not a lock on the new working folder: retry.
+        for _ in 0..3 {
+            std::fs::create_dir_all(&work).with_context(|| format!("cannot create {}", work.display()))?;
+            let lock = Lock::try_exclusive(&lock_path)
+                .with_context(|| format!("cannot lock {}", lock_path.display()))?;
+            match lock {
+                Some(lock) if lock.is_at(&lock_path) => {
+                    return Ok(Claim { out: out.to_path_buf(), work, _lock: lock });
+                }
+                Some(_) => continue,
+                None => bail!(
+                    "{} is being written by {} (it holds the lock {}): wait for it, or stop it first",
+                    out.display(),
+                    Lock::holder(&lock_path),
+                    lock_path.display()
+                ),
+            }
+        }
+        bail!("cannot lock {}: it keeps moving", lock_path.display())
+    }
+
+    /// Remove the working folder's entries whose names match (never the lock).
+    fn clear(&self, matches: impl Fn(&str) -> bool) -> anyhow::Result<()> {
+        for entry in std::fs::read_dir(&self.work)? {
+            let entry = entry?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if name == LOCK || !matches(&name) {
+                continue;
+            }
+            let path = entry.path();
+            let gone = if entry.file_type()?.is_dir() {
+                std::fs::remove_dir_all(&path)
+            } else {
+                std::fs::remove_file(&path)
+            };
+            gone.with_context(|| format!("cannot remove {}", path.display()))?;
+        }
+        Ok(())
+    }
+
+    /// Where the run writes.
+    pub fn dir(&self) -> &Path {
+        &self.work
+    }
+
+    /// Whether `out` holds a finished run (its summary), which a failed run
+    /// must not replace.
+    pub fn replaces_finished(&self) -> bool {
+        self.out.join("summary.json").exists()
+    }
+
+    /// Give the written run the folder's name, replacing the old folder whole.
+    pub fn publish(self) -> anyhow::Result<PathBuf> {
+        let out = &self.out;
+        let old = out.with_file_name(format!(
+            ".{}.old",
+            out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
+        ));
+        if out.exists() {
+            if old.exists() {
+                std::fs::remove_dir_all(&old).with_context(|| format!("cannot remove {}", old.display()))?;
+            }
+            std::fs::rename(out, &old).with_context(|| format!("cannot move {} aside", out.display()))?;
+        }
+        std::fs::rename(&self.work, out)
+            .with_context(|| format!("cannot rename {} to {}", self.work.display(), out.display()))?;
+        if old.exists() {
+            std::fs::remove_dir_all(&old).with_context(|| format!("cannot remove {}", old.display()))?;
+        }
+        Ok(self.out)
+    }
+}

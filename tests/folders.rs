@@ -1,0 +1,418 @@
+//! Nothing lost, nothing contradictory: one writer per folder, checked
+//! checkpoints, folders written whole, interrupts that save, sharded sweeps.
+//! Every test goes through the real binary, the concurrent ones with real
+//! concurrent processes.
+
+mod common;
+
+use common::{text, vibrobed};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn spawn(args: &[&str], cwd: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_vibrobed"))
+        .args(args)
+        .current_dir(cwd)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Wait until `ready` holds (at most two minutes).
+fn wait_until(what: &str, ready: impl Fn() -> bool) {
+    let t0 = Instant::now();
+    while !ready() {
+        assert!(t0.elapsed() < Duration::from_secs(120), "{what} never happened");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn signal(child: &Child, name: &str) {
+    assert!(
+        Command::new("kill").args([&format!("-{name}"), &child.id().to_string()]).status().unwrap().success()
+    );
+}
+
+/// Whether the lock file at `path` names process `pid` as its holder.
+fn held_by(path: &Path, pid: u32) -> bool {
+    std::fs::read_to_string(path).is_ok_and(|t| t.trim() == pid.to_string())
+}
+
+const BED: &[&str] =
+    &["--set", "cycles=30", "--set", "n=600", "--set", "width=60", "--checkpoint-every", "1"];
+const COMPARED: &[&str] = &[
+    "thermo.csv",
+    "density.csv",
+    "surface.csv",
+    "final.lammpstrj",
+    "snapshots.lammpstrj",
+    "trajectory.lammpstrj",
+];
+const DUMPS: &[&str] = &["--set", "output.dump_every=250"];
+
+fn assert_same_results(a: &Path, b: &Path) {
+    for f in COMPARED {
+        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        assert!(x == y, "{f} differs between {} and {}", a.display(), b.display());
+    }
+    assert!(!b.join("checkpoint.bin").exists(), "a finished run leaves no checkpoint");
+    let partial = b.with_file_name(format!(".{}.partial", b.file_name().unwrap().to_string_lossy()));
+    assert!(!partial.exists(), "a finished run leaves no working folder");
+}
+
+fn whole_run(dir: &Path) -> PathBuf {
+    let o = vibrobed(&[&["run", "--out", "whole"], BED, DUMPS].concat(), dir);
+    assert!(o.status.success(), "{}", text(&o));
+    dir.join("whole")
+}
+
+/// The bed run into `dir/cut`, stopped by `how` once its first checkpoint is written.
+fn cut_run(dir: &Path, how: &str) -> Output {
+    let child = spawn(&[&["run", "--out", "cut"], BED, DUMPS].concat(), dir);
+    wait_until("a checkpoint", || dir.join(".cut.partial/checkpoint.bin").exists());
+    signal(&child, how);
+    let out = child.wait_with_output().unwrap();
+    assert!(!dir.join("cut").exists(), "the run must be cut before its end for the test to mean anything");
+    out
+}
+
+#[test]
+fn two_runs_into_one_folder_one_wins_and_the_folder_agrees_with_itself() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let first = spawn(&["run", "--set", "cycles=12", "--set", "seed=1", "--out", "same"], d);
+    wait_until("the first run's lock", || held_by(&d.join(".same.partial/.lock"), first.id()));
+    let second =
+        vibrobed(&["run", "--set", "cycles=6", "--set", "seed=2", "--set", "n=1000", "--out", "same"], d);
+    assert!(!second.status.success() && text(&second).contains("is being written by"), "{}", text(&second));
+    let first = first.wait_with_output().unwrap();
+    assert!(first.status.success(), "{}", text(&first));
+    let scene = std::fs::read_to_string(d.join("same/scene.toml")).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("same/summary.json")).unwrap()).unwrap();
+    assert!(scene.contains("seed = 1\n") && scene.contains("n = 1470\n"), "{scene}");
+    assert_eq!((summary["seed"].as_u64(), summary["n"].as_u64()), (Some(1), Some(1470)));
+    // A lock file naming a live process (pid 1) without an OS lock blocks nothing.
+    std::fs::create_dir(d.join(".other.partial")).unwrap();
+    std::fs::write(d.join(".other.partial/.lock"), "1").unwrap();
+    let o = vibrobed(&["run", "--set", "cycles=1", "--out", "other"], d);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
+fn two_resumes_of_one_run_one_wins() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    cut_run(d, "KILL");
+    let first = spawn(&["run", "--resume", "cut"], d);
+    wait_until("the resume's lock", || held_by(&d.join(".cut.partial/.lock"), first.id()));
+    let second = vibrobed(&["run", "--resume", "cut"], d);
+    assert!(!second.status.success() && text(&second).contains("is being written by"), "{}", text(&second));
+    assert!(first.wait_with_output().unwrap().status.success());
+    assert_same_results(&whole_run(d), &d.join("cut"));
+}
+
+#[test]
+fn sigkill_sigint_and_sigterm_all_resume_bit_identically() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let whole = whole_run(d);
+    for how in ["KILL", "INT", "TERM"] {
+        let out = cut_run(d, how);
+        let err = String::from_utf8_lossy(&out.stderr);
+        if how != "KILL" {
+            assert!(
+                !out.status.success() && err.contains("interrupted at step") && err.contains("--resume cut"),
+                "{how}: {err}"
+            );
+        }
+        // A write killed midway leaves a temporary file: the resume clears it.
+        std::fs::write(d.join(".cut.partial/.vibrobed-tmpXXXX"), "torn").unwrap();
+        let checkpoint = std::fs::metadata(d.join(".cut.partial/checkpoint.bin")).unwrap().len();
+        let dumped = std::fs::metadata(d.join(".cut.partial/trajectory.lammpstrj")).unwrap().len();
+        assert!(checkpoint < dumped, "{how}: the checkpoint ({checkpoint} B) carries the dumps ({dumped} B)");
+        let resumed = vibrobed(&["run", "--resume", "cut"], d);
+        assert!(resumed.status.success(), "{how}: {}", text(&resumed));
+        assert_same_results(&whole, &d.join("cut"));
+        let names: Vec<String> = std::fs::read_dir(d.join("cut"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into())
+            .collect();
+        assert!(!names.iter().any(|n| n.starts_with(".vibrobed-tmp")), "{how}: {names:?}");
+        std::fs::remove_dir_all(d.join("cut")).unwrap();
+    }
+}
+
+#[test]
+fn a_damaged_checkpoint_is_named_as_damage() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    cut_run(d, "KILL");
+    let good = std::fs::read(d.join(".cut.partial/checkpoint.bin")).unwrap();
+    let write = |bytes: &[u8]| std::fs::write(d.join(".cut.partial/checkpoint.bin"), bytes).unwrap();
+    for offset in [3600, 20000, 50000] {
+        assert!(offset < good.len(), "the checkpoint ({} B) is shorter than the test assumes", good.len());
+        let mut bad = good.clone();
+        bad[offset] ^= 0x55;
+        write(&bad);
+        let o = vibrobed(&["run", "--resume", "cut"], d);
+        assert!(
+            !o.status.success() && text(&o).contains("damaged") && text(&o).contains("checksum"),
+            "{}",
+            text(&o)
+        );
+    }
+    write(&good[..good.len() / 2]);
+    let o = vibrobed(&["run", "--resume", "cut"], d);
+    assert!(
+        !o.status.success() && text(&o).contains("damaged") && text(&o).contains("truncated"),
+        "{}",
+        text(&o)
+    );
+    write(b"vibrobed checkpoint 2\nold");
+    let o = vibrobed(&["run", "--resume", "cut"], d);
+    assert!(!o.status.success() && text(&o).contains("another version"), "{}", text(&o));
+    // Nothing was lost: the good checkpoint still resumes.
+    write(&good);
+    assert!(vibrobed(&["run", "--resume", "cut"], d).status.success());
+    let o = vibrobed(&["run", "--resume", "nowhere"], d);
+    assert!(!o.status.success() && text(&o).contains("no interrupted run to resume"), "{}", text(&o));
+}
+
+#[test]
+fn a_forced_run_replaces_the_folder_whole_or_leaves_it_as_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let short = ["run", "--set", "cycles=2", "--set", "n=300", "--set", "width=40", "--out", "r"];
+    assert!(vibrobed(&[&short[..], DUMPS].concat(), d).status.success());
+    assert!(d.join("r/trajectory.lammpstrj").exists());
+    // A new run without dumps: no old trajectory beside its results.
+    let o = vibrobed(&[&short[..], &["--force", "--set", "seed=7"]].concat(), d);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(!d.join("r/trajectory.lammpstrj").exists());
+    let before: Vec<Vec<u8>> =
+        ["scene.toml", "summary.json"].iter().map(|f| std::fs::read(d.join("r").join(f)).unwrap()).collect();
+    // A forced run that fails (it goes unstable) leaves the old folder intact.
+    let o = vibrobed(
+        &[&short[..], &["--force", "--set", "steps_per_cycle=20", "--allow-unstable-dt"]].concat(),
+        d,
+    );
+    assert!(!o.status.success() && text(&o).contains("unstable"), "{}", text(&o));
+    let after: Vec<Vec<u8>> =
+        ["scene.toml", "summary.json"].iter().map(|f| std::fs::read(d.join("r").join(f)).unwrap()).collect();
+    assert!(before == after, "the old results changed");
+    // A folder holding a user's own files is never replaced.
+    std::fs::create_dir(d.join("mine")).unwrap();
+    std::fs::write(d.join("mine/notes.txt"), "keep").unwrap();
+    let o = vibrobed(&["run", "--set", "cycles=1", "--out", "mine", "--force"], d);
+    assert!(!o.status.success() && text(&o).contains("notes.txt"), "{}", text(&o));
+    assert_eq!(std::fs::read_to_string(d.join("mine/notes.txt")).unwrap(), "keep");
+}
+
+const SWEEP: &str = "name = \"t\"\n[set]\nn = 200\nwidth = 30.0\ncycles = 3\n\
+                     [[axis]]\nkeys = [\"gamma_n\", \"gamma_s\"]\nvalues = [2.0, 4.0]\n\
+                     [[axis]]\nkeys = [\"seed\"]\nvalues = [1, 2, 3]\n";
+
+/// A results.csv without its wall-time column (the one that differs run to run).
+fn rows_without_times(path: &Path) -> Vec<Vec<String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let seconds = r.headers().unwrap().iter().position(|h| h == "wall_seconds").unwrap();
+    let mut rows = vec![r.headers().unwrap().iter().map(str::to_string).collect::<Vec<_>>()];
+    rows.extend(r.records().map(|rec| {
+        rec.unwrap().iter().enumerate().filter(|(k, _)| *k != seconds).map(|(_, f)| f.to_string()).collect()
+    }));
+    rows
+}
+
+#[test]
+fn shards_in_separate_processes_give_the_one_process_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("t.toml"), SWEEP).unwrap();
+    let one = vibrobed(&["sweep", "t.toml", "--out", "one", "--jobs", "1"], d);
+    assert!(one.status.success(), "{}", text(&one));
+    let shards: Vec<Child> = (0..2)
+        .map(|i| spawn(&["sweep", "t.toml", "--out", "two", "--jobs", "1", "--shard", &format!("{i}/2")], d))
+        .collect();
+    for s in shards {
+        let o = s.wait_with_output().unwrap();
+        assert!(o.status.success() && text(&o).contains("3 runs done now"), "{}", text(&o));
+    }
+    let (a, b) =
+        (rows_without_times(&d.join("one/results.csv")), rows_without_times(&d.join("two/results.csv")));
+    assert_eq!(a.len(), 7);
+    assert_eq!(a, b, "the shards' results.csv differs from one process's");
+    // A whole sweep is refused while a shard runs, and the same shard twice.
+    let shard = spawn(&["sweep", "t.toml", "--out", "three", "--jobs", "1", "--shard", "0/2"], d);
+    wait_until("the shard's lock", || held_by(&d.join("three/sweep-shard-0-of-2.lock"), shard.id()));
+    let whole = vibrobed(&["sweep", "t.toml", "--out", "three"], d);
+    assert!(!whole.status.success() && text(&whole).contains("another sweep"), "{}", text(&whole));
+    let again = vibrobed(&["sweep", "t.toml", "--out", "three", "--shard", "0/2"], d);
+    assert!(!again.status.success() && text(&again).contains("already runs"), "{}", text(&again));
+    assert!(shard.wait_with_output().unwrap().status.success());
+    for bad in ["2/2", "0/0", "x"] {
+        let o = vibrobed(&["sweep", "t.toml", "--shard", bad], d);
+        assert!(!o.status.success() && text(&o).contains("I/N"), "{bad}: {}", text(&o));
+    }
+}
+
+#[test]
+fn a_slurm_job_array_runs_the_shards() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("t.toml"), SWEEP).unwrap();
+    let o = vibrobed(&["sweep", "t.toml", "--out", "s", "--slurm", "3"], d);
+    assert!(o.status.success() && text(&o).contains("sbatch"), "{}", text(&o));
+    let script = std::fs::read_to_string(d.join("s/sweep.slurm")).unwrap();
+    for needed in
+        ["#SBATCH --array=0-2", "--shard \"${SLURM_ARRAY_TASK_ID}/3\"", "#SBATCH --signal=B:TERM@120"]
+    {
+        assert!(script.contains(needed), "{needed} missing:\n{script}");
+    }
+    assert!(Command::new("bash").args(["-n", "s/sweep.slurm"]).current_dir(d).status().unwrap().success());
+    assert!(!d.join("s/results.csv").exists(), "--slurm runs nothing");
+    // What the array does, by hand: each task's shard, one process each.
+    for i in 0..3 {
+        let o = vibrobed(&["sweep", "t.toml", "--out", "s", "--jobs", "1", "--shard", &format!("{i}/3")], d);
+        assert!(o.status.success() && text(&o).contains("2 runs done now"), "{}", text(&o));
+    }
+    assert_eq!(rows_without_times(&d.join("s/results.csv")).len(), 7);
+}
+
+#[test]
+fn a_stopped_sweep_saves_its_runs_and_goes_on_where_it_stopped() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let long = SWEEP.replace("cycles = 3", "cycles = 40");
+    std::fs::write(d.join("t.toml"), long).unwrap();
+    let sweep = spawn(&["sweep", "t.toml", "--out", "s", "--jobs", "2"], d);
+    let first = d.join("s/runs/.gamma_n+gamma_s=2.0_seed=1.partial/checkpoint.bin");
+    wait_until("a run's checkpoint", || first.exists());
+    signal(&sweep, "TERM");
+    let o = sweep.wait_with_output().unwrap();
+    assert!(!o.status.success() && text(&o).contains("interrupted"), "{}", text(&o));
+    let rows = rows_without_times(&d.join("s/results.csv"));
+    assert!(
+        rows.iter().all(|r| !r.contains(&"error".to_string())),
+        "an interrupt was recorded as a failure: {rows:?}"
+    );
+    assert!(first.exists(), "the run in flight saved no checkpoint");
+    // A stale lock naming a live process does not block the sweep.
+    std::fs::write(d.join("s/sweep.lock"), "1").unwrap();
+    let o = vibrobed(&["sweep", "t.toml", "--out", "s", "--jobs", "2"], d);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(rows_without_times(&d.join("s/results.csv")).len(), 7);
+}
+
+#[test]
+fn a_sweep_that_would_run_one_run_twice_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (text_of, says) in [
+        ("name = \"t\"\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1, 1, 2]\n", "repeats value 1"),
+        (
+            "name = \"t\"\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1]\n[[axis]]\nkeys = [\"seed\"]\nvalues = [2]\n",
+            "already set",
+        ),
+    ] {
+        std::fs::write(d.join("t.toml"), text_of).unwrap();
+        let o = vibrobed(&["sweep", "t.toml", "--out", "s"], d);
+        assert!(
+            !o.status.success() && text(&o).contains(says) && text(&o).contains("t.toml"),
+            "{}",
+            text(&o)
+        );
+        assert!(!d.join("s").exists());
+    }
+}
+
+#[test]
+fn keys_that_size_work_or_memory_are_bounded_before_anything_is_spent() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let refused = |sets: &[&str], says: &str| {
+        let mut args = vec!["run", "--out", "r"];
+        for s in sets {
+            args.extend(["--set", s]);
+        }
+        let t0 = Instant::now();
+        let o = vibrobed(&args, d);
+        assert!(!o.status.success() && text(&o).contains(says), "{sets:?}: {}", text(&o));
+        assert!(!text(&o).contains("panicked"), "{sets:?}: {}", text(&o));
+        assert!(t0.elapsed() < Duration::from_secs(10), "{sets:?} took {:?} to refuse", t0.elapsed());
+        assert!(!d.join("r").exists() && !d.join(".r.partial").exists(), "{sets:?} wrote into r");
+    };
+    refused(&["width=1e308"], "`width`");
+    refused(&["width=1e12"], "`width`");
+    refused(&["output.surface_bin=1e-12"], "`output.surface_bin`");
+    refused(&["n=300", "width=1e7"], "`output.surface_bin`");
+    refused(&["output.density_bin=1e-4"], "`output.density_bin`");
+    refused(&["output.density_bin=1e-9"], "`output.density_bin`");
+    refused(&["steps_per_cycle=100000000", "cycles=10000"], "--allow-long");
+    refused(&["gamma_n=1e12"], "steps_per_cycle");
+    let o = vibrobed(&["run", "--threads", "100000", "--set", "cycles=1"], d);
+    assert!(!o.status.success() && text(&o).contains("--threads"), "{}", text(&o));
+    let t0 = Instant::now();
+    let o = vibrobed(&["scene", "/dev/zero"], d);
+    assert!(
+        !o.status.success() && text(&o).contains("/dev/zero") && text(&o).contains("larger than"),
+        "{}",
+        text(&o)
+    );
+    assert!(t0.elapsed() < Duration::from_secs(10));
+    // A wide, sparse bed is a bed, not a disc "far outside" it.
+    let o = vibrobed(
+        &[
+            "run",
+            "--set",
+            "n=300",
+            "--set",
+            "width=2000",
+            "--set",
+            "output.surface_bin=10",
+            "--set",
+            "cycles=2",
+            "--out",
+            "wide",
+        ],
+        d,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    // A long run says what it will cost before it starts.
+    let child = spawn(&["run", "--set", "cycles=2000", "--out", "long"], d);
+    std::thread::sleep(Duration::from_millis(500));
+    signal(&child, "KILL");
+    let o = child.wait_with_output().unwrap();
+    assert!(text(&o).contains("estimate:") && text(&o).contains("disc-steps"), "{}", text(&o));
+}
+
+#[test]
+fn observables_without_meaning_are_absent_not_numbers() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let summary = |out: &str, sets: &[&str]| -> serde_json::Value {
+        let mut args = vec!["run", "--out", out, "--set", "cycles=2"];
+        for s in sets {
+            args.extend(["--set", s]);
+        }
+        let o = vibrobed(&args, d);
+        assert!(o.status.success(), "{}", text(&o));
+        assert!(!text(&o).contains("NaN"), "{}", text(&o));
+        serde_json::from_str(&std::fs::read_to_string(d.join(out).join("summary.json")).unwrap()).unwrap()
+    };
+    let still = summary("still", &["amplitude=0"]);
+    assert!(still["waves_absent"].as_str().unwrap().contains("no drive"));
+    assert!(still["wave"].is_null() && still["phases"][0]["wave"].is_null(), "{still}");
+    let one = summary("one", &["n=1"]);
+    assert!(one["waves_absent"].as_str().unwrap().contains("1 discs"));
+    assert!(one["wave"].is_null());
+    let free = summary("free", &["g_s=0", "amplitude=0"]);
+    assert!(free["budget_error_rel"].is_null(), "{free}");
+    assert!(std::fs::read_to_string(d.join("free/scene.toml")).unwrap().contains("undefined (no gravity)"));
+    // A driven bed still reads its waves.
+    let driven = summary("driven", &[]);
+    assert!(driven["waves_absent"].is_null() && driven["wave"]["heaps"].as_f64().is_some_and(f64::is_finite));
+    assert!(driven["budget_error_rel"].as_f64().is_some_and(|b| b < 1e-2));
+}
