@@ -62,6 +62,37 @@ fn default_scene_runs_end_to_end_and_writes_every_file() {
     ] {
         assert!(summary.get(key).is_some(), "summary.json lacks {key}");
     }
+    // Their contents: W = heaps x wavelength, finite numbers where waves were read.
+    let wave = &summary["wave"];
+    let (heaps, wavelength) = (wave["heaps"].as_f64().unwrap(), wave["wavelength"].as_f64().unwrap());
+    assert!((heaps * wavelength - 150.0).abs() < 1e-9, "{wave}");
+    assert!(wave["contrast"].as_f64().is_some_and(|c| (0.0..=1.0).contains(&c)), "{wave}");
+    assert!(summary["budget_error_rel"].as_f64().is_some_and(|b| b < 1e-3));
+    assert_eq!(summary["steps"].as_u64(), Some(7500));
+    // density.csv: in every sampled phase bin the profile holds every disc once,
+    // sum of rho * W * bin = n.
+    let mut rd = csv::Reader::from_path(out.join("density.csv")).unwrap();
+    let mut per_phase = std::collections::BTreeMap::<String, f64>::new();
+    for r in rd.records().map(Result::unwrap) {
+        let rho: f64 = r[3].parse().unwrap();
+        assert!(rho.is_finite() && rho >= 0.0, "{r:?}");
+        *per_phase.entry(r[0].to_string()).or_default() += rho * 150.0 * 0.5;
+    }
+    assert_eq!(per_phase.len(), 8);
+    for (phase, discs) in per_phase {
+        assert!((discs - 1470.0).abs() < 1e-6, "phase bin {phase} holds {discs} discs");
+    }
+    // surface.csv: the two cycles after the transient at four phases, 75 columns
+    // each, heights within the bed.
+    let mut rd = csv::Reader::from_path(out.join("surface.csv")).unwrap();
+    let heights: Vec<f64> = rd.records().map(|r| r.unwrap()[3].parse().unwrap()).collect();
+    assert_eq!(heights.len(), 2 * 4 * 75);
+    assert!(heights.iter().all(|h| *h > 0.0 && *h < 30.0), "{heights:?}");
+    // The figures draw what they say: each of the nine snapshots' 1470 discs, and h(x).
+    let bed = std::fs::read_to_string(out.join("bed.svg")).unwrap();
+    assert_eq!(bed.matches("<circle").count(), 9 * 1470);
+    let surface = std::fs::read_to_string(out.join("surface.svg")).unwrap();
+    assert!(surface.starts_with("<svg") && surface.contains("<polyline"));
     // The resolved scene reads back as a scene.
     let o = vibrobed(&["scene", out.join("scene.toml").to_str().unwrap()], dir.path());
     assert!(o.status.success(), "{}", text(&o));

@@ -3,8 +3,8 @@
 //! an engine these tests fail with the install command.
 
 use std::path::Path;
+use vibrobed::Vec2;
 use vibrobed::engine::deck::{DeckSettings, write_deck};
-use vibrobed::engine::log::parse_log;
 use vibrobed::engine::{Engine, run_deck, run_engine};
 use vibrobed::physics::container::Frame;
 use vibrobed::scene::Scene;
@@ -142,7 +142,9 @@ fn a_missing_engine_names_the_install_script_or_the_variable() {
         .env("VIBROBED_LMP", "/nonexistent/lmp")
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stdout));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    // A renamed test would run nothing in the child and pass: it must run one.
+    assert!(out.status.success() && stdout.contains("test result: ok. 1 passed"), "{stdout}");
 }
 
 #[test]
@@ -169,9 +171,29 @@ fn engine_output_is_parsed_and_starts_from_the_deck_state_exactly() {
             let gap = run.thermo.column(&format!("v_gap{wall}")).unwrap();
             assert!(gap.iter().all(|g| *g > 0.5 && *g < sc.width / 2.0), "{wall}: {gap:?}");
         }
-        // The log parser reads the real log as it is on disk.
-        let log = std::fs::read_to_string(dir.path().join(engine.name()).join("log.txt")).unwrap();
-        assert_eq!(parse_log(&log).unwrap(), run.thermo);
+        // The log as parsed holds what the deck's state gives, computed here
+        // independently: the steps, the centre-of-mass velocity, the kinetic
+        // energy (mass 1, norm no) and the bottom gap at step 0.
+        let steps = run.thermo.column("Step").unwrap();
+        assert_eq!(steps, (0..=20).map(|k| 25.0 * k as f64).collect::<Vec<_>>());
+        let start = sc.container().shift(&lab, Frame::Lab, sc.frame, 0.0);
+        let n = start.v.len() as f64;
+        let vcm = start.v.iter().fold(Vec2::zeros(), |a, v| a + v) / n;
+        let ke: f64 = start.v.iter().map(|v| 0.5 * v.norm_squared()).sum();
+        let bottom = sc.container().walls_at(sc.frame, 0.0).bottom;
+        let gap_b = start.x.iter().map(|p| p.y - bottom).fold(f64::INFINITY, f64::min);
+        let first = |c: &str| run.thermo.column(c).unwrap()[0];
+        let close = |a: f64, b: f64, what: &str| {
+            assert!(
+                (a - b).abs() <= 1e-12 * (1.0 + b.abs()),
+                "{}: {what} {a} in the log, {b} from the state",
+                engine.name()
+            )
+        };
+        close(first("v_vcmx"), vcm.x, "vcm x");
+        close(first("v_vcmy"), vcm.y, "vcm y");
+        close(first("KinEng"), ke, "kinetic energy");
+        close(first("v_gapb"), gap_b, "bottom gap");
     }
 }
 

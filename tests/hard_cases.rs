@@ -79,11 +79,34 @@ fn a_disc_thrown_at_the_bottom_at_50_d_per_cycle_bounces_back() {
     .unwrap();
     for model in ["wca", "hertz", "hooke"] {
         let data = format!("initial.lammps_data={}", dir.path().join("thrown.data").display());
-        let s =
-            scene(&["width=10", "cycles=2", "gamma_n=0.5", "gamma_s=0.5", &format!("model={model}"), &data]);
+        let s = scene(&[
+            "width=10",
+            "cycles=2",
+            "gamma_n=0.5",
+            "gamma_s=0.5",
+            "output.dump_every=5",
+            &format!("model={model}"),
+            &data,
+        ]);
         let sub = dir.path().join(model);
         let worst = assert_stable(&s, &sub);
         println!("thrown disc, {model}: worst budget error {worst:.2e}");
+        // It bounces: falling at first, then rising from near the bottom, slower
+        // than it came in (relative to the bottom, which moves at most A omega).
+        let frames = dump::read(&sub.join("run/trajectory.lammpstrj")).unwrap();
+        let disc = |f: &vibrobed::physics::state::Snapshot| {
+            let i = f.id.iter().position(|&id| id == 1).unwrap();
+            (f.x[i], f.v[i], s.container().y_b(f.time.unwrap()))
+        };
+        let rebound = frames.iter().map(disc).find(|(_, v, _)| v.y > 0.0);
+        let (x, v, bottom) = rebound.unwrap_or_else(|| panic!("{model}: the thrown disc never rose"));
+        assert!(
+            x.y - bottom < 2.0,
+            "{model}: it rose at {} d above the bottom, far from any bounce",
+            x.y - bottom
+        );
+        let wall_speed = s.amplitude() * OMEGA;
+        assert!(v.y <= 50.0 + 2.0 * wall_speed, "{model}: it came back faster ({}) than it came in", v.y);
     }
 }
 
