@@ -174,8 +174,18 @@ fn a_damaged_checkpoint_is_named_as_damage() {
     write(b"vibrobed checkpoint 2\nold");
     let o = vibrobed(&["run", "--resume", "cut"], d);
     assert!(!o.status.success() && text(&o).contains("another version"), "{}", text(&o));
-    // Nothing was lost: the good checkpoint still resumes.
+    // A working folder without its scene says so, naming the file.
     write(&good);
+    let scene = std::fs::read(d.join(".cut.partial/scene.toml")).unwrap();
+    std::fs::remove_file(d.join(".cut.partial/scene.toml")).unwrap();
+    let o = vibrobed(&["run", "--resume", "cut"], d);
+    assert!(
+        !o.status.success() && text(&o).contains("scene.toml: missing") && !text(&o).contains("`-`"),
+        "{}",
+        text(&o)
+    );
+    std::fs::write(d.join(".cut.partial/scene.toml"), scene).unwrap();
+    // Nothing was lost: the good checkpoint still resumes.
     assert!(vibrobed(&["run", "--resume", "cut"], d).status.success());
     let o = vibrobed(&["run", "--resume", "nowhere"], d);
     assert!(!o.status.success() && text(&o).contains("no interrupted run to resume"), "{}", text(&o));
