@@ -174,6 +174,17 @@ fn a_damaged_checkpoint_is_named_as_damage() {
     write(b"vibrobed checkpoint 2\nold");
     let o = vibrobed(&["run", "--resume", "cut"], d);
     assert!(!o.status.success() && text(&o).contains("another version"), "{}", text(&o));
+    // A checkpoint that is whole but saved past the run's end (a bug, or a
+    // hand-made file) is refused, not resumed into NaN.
+    write(&good);
+    let work = d.join(".cut.partial");
+    let mut p = vibrobed::run::checkpoint::Progress::load(&work).unwrap();
+    let scene = vibrobed::scene::Scene::load(Some(&work.join("scene.toml")), &[]).unwrap();
+    let mut sim = vibrobed::sim::integrator::Simulation::resume(scene.setup(), p.sim.clone()).unwrap();
+    sim.step = scene.steps + 10;
+    p.save(&work, &sim, 0.0).unwrap();
+    let o = vibrobed(&["run", "--resume", "cut"], d);
+    assert!(!o.status.success() && text(&o).contains("but the run ends at step"), "{}", text(&o));
     // A working folder without its scene says so, naming the file.
     write(&good);
     let scene = std::fs::read(d.join(".cut.partial/scene.toml")).unwrap();
