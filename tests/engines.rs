@@ -197,24 +197,46 @@ fn engine_output_is_parsed_and_starts_from_the_deck_state_exactly() {
     }
 }
 
+/// Every deck, with gamma_n != gamma_s (so x_t = gamma_s / gamma_n and any
+/// gamman / gammat mix-up are run): the right deck follows the native run to
+/// within 100 floors, and one with gamma_s or gamma_n 10 % off does not.
 #[test]
-fn a_ten_percent_wrong_gamma_s_fails_the_exactness_check() {
+fn every_deck_sees_a_ten_percent_wrong_gamma_n_or_gamma_s_in_the_exactness_check() {
     let dir = tempfile::tempdir().unwrap();
-    let sc = scene(&["frame=lab"]);
-    let lab = equilibrated(&sc, 3).unwrap();
-    let right = compare(Engine::Lammps, &sc, &lab, 1000, 100, &dir.path().join("right")).unwrap();
-    assert!(right.worst_floor_ratio() <= 1.0, "{right:?}");
-    let mut wrong_scene = sc.clone();
-    wrong_scene.gamma_s *= 1.1;
-    let wrong = compare_scenes(Engine::Lammps, &sc, &wrong_scene, &lab, 1000, 100, &dir.path().join("wrong"))
-        .unwrap();
-    println!(
-        "right: worst {:.3}, wrong gamma_s: worst {:.3e}, after 1000 steps {:.2e}",
-        right.worst_floor_ratio(),
-        wrong.worst_floor_ratio(),
-        wrong.last()
-    );
-    assert!(wrong.worst_floor_ratio() > 100.0, "{wrong:?}");
+    let cases: [(Engine, &[&str]); 4] = [
+        (Engine::Lammps, &["model=wca", "frame=lab"]),
+        (Engine::Lammps, &["model=hertz", "frame=container"]),
+        (Engine::Lammps, &["model=hooke", "k=2e4", "frame=container"]),
+        (Engine::Liggghts, &["model=hooke", "k=2e4", "frame=container"]),
+    ];
+    for (engine, sets) in cases {
+        let sc = scene(&[sets, &["gamma_n=3", "gamma_s=1"][..]].concat());
+        let label = format!("{} {}", engine.name(), sets.join(" "));
+        let at = dir.path().join(label.replace(' ', "_"));
+        let lab = equilibrated(&sc, 3).unwrap();
+        let right = compare(engine, &sc, &lab, 1000, 100, &at.join("right")).unwrap();
+        assert!(right.worst_floor_ratio() <= 1.0, "{label}: {right:?}");
+        for (key, wrong_scene) in [
+            ("gamma_s", {
+                let mut w = sc.clone();
+                w.gamma_s *= 1.1;
+                w
+            }),
+            ("gamma_n", {
+                let mut w = sc.clone();
+                w.gamma_n *= 1.1;
+                w
+            }),
+        ] {
+            let wrong = compare_scenes(engine, &sc, &wrong_scene, &lab, 1000, 100, &at.join(key)).unwrap();
+            println!(
+                "{label}: right {:.3}, {key} 10 % off {:.3e} floors",
+                right.worst_floor_ratio(),
+                wrong.worst_floor_ratio()
+            );
+            assert!(wrong.worst_floor_ratio() > 100.0, "{label}, {key} 10 % off passed: {wrong:?}");
+        }
+    }
 }
 
 #[test]

@@ -11,6 +11,13 @@ pub struct Estimate {
     pub n: usize,
 }
 
+impl Estimate {
+    /// A bin no sample reached (a phase never sampled): absent, not zero.
+    pub const ABSENT: Estimate = Estimate { mean: f64::NAN, se: f64::NAN, n: 0 };
+}
+
+/// Mean and standard error of `xs`; a non-finite value makes both NaN (it is
+/// never dropped).
 pub fn estimate(xs: &[f64]) -> Estimate {
     let n = xs.len() as f64;
     let mean = xs.iter().sum::<f64>() / n;
@@ -33,21 +40,35 @@ pub struct Comparison {
     pub agree: bool,
 }
 
-/// Welch's t of a difference of two estimates and its degrees of freedom
-/// (Welch-Satterthwaite); bins both ensembles never reach are skipped.
-fn welch(a: &Estimate, b: &Estimate) -> Option<(f64, f64)> {
+/// One bin of a comparison.
+enum Bin {
+    /// Neither ensemble reached it.
+    Absent,
+    /// The same value without spread on both sides: it agrees and tells nothing
+    /// (it does not widen the Bonferroni bound).
+    Identical,
+    /// Welch's t of the difference and its degrees of freedom (Welch-Satterthwaite).
+    Test(f64, f64),
+}
+
+/// Welch's test of a difference of two estimates. A non-finite estimate, or a
+/// bin only one ensemble reached, is an infinite t: a disagreement, never dropped.
+fn welch(a: &Estimate, b: &Estimate) -> Bin {
+    if a.n == 0 && b.n == 0 {
+        return Bin::Absent;
+    }
     let (va, vb) = (a.se * a.se, b.se * b.se);
     let se = (va + vb).sqrt();
-    if !(a.mean.is_finite() && b.mean.is_finite()) {
-        return None;
+    if ![a.mean, b.mean, se].iter().all(|v| v.is_finite()) {
+        return Bin::Test(f64::INFINITY, 1e6);
     }
     if se > 0.0 {
         let dof = (va + vb).powi(2) / (va * va / (a.n as f64 - 1.0) + vb * vb / (b.n as f64 - 1.0));
-        Some(((a.mean - b.mean).abs() / se, dof))
+        Bin::Test((a.mean - b.mean).abs() / se, dof)
     } else if a.mean == b.mean {
-        None
+        Bin::Identical
     } else {
-        Some((f64::INFINITY, 1e6))
+        Bin::Test(f64::INFINITY, 1e6)
     }
 }
 
@@ -69,7 +90,15 @@ pub fn student_t_quantile(p: f64, dof: f64) -> f64 {
 /// false-alarm rate `alpha` shared by all its bins. The reported bound is that of
 /// the worst bin.
 pub fn compare(metric: &str, native: Vec<Estimate>, engine: Vec<Estimate>, alpha: f64) -> Comparison {
-    let tests: Vec<(f64, f64)> = native.iter().zip(&engine).filter_map(|(a, b)| welch(a, b)).collect();
+    let bins: Vec<Bin> = native.iter().zip(&engine).map(|(a, b)| welch(a, b)).collect();
+    let mut tests: Vec<(f64, f64)> =
+        bins.iter().filter_map(|b| if let Bin::Test(t, dof) = b { Some((*t, *dof)) } else { None }).collect();
+    let identical = bins.iter().any(|b| matches!(b, Bin::Identical));
+    // Nothing compared (no bins, none reached, or bins that do not pair up) is
+    // no agreement.
+    if (tests.is_empty() && !identical) || native.len() != engine.len() {
+        tests.push((f64::INFINITY, 1e6));
+    }
     let k = tests.len().max(1) as f64;
     // The two-sided quantile of Student's t at 1 - alpha/(2k).
     let bound = |dof: f64| student_t_quantile(1.0 - alpha / (2.0 * k), dof);
@@ -152,6 +181,17 @@ mod tests {
         assert!(same.agree);
         let far = compare("x", vec![a], vec![estimate(&[11.0, 12.0, 13.0, 14.0])], 0.01);
         assert!(!far.agree);
+        // A NaN, a bin one side never reached, or nothing to compare never agrees.
+        let nan = compare("x", vec![a], vec![estimate(&[1.0, f64::NAN, 3.0, 2.0])], 0.01);
+        assert!(!nan.agree && nan.worst_z.is_infinite());
+        assert!(!compare("x", vec![a], vec![Estimate::ABSENT], 0.01).agree);
+        assert!(!compare("x", vec![], vec![], 0.01).agree);
+        assert!(!compare("x", vec![a, a], vec![a], 0.01).agree);
+        // A bin neither reached is not a bin; the others decide.
+        assert!(compare("x", vec![a, Estimate::ABSENT], vec![a, Estimate::ABSENT], 0.01).agree);
+        assert!(!compare("x", vec![Estimate::ABSENT], vec![Estimate::ABSENT], 0.01).agree);
+        let zero = estimate(&[0.0, 0.0, 0.0]);
+        assert!(compare("x", vec![zero], vec![zero], 0.01).agree);
         // Two ensembles of 8 with equal spread: Welch's dof is 14, and the bound for
         // one bin at 1 % is Student's 0.995 quantile, 2.98 (a normal would say 2.58).
         let e8 = estimate(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]);

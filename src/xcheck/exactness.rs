@@ -33,14 +33,23 @@ pub struct Exactness {
 
 impl Exactness {
     /// The worst ratio of native-vs-engine to 100 x floor over the dumps after
-    /// step 0 (below 1 passes).
+    /// step 0 (below 1 passes). A non-finite distance or floor, or no dump to
+    /// compare, is infinitely bad: it never passes.
     pub fn worst_floor_ratio(&self) -> f64 {
-        self.native_vs_engine
+        let ratios: Vec<f64> = self
+            .native_vs_engine
             .iter()
             .zip(&self.floor)
             .skip(1)
-            .map(|(d, f)| d / (100.0 * f.max(f64::MIN_POSITIVE)))
-            .fold(0.0, f64::max)
+            .map(|(d, f)| {
+                let r = d / (100.0 * f.max(f64::MIN_POSITIVE));
+                if d.is_finite() && f.is_finite() { r } else { f64::INFINITY }
+            })
+            .collect();
+        if ratios.is_empty() || self.native_vs_engine.len() != self.floor.len() {
+            return f64::INFINITY;
+        }
+        ratios.into_iter().fold(0.0, f64::max)
     }
     pub fn last(&self) -> f64 {
         *self.native_vs_engine.last().unwrap_or(&f64::NAN)
@@ -145,4 +154,28 @@ pub fn compare_engines(
     let ra = run_engine(a, scene, lab, &settings, &dir.join(a.name().to_lowercase()))?;
     let rb = run_engine(b, scene, lab, &settings, &dir.join(b.name().to_lowercase()))?;
     ra.frames.iter().zip(&rb.frames).map(|(x, y)| Ok((x.step, max_distance(x, y)?))).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_nan_distance_or_nothing_to_compare_never_passes() {
+        let at = |d: Vec<f64>, f: Vec<f64>| Exactness {
+            engine: "lammps".into(),
+            model: "wca".into(),
+            frame: "lab".into(),
+            steps: (0..d.len() as u64).collect(),
+            native_vs_engine: d,
+            floor: f,
+        };
+        assert!(at(vec![0.0, 1e-12, 2e-12], vec![0.0, 1e-13, 1e-13]).worst_floor_ratio() < 1.0);
+        assert_eq!(
+            at(vec![0.0, f64::NAN, 2e-12], vec![0.0, 1e-13, 1e-13]).worst_floor_ratio(),
+            f64::INFINITY
+        );
+        assert_eq!(at(vec![0.0, 1e-12], vec![0.0, f64::NAN]).worst_floor_ratio(), f64::INFINITY);
+        assert_eq!(at(vec![0.0], vec![0.0]).worst_floor_ratio(), f64::INFINITY);
+    }
 }

@@ -211,20 +211,27 @@ pub fn ensemble(runs: &[RunObservables], cooling: &[f64], height_bins: usize) ->
     let phases = runs[0].density.phase_bins();
     let mut density = Vec::new();
     for p in 0..phases {
+        // A phase no run sampled has no bins; one some runs missed is a NaN.
+        let sampled = runs.iter().any(|r| r.density.samples(p) > 0);
         for b in 0..height_bins {
-            density.push(estimate(&runs.iter().map(|r| r.density.rho(p, b)).collect::<Vec<_>>()));
+            density.push(if sampled {
+                estimate(&runs.iter().map(|r| r.density.rho(p, b)).collect::<Vec<_>>())
+            } else {
+                Estimate::ABSENT
+            });
         }
     }
     let kinetic = (0..phases)
         .map(|p| estimate(&runs.iter().map(|r| r.kinetic_per_phase[p]).collect::<Vec<_>>()))
         .collect();
-    let heaps: Vec<f64> = runs.iter().filter_map(|r| r.heaps).collect();
+    // A run without heaps is a NaN among the others, not left out.
+    let heaps: Vec<f64> = runs.iter().map(|r| r.heaps.unwrap_or(f64::NAN)).collect();
     Ensemble {
         density,
         density_bins: (phases, height_bins),
         kinetic,
         dissipated: estimate(&runs.iter().map(|r| r.dissipated_per_cycle).collect::<Vec<_>>()),
         free_cooling: estimate(cooling),
-        heaps: (heaps.len() == runs.len()).then(|| estimate(&heaps)),
+        heaps: runs.iter().any(|r| r.heaps.is_some()).then(|| estimate(&heaps)),
     }
 }

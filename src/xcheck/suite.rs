@@ -483,7 +483,9 @@ fn comparisons(a: &Ensemble, b: &Ensemble, alpha: f64) -> Vec<Comparison> {
         compare("dissipation per cycle (W_in - dE)", vec![a.dissipated], vec![b.dissipated], alpha),
         compare("free-cooling loss in one cycle", vec![a.free_cooling], vec![b.free_cooling], alpha),
     ];
-    if let (Some(x), Some(y)) = (a.heaps, b.heaps) {
+    // Heaps in neither ensemble: nothing to compare; in one only: a disagreement.
+    if a.heaps.is_some() || b.heaps.is_some() {
+        let (x, y) = (a.heaps.unwrap_or(Estimate::ABSENT), b.heaps.unwrap_or(Estimate::ABSENT));
         out.push(compare("heap count W / lambda", vec![x], vec![y], alpha));
     }
     out
