@@ -177,6 +177,24 @@ fn hertz_and_hooke_at_the_edge_of_the_bound_do_not_blow_up_and_beyond_it_are_ref
     }
 }
 
+/// The edge the bound sets for hooke, worked out here by hand rather than by the
+/// function that set it: V'' = k at any depth, so the loaded packed disc (13 k,
+/// 13 gamma_n) is the stiffest mode, and x' = x + dt u, u' = u + dt(-w^2 x - g u)
+/// is stable iff w^2 dt^2 + 2 g dt < 4: k < (4 - 26 gamma_n dt) / (13 dt^2).
+#[test]
+fn the_hooke_bound_is_the_hand_worked_one() {
+    let s = bed("hooke", 1e4);
+    let (dt, gamma_n) = (s.dt(), s.gamma_n);
+    let by_hand = (4.0 - 26.0 * gamma_n * dt) / (13.0 * dt * dt);
+    let k = stiffest_k("hooke", |b, dt| b.dt_max > dt);
+    assert!((k / by_hand - 1.0).abs() < 1e-6, "the bound's edge {k:.6e}, by hand {by_hand:.6e}");
+    let dir = tempfile::tempdir().unwrap();
+    let below = run(&bed("hooke", 0.99 * by_hand), &RunOptions::new(dir.path().join("below")));
+    assert!(below.is_ok(), "1 % inside the edge: {:#}", below.unwrap_err());
+    let over = run(&bed("hooke", 1.01 * by_hand), &RunOptions::new(dir.path().join("over"))).unwrap_err();
+    assert!(over.to_string().contains("stability bound"), "{over}");
+}
+
 /// A disc resting on the bottom wall is the wall's normal mode alone: the bound of
 /// `stability` must be where the real integrator turns unstable.
 #[test]
