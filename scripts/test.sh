@@ -7,4 +7,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-engines.sh
 cargo test --release --locked
-cargo run --release --locked --quiet -- xcheck --suite quick --out runs/xcheck-quick --force
+cargo run --release --locked --quiet -- xcheck --suite quick --out runs/xcheck-quick --force \
+    --junit runs/xcheck-quick/junit.xml --summary runs/xcheck-quick/SUMMARY.md

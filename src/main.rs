@@ -81,6 +81,12 @@ enum Command {
         /// Overwrite a report already in the folder.
         #[arg(long)]
         force: bool,
+        /// Also write JUnit XML: one test case per comparison, with its figures and bound.
+        #[arg(long, value_name = "FILE")]
+        junit: Option<PathBuf>,
+        /// Also write a Markdown summary (appended to $GITHUB_STEP_SUMMARY when that is set).
+        #[arg(long, value_name = "FILE")]
+        summary: Option<PathBuf>,
     },
     /// Speed: native against LAMMPS on the same deck (1 and 2 threads), cost against N,
     /// where the time goes. Prints the figures and appends them to reference/bench.csv.
@@ -306,7 +312,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             );
             Ok(())
         }
-        Command::Xcheck { suite, out, force } => {
+        Command::Xcheck { suite, out, force, junit, summary } => {
             let out = out.unwrap_or_else(|| match suite {
                 Suite::Full => PathBuf::from("reference/xcheck-full"),
                 Suite::Quick => PathBuf::from(format!(
@@ -323,9 +329,37 @@ fn execute(command: Command) -> anyhow::Result<()> {
                     out.display()
                 );
             }
+            for file in junit.iter().chain(&summary) {
+                if file.is_dir() {
+                    anyhow::bail!("{}: is a folder; --junit and --summary name files", file.display());
+                }
+            }
             let outcome = run_suite(suite, &out)?;
             say!("{}", outcome.table);
             say!("report: {}", outcome.report.display());
+            let name = format!("{suite:?}").to_lowercase();
+            let write = |path: &std::path::Path, text: &str| {
+                vibrobed::io::write_atomic(path, text.as_bytes())
+                    .with_context(|| format!("cannot write {}", path.display()))
+            };
+            if let Some(path) = &junit {
+                write(path, &outcome.junit(&name)?)?;
+                say!("junit: {}", path.display());
+            }
+            let md = outcome.summary(&name)?;
+            if let Some(path) = &summary {
+                write(path, &md)?;
+            }
+            // A CI job's summary page, when the CI offers one.
+            if let Some(path) = std::env::var_os("GITHUB_STEP_SUMMARY").filter(|p| !p.is_empty()) {
+                use std::io::Write as _;
+                std::fs::OpenOptions::new()
+                    .create(true)
+                    .append(true)
+                    .open(&path)
+                    .and_then(|mut f| f.write_all(md.as_bytes()))
+                    .with_context(|| format!("cannot append to $GITHUB_STEP_SUMMARY ({})", path.display()))?;
+            }
             if !outcome.failures.is_empty() {
                 anyhow::bail!(
                     "{} cross-check comparison(s) disagree:\n  {}",

@@ -30,6 +30,7 @@ const TEMPLATES: &[(&str, &str)] = &[
     ("xcheck/engines_verdict.md", include_str!("../../templates/xcheck/engines_verdict.md")),
     ("xcheck/engines_why.md", include_str!("../../templates/xcheck/engines_why.md")),
     ("xcheck/verdict.md", include_str!("../../templates/xcheck/verdict.md")),
+    ("xcheck/summary.md", include_str!("../../templates/xcheck/summary.md")),
     ("convergence/report.md", include_str!("../../templates/convergence/report.md")),
     ("slurm/sweep.sh", include_str!("../../templates/slurm/sweep.sh")),
 ];

@@ -147,13 +147,56 @@ pub struct Outcome {
     pub report: PathBuf,
     pub failures: Vec<String>,
     pub table: String,
+    /// Every comparison, passed or not.
+    pub verdicts: Vec<Verdict>,
+}
+
+/// One comparison's verdict: its figures and its bound in `message`.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Verdict {
+    pub group: &'static str,
+    pub name: String,
+    pub ok: bool,
+    pub message: String,
+}
+
+impl Outcome {
+    /// JUnit XML: a test suite per group, a test case per comparison, whose
+    /// message carries the figures and the bound.
+    pub fn junit(&self, suite: &str) -> anyhow::Result<String> {
+        use quick_junit::{NonSuccessKind, Report, TestCase, TestCaseStatus, TestSuite};
+        let mut report = Report::new(format!("vibrobed xcheck --suite {suite}"));
+        for group in ["exactness", "engines", "statistics"] {
+            let mut ts = TestSuite::new(format!("xcheck {suite}: {group}"));
+            for v in self.verdicts.iter().filter(|v| v.group == group) {
+                let status = if v.ok {
+                    TestCaseStatus::success()
+                } else {
+                    let mut s = TestCaseStatus::non_success(NonSuccessKind::Failure);
+                    s.set_message(v.message.clone());
+                    s
+                };
+                let mut case = TestCase::new(v.name.clone(), status);
+                case.set_system_out(v.message.clone());
+                ts.add_test_case(case);
+            }
+            report.add_test_suite(ts);
+        }
+        Ok(report.to_string()?)
+    }
+
+    /// A Markdown summary for a CI job's page.
+    pub fn summary(&self, suite: &str) -> anyhow::Result<String> {
+        let context = json!({ "suite": suite, "verdicts": self.verdicts, "failures": self.failures.len() });
+        template::render("xcheck/summary.md", context)
+    }
 }
 
 pub fn run_suite(suite: Suite, out: &Path) -> anyhow::Result<Outcome> {
     std::fs::create_dir_all(out)?;
     let p = plan(suite);
     let started = std::time::Instant::now();
-    let mut failures = Vec::new();
+    let mut found = Vec::new();
     let mut md = String::new();
     let mut table = String::new();
     header(&mut md, suite)?;
@@ -195,14 +238,20 @@ pub fn run_suite(suite: Suite, out: &Path) -> anyhow::Result<Outcome> {
             r.floor.last().unwrap(),
             ratio
         );
-        if !ok {
-            failures.push(format!(
-                "exactness {} vs {}: {:.2e} after {EXACT_STEPS} steps, worst ratio to 100 x floor {ratio:.3}",
+        found.push(Verdict {
+            group: "exactness",
+            name: format!("{} vs {}", case.label, r.engine),
+            ok,
+            message: format!(
+                "exactness {} vs {}: {:.2e} after {EXACT_STEPS} steps (floor {:.2e}), worst ratio to 100 x \
+                 floor {ratio:.3} (passes at <= 1){}",
                 case.label,
                 r.engine,
-                r.last()
-            ));
-        }
+                r.last(),
+                r.floor.last().copied().unwrap_or(f64::NAN),
+                case.bound.map_or(String::new(), |b| format!(", bound {b:.0e}"))
+            ),
+        });
         for i in 0..r.steps.len() {
             let _ = writeln!(
                 exact_csv,
@@ -220,7 +269,7 @@ pub fn run_suite(suite: Suite, out: &Path) -> anyhow::Result<Outcome> {
     std::fs::write(out.join("exactness.svg"), difference_curves(&curves))?;
     let _ =
         writeln!(md, "\n![difference against step](exactness.svg)\n\nCSV: [exactness.csv](exactness.csv)\n");
-    engines_section(&mut md, &mut table, &mut failures, out)?;
+    engines_section(&mut md, &mut table, &mut found, out)?;
 
     // 2. Statistics.
     let intro = json!({
@@ -246,10 +295,10 @@ pub fn run_suite(suite: Suite, out: &Path) -> anyhow::Result<Outcome> {
                 statistics::ensemble(&native.0, &native.1, bins),
                 statistics::ensemble(&theirs.0, &theirs.1, bins),
             );
-            let mut found = vec![statistics::compare_density(&native.0, &theirs.0, bins, p.alpha)];
-            found.extend(comparisons(&a, &b, p.alpha));
-            for c in found {
-                record(&mut md, &mut table, &mut failures, &mut stats_csv, case.label, engine, &c);
+            let mut compared = vec![statistics::compare_density(&native.0, &theirs.0, bins, p.alpha)];
+            compared.extend(comparisons(&a, &b, p.alpha));
+            for c in compared {
+                record(&mut md, &mut table, &mut found, &mut stats_csv, case.label, engine, &c);
             }
             let name = format!("density-{}-{}.svg", sc.model.name(), engine.name().to_lowercase());
             std::fs::write(out.join(&name), density_overlay(&a, &b, sc.output.density_bin, engine.name()))?;
@@ -262,16 +311,17 @@ pub fn run_suite(suite: Suite, out: &Path) -> anyhow::Result<Outcome> {
         }
     }
     if p.wide {
-        wide_bed(&mut md, &mut table, &mut failures, &mut stats_csv, p.seeds.min(8), p.alpha, out)?;
+        wide_bed(&mut md, &mut table, &mut found, &mut stats_csv, p.seeds.min(8), p.alpha, out)?;
     }
     std::fs::write(out.join("statistics.csv"), &stats_csv)?;
     let _ = writeln!(md, "\nCSV: [statistics.csv](statistics.csv) (every bin of every metric).\n");
+    let failures: Vec<String> = found.iter().filter(|v| !v.ok).map(|v| v.message.clone()).collect();
     let verdict =
         json!({ "failures": failures, "seconds": format!("{:.0}", started.elapsed().as_secs_f64()) });
     md.push_str(&template::render("xcheck/verdict.md", verdict)?);
     let report = out.join("REPORT.md");
     std::fs::write(&report, md)?;
-    Ok(Outcome { report, failures, table })
+    Ok(Outcome { report, failures, table, verdicts: found })
 }
 
 fn header(md: &mut String, suite: Suite) -> anyhow::Result<()> {
@@ -299,7 +349,7 @@ fn header(md: &mut String, suite: Suite) -> anyhow::Result<()> {
 fn engines_section(
     md: &mut String,
     table: &mut String,
-    failures: &mut Vec<String>,
+    found: &mut Vec<Verdict>,
     out: &Path,
 ) -> anyhow::Result<()> {
     let _ = writeln!(md, "### LAMMPS against LIGGGHTS (hooke, container frame)\n");
@@ -415,13 +465,16 @@ fn engines_section(
         c.mean.exp(),
         v.mean.exp()
     );
-    if !ok {
-        failures.push(format!(
+    found.push(Verdict {
+        group: "engines",
+        name: "native vs LIGGGHTS against LAMMPS vs LIGGGHTS (hooke)".to_string(),
+        ok,
+        message: format!(
             "native vs LIGGGHTS is {:.2} x the control LAMMPS(unsorted) vs LIGGGHTS over {starts} starts (t \
-             = {t:.2} > {t_crit:.2})",
+             = {t:.2}, bound {t_crit:.2})",
             v.mean.exp()
-        ));
-    }
+        ),
+    });
     std::fs::write(out.join("engines.csv"), csv)?;
     md.push_str(&template::render("xcheck/engines_why.md", json!({}))?);
     Ok(())
@@ -494,7 +547,7 @@ fn comparisons(a: &Ensemble, b: &Ensemble, alpha: f64) -> Vec<Comparison> {
 fn record(
     md: &mut String,
     table: &mut String,
-    failures: &mut Vec<String>,
+    found: &mut Vec<Verdict>,
     csv: &mut String,
     label: &str,
     engine: Engine,
@@ -539,23 +592,26 @@ fn record(
             b.se
         );
     }
-    if !c.agree {
-        failures.push(format!(
+    found.push(Verdict {
+        group: "statistics",
+        name: format!("{label}, {}: {}", engine.name(), c.metric),
+        ok: c.agree,
+        message: format!(
             "{label}, {}: {} differs by {:.2} standard errors (bound {:.2}; {})",
             engine.name(),
             c.metric,
             c.worst_z,
             c.threshold,
             c.tolerance
-        ));
-    }
+        ),
+    });
 }
 
 /// The paper's Fig. 1 bed over seeds, native and LAMMPS: the heap count.
 fn wide_bed(
     md: &mut String,
     table: &mut String,
-    failures: &mut Vec<String>,
+    found: &mut Vec<Verdict>,
     csv: &mut String,
     seeds: u64,
     alpha: f64,
@@ -603,6 +659,44 @@ fn wide_bed(
          native {a:.2?}, LAMMPS {b:.2?}.\n\n| bed | engine | metric | native | engine | worst z | bound | \
          verdict |\n|---|---|---|---|---|---|---|---|"
     );
-    record(md, table, failures, csv, "Fig. 1 bed", Engine::Lammps, &c);
+    record(md, table, found, csv, "Fig. 1 bed", Engine::Lammps, &c);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn junit_holds_one_case_per_comparison_and_a_failure_for_each_disagreement() {
+        let v = |group, name: &str, ok| Verdict {
+            group,
+            name: name.to_string(),
+            ok,
+            message: format!("{name}: z 9.1 <= 4.6 & <bound>"),
+        };
+        let outcome = Outcome {
+            report: PathBuf::from("REPORT.md"),
+            failures: vec!["b".into()],
+            table: String::new(),
+            verdicts: vec![
+                v("exactness", "a", true),
+                v("statistics", "b", false),
+                v("statistics", "c", true),
+            ],
+        };
+        let xml = outcome.junit("quick").unwrap();
+        let read = quick_junit::Report::deserialize_from_str(&xml).unwrap();
+        let cases: Vec<_> = read.test_suites.iter().flat_map(|s| &s.test_cases).collect();
+        assert_eq!(cases.len(), 3);
+        let failed: Vec<_> = cases
+            .iter()
+            .filter(|c| !matches!(c.status, quick_junit::TestCaseStatus::Success { .. }))
+            .map(|c| c.name.as_str())
+            .collect();
+        assert_eq!(failed, ["b"]);
+        assert!(xml.contains("b: z 9.1 &lt;= 4.6 &amp; &lt;bound&gt;"), "{xml}");
+        let md = outcome.summary("quick").unwrap();
+        assert!(md.contains("1 of 3 comparisons disagree") && md.contains("**DISAGREES**"), "{md}");
+    }
 }
