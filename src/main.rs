@@ -242,6 +242,11 @@ fn execute(command: Command) -> anyhow::Result<()> {
                 }
                 None => {
                     let scene = Scene::load(scene.as_deref(), &set)?;
+                    // What a long run will cost, before it starts.
+                    let budget = vibrobed::scene::budget::Budget::of(&scene);
+                    if budget.seconds() > 60.0 {
+                        eprintln!("estimate: {}", budget.describe());
+                    }
                     let out = out.unwrap_or_else(|| default_out_dir(&scene));
                     let opts = RunOptions {
                         out: out.clone(),

@@ -292,8 +292,7 @@ fn waves_absent(scene: &Scene) -> Option<String> {
     }
 }
 
-/// Refuse a run beyond the stated limits of work and memory unless allowed, and
-/// say what a long one will cost before it starts.
+/// Refuse a run beyond the stated limits of work and memory unless allowed.
 pub fn check_budget(scene: &Scene, allow: bool) -> anyhow::Result<()> {
     let budget = Budget::of(scene);
     if let Some(why) = budget.beyond_limits().filter(|_| !allow) {
@@ -303,9 +302,6 @@ pub fn check_budget(scene: &Scene, allow: bool) -> anyhow::Result<()> {
             scene.name,
             budget.describe()
         );
-    }
-    if budget.seconds() > 60.0 {
-        eprintln!("estimate: {}", budget.describe());
     }
     Ok(())
 }
