@@ -334,7 +334,8 @@ fn a_sweep_that_would_run_one_run_twice_is_refused() {
     for (text_of, says) in [
         ("name = \"t\"\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1, 1, 2]\n", "repeats value 1"),
         (
-            "name = \"t\"\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1]\n[[axis]]\nkeys = [\"seed\"]\nvalues = [2]\n",
+            "name = \"t\"\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1]\n\
+             [[axis]]\nkeys = [\"seed\"]\nvalues = [2]\n",
             "already set",
         ),
     ] {

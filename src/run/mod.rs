@@ -172,7 +172,8 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> anyhow::Result<Summary> {
     }
     if progress.sim.step >= scene.steps {
         bail!(
-            "{}: damaged: saved at step {}, but the run ends at step {} (a checkpoint is saved before the end)",
+            "{}: damaged: saved at step {}, but the run ends at step {} (a checkpoint is saved before \
+             the end)",
             path.display(),
             progress.sim.step,
             scene.steps

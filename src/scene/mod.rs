@@ -520,8 +520,9 @@ impl Scene {
                 src,
                 "output.density_bin",
                 format!(
-                    "{density_bin:e} d bins reach only {:.3} d in the profile's {} bins, short of the {height:.1} d \
-                     the bed may reach (4 x its packed height, drive travel and flight): set it to at least {:.2e}",
+                    "{density_bin:e} d bins reach only {:.3} d in the profile's {} bins, short of the \
+                     {height:.1} d the bed may reach (4 x its packed height, drive travel and flight): \
+                     set it to at least {:.2e}",
                     density_bin * MAX_BINS as f64,
                     MAX_BINS,
                     budget::finest_density_bin(height)
@@ -548,8 +549,8 @@ impl Scene {
                 src,
                 "output.surface_bin",
                 format!(
-                    "gives {columns:.3e} columns of h(x) over the width {width}; at most {MAX_SURFACE_COLUMNS:e}: set \
-                     it to at least {:.3e}",
+                    "gives {columns:.3e} columns of h(x) over the width {width}; at most \
+                     {MAX_SURFACE_COLUMNS:e}: set it to at least {:.3e}",
                     width / MAX_SURFACE_COLUMNS
                 ),
             ));

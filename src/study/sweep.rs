@@ -921,7 +921,8 @@ mod tests {
                 "repeats",
             ),
             (
-                "name = \"t\"\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1]\n[[axis]]\nkeys = [\"n\", \"seed\"]\nvalues = [2]\n",
+                "name = \"t\"\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1]\n\
+                 [[axis]]\nkeys = [\"n\", \"seed\"]\nvalues = [2]\n",
                 "axis[2].keys",
                 "already set by axis[1]",
             ),
