@@ -462,9 +462,10 @@ fn record(sweep: &Sweep, run: &PlannedRun, row: &ResultRow) -> anyhow::Result<Ve
     Ok(fields)
 }
 
-/// The well-formed rows of `out`'s results.csv; a done one (ok, unstable or
-/// invalid) must come from the scene now planned. A torn last line is dropped.
-fn read_rows(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<(String, Vec<String>)>> {
+/// The well-formed rows of `out`'s results.csv; with `check_scenes`, a done one
+/// (ok, unstable or invalid) must come from the scene now planned (one read of
+/// its run's scene.toml per row). A torn last line is dropped.
+fn read_rows(sweep: &Sweep, out: &Path, check_scenes: bool) -> anyhow::Result<Vec<(String, Vec<String>)>> {
     let path = out.join(RESULTS);
     if !path.exists() {
         return Ok(Vec::new());
@@ -492,7 +493,8 @@ fn read_rows(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<(String, Vec<Strin
         }
         let fields: Vec<String> = record.iter().map(str::to_string).collect();
         let id = fields[id_at].clone();
-        if let Some(run) = sweep.runs.iter().find(|r| r.id == id).filter(|_| !is_retried(sweep, &fields)) {
+        let checked = check_scenes && !is_retried(sweep, &fields);
+        if let Some(run) = sweep.runs.iter().find(|r| r.id == id).filter(|_| checked) {
             if !scene_matches(&out.join("runs").join(&id), &run.scene) {
                 bail!(
                     "{} holds run {id} from a different scene than the sweep now plans (see {}): choose \
@@ -514,7 +516,7 @@ fn is_retried(sweep: &Sweep, fields: &[String]) -> bool {
 
 /// Rows done in `out`: ok, unstable or invalid, from the same scene as planned.
 fn done_rows(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<(String, Vec<String>)>> {
-    Ok(read_rows(sweep, out)?.into_iter().filter(|(_, f)| !is_retried(sweep, f)).collect())
+    Ok(read_rows(sweep, out, true)?.into_iter().filter(|(_, f)| !is_retried(sweep, f)).collect())
 }
 
 /// One row of a results.csv as it reads back: the axes' labels (the columns
@@ -629,15 +631,17 @@ fn write_rows(sweep: &Sweep, out: &Path, mut rows: Vec<(String, Vec<String>)>) -
     write_atomic(&results, &text).with_context(|| format!("cannot write {}", results.display()))
 }
 
-/// Change the rows of results.csv under its lock (shards record into one file).
+/// Change the rows of results.csv under its lock (shards record into one file);
+/// `check_scenes` as for [`read_rows`].
 fn update_rows(
     sweep: &Sweep,
     out: &Path,
+    check_scenes: bool,
     change: impl FnOnce(&mut Vec<(String, Vec<String>)>) -> anyhow::Result<()>,
 ) -> anyhow::Result<Vec<(String, Vec<String>)>> {
     let path = out.join("results.lock");
     let _guard = Lock::wait_exclusive(&path).with_context(|| format!("cannot lock {}", path.display()))?;
-    let mut rows = read_rows(sweep, out)?;
+    let mut rows = read_rows(sweep, out, check_scenes)?;
     change(&mut rows)?;
     write_rows(sweep, out, rows.clone())?;
     Ok(rows)
@@ -652,7 +656,9 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
     let mine: Vec<&PlannedRun> =
         sweep.runs.iter().enumerate().filter(|(p, _)| opts.shard.holds(*p)).map(|(_, r)| r).collect();
     // This shard's failed runs go again: their rows go now.
-    let done = update_rows(sweep, &opts.out, |rows| {
+    // The rows found are checked against the plan once, here; rows recorded
+    // later come from runs of this plan.
+    let done = update_rows(sweep, &opts.out, true, |rows| {
         rows.retain(|(id, f)| !(is_retried(sweep, f) && mine.iter().any(|r| &r.id == id)));
         Ok(())
     })?;
@@ -704,7 +710,7 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
                 continue;
             };
             let fields = record(sweep, run, &row)?;
-            update_rows(sweep, &opts.out, |rows| {
+            update_rows(sweep, &opts.out, false, |rows| {
                 rows.retain(|(id, _)| id != &run.id);
                 rows.push((run.id.clone(), fields));
                 Ok(())
