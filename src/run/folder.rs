@@ -13,10 +13,15 @@ use std::path::{Path, PathBuf};
 /// The lock file inside the working folder (it moves with it into the result).
 const LOCK: &str = ".lock";
 
+/// The hidden sibling `.NAME.suffix` of `out`.
+fn sibling(out: &Path, suffix: &str) -> PathBuf {
+    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
+    out.with_file_name(format!(".{name}.{suffix}"))
+}
+
 /// The working folder of a run into `out`.
 pub fn partial_of(out: &Path) -> PathBuf {
-    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into());
-    out.with_file_name(format!(".{name}.partial"))
+    sibling(out, "partial")
 }
 
 /// Result files present in `dir`.
@@ -171,10 +176,7 @@ impl Claim {
     /// Give the written run the folder's name, replacing the old folder whole.
     pub fn publish(self) -> anyhow::Result<PathBuf> {
         let out = &self.out;
-        let old = out.with_file_name(format!(
-            ".{}.old",
-            out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
-        ));
+        let old = sibling(out, "old");
         if out.exists() {
             if old.exists() {
                 std::fs::remove_dir_all(&old).with_context(|| format!("cannot remove {}", old.display()))?;
