@@ -240,10 +240,11 @@ const SWEEP: &str = "name = \"t\"\n[set]\nn = 200\nwidth = 30.0\ncycles = 3\n\
 fn rows_without_times(path: &Path) -> Vec<Vec<String>> {
     let mut r = csv::Reader::from_path(path).unwrap();
     let seconds = r.headers().unwrap().iter().position(|h| h == "wall_seconds").unwrap();
-    let mut rows = vec![r.headers().unwrap().iter().map(str::to_string).collect::<Vec<_>>()];
-    rows.extend(r.records().map(|rec| {
-        rec.unwrap().iter().enumerate().filter(|(k, _)| *k != seconds).map(|(_, f)| f.to_string()).collect()
-    }));
+    let keep = |rec: &csv::StringRecord| -> Vec<String> {
+        rec.iter().enumerate().filter(|(k, _)| *k != seconds).map(|(_, f)| f.to_string()).collect()
+    };
+    let mut rows = vec![keep(r.headers().unwrap())];
+    rows.extend(r.records().map(|rec| keep(&rec.unwrap())));
     rows
 }
 
@@ -277,6 +278,34 @@ fn shards_in_separate_processes_give_the_one_process_results() {
         let o = vibrobed(&["sweep", "t.toml", "--shard", bad], d);
         assert!(!o.status.success() && text(&o).contains("I/N"), "{bad}: {}", text(&o));
     }
+}
+
+#[test]
+fn a_sweep_folder_without_its_runs_goes_on_and_still_refuses_another_scene() {
+    // What a fresh clone holds of a campaign: results.csv, not the ignored runs/.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("t.toml"), SWEEP).unwrap();
+    assert!(vibrobed(&["sweep", "t.toml", "--out", "s", "--jobs", "2"], d).status.success());
+    let before = rows_without_times(&d.join("s/results.csv"));
+    let digest = before[0].iter().position(|h| h == "scene_sha256").expect("a scene_sha256 column");
+    assert!(before[1..].iter().all(|r| r[digest].len() == 64), "{before:?}");
+    std::fs::remove_dir_all(d.join("s/runs")).unwrap();
+    let o = vibrobed(&["sweep", "t.toml", "--out", "s"], d);
+    assert!(o.status.success() && text(&o).contains("0 runs done now"), "{}", text(&o));
+    assert_eq!(rows_without_times(&d.join("s/results.csv")), before);
+    // Another scene under the same run ids is refused from the rows alone.
+    std::fs::write(d.join("u.toml"), SWEEP.replace("width = 30.0", "width = 31.0")).unwrap();
+    let o = vibrobed(&["sweep", "u.toml", "--out", "s"], d);
+    assert!(!o.status.success() && text(&o).contains("different scene"), "{}", text(&o));
+    // A results.csv from before the column: taken as from the plan, with a note,
+    // and written back with the digests.
+    let csv = std::fs::read_to_string(d.join("s/results.csv")).unwrap();
+    let old: String = csv.lines().map(|l| format!("{}\n", &l[..l.rfind(',').unwrap()])).collect();
+    std::fs::write(d.join("s/results.csv"), old).unwrap();
+    let o = vibrobed(&["sweep", "t.toml", "--out", "s"], d);
+    assert!(o.status.success() && text(&o).contains("6 rows of"), "{}", text(&o));
+    assert_eq!(rows_without_times(&d.join("s/results.csv")), before);
 }
 
 #[test]

@@ -688,6 +688,13 @@ impl Scene {
         }
     }
 
+    /// SHA-256 of [`Scene::to_toml`] in hex: what a results row records of the
+    /// scene it came from, so a sweep folder can be checked without its runs.
+    pub fn digest(&self) -> String {
+        use sha2::{Digest, Sha256};
+        Sha256::digest(self.to_toml().as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
+    }
+
     /// The resolved scene as TOML that reads back to the same scene.
     pub fn to_toml(&self) -> String {
         let (amplitude, accel) = match self.drive {

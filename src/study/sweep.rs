@@ -332,6 +332,10 @@ pub struct ResultRow {
     pub kinetic_per_disc_relative: Option<f64>,
     pub wall_seconds: f64,
     pub message: String,
+    /// [`Scene::digest`] of the run's scene; empty in rows written before
+    /// digests were recorded.
+    #[serde(default)]
+    pub scene_sha256: String,
 }
 
 impl ResultRow {
@@ -357,6 +361,7 @@ impl ResultRow {
             wall_seconds: seconds,
             // One line per row, for readers that split on lines.
             message: message.replace('\n', "; "),
+            scene_sha256: String::new(),
         }
     }
 
@@ -452,7 +457,7 @@ fn header(sweep: &Sweep) -> Vec<String> {
 
 fn record(sweep: &Sweep, run: &PlannedRun, row: &ResultRow) -> anyhow::Result<Vec<String>> {
     let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
-    w.serialize(row)?;
+    w.serialize(ResultRow { scene_sha256: run.scene.digest(), ..row.clone() })?;
     let mut fields = run.labels.clone();
     let bytes = w.into_inner()?;
     let mut r = csv::ReaderBuilder::new().has_headers(false).from_reader(bytes.as_slice());
@@ -463,8 +468,11 @@ fn record(sweep: &Sweep, run: &PlannedRun, row: &ResultRow) -> anyhow::Result<Ve
 }
 
 /// The well-formed rows of `out`'s results.csv; with `check_scenes`, a done one
-/// (ok, unstable or invalid) must come from the scene now planned (one read of
-/// its run's scene.toml per row). A torn last line is dropped.
+/// (ok, unstable or invalid) must come from the scene now planned: its recorded
+/// digest must be the plan's. A row written before digests were recorded (a
+/// file without the last column) is checked against its run's scene.toml if
+/// that is still there, and otherwise taken as from this plan, with a note. A
+/// torn last line is dropped.
 fn read_rows(sweep: &Sweep, out: &Path, check_scenes: bool) -> anyhow::Result<Vec<(String, Vec<String>)>> {
     let path = out.join(RESULTS);
     if !path.exists() {
@@ -476,7 +484,8 @@ fn read_rows(sweep: &Sweep, out: &Path, check_scenes: bool) -> anyhow::Result<Ve
     let whole = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
     let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(whole.as_bytes());
     let found: Vec<String> = reader.headers()?.iter().map(str::to_string).collect();
-    if found != head {
+    let before_digests = found[..] == head[..head.len() - 1];
+    if found != head && !before_digests {
         bail!(
             "{} has the columns {:?}, but this sweep writes {:?}: choose another --out",
             path.display(),
@@ -486,25 +495,48 @@ fn read_rows(sweep: &Sweep, out: &Path, check_scenes: bool) -> anyhow::Result<Ve
     }
     let id_at = sweep.columns.len();
     let mut rows = Vec::new();
+    let mut unverified = 0;
     for record in reader.records() {
         let Ok(record) = record else { continue };
-        if record.len() != head.len() {
+        if record.len() != found.len() {
             continue;
         }
-        let fields: Vec<String> = record.iter().map(str::to_string).collect();
+        let mut fields: Vec<String> = record.iter().map(str::to_string).collect();
         let id = fields[id_at].clone();
-        let checked = check_scenes && !is_retried(sweep, &fields);
-        if let Some(run) = sweep.runs.iter().find(|r| r.id == id).filter(|_| checked) {
-            if !scene_matches(&out.join("runs").join(&id), &run.scene) {
+        let planned = sweep.runs.iter().find(|r| r.id == id);
+        if before_digests {
+            fields.push(String::new());
+        }
+        if let Some(run) = planned.filter(|_| check_scenes && !is_retried(sweep, &fields)) {
+            let recorded = &fields[head.len() - 1];
+            let scene_file = out.join("runs").join(&id).join("scene.toml");
+            let matches = if !recorded.is_empty() {
+                recorded == &run.scene.digest()
+            } else if scene_file.exists() {
+                scene_matches(&out.join("runs").join(&id), &run.scene)
+            } else {
+                unverified += 1;
+                true
+            };
+            if !matches {
                 bail!(
-                    "{} holds run {id} from a different scene than the sweep now plans (see {}): choose \
-                     another --out",
+                    "{} holds run {id} from a different scene than the sweep now plans (scene_sha256 {}; \
+                     the run's own scene is in {} if kept): choose another --out",
                     path.display(),
-                    out.join("runs").join(&id).join("scene.toml").display()
+                    run.scene.digest(),
+                    scene_file.display()
                 );
             }
+            fields[head.len() - 1] = run.scene.digest();
         }
         rows.push((id, fields));
+    }
+    if unverified > 0 {
+        eprintln!(
+            "note: {unverified} rows of {} were written before rows recorded their scene and their run \
+             folders are gone; they are taken as from the scene now planned",
+            path.display()
+        );
     }
     Ok(rows)
 }
