@@ -9,7 +9,8 @@ use vibrobed::engine::Engine;
 use vibrobed::engine::deck::{DeckSettings, write_deck};
 use vibrobed::run::{RunOptions, default_out_dir, run};
 use vibrobed::scene::Scene;
-use vibrobed::xcheck::suite::{Suite, run_suite};
+use vibrobed::xcheck::plan::Plan;
+use vibrobed::xcheck::suite::run_suite;
 
 #[derive(Parser)]
 #[command(
@@ -24,6 +25,15 @@ struct Cli {
     threads: Option<u64>,
     #[command(subcommand)]
     command: Command,
+}
+
+/// Which engines cross-check a scene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum EngineChoice {
+    Lammps,
+    Liggghts,
+    /// Every engine that can run the scene.
+    All,
 }
 
 #[derive(Subcommand)]
@@ -70,12 +80,29 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
-    /// Cross-check native against LAMMPS and LIGGGHTS; writes REPORT.md with its CSV
-    /// and figures, prints the agreement table, fails on any disagreement.
+    /// Cross-check native against LAMMPS and LIGGGHTS: a scene of yours (SCENE.toml
+    /// and/or --set), or a suite (default: quick). Writes REPORT.md with its CSV and
+    /// figures, prints the agreement table, fails on any disagreement.
     Xcheck {
-        #[arg(long, value_enum, default_value = "quick")]
-        suite: Suite,
-        /// Report folder (default: reference/xcheck-<suite> for full, runs/xcheck-quick-<time> for quick).
+        /// A scene to cross-check, in every engine that can run it.
+        scene: Option<PathBuf>,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// The engines for a scene: lammps, liggghts, or all that can run it.
+        #[arg(long, value_enum, default_value = "all", conflicts_with = "suite")]
+        engine: EngineChoice,
+        /// Seeds per ensemble for a scene.
+        #[arg(
+            long,
+            default_value_t = 8,
+            conflicts_with = "suite",
+            value_parser = clap::value_parser!(u64).range(2..=vibrobed::xcheck::plan::MAX_SEEDS)
+        )]
+        seeds: u64,
+        /// A built-in suite (quick, full; files in suites/) or a suite file of your own.
+        #[arg(long, value_name = "NAME|FILE", conflicts_with_all = ["scene", "set"])]
+        suite: Option<String>,
+        /// Report folder (default: reference/xcheck-full for full, runs/xcheck-<name>-<time> otherwise).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Overwrite a report already in the folder.
@@ -317,11 +344,29 @@ fn execute(command: Command) -> anyhow::Result<()> {
             );
             Ok(())
         }
-        Command::Xcheck { suite, out, force, junit, summary } => {
-            let out = out.unwrap_or_else(|| match suite {
-                Suite::Full => PathBuf::from("reference/xcheck-full"),
-                Suite::Quick => PathBuf::from(format!(
-                    "runs/xcheck-quick-{}",
+        Command::Xcheck { scene, set, engine, seeds, suite, out, force, junit, summary } => {
+            let plan = if scene.is_some() || !set.is_empty() {
+                let sc = Scene::load(scene.as_deref(), &set)?;
+                let mut command: Vec<String> = scene.iter().map(|p| p.display().to_string()).collect();
+                command.extend(set.iter().map(|s| format!("--set {s}")));
+                command.push(format!("--seeds {seeds}"));
+                let asked = match engine {
+                    EngineChoice::All => None,
+                    EngineChoice::Lammps => Some(vec![Engine::Lammps]),
+                    EngineChoice::Liggghts => Some(vec![Engine::Liggghts]),
+                };
+                if let Some(e) = asked.as_ref() {
+                    command.push(format!("--engine {}", e[0].name().to_lowercase()));
+                }
+                Plan::scene(sc, command.join(" "), asked.as_deref(), seeds)?
+            } else {
+                Plan::suite(suite.as_deref().unwrap_or("quick"))?
+            };
+            let out = out.unwrap_or_else(|| match plan.command.as_str() {
+                "--suite full" => PathBuf::from("reference/xcheck-full"),
+                _ => PathBuf::from(format!(
+                    "runs/xcheck-{}-{}",
+                    plan.name,
                     chrono::Local::now().format("%Y%m%d-%H%M%S")
                 )),
             });
@@ -339,10 +384,13 @@ fn execute(command: Command) -> anyhow::Result<()> {
                     anyhow::bail!("{}: is a folder; --junit and --summary name files", file.display());
                 }
             }
-            let outcome = run_suite(suite, &out)?;
+            for (e, why) in plan.cases.iter().flat_map(|c| &c.cannot) {
+                say!("not in {}: {why}", e.name());
+            }
+            let outcome = run_suite(&plan, &out)?;
             say!("{}", outcome.table);
             say!("report: {}", outcome.report.display());
-            let name = format!("{suite:?}").to_lowercase();
+            let name = format!("vibrobed xcheck {}", plan.command);
             let write = |path: &std::path::Path, text: &str| {
                 vibrobed::io::write_atomic(path, text.as_bytes())
                     .with_context(|| format!("cannot write {}", path.display()))

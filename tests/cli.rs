@@ -316,7 +316,16 @@ fn every_cli_error_path_says_what_is_wrong_without_panicking() {
         (&["deck", "--engine", "lammps", "--out", "has-deck"], 1, "already holds a deck"),
         (&["deck", "--engine", "gromacs", "--out", "dk2"], 2, "invalid value"),
         (&["xcheck", "--out", "has-report"], 1, "already holds a report"),
-        (&["xcheck", "--suite", "huge"], 2, "invalid value"),
+        (&["xcheck", "--suite", "huge"], 1, "huge: not a built-in suite (quick, full)"),
+        (
+            &["xcheck", "--set", "model=wca", "--engine", "liggghts", "--out", "x1"],
+            1,
+            "runs only the hooke law",
+        ),
+        (&["xcheck", "--set", "model=hooke", "--out", "x2"], 1, "no engine can run this scene"),
+        (&["xcheck", "s.toml", "--suite", "quick"], 2, "cannot be used with"),
+        (&["xcheck", "--set", "model=wca", "--seeds", "1"], 2, "1 is not in 2..=256"),
+        (&["xcheck", "--set", "gamma_n=-1"], 1, "`gamma_n`"),
         (&["convergence", "--out", "has-report"], 1, "already holds a report"),
         (&["sweep", "nosuch.toml"], 1, "cannot read the sweep file"),
         (&["sweep", "s.toml", "--jobs", "0"], 2, "0 is not in 1..=1024"),
@@ -334,7 +343,7 @@ fn every_cli_error_path_says_what_is_wrong_without_panicking() {
     }
     assert_eq!(std::fs::read_to_string(d.join("has-report/REPORT.md")).unwrap(), "mine");
     assert_eq!(std::fs::read_to_string(d.join("has-deck/in.bed")).unwrap(), "mine");
-    for never in ["r", "dk", "dk2", "p", "w", "../escape", "g", "s10"] {
+    for never in ["r", "dk", "dk2", "p", "w", "../escape", "g", "s10", "x1", "x2"] {
         assert!(!d.join(never).exists(), "{never} was written by a refused command");
     }
 }

@@ -11,6 +11,8 @@ use vibrobed::scene::Scene;
 use vibrobed::scene::initial::equilibrated;
 use vibrobed::sim::integrator::SKIN;
 use vibrobed::xcheck::exactness::{compare, compare_scenes};
+use vibrobed::xcheck::plan::Plan;
+use vibrobed::xcheck::suite::run_suite;
 use vibrobed::xcheck::{native_run, statistics};
 
 fn scene(sets: &[&str]) -> Scene {
@@ -324,4 +326,29 @@ fn a_stopped_sweep_stops_its_engine_runs() {
     assert!(left.is_empty(), "engine processes outlived the sweep: {left:?}");
     let results = std::fs::read_to_string(d.join("s/results.csv")).unwrap();
     assert_eq!(results.lines().count(), 1, "a stopped engine run was recorded: {results}");
+}
+
+/// The quick suite's statistics (not only its exactness) see a deck whose
+/// gamma_n is 10 % off, and pass the right deck. The right half fails by chance
+/// at the suite's false-alarm rate, 1 %.
+#[test]
+fn the_quick_statistics_fail_a_deck_with_gamma_n_ten_percent_off_and_pass_the_right_one() {
+    let quick = Plan::suite("quick").unwrap();
+    let hooke = quick.cases.iter().find(|c| c.scene.model.name() == "hooke").unwrap();
+    let case = |label: &str, factor: f64| {
+        let mut c = hooke.clone();
+        c.label = label.to_string();
+        c.engines = vec![Engine::Lammps];
+        c.exactness = false;
+        c.engine_scene.gamma_n *= factor;
+        c
+    };
+    for (label, factor, agrees) in [("right deck", 1.0, true), ("gamma_n 10 % off", 1.1, false)] {
+        let plan = Plan { control: None, cases: vec![case(label, factor)], ..quick.clone() };
+        let dir = tempfile::tempdir().unwrap();
+        let outcome = run_suite(&plan, dir.path()).unwrap();
+        println!("{}", outcome.table);
+        assert!(outcome.verdicts.iter().all(|v| v.group == "statistics"));
+        assert_eq!(outcome.failures.is_empty(), agrees, "{label}: {}", outcome.table);
+    }
 }

@@ -9,7 +9,7 @@ use crate::physics::law::{AtomStyle, engine_number};
 use crate::physics::state::State;
 use crate::scene::Scene;
 use crate::sim::integrator::SKIN;
-use anyhow::{Context, bail};
+use anyhow::Context;
 use std::path::{Path, PathBuf};
 
 /// The deck templates, embedded so that the binary writes decks anywhere.
@@ -85,15 +85,7 @@ pub fn write_deck(
     settings: &DeckSettings,
     dir: &Path,
 ) -> anyhow::Result<PathBuf> {
-    let law = engine.law(&scene.setup()).map_err(anyhow::Error::msg)?;
-    if !law.moving_walls && scene.frame == Frame::Lab {
-        bail!(
-            "{} cannot move its {} walls as A sin(2 pi t): run this scene with frame = \"container\" (--set \
-             frame=container)",
-            engine.name(),
-            scene.model.name()
-        );
-    }
+    let law = engine.can_run(scene).map_err(anyhow::Error::msg)?;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let n = engine_number;
     let state = scene.container().shift(lab, Frame::Lab, scene.frame, 0.0);

@@ -7,6 +7,7 @@ pub mod log;
 use self::log::{ThermoLog, parse_log};
 use crate::io::dump;
 use crate::io::interrupt;
+use crate::physics::container::Frame;
 use crate::physics::law::EngineLaw;
 use crate::physics::setup::Setup;
 use crate::physics::state::{Snapshot, State};
@@ -24,6 +25,8 @@ pub enum Engine {
 }
 
 impl Engine {
+    pub const ALL: [Engine; 2] = [Engine::Lammps, Engine::Liggghts];
+
     pub fn name(self) -> &'static str {
         match self {
             Engine::Lammps => "LAMMPS",
@@ -89,6 +92,21 @@ impl Engine {
             Engine::Lammps => setup.law.lammps(&setup.dissipation),
             Engine::Liggghts => setup.law.liggghts(&setup.dissipation),
         }
+    }
+
+    /// The engine's law for `scene`, or why the engine cannot run the scene
+    /// exactly (its law, or walls it cannot move in the lab frame).
+    pub fn can_run(self, scene: &Scene) -> Result<EngineLaw, String> {
+        let law = self.law(&scene.setup())?;
+        if !law.moving_walls && scene.frame == Frame::Lab {
+            return Err(format!(
+                "{} cannot move its {} walls as A sin(2 pi t): run this scene with frame = \"container\" \
+                 (--set frame=container)",
+                self.name(),
+                scene.model.name()
+            ));
+        }
+        Ok(law)
     }
 }
 

@@ -29,6 +29,7 @@ const TEMPLATES: &[(&str, &str)] = &[
     ("xcheck/statistics.md", include_str!("../../templates/xcheck/statistics.md")),
     ("xcheck/engines_verdict.md", include_str!("../../templates/xcheck/engines_verdict.md")),
     ("xcheck/engines_why.md", include_str!("../../templates/xcheck/engines_why.md")),
+    ("xcheck/floor_factor.md", include_str!("../../templates/xcheck/floor_factor.md")),
     ("xcheck/verdict.md", include_str!("../../templates/xcheck/verdict.md")),
     ("xcheck/summary.md", include_str!("../../templates/xcheck/summary.md")),
     ("convergence/report.md", include_str!("../../templates/convergence/report.md")),

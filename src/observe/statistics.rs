@@ -38,6 +38,37 @@ pub struct Comparison {
     pub worst_z: f64,
     pub threshold: f64,
     pub agree: bool,
+    /// Per compared bin, the smallest change, relative to the bin's mean, that
+    /// the comparison detects with 80 % probability at its false-alarm rate.
+    pub detectable: Vec<f64>,
+}
+
+impl Comparison {
+    /// The detectable change over the bins: the smallest (a change of every bin
+    /// by that much is caught at least as often, since the family fails when any
+    /// bin does), the median (a change of one bin alone) and the largest; None
+    /// when no bin has a spread.
+    pub fn power(&self) -> Option<(f64, f64, f64)> {
+        let mut d: Vec<f64> = self.detectable.clone();
+        d.sort_by(f64::total_cmp);
+        let median = *d.get(d.len() / 2)?;
+        Some((d[0], median, d[d.len() - 1]))
+    }
+
+    /// [`Comparison::power`] in words.
+    pub fn power_text(&self) -> String {
+        match self.power() {
+            None => "no spread".to_string(),
+            Some((lo, _, _)) if self.detectable.len() == 1 => format!("{:.1} %", 100.0 * lo),
+            Some((lo, median, hi)) => format!(
+                "{:.1} % in every bin; {:.1} % in one bin alone (median of {}, up to {:.1} %)",
+                100.0 * lo,
+                100.0 * median,
+                self.detectable.len(),
+                100.0 * hi
+            ),
+        }
+    }
 }
 
 /// One bin of a comparison.
@@ -47,8 +78,9 @@ enum Bin {
     /// The same value without spread on both sides: it agrees and tells nothing
     /// (it does not widen the Bonferroni bound).
     Identical,
-    /// Welch's t of the difference and its degrees of freedom (Welch-Satterthwaite).
-    Test(f64, f64),
+    /// Welch's t of the difference, its degrees of freedom (Welch-Satterthwaite)
+    /// and the standard error of the difference (infinite for a non-finite bin).
+    Test(f64, f64, f64),
 }
 
 /// Welch's test of a difference of two estimates. A non-finite estimate, or a
@@ -60,15 +92,15 @@ fn welch(a: &Estimate, b: &Estimate) -> Bin {
     let (va, vb) = (a.se * a.se, b.se * b.se);
     let se = (va + vb).sqrt();
     if ![a.mean, b.mean, se].iter().all(|v| v.is_finite()) {
-        return Bin::Test(f64::INFINITY, 1e6);
+        return Bin::Test(f64::INFINITY, 1e6, f64::INFINITY);
     }
     if se > 0.0 {
         let dof = (va + vb).powi(2) / (va * va / (a.n as f64 - 1.0) + vb * vb / (b.n as f64 - 1.0));
-        Bin::Test((a.mean - b.mean).abs() / se, dof)
+        Bin::Test((a.mean - b.mean).abs() / se, dof, se)
     } else if a.mean == b.mean {
         Bin::Identical
     } else {
-        Bin::Test(f64::INFINITY, 1e6)
+        Bin::Test(f64::INFINITY, 1e6, 0.0)
     }
 }
 
@@ -91,8 +123,10 @@ pub fn student_t_quantile(p: f64, dof: f64) -> f64 {
 /// the worst bin.
 pub fn compare(metric: &str, native: Vec<Estimate>, engine: Vec<Estimate>, alpha: f64) -> Comparison {
     let bins: Vec<Bin> = native.iter().zip(&engine).map(|(a, b)| welch(a, b)).collect();
-    let mut tests: Vec<(f64, f64)> =
-        bins.iter().filter_map(|b| if let Bin::Test(t, dof) = b { Some((*t, *dof)) } else { None }).collect();
+    let mut tests: Vec<(f64, f64)> = bins
+        .iter()
+        .filter_map(|b| if let Bin::Test(t, dof, _) = b { Some((*t, *dof)) } else { None })
+        .collect();
     let identical = bins.iter().any(|b| matches!(b, Bin::Identical));
     // Nothing compared (no bins, none reached, or bins that do not pair up) is
     // no agreement.
@@ -108,6 +142,18 @@ pub fn compare(metric: &str, native: Vec<Estimate>, engine: Vec<Estimate>, alpha
         .map(|&(t, dof)| (t, bound(dof)))
         .max_by(|a, b| (a.0 / a.1).total_cmp(&(b.0 / b.1)))
         .unwrap_or((0.0, bound(1e6)));
+    // A shift of (bound + t_0.8) standard errors is beyond the bound in 80 % of
+    // draws (the far tail, below 1e-4 here, is left out).
+    let detectable = bins
+        .iter()
+        .zip(&native)
+        .filter_map(|(bin, a)| match bin {
+            Bin::Test(_, dof, se) if se.is_finite() && *se > 0.0 => {
+                Some((bound(*dof) + student_t_quantile(0.8, *dof)) * se / a.mean.abs())
+            }
+            _ => None,
+        })
+        .collect();
     let tolerance = format!(
         "Welch t per bin within the two-sided Bonferroni bound over {k} bin(s) at false-alarm rate \
          {alpha:.1e}"
@@ -120,6 +166,7 @@ pub fn compare(metric: &str, native: Vec<Estimate>, engine: Vec<Estimate>, alpha
         worst_z,
         threshold,
         agree: worst_z <= threshold,
+        detectable,
     }
 }
 
@@ -200,5 +247,36 @@ mod tests {
         // 200 bins share the rate: the bound rises.
         let many = compare("p", vec![e8; 200], vec![e8; 200], 0.01);
         assert!(many.threshold > 5.0, "{}", many.threshold);
+    }
+
+    #[test]
+    fn the_stated_power_is_the_detection_rate_of_a_change_of_that_size() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        // Box-Muller: a standard normal from two uniforms.
+        let mut normal = || {
+            let (u, v): (f64, f64) = (1.0 - rng.random::<f64>(), rng.random());
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        };
+        let (mean, sd, seeds, alpha) = (10.0, 1.0, 8, 0.01);
+        let mut draw =
+            |shift: f64| estimate(&(0..seeds).map(|_| mean + shift + sd * normal()).collect::<Vec<_>>());
+        // The change stated for ensembles with the true spread: Welch's dof is 14.
+        let t = |p: f64| student_t_quantile(p, 14.0);
+        let stated = (t(1.0 - alpha / 2.0) + t(0.8)) * sd * (2.0 / seeds as f64).sqrt() / mean;
+        let trials = 4000;
+        let (mut caught, mut said) = (0, Vec::new());
+        for _ in 0..trials {
+            let c = compare("x", vec![draw(0.0)], vec![draw(stated * mean)], alpha);
+            caught += usize::from(!c.agree);
+            said.push(c.detectable[0]);
+        }
+        let rate = caught as f64 / trials as f64;
+        // 80 % within 5 binomial standard errors (0.6 %) plus 2 % for the
+        // normal approximation of the noncentral t.
+        assert!((rate - 0.8).abs() < 5.0 * (0.8f64 * 0.2 / trials as f64).sqrt() + 0.02, "{rate}");
+        said.sort_by(f64::total_cmp);
+        let median = said[trials / 2];
+        assert!((median / stated - 1.0).abs() < 0.1, "stated {stated}, reported median {median}");
     }
 }

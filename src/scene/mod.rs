@@ -54,8 +54,15 @@ impl std::fmt::Display for SceneError {
 
 impl std::error::Error for SceneError {}
 
+impl SceneError {
+    /// The error of `key` (or "-", the whole file) of the file or `--set` named `source_name`.
+    pub fn new(source_name: &str, key: &str, message: impl Into<String>) -> SceneError {
+        SceneError { source_name: source_name.to_string(), key: key.to_string(), message: message.into() }
+    }
+}
+
 fn err(source_name: &str, key: &str, message: impl Into<String>) -> SceneError {
-    SceneError { source_name: source_name.to_string(), key: key.to_string(), message: message.into() }
+    SceneError::new(source_name, key, message)
 }
 
 /// One layer as written: every key optional, unknown keys rejected.

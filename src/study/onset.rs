@@ -66,10 +66,6 @@ pub struct Onset {
     points: Vec<Vec<usize>>,
 }
 
-fn err(file: &str, key: &str, message: impl Into<String>) -> SceneError {
-    SceneError { source_name: file.to_string(), key: key.to_string(), message: message.into() }
-}
-
 /// Where a point's onset lies, from its probes.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Bracket {
@@ -115,13 +111,13 @@ impl Onset {
     pub fn load(path: &Path) -> Result<Onset, SceneError> {
         let (file, base, mut raw) = read_raw(path)?;
         let table = raw.onset.take().ok_or_else(|| {
-            err(&file, "onset", "is missing: an onset file is a sweep file with an [onset] table")
+            SceneError::new(&file, "onset", "is missing: an onset file is a sweep file with an [onset] table")
         })?;
-        let o: RawOnset = toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| err(&file, "onset", e.to_string().trim().to_string()))?;
+        let o: RawOnset = toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| {
+            SceneError::new(&file, "onset", e.to_string().trim().to_string())
+        })?;
         if raw.axis.iter().any(|a| a.keys.iter().any(|k| *k == o.key || k == "seed")) {
-            return Err(err(
+            return Err(SceneError::new(
                 &file,
                 "onset.key",
                 format!("`{}` and `seed` are set by the search, not by an axis", o.key),
@@ -131,21 +127,25 @@ impl Onset {
             || o.scan.iter().any(|v| !v.is_finite())
             || o.scan.windows(2).any(|w| w[1] <= w[0])
         {
-            return Err(err(&file, "onset.scan", "needs at least two finite values in increasing order"));
+            return Err(SceneError::new(
+                &file,
+                "onset.scan",
+                "needs at least two finite values in increasing order",
+            ));
         }
         let span = o.scan[o.scan.len() - 1] - o.scan[0];
         if !(o.resolution > 0.0 && o.resolution.is_finite() && o.resolution >= span / (1u64 << 20) as f64) {
-            return Err(err(
+            return Err(SceneError::new(
                 &file,
                 "onset.resolution",
                 format!("must be > 0 and at least 1e-6 of the scan's span {span}"),
             ));
         }
         if o.seeds.is_empty() || o.seeds.len() > 64 {
-            return Err(err(&file, "onset.seeds", "needs 1 to 64 seeds"));
+            return Err(SceneError::new(&file, "onset.seeds", "needs 1 to 64 seeds"));
         }
         if !(0.0..=1.0).contains(&o.contrast_cut) {
-            return Err(err(
+            return Err(SceneError::new(
                 &file,
                 "onset.contrast_cut",
                 format!("must be in 0..=1 (got {})", o.contrast_cut),

@@ -93,10 +93,6 @@ pub struct Sweep {
     pub runs: Vec<PlannedRun>,
 }
 
-fn err(source: &str, key: &str, message: impl Into<String>) -> SceneError {
-    SceneError { source_name: source.to_string(), key: key.to_string(), message: message.into() }
-}
-
 /// An axis value as a scene value: numbers times the axis unit.
 fn scaled(file: &str, key: &str, v: &toml::Value, unit: f64) -> Result<toml::Value, SceneError> {
     if unit == 1.0 {
@@ -105,7 +101,9 @@ fn scaled(file: &str, key: &str, v: &toml::Value, unit: f64) -> Result<toml::Val
     match v {
         toml::Value::Float(f) => Ok(toml::Value::Float(f * unit)),
         toml::Value::Integer(i) => Ok(toml::Value::Float(*i as f64 * unit)),
-        other => Err(err(file, key, format!("a value with a unit must be a number (got {other})"))),
+        other => {
+            Err(SceneError::new(file, key, format!("a value with a unit must be a number (got {other})")))
+        }
     }
 }
 
@@ -130,7 +128,11 @@ impl Sweep {
     pub fn load(path: &Path) -> Result<Sweep, SceneError> {
         let (file, base, raw) = read_raw(path)?;
         if raw.onset.is_some() {
-            return Err(err(&file, "onset", "makes this file an onset search: run it with `vibrobed onset`"));
+            return Err(SceneError::new(
+                &file,
+                "onset",
+                "makes this file an onset search: run it with `vibrobed onset`",
+            ));
         }
         Sweep::from_raw(&file, &base, raw)
     }
@@ -145,7 +147,7 @@ impl Sweep {
             Some("lammps") => Some(Engine::Lammps),
             Some("liggghts") => Some(Engine::Liggghts),
             Some(other) => {
-                return Err(err(
+                return Err(SceneError::new(
                     &file,
                     "engine",
                     format!("must be native, lammps or liggghts (got {other:?})"),
@@ -166,7 +168,7 @@ impl Sweep {
         for (i, axis) in raw.axis.iter().enumerate() {
             let at = format!("axis[{}]", i + 1);
             if axis.keys.is_empty() || axis.values.is_empty() {
-                return Err(err(
+                return Err(SceneError::new(
                     &file,
                     &format!("{at}.keys"),
                     "an axis needs at least one key and one value",
@@ -176,7 +178,7 @@ impl Sweep {
             for key in &axis.keys {
                 if let Some((_, j)) = keys_seen.iter().find(|(k, _)| k == key) {
                     let whose = if *j == i { "this axis".to_string() } else { format!("axis[{}]", j + 1) };
-                    return Err(err(
+                    return Err(SceneError::new(
                         &file,
                         &format!("{at}.keys"),
                         format!("{key:?} is already set by {whose}"),
@@ -187,7 +189,7 @@ impl Sweep {
             // A repeated value would run one run twice, into one folder.
             for (k, v) in axis.values.iter().enumerate() {
                 if let Some(first) = axis.values[..k].iter().position(|w| same_value(w, v)) {
-                    return Err(err(
+                    return Err(SceneError::new(
                         &file,
                         &format!("{at}.values"),
                         format!("value {} repeats value {} ({})", k + 1, first + 1, axis_label(v)),
@@ -198,7 +200,7 @@ impl Sweep {
                 None | Some("1") => 1.0,
                 Some("(2 pi)^2") => OMEGA * OMEGA,
                 Some(other) => {
-                    return Err(err(
+                    return Err(SceneError::new(
                         &file,
                         &format!("{at}.unit"),
                         format!("must be \"1\" or \"(2 pi)^2\" (got {other:?})"),
@@ -206,7 +208,11 @@ impl Sweep {
                 }
             };
             size = size.checked_mul(axis.values.len()).filter(|&s| s <= MAX_RUNS).ok_or_else(|| {
-                err(&file, &format!("{at}.values"), format!("the grid would hold more than {MAX_RUNS} runs"))
+                SceneError::new(
+                    &file,
+                    &format!("{at}.values"),
+                    format!("the grid would hold more than {MAX_RUNS} runs"),
+                )
             })?;
             let unit_note = if unit == 1.0 {
                 String::new()
@@ -236,7 +242,7 @@ impl Sweep {
                         vs.iter().collect()
                     }
                     toml::Value::Array(_) if axis.keys.len() > 1 => {
-                        return Err(err(
+                        return Err(SceneError::new(
                             &file,
                             &format!("axis[{}].values", a + 1),
                             format!("an array value needs one entry per key ({})", axis.keys.len()),
@@ -247,7 +253,7 @@ impl Sweep {
                 for (key, v) in axis.keys.iter().zip(&per_key) {
                     let at = format!("axis[{}] {key}", a + 1);
                     insert_dotted(&mut table, key, scaled(&file, &at, v, units[a])?)
-                        .map_err(|m| err(&file, &at, m))?;
+                        .map_err(|m| SceneError::new(&file, &at, m))?;
                 }
                 let shown = axis_label(value);
                 labels.push(shown.clone());
@@ -260,7 +266,7 @@ impl Sweep {
             let scene = Scene::resolve(&all)?;
             let budget = Budget::of(&scene);
             if let Some(why) = budget.beyond_limits().filter(|_| !raw.allow_long) {
-                return Err(err(
+                return Err(SceneError::new(
                     &file,
                     &id,
                     format!(
@@ -293,9 +299,9 @@ fn same_value(a: &toml::Value, b: &toml::Value) -> bool {
 pub(crate) fn read_raw(path: &Path) -> Result<(String, PathBuf, RawSweep), SceneError> {
     let file = path.display().to_string();
     let text = crate::io::read_bounded(path, crate::io::MAX_TEXT_FILE)
-        .map_err(|e| err(&file, "-", format!("cannot read the sweep file: {e}")))?;
+        .map_err(|e| SceneError::new(&file, "-", format!("cannot read the sweep file: {e}")))?;
     let raw: RawSweep =
-        toml::from_str(&text).map_err(|e| err(&file, "-", e.to_string().trim().to_string()))?;
+        toml::from_str(&text).map_err(|e| SceneError::new(&file, "-", e.to_string().trim().to_string()))?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     Ok((file, base, raw))
 }

@@ -31,8 +31,14 @@ pub struct Exactness {
     pub floor: Vec<f64>,
 }
 
+/// How many one-ulp floors a correct code that sums in another order may drift
+/// from an engine. The engines' control checks it each run: LAMMPS with its
+/// atoms unsorted (the same physics summed in native's order) against LAMMPS,
+/// over the control's starts and dumps, must stay within it.
+pub const FLOOR_FACTOR: f64 = 100.0;
+
 impl Exactness {
-    /// The worst ratio of native-vs-engine to 100 x floor over the dumps after
+    /// The worst ratio of native-vs-engine to FLOOR_FACTOR x floor over the dumps after
     /// step 0 (below 1 passes). A non-finite distance or floor, or no dump to
     /// compare, is infinitely bad: it never passes.
     pub fn worst_floor_ratio(&self) -> f64 {
@@ -42,7 +48,7 @@ impl Exactness {
             .zip(&self.floor)
             .skip(1)
             .map(|(d, f)| {
-                let r = d / (100.0 * f.max(f64::MIN_POSITIVE));
+                let r = d / (FLOOR_FACTOR * f.max(f64::MIN_POSITIVE));
                 if d.is_finite() && f.is_finite() { r } else { f64::INFINITY }
             })
             .collect();

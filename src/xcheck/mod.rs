@@ -1,7 +1,8 @@
 //! The cross-check: native against LAMMPS and LIGGGHTS on the same scenes.
 //! - [`exactness`]: trajectories from the same state against the one-ulp floor.
 //! - [`statistics`]: ensembles over seeds of profiles, energies and dissipation.
-//! - [`suite`]: the quick and full suites, their verdicts and their report.
+//! - [`plan`]: what is compared: a suite file (`suites/`) or one scene.
+//! - [`suite`]: running a plan, its verdicts and its report.
 //! - [`figures`]: their SVG figures.
 //!
 //! Native runs are turned into the same [`EngineRun`] an engine leaves (dumped
@@ -9,6 +10,7 @@
 
 pub mod exactness;
 pub mod figures;
+pub mod plan;
 pub mod statistics;
 pub mod suite;
 

@@ -3,14 +3,14 @@
 
 use super::exactness;
 use super::figures::{density_overlay, difference_curves};
+use super::plan::{Metric, Plan};
 use super::run_code;
-use super::statistics::{self, Ensemble, RunObservables};
+use super::statistics::{self, RunObservables};
 use crate::engine::deck::DeckSettings;
 use crate::engine::{Engine, EngineRun};
 use crate::io::template;
 use crate::observe::distance::max_distance;
 use crate::observe::statistics::{Comparison, Estimate, compare, estimate};
-use crate::observe::surface::dominant_wave;
 use crate::physics::state::State;
 use crate::scene::Scene;
 use crate::scene::initial::{equilibrated, initial_state};
@@ -22,125 +22,10 @@ use statrs::distribution::{ContinuousCDF, StudentsT};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Suite {
-    /// All laws, both engines, exactness and 8-seed ensembles: minutes; part of the tests.
-    Quick,
-    /// Larger ensembles and the wide Fig. 1 bed: tens of minutes; its report is in reference/.
-    Full,
-}
-
-/// A trajectory comparison: a scene (as overrides of the default) from an
-/// equilibrated state.
-struct ExactCase {
-    label: &'static str,
-    sets: &'static [&'static str],
-    engine: Engine,
-    /// An absolute bound after 2500 steps, where the issue sets one.
-    bound: Option<f64>,
-}
-
-/// An ensemble comparison of one scene over seeds, in the given engines.
-struct EnsembleCase {
-    label: &'static str,
-    sets: &'static [&'static str],
-    engines: &'static [Engine],
-}
-
-const SMALL: &[&str] = &["n=300", "width=40"];
-
-const EXACT: &[ExactCase] = &[
-    ExactCase {
-        label: "wca, lab frame",
-        sets: &["model=wca", "frame=lab"],
-        engine: Engine::Lammps,
-        bound: Some(1e-8),
-    },
-    ExactCase {
-        label: "wca, container frame",
-        sets: &["model=wca", "frame=container"],
-        engine: Engine::Lammps,
-        bound: Some(1e-8),
-    },
-    ExactCase {
-        label: "hertz (gamma = 5, Fig. 3), container frame",
-        sets: &["model=hertz", "frame=container", "gamma_n=5", "gamma_s=5"],
-        engine: Engine::Lammps,
-        bound: Some(1e-8),
-    },
-    ExactCase {
-        label: "hooke (k = 2e4), container frame",
-        sets: &["model=hooke", "k=2e4", "frame=container"],
-        engine: Engine::Lammps,
-        bound: None,
-    },
-    ExactCase {
-        label: "hooke (k = 2e4), container frame",
-        sets: &["model=hooke", "k=2e4", "frame=container"],
-        engine: Engine::Liggghts,
-        bound: None,
-    },
-];
-
-const ENSEMBLES: &[EnsembleCase] = &[
-    EnsembleCase { label: "wca, lab frame", sets: &["model=wca", "frame=lab"], engines: &[Engine::Lammps] },
-    EnsembleCase {
-        label: "hertz (gamma = 5), container frame",
-        sets: &["model=hertz", "frame=container", "gamma_n=5", "gamma_s=5"],
-        engines: &[Engine::Lammps],
-    },
-    EnsembleCase {
-        label: "hooke (k = 2e4), container frame",
-        sets: &["model=hooke", "k=2e4", "frame=container"],
-        engines: &[Engine::Lammps, Engine::Liggghts],
-    },
-];
-
 /// The exactness horizon: one cycle, dumped every 100 steps.
 const EXACT_STEPS: u64 = 2500;
 const EXACT_EVERY: u64 = 100;
 const EQUILIBRATE_CYCLES: u64 = 3;
-
-struct Plan {
-    /// False-alarm rate of each statistical comparison: the suite's 1 % shared by all of them.
-    alpha: f64,
-    seeds: u64,
-    cycles: u64,
-    transient: u64,
-    /// The Fig. 1 bed over seeds, for the heap count (full suite only).
-    wide: bool,
-}
-
-fn plan(suite: Suite) -> Plan {
-    match suite {
-        Suite::Quick => Plan {
-            alpha: 0.01 / statistical_comparisons(false) as f64,
-            seeds: 8,
-            cycles: 10,
-            transient: 4,
-            wide: false,
-        },
-        Suite::Full => Plan {
-            alpha: 0.01 / statistical_comparisons(true) as f64,
-            seeds: 16,
-            cycles: 20,
-            transient: 6,
-            wide: true,
-        },
-    }
-}
-
-/// Statistical comparisons a suite makes: five metrics per engine and ensemble,
-/// plus the wide bed's heap count in the full suite.
-fn statistical_comparisons(wide: bool) -> usize {
-    5 * ENSEMBLES.iter().map(|e| e.engines.len()).sum::<usize>() + usize::from(wide)
-}
-
-fn scene(sets: &[&str], extra: &[String]) -> anyhow::Result<Scene> {
-    let mut all: Vec<String> = SMALL.iter().chain(sets).map(|s| s.to_string()).collect();
-    all.extend_from_slice(extra);
-    Ok(Scene::load(None, &all)?)
-}
 
 /// What a suite found.
 pub struct Outcome {
@@ -162,12 +47,12 @@ pub struct Verdict {
 
 impl Outcome {
     /// JUnit XML: a test suite per group, a test case per comparison, whose
-    /// message carries the figures and the bound.
-    pub fn junit(&self, suite: &str) -> anyhow::Result<String> {
+    /// message carries the figures and the bound; `title` names the command.
+    pub fn junit(&self, title: &str) -> anyhow::Result<String> {
         use quick_junit::{NonSuccessKind, Report, TestCase, TestCaseStatus, TestSuite};
-        let mut report = Report::new(format!("vibrobed xcheck --suite {suite}"));
+        let mut report = Report::new(title);
         for group in ["exactness", "engines", "statistics"] {
-            let mut ts = TestSuite::new(format!("xcheck {suite}: {group}"));
+            let mut ts = TestSuite::new(format!("{title}: {group}"));
             for v in self.verdicts.iter().filter(|v| v.group == group) {
                 let status = if v.ok {
                     TestCaseStatus::success()
@@ -185,133 +70,147 @@ impl Outcome {
         Ok(report.to_string()?)
     }
 
-    /// A Markdown summary for a CI job's page.
-    pub fn summary(&self, suite: &str) -> anyhow::Result<String> {
-        let context = json!({ "suite": suite, "verdicts": self.verdicts, "failures": self.failures.len() });
+    /// A Markdown summary for a CI job's page; `title` names the command.
+    pub fn summary(&self, title: &str) -> anyhow::Result<String> {
+        let context = json!({ "suite": title, "verdicts": self.verdicts, "failures": self.failures.len() });
         template::render("xcheck/summary.md", context)
     }
 }
 
-pub fn run_suite(suite: Suite, out: &Path) -> anyhow::Result<Outcome> {
+/// Run a plan's cases into `out`: exactness, the engines' control, statistics,
+/// and the report.
+pub fn run_suite(plan: &Plan, out: &Path) -> anyhow::Result<Outcome> {
     std::fs::create_dir_all(out)?;
-    let p = plan(suite);
     let started = std::time::Instant::now();
     let mut found = Vec::new();
     let mut md = String::new();
     let mut table = String::new();
-    header(&mut md, suite)?;
+    header(&mut md, plan)?;
 
     // 1. Exactness.
     let intro = json!({ "equilibrate": EQUILIBRATE_CYCLES, "steps": EXACT_STEPS, "every": EXACT_EVERY });
     md.push_str(&template::render("xcheck/exactness.md", intro)?);
     let mut exact_csv = String::from("bed,engine,step,native_vs_engine,floor\n");
     let mut curves = Vec::new();
-    for case in EXACT {
-        let sc = scene(case.sets, &["cycles=1".into()])?;
-        let lab = equilibrated(&sc, EQUILIBRATE_CYCLES)?;
-        let dir = out
-            .join("runs")
-            .join(format!("exact-{}-{}", sc.model.name(), case.engine.name().to_lowercase()))
-            .join(format!("{:?}", sc.frame).to_lowercase());
-        let r = exactness::compare(case.engine, &sc, &lab, EXACT_STEPS, EXACT_EVERY, &dir)
+    for (i, case) in plan.cases.iter().enumerate().filter(|(_, c)| c.exactness) {
+        let sc = &case.scene;
+        let lab = equilibrated(sc, EQUILIBRATE_CYCLES)?;
+        for &engine in &case.engines {
+            let dir = out.join("runs").join(format!("exact-{}-{}", i + 1, engine.name().to_lowercase()));
+            let r = exactness::compare_scenes(
+                engine,
+                sc,
+                &case.engine_scene,
+                &lab,
+                EXACT_STEPS,
+                EXACT_EVERY,
+                &dir,
+            )
             .with_context(|| format!("exactness, {}", case.label))?;
-        let ratio = r.worst_floor_ratio();
-        let bound_ok = case.bound.is_none_or(|b| r.last() < b);
-        let ok = ratio <= 1.0 && bound_ok;
-        let verdict = if ok { "agrees" } else { "DISAGREES" };
-        let _ = writeln!(
-            md,
-            "| {} | {} | {:.2e} | {:.2e} | {:.3} | {} | {verdict} |",
-            case.label,
-            r.engine,
-            r.last(),
-            r.floor.last().unwrap(),
-            ratio,
-            case.bound.map_or("-".into(), |b| format!("{b:.0e}"))
-        );
-        let _ = writeln!(
-            table,
-            "exactness  {:<44} {:<8} {:.2e} (floor {:.2e}, worst/100floor {:.3})  {verdict}",
-            case.label,
-            r.engine,
-            r.last(),
-            r.floor.last().unwrap(),
-            ratio
-        );
-        found.push(Verdict {
-            group: "exactness",
-            name: format!("{} vs {}", case.label, r.engine),
-            ok,
-            message: format!(
-                "exactness {} vs {}: {:.2e} after {EXACT_STEPS} steps (floor {:.2e}), worst ratio to 100 x \
-                 floor {ratio:.3} (passes at <= 1){}",
+            let ratio = r.worst_floor_ratio();
+            let bound_ok = case.bound.is_none_or(|b| r.last() < b);
+            let ok = ratio <= 1.0 && bound_ok;
+            let verdict = if ok { "agrees" } else { "DISAGREES" };
+            let floor = r.floor.last().copied().unwrap_or(f64::NAN);
+            let _ = writeln!(
+                md,
+                "| {} | {} | {:.2e} | {floor:.2e} | {ratio:.3} | {} | {verdict} |",
                 case.label,
                 r.engine,
                 r.last(),
-                r.floor.last().copied().unwrap_or(f64::NAN),
-                case.bound.map_or(String::new(), |b| format!(", bound {b:.0e}"))
-            ),
-        });
-        for i in 0..r.steps.len() {
-            let _ = writeln!(
-                exact_csv,
-                "{},{},{},{:e},{:e}",
-                case.label.replace(',', ";"),
-                r.engine,
-                r.steps[i],
-                r.native_vs_engine[i],
-                r.floor[i]
+                case.bound.map_or("-".into(), |b| format!("{b:.0e}"))
             );
+            let _ = writeln!(
+                table,
+                "exactness  {:<44} {:<8} {:.2e} (floor {floor:.2e}, worst/100floor {ratio:.3})  {verdict}",
+                case.label,
+                r.engine,
+                r.last(),
+            );
+            found.push(Verdict {
+                group: "exactness",
+                name: format!("{} vs {}", case.label, r.engine),
+                ok,
+                message: format!(
+                    "exactness {} vs {}: {:.2e} after {EXACT_STEPS} steps (floor {floor:.2e}), worst ratio \
+                     to {} x floor {ratio:.3} (passes at <= 1){}",
+                    case.label,
+                    r.engine,
+                    r.last(),
+                    exactness::FLOOR_FACTOR,
+                    case.bound.map_or(String::new(), |b| format!(", bound {b:.0e}"))
+                ),
+            });
+            for k in 0..r.steps.len() {
+                let _ = writeln!(
+                    exact_csv,
+                    "{},{},{},{:e},{:e}",
+                    case.label.replace(',', ";"),
+                    r.engine,
+                    r.steps[k],
+                    r.native_vs_engine[k],
+                    r.floor[k]
+                );
+            }
+            curves.push((format!("{} vs {}", case.label, r.engine), r));
         }
-        curves.push((format!("{} vs {}", case.label, r.engine), r));
     }
     std::fs::write(out.join("exactness.csv"), &exact_csv)?;
     std::fs::write(out.join("exactness.svg"), difference_curves(&curves))?;
     let _ =
         writeln!(md, "\n![difference against step](exactness.svg)\n\nCSV: [exactness.csv](exactness.csv)\n");
-    engines_section(&mut md, &mut table, &mut found, out)?;
+    if let Some(control) = &plan.control {
+        engines_section(&mut md, &mut table, &mut found, control, out)?;
+    }
 
     // 2. Statistics.
+    let alpha = plan.alpha_per_comparison();
+    let cases: Vec<serde_json::Value> = plan
+        .cases
+        .iter()
+        .filter(|c| !c.metrics.is_empty())
+        .map(|c| {
+            let sc = &c.scene;
+            json!({
+                "label": c.label, "n": sc.n, "width": sc.width, "cycles": sc.steps / sc.steps_per_cycle,
+                "transient": sc.output.transient_cycles, "seeds": c.seeds,
+                "engines": c.engines.iter().map(|e| e.name()).collect::<Vec<_>>().join(", "),
+                "metrics": c.metrics.iter().map(|m| format!("{m:?}")).collect::<Vec<_>>().join(", "),
+            })
+        })
+        .collect();
     let intro = json!({
-        "cycles": p.cycles, "seeds": p.seeds, "transient": p.transient,
-        "comparisons": statistical_comparisons(p.wide), "alpha": format!("{:.1e}", p.alpha),
+        "cases": cases, "suite_alpha": plan.alpha,
+        "comparisons": plan.statistical_comparisons(), "alpha": format!("{alpha:.1e}"),
     });
     md.push_str(&template::render("xcheck/statistics.md", intro)?);
-    let _ = writeln!(
-        md,
-        "| bed | engine | metric | native | engine | worst z | bound | verdict \
-         |\n|---|---|---|---|---|---|---|---|"
-    );
     let mut stats_csv = String::from("bed,engine,metric,bin,native_mean,native_se,engine_mean,engine_se\n");
-    let extra = vec![format!("cycles={}", p.cycles), format!("output.transient_cycles={}", p.transient)];
-    for case in ENSEMBLES {
-        let sc = scene(case.sets, &extra)?;
-        let dir = out.join("runs").join(format!("stats-{}", sc.model.name()));
-        let native = ensemble_runs(None, &sc, p.seeds, &dir)?;
-        for &engine in case.engines {
-            let theirs = ensemble_runs(Some(engine), &sc, p.seeds, &dir)?;
-            let bins = native.0.iter().chain(&theirs.0).map(|r| r.density.height_bins()).max().unwrap_or(0);
-            let (a, b) = (
-                statistics::ensemble(&native.0, &native.1, bins),
-                statistics::ensemble(&theirs.0, &theirs.1, bins),
-            );
-            let mut compared = vec![statistics::compare_density(&native.0, &theirs.0, bins, p.alpha)];
-            compared.extend(comparisons(&a, &b, p.alpha));
+    for (i, case) in plan.cases.iter().enumerate().filter(|(_, c)| !c.metrics.is_empty()) {
+        let sc = &case.scene;
+        let dir = out.join("runs").join(format!("stats-{}", i + 1));
+        let cooling = case.metrics.contains(&Metric::FreeCooling);
+        let native = ensemble_runs(None, sc, case.seeds, cooling, &dir)?;
+        for &engine in &case.engines {
+            let theirs = ensemble_runs(Some(engine), &case.engine_scene, case.seeds, cooling, &dir)?;
+            let compared = comparisons(&case.metrics, &native, &theirs, alpha);
+            let _ = write!(md, "\n#### {}, {}\n\n{STATS_HEAD}", case.label, engine.name());
             for c in compared {
-                record(&mut md, &mut table, &mut found, &mut stats_csv, case.label, engine, &c);
+                record(&mut md, &mut table, &mut found, &mut stats_csv, &case.label, engine, &c);
             }
-            let name = format!("density-{}-{}.svg", sc.model.name(), engine.name().to_lowercase());
-            std::fs::write(out.join(&name), density_overlay(&a, &b, sc.output.density_bin, engine.name()))?;
-            let _ = writeln!(md, "\n![rho(y, phase), {} vs native]({name})\n", case.label);
-            let _ = write!(
-                md,
-                "| bed | engine | metric | native | engine | worst z | bound | verdict \
-                 |\n|---|---|---|---|---|---|---|---|\n"
-            );
+            if case.metrics.contains(&Metric::Density) {
+                let bins = height_bins(&native.0, &theirs.0);
+                let (a, b) = (
+                    statistics::ensemble(&native.0, &native.1, bins),
+                    statistics::ensemble(&theirs.0, &theirs.1, bins),
+                );
+                let name = format!("density-{}-{}.svg", i + 1, engine.name().to_lowercase());
+                std::fs::write(
+                    out.join(&name),
+                    density_overlay(&a, &b, sc.output.density_bin, engine.name()),
+                )?;
+                let _ = writeln!(md, "\n![rho(y, phase), {} vs native]({name})", case.label);
+            }
         }
-    }
-    if p.wide {
-        wide_bed(&mut md, &mut table, &mut found, &mut stats_csv, p.seeds.min(8), p.alpha, out)?;
     }
     std::fs::write(out.join("statistics.csv"), &stats_csv)?;
     let _ = writeln!(md, "\nCSV: [statistics.csv](statistics.csv) (every bin of every metric).\n");
@@ -324,9 +223,16 @@ pub fn run_suite(suite: Suite, out: &Path) -> anyhow::Result<Outcome> {
     Ok(Outcome { report, failures, table, verdicts: found })
 }
 
-fn header(md: &mut String, suite: Suite) -> anyhow::Result<()> {
-    let name = format!("{suite:?}");
-    let engines = [Engine::Lammps, Engine::Liggghts]
+const STATS_HEAD: &str = "| metric | native | engine | worst z | bound | change detected with 80 % | verdict \
+                          |\n|---|---|---|---|---|---|---|\n";
+
+fn height_bins(a: &[RunObservables], b: &[RunObservables]) -> usize {
+    a.iter().chain(b).map(|r| r.density.height_bins()).max().unwrap_or(0)
+}
+
+fn header(md: &mut String, plan: &Plan) -> anyhow::Result<()> {
+    let engines = plan
+        .engines()
         .iter()
         .map(|e| {
             Ok(json!({
@@ -334,8 +240,13 @@ fn header(md: &mut String, suite: Suite) -> anyhow::Result<()> {
             }))
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
+    let cannot: Vec<String> = plan
+        .cases
+        .iter()
+        .flat_map(|c| c.cannot.iter().map(move |(e, why)| format!("{} on {}: {why}", e.name(), c.label)))
+        .collect();
     let context = json!({
-        "suite": name, "command": name.to_lowercase(),
+        "suite": plan.name, "command": plan.command, "about": plan.about, "cannot": cannot,
         "date": chrono::Local::now().format("%Y-%m-%d %H:%M %Z").to_string(),
         "version": env!("CARGO_PKG_VERSION"), "commit": env!("VIBROBED_GIT_COMMIT"), "engines": engines,
         "cores": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
@@ -350,9 +261,10 @@ fn engines_section(
     md: &mut String,
     table: &mut String,
     found: &mut Vec<Verdict>,
+    sc: &Scene,
     out: &Path,
 ) -> anyhow::Result<()> {
-    let _ = writeln!(md, "### LAMMPS against LIGGGHTS (hooke, container frame)\n");
+    let _ = writeln!(md, "### LAMMPS against LIGGGHTS ({}, {} frame)\n", sc.model.name(), sc.frame.name());
     let settings =
         DeckSettings { steps: EXACT_STEPS, skin: SKIN, dump_every: 500, thermo_every: 500, sort_atoms: true };
     let mut csv = String::from(
@@ -365,9 +277,8 @@ fn engines_section(
          (LAMMPS, LIGGGHTS) | every disc moved one ulp (LAMMPS) | skin 0.3 vs 0.5 (LAMMPS) \
          |\n|---|---|---|---|---|---|---|---|"
     );
-    let sc = scene(&["model=hooke", "k=2e4", "frame=container", "cycles=1"], &[])?;
     for (start, lab) in
-        [("falling lattice", initial_state(&sc)?), ("equilibrated", equilibrated(&sc, EQUILIBRATE_CYCLES)?)]
+        [("falling lattice", initial_state(sc)?), ("equilibrated", equilibrated(sc, EQUILIBRATE_CYCLES)?)]
     {
         let dir = out.join("runs").join(format!("engines-{}", start.replace(' ', "-")));
         let runs: Vec<(&str, Option<Engine>, State, f64)> = vec![
@@ -383,7 +294,7 @@ fn engines_section(
             .par_iter()
             .map(|(name, engine, state, skin)| {
                 let s = DeckSettings { skin: *skin, ..settings.clone() };
-                run_code(*engine, &sc, state, &s, &dir.join(name))
+                run_code(*engine, sc, state, &s, &dir.join(name))
             })
             .collect::<anyhow::Result<_>>()?;
         let d = |a: usize, b: usize, k: usize| max_distance(&results[a].frames[k], &results[b].frames[k]);
@@ -412,6 +323,8 @@ fn engines_section(
     // version of the code, and 1.11x farther than unsorted LAMMPS).
     let starts = 8u64;
     let (mut plain, mut control, mut versus) = (Vec::new(), Vec::new(), Vec::new());
+    // Unsorted LAMMPS against LAMMPS, in LAMMPS's one-ulp floors, at every dump.
+    let mut reordered = Vec::new();
     for seed in 1..=starts {
         let mut s = sc.clone();
         s.seed = seed;
@@ -422,14 +335,21 @@ fn engines_section(
             (Some(Engine::Liggghts), true),
             (None, true),
             (Some(Engine::Lammps), false),
+            (Some(Engine::Lammps), true),
         ]
         .par_iter()
         .enumerate()
         .map(|(k, (e, sort_atoms))| {
             let st = DeckSettings { sort_atoms: *sort_atoms, ..settings.clone() };
-            run_code(*e, &s, &lab, &st, &dir.join(format!("run-{k}")))
+            // The last run is LAMMPS's one-ulp floor at this start.
+            let start = if k == 4 { exactness::one_ulp_moved(&lab, s.range()) } else { lab.clone() };
+            run_code(*e, &s, &start, &st, &dir.join(format!("run-{k}")))
         })
         .collect::<anyhow::Result<_>>()?;
+        for k in 1..runs[0].frames.len() {
+            let floor = max_distance(&runs[0].frames[k], &runs[4].frames[k])?;
+            reordered.push(max_distance(&runs[0].frames[k], &runs[3].frames[k])? / floor);
+        }
         let mean_log = |a: usize, b: usize| -> anyhow::Result<f64> {
             let mut sum = 0.0;
             for k in 1..runs[0].frames.len() {
@@ -475,6 +395,37 @@ fn engines_section(
             v.mean.exp()
         ),
     });
+    // A NaN ratio is the worst there is.
+    let worst = reordered.iter().fold(0.0f64, |w, r| if r.is_nan() { f64::INFINITY } else { w.max(*r) });
+    let mut sorted = reordered.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);
+    let covered = worst <= exactness::FLOOR_FACTOR;
+    let verdict = if covered { "agrees" } else { "DISAGREES" };
+    let context = json!({
+        "factor": exactness::FLOOR_FACTOR, "dumps": reordered.len(), "starts": starts,
+        "median": format!("{median:.2}"), "worst": format!("{worst:.2}"),
+        "margin": format!("{:.0}", exactness::FLOOR_FACTOR / worst), "verdict": verdict,
+    });
+    md.push_str(&template::render("xcheck/floor_factor.md", context)?);
+    let _ = writeln!(
+        table,
+        "engines    floor factor: unsorted LAMMPS vs LAMMPS at most {worst:.2} floors (median {median:.2}) \
+         over {} dumps, within {}  {verdict}",
+        reordered.len(),
+        exactness::FLOOR_FACTOR
+    );
+    found.push(Verdict {
+        group: "engines",
+        name: "the floor factor covers a reordered engine".to_string(),
+        ok: covered,
+        message: format!(
+            "LAMMPS with its atoms unsorted drifts from LAMMPS by at most {worst:.2} one-ulp floors (median \
+             {median:.2}) over {} dumps of {starts} starts; the exactness verdicts allow {}",
+            reordered.len(),
+            exactness::FLOOR_FACTOR
+        ),
+    });
     std::fs::write(out.join("engines.csv"), csv)?;
     md.push_str(&template::render("xcheck/engines_why.md", json!({}))?);
     Ok(())
@@ -495,25 +446,27 @@ fn every_disc_moved(lab: &State) -> State {
 }
 
 /// Runs of one scene over seeds, native (engine None) or in an engine, with the
-/// free-cooling run that follows each: observables and free-cooling losses.
+/// free-cooling run that follows each when `cooling`: observables and
+/// free-cooling losses.
 fn ensemble_runs(
     engine: Option<Engine>,
     sc: &Scene,
     seeds: u64,
+    cooling: bool,
     dir: &Path,
 ) -> anyhow::Result<(Vec<RunObservables>, Vec<f64>)> {
     let settings =
         DeckSettings { steps: sc.steps, skin: SKIN, dump_every: 125, thermo_every: 25, sort_atoms: true };
-    let cooling = statistics::free_cooling_scene(sc);
+    let cooling_scene = statistics::free_cooling_scene(sc);
     let cooling_settings = DeckSettings {
-        steps: cooling.steps,
+        steps: cooling_scene.steps,
         skin: SKIN,
-        dump_every: cooling.steps,
-        thermo_every: cooling.steps,
+        dump_every: cooling_scene.steps,
+        thermo_every: cooling_scene.steps,
         sort_atoms: true,
     };
     let name = engine.map_or("native".to_string(), |e| e.name().to_lowercase());
-    let results: Vec<(RunObservables, f64)> = (1..=seeds)
+    let results: Vec<(RunObservables, Option<f64>)> = (1..=seeds)
         .into_par_iter()
         .map(|seed| {
             let mut s = sc.clone();
@@ -522,26 +475,63 @@ fn ensemble_runs(
             let seed_dir = dir.join(format!("{name}-seed{seed}"));
             let run = run_code(engine, &s, &lab, &settings, &seed_dir.join("driven"))?;
             let obs = statistics::observe(&s, &run)?;
+            if !cooling {
+                return Ok((obs, None));
+            }
             let start = statistics::free_cooling_start(&s, &run)?;
-            let cool = run_code(engine, &cooling, &start, &cooling_settings, &seed_dir.join("cooling"))?;
-            Ok((obs, statistics::free_cooling_loss(&cooling, &cool)?))
+            let cool =
+                run_code(engine, &cooling_scene, &start, &cooling_settings, &seed_dir.join("cooling"))?;
+            Ok((obs, Some(statistics::free_cooling_loss(&cooling_scene, &cool)?)))
         })
         .collect::<anyhow::Result<_>>()?;
-    Ok(results.into_iter().unzip())
+    let (obs, losses): (Vec<_>, Vec<_>) = results.into_iter().unzip();
+    Ok((obs, losses.into_iter().flatten().collect()))
 }
 
-fn comparisons(a: &Ensemble, b: &Ensemble, alpha: f64) -> Vec<Comparison> {
-    let mut out = vec![
-        compare("kinetic energy per disc, per phase", a.kinetic.clone(), b.kinetic.clone(), alpha),
-        compare("dissipation per cycle (W_in - dE)", vec![a.dissipated], vec![b.dissipated], alpha),
-        compare("free-cooling loss in one cycle", vec![a.free_cooling], vec![b.free_cooling], alpha),
-    ];
-    // Heaps in neither ensemble: nothing to compare; in one only: a disagreement.
-    if a.heaps.is_some() || b.heaps.is_some() {
-        let (x, y) = (a.heaps.unwrap_or(Estimate::ABSENT), b.heaps.unwrap_or(Estimate::ABSENT));
-        out.push(compare("heap count W / lambda", vec![x], vec![y], alpha));
-    }
-    out
+/// The comparisons of `metrics` between the native ensemble and an engine's.
+fn comparisons(
+    metrics: &[Metric],
+    native: &(Vec<RunObservables>, Vec<f64>),
+    theirs: &(Vec<RunObservables>, Vec<f64>),
+    alpha: f64,
+) -> Vec<Comparison> {
+    let bins = height_bins(&native.0, &theirs.0);
+    let (a, b) =
+        (statistics::ensemble(&native.0, &native.1, bins), statistics::ensemble(&theirs.0, &theirs.1, bins));
+    metrics
+        .iter()
+        .map(|m| match m {
+            Metric::Density => statistics::compare_density(&native.0, &theirs.0, bins, alpha),
+            Metric::KineticEnergy => {
+                compare("kinetic energy per disc, per phase", a.kinetic.clone(), b.kinetic.clone(), alpha)
+            }
+            Metric::Dissipation => {
+                compare("dissipation per cycle (W_in - dE)", vec![a.dissipated], vec![b.dissipated], alpha)
+            }
+            Metric::FreeCooling => {
+                compare("free-cooling loss in one cycle", vec![a.free_cooling], vec![b.free_cooling], alpha)
+            }
+            // In one ensemble only: a disagreement (a NaN); in neither: both say none.
+            Metric::Heaps => match (a.heaps, b.heaps) {
+                (None, None) => Comparison {
+                    metric: "heap count W / lambda".into(),
+                    tolerance: "neither ensemble shows heaps: they agree there are none".into(),
+                    native: Vec::new(),
+                    engine: Vec::new(),
+                    worst_z: 0.0,
+                    threshold: 0.0,
+                    agree: true,
+                    detectable: Vec::new(),
+                },
+                (x, y) => compare(
+                    "heap count W / lambda",
+                    vec![x.unwrap_or(Estimate::ABSENT)],
+                    vec![y.unwrap_or(Estimate::ABSENT)],
+                    alpha,
+                ),
+            },
+        })
+        .collect()
 }
 
 fn record(
@@ -561,10 +551,10 @@ fn record(
         }
     };
     let verdict = if c.agree { "agrees" } else { "DISAGREES" };
+    let power = c.power_text();
     let _ = writeln!(
         md,
-        "| {label} | {} | {} | {} | {} | {:.2} | {:.2} | {verdict} |",
-        engine.name(),
+        "| {} | {} | {} | {:.2} | {:.2} | {power} | {verdict} |",
         c.metric,
         show(&c.native),
         show(&c.engine),
@@ -573,7 +563,7 @@ fn record(
     );
     let _ = writeln!(
         table,
-        "statistics {label:<30} {:<8} {:<40} z {:.2} <= {:.2}  {verdict}",
+        "statistics {label:<30} {:<8} {:<36} z {:.2} <= {:.2}, 80 % power at {power}  {verdict}",
         engine.name(),
         c.metric,
         c.worst_z,
@@ -597,7 +587,8 @@ fn record(
         name: format!("{label}, {}: {}", engine.name(), c.metric),
         ok: c.agree,
         message: format!(
-            "{label}, {}: {} differs by {:.2} standard errors (bound {:.2}; {})",
+            "{label}, {}: {} differs by {:.2} standard errors (bound {:.2}; {}); a change of {power} is \
+             detected with 80 % probability",
             engine.name(),
             c.metric,
             c.worst_z,
@@ -605,62 +596,6 @@ fn record(
             c.tolerance
         ),
     });
-}
-
-/// The paper's Fig. 1 bed over seeds, native and LAMMPS: the heap count.
-fn wide_bed(
-    md: &mut String,
-    table: &mut String,
-    found: &mut Vec<Verdict>,
-    csv: &mut String,
-    seeds: u64,
-    alpha: f64,
-    out: &Path,
-) -> anyhow::Result<()> {
-    let sc = Scene::default_scene();
-    let settings = DeckSettings {
-        steps: sc.steps,
-        skin: SKIN,
-        dump_every: sc.steps_per_cycle,
-        thermo_every: sc.steps_per_cycle,
-        sort_atoms: true,
-    };
-    let heaps = |engine: Option<Engine>| -> anyhow::Result<Vec<f64>> {
-        (1..=seeds)
-            .into_par_iter()
-            .map(|seed| {
-                let mut s = sc.clone();
-                s.seed = seed;
-                let lab = initial_state(&s)?;
-                let name = engine.map_or("native".to_string(), |e| e.name().to_lowercase());
-                let run = run_code(
-                    engine,
-                    &s,
-                    &lab,
-                    &settings,
-                    &out.join("runs").join(format!("fig1-{name}-seed{seed}")),
-                )?;
-                let at = s.surface_sampling();
-                let profiles = at.profiles(&run.frames, s.dt(), |t| s.bottom_at(t));
-                dominant_wave(&profiles, &at.columns(), s.width).map(|w| w.heaps).context("no heaps measured")
-            })
-            .collect()
-    };
-    let (a, b) = (heaps(None)?, heaps(Some(Engine::Lammps))?);
-    let c = compare(
-        "heap count W / lambda (Fig. 1 bed, paper: 5.5)",
-        vec![estimate(&a)],
-        vec![estimate(&b)],
-        alpha,
-    );
-    let _ = writeln!(
-        md,
-        "\nThe paper's Fig. 1 bed (N = 1470, W = 150, 50 cycles, {seeds} seeds), heap counts per seed: \
-         native {a:.2?}, LAMMPS {b:.2?}.\n\n| bed | engine | metric | native | engine | worst z | bound | \
-         verdict |\n|---|---|---|---|---|---|---|---|"
-    );
-    record(md, table, found, csv, "Fig. 1 bed", Engine::Lammps, &c);
-    Ok(())
 }
 
 #[cfg(test)]
