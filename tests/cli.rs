@@ -326,6 +326,12 @@ fn every_cli_error_path_says_what_is_wrong_without_panicking() {
         (&["xcheck", "s.toml", "--suite", "quick"], 2, "cannot be used with"),
         (&["xcheck", "--set", "model=wca", "--seeds", "1"], 2, "1 is not in 2..=256"),
         (&["xcheck", "--set", "gamma_n=-1"], 1, "`gamma_n`"),
+        (
+            &["run", "--set", "limit_damping=contact", "--out", "ld"],
+            1,
+            "`limit_damping`: applies to the granular",
+        ),
+        (&["run", "--set", "limit_damping=yes", "--out", "ld"], 1, "`limit_damping`"),
         (&["convergence", "--out", "has-report"], 1, "already holds a report"),
         (&["sweep", "nosuch.toml"], 1, "cannot read the sweep file"),
         (&["sweep", "s.toml", "--jobs", "0"], 2, "0 is not in 1..=1024"),
@@ -343,7 +349,7 @@ fn every_cli_error_path_says_what_is_wrong_without_panicking() {
     }
     assert_eq!(std::fs::read_to_string(d.join("has-report/REPORT.md")).unwrap(), "mine");
     assert_eq!(std::fs::read_to_string(d.join("has-deck/in.bed")).unwrap(), "mine");
-    for never in ["r", "dk", "dk2", "p", "w", "../escape", "g", "s10", "x1", "x2"] {
+    for never in ["r", "dk", "dk2", "p", "w", "../escape", "g", "s10", "x1", "x2", "ld"] {
         assert!(!d.join(never).exists(), "{never} was written by a refused command");
     }
 }

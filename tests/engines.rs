@@ -352,3 +352,30 @@ fn the_quick_statistics_fail_a_deck_with_gamma_n_ten_percent_off_and_pass_the_ri
         assert_eq!(outcome.failures.is_empty(), agrees, "{label}: {}", outcome.table);
     }
 }
+
+/// limit_damping (no normal force attracts) is run in the engine's words: native
+/// follows LAMMPS's `limit_damping` decks to within 100 floors, and a deck of the
+/// paper's unlimited law does not (so the cut does act in this bed).
+#[test]
+fn limit_damping_follows_lammps_and_differs_from_the_papers_law() {
+    let dir = tempfile::tempdir().unwrap();
+    for model in [&["model=hooke", "k=2e4"][..], &["model=hertz"][..]] {
+        let sc = scene(
+            &[model, &["frame=container", "gamma_n=3", "gamma_s=1", "limit_damping=contact"][..]].concat(),
+        );
+        let at = dir.path().join(model[0]);
+        let lab = equilibrated(&sc, 3).unwrap();
+        let right = compare(Engine::Lammps, &sc, &lab, 1000, 100, &at.join("right")).unwrap();
+        let mut paper = sc.clone();
+        paper.limit_damping = vibrobed::physics::dissipation::LimitDamping::Off;
+        let wrong = compare_scenes(Engine::Lammps, &sc, &paper, &lab, 1000, 100, &at.join("paper")).unwrap();
+        println!(
+            "{}: limited {:.3}, against the unlimited deck {:.3e} floors",
+            model[0],
+            right.worst_floor_ratio(),
+            wrong.worst_floor_ratio()
+        );
+        assert!(right.worst_floor_ratio() <= 1.0, "{model:?}: {right:?}");
+        assert!(wrong.worst_floor_ratio() > 100.0, "{model:?}: the cut did not act: {wrong:?}");
+    }
+}

@@ -209,7 +209,7 @@ fn the_time_step_bound_is_where_the_integrator_turns_unstable() {
             // Rest overlap g/k = 4e-5 d; a 1e-5 d start keeps the contact closed (linear).
             let rest = 1.0 - container.g_s / k;
             let state = State { id: vec![1], x: vec![Vec2::new(5.0, rest - 1e-5)], v: vec![Vec2::zeros()] };
-            let d = Dissipation { gamma_n, gamma_s: 0.0 };
+            let d = Dissipation::new(gamma_n, 0.0);
             let mut sim = Simulation::new(
                 Setup { law: Model::Hooke(Hooke { k }), dissipation: d, container, frame: Frame::Lab, dt },
                 &state,

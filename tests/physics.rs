@@ -144,7 +144,7 @@ fn assert_sensitive(law: &Model, d: &Dissipation, r0: Vec2, v0: Vec2) {
 
 #[test]
 fn head_on_collisions_match_a_high_accuracy_integration() {
-    let d = Dissipation { gamma_n: 2.0, gamma_s: 2.0 };
+    let d = Dissipation::new(2.0, 2.0);
     for law in laws() {
         let r0 = Vec2::new(law.range() + 0.05, 0.0);
         let v0 = Vec2::new(-4.0, 0.0);
@@ -159,7 +159,7 @@ fn head_on_collisions_match_a_high_accuracy_integration() {
 
 #[test]
 fn oblique_collisions_match_a_high_accuracy_integration() {
-    let d = Dissipation { gamma_n: 2.0, gamma_s: 6.0 };
+    let d = Dissipation::new(2.0, 6.0);
     for law in laws() {
         let r0 = Vec2::new(law.range() + 0.05, 0.45);
         let v0 = Vec2::new(-6.0, 0.0);
@@ -196,7 +196,7 @@ fn bed(
 
 #[test]
 fn energy_is_conserved_to_second_order_without_dissipation_or_drive() {
-    let still = Dissipation { gamma_n: 0.0, gamma_s: 0.0 };
+    let still = Dissipation::new(0.0, 0.0);
     for law in laws() {
         let drift = |spc: u64| {
             let mut sim = bed(law, still, 0.0, 120, 12.0, 1.0 / spc as f64, Frame::Lab);
@@ -226,7 +226,7 @@ fn energy_is_conserved_to_second_order_without_dissipation_or_drive() {
 
 #[test]
 fn energy_budget_closes_to_second_order_with_dissipation_and_drive() {
-    let d = Dissipation { gamma_n: 2.0, gamma_s: 2.0 };
+    let d = Dissipation::new(2.0, 2.0);
     for frame in [Frame::Lab, Frame::Container] {
         for law in laws() {
             let closure = |spc: u64| {
@@ -259,7 +259,7 @@ fn energy_budget_closes_to_second_order_with_dissipation_and_drive() {
 fn the_neighbour_list_never_misses_a_contact_in_a_driven_bed() {
     // A violent, dense bed: every step, the list must hold every pair within range
     // (checked by brute force), through many rebuilds.
-    let d = Dissipation { gamma_n: 2.0, gamma_s: 2.0 };
+    let d = Dissipation::new(2.0, 2.0);
     for law in laws() {
         let mut sim = bed(law, d, 2.0, 150, 12.0, 1.0 / 2500.0, Frame::Lab);
         for step in 0..1500 {
@@ -281,9 +281,7 @@ fn lab_and_container_frames_integrate_the_same_motion() {
     // dissipation they differ by O(dt^2). With it, by O(dt): in the lab frame the
     // wall dissipation sees v_{n+1/2} - v_b(t_{n+1}), in the container frame in effect
     // v_{n+1/2} - v_b(t_{n+1/2}), the same half-step lag the dissipation has anyway.
-    for (d, order) in
-        [(Dissipation { gamma_n: 0.0, gamma_s: 0.0 }, 2.0), (Dissipation { gamma_n: 2.0, gamma_s: 2.0 }, 1.0)]
-    {
+    for (d, order) in [(Dissipation::new(0.0, 0.0), 2.0), (Dissipation::new(2.0, 2.0), 1.0)] {
         for law in laws() {
             let gap = |spc: u64| {
                 let mut lab = bed(law, d, 1.2, 60, 10.0, 1.0 / spc as f64, Frame::Lab);
@@ -313,15 +311,8 @@ fn results_are_bit_identical_for_one_and_two_threads() {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
             // A bed of many layers, so two threads really split it, with contacts across the split.
-            let mut sim = bed(
-                Model::Wca(Wca),
-                Dissipation { gamma_n: 2.0, gamma_s: 2.0 },
-                1.2,
-                1100,
-                60.0,
-                1.0 / 2500.0,
-                Frame::Lab,
-            );
+            let mut sim =
+                bed(Model::Wca(Wca), Dissipation::new(2.0, 2.0), 1.2, 1100, 60.0, 1.0 / 2500.0, Frame::Lab);
             for _ in 0..2500 {
                 sim.step().unwrap();
             }
@@ -343,15 +334,7 @@ fn fused_steps_give_the_bits_of_single_steps() {
         let run = |threads: usize, block: u64| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             pool.install(|| {
-                let mut sim = bed(
-                    model,
-                    Dissipation { gamma_n: 2.0, gamma_s: 2.0 },
-                    1.2,
-                    1100,
-                    60.0,
-                    1.0 / 2500.0,
-                    frame,
-                );
+                let mut sim = bed(model, Dissipation::new(2.0, 2.0), 1.2, 1100, 60.0, 1.0 / 2500.0, frame);
                 for _ in 0..(2500 / block) {
                     sim.advance(block).unwrap();
                 }
@@ -382,7 +365,7 @@ fn a_particle_that_reaches_a_wall_stops_the_run_with_where_and_why() {
     let mut sim = Simulation::new(
         Setup {
             law: Model::Hooke(Hooke { k: 100.0 }),
-            dissipation: Dissipation { gamma_n: 0.0, gamma_s: 0.0 },
+            dissipation: Dissipation::new(0.0, 0.0),
             container,
             frame: Frame::Lab,
             dt: 1e-4,
@@ -405,7 +388,7 @@ fn wca_wall_force_is_the_pair_law_at_the_wall_distance() {
     let mut sim = Simulation::new(
         Setup {
             law: Model::Wca(Wca),
-            dissipation: Dissipation { gamma_n: 20.0, gamma_s: 20.0 },
+            dissipation: Dissipation::new(20.0, 20.0),
             container,
             frame: Frame::Lab,
             dt: 1.0 / 2500.0,

@@ -166,7 +166,7 @@ mod tests {
     fn every_fragment_a_law_names_is_embedded() {
         use crate::physics::dissipation::Dissipation;
         use crate::physics::law::{Model, ModelKind};
-        let d = Dissipation { gamma_n: 2.0, gamma_s: 2.0 };
+        let d = Dissipation::new(2.0, 2.0);
         for &kind in ModelKind::ALL {
             let law = Model::new(kind, 1.0);
             template(law.lammps(&d).unwrap().fragment);

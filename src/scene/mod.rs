@@ -13,7 +13,7 @@ use crate::io::{MAX_N, MAX_STEPS};
 use crate::observe::density::MAX_BINS;
 use crate::observe::surface::Sampling;
 use crate::physics::container::{Container, Frame, OMEGA};
-use crate::physics::dissipation::Dissipation;
+use crate::physics::dissipation::{Dissipation, LimitDamping};
 use crate::physics::law::{Model, ModelKind};
 use crate::physics::setup::Setup;
 use serde::{Deserialize, Serialize};
@@ -87,6 +87,8 @@ pub struct RawScene {
     pub gamma_n: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gamma_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub limit_damping: Option<LimitDamping>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub k: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -291,6 +293,9 @@ pub struct Scene {
     pub drive: Drive,
     pub gamma_n: f64,
     pub gamma_s: f64,
+    /// Where a contact's damping would make its normal force attract: the paper's
+    /// Eq. (3) (off), or cut as LAMMPS or Yade cut it. Granular laws only.
+    pub limit_damping: LimitDamping,
     pub k: f64,
     pub steps_per_cycle: u64,
     /// Total steps of the run.
@@ -392,6 +397,15 @@ impl Scene {
         let gamma_n = non_negative(src, "gamma_n", gamma_n)?;
         let (gamma_s, src) = require(layers, "gamma_s", |r| r.gamma_s)?;
         let gamma_s = non_negative(src, "gamma_s", gamma_s)?;
+        let (limit_damping, src) = require(layers, "limit_damping", |r| r.limit_damping)?;
+        if limit_damping != LimitDamping::Off && model == ModelKind::Wca {
+            return Err(err(
+                src,
+                "limit_damping",
+                "applies to the granular laws (hertz, hooke), whose repulsion is a contact's: WCA's \
+                 dissipation acts beyond its repulsive core",
+            ));
+        }
         let (seed, _) = require(layers, "seed", |r| r.seed)?;
         let (frame, _) = require(layers, "frame", |r| r.frame)?;
 
@@ -624,6 +638,7 @@ impl Scene {
             drive,
             gamma_n,
             gamma_s,
+            limit_damping,
             k,
             steps_per_cycle,
             steps,
@@ -664,7 +679,7 @@ impl Scene {
         Container { width: self.width, amplitude: self.amplitude(), g_s: self.g_s }
     }
     pub fn dissipation(&self) -> Dissipation {
-        Dissipation { gamma_n: self.gamma_n, gamma_s: self.gamma_s }
+        Dissipation { gamma_n: self.gamma_n, gamma_s: self.gamma_s, limit_damping: self.limit_damping }
     }
     pub fn law(&self) -> Model {
         Model::new(self.model, self.k)
@@ -719,6 +734,9 @@ impl Scene {
             accel,
             gamma_n: Some(self.gamma_n),
             gamma_s: Some(self.gamma_s),
+            // Written only when set, so the TOML (and digest) of every scene from
+            // before the key is unchanged.
+            limit_damping: (self.limit_damping != LimitDamping::Off).then_some(self.limit_damping),
             k: Some(self.k),
             steps_per_cycle: Some(self.steps_per_cycle),
             cycles: steps_whole.then_some(self.cycles()),

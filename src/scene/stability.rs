@@ -238,7 +238,7 @@ mod tests {
     use crate::physics::law::ModelKind;
 
     fn diss(gamma_n: f64, gamma_s: f64) -> Dissipation {
-        Dissipation { gamma_n, gamma_s }
+        Dissipation::new(gamma_n, gamma_s)
     }
 
     /// The map of the module's doc, iterated: is |x| at the end far above its

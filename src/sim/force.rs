@@ -499,7 +499,7 @@ mod tests {
 
     #[test]
     fn wall_forces_follow_the_pair_law_with_wall_distance_and_relative_velocity() {
-        let diss = Dissipation { gamma_n: 2.0, gamma_s: 5.0 };
+        let diss = Dissipation::new(2.0, 5.0);
         let field = ForceField { law: Wca, dissipation: diss };
         // Near the bottom (distance 0.95) and the left wall (distance 1.05), moving.
         let x = vec![Vec2::new(1.05, 0.5 + 0.95)];
@@ -525,7 +525,7 @@ mod tests {
 
     #[test]
     fn pair_forces_are_equal_and_opposite_and_match_the_equations() {
-        let diss = Dissipation { gamma_n: 2.0, gamma_s: 3.0 };
+        let diss = Dissipation::new(2.0, 3.0);
         let law = Hooke { k: 1000.0 };
         let field = ForceField { law, dissipation: diss };
         let x = vec![Vec2::new(50.0, 50.0), Vec2::new(50.6, 50.72)];
@@ -553,7 +553,7 @@ mod tests {
     #[test]
     fn granular_walls_are_the_paper_wall_in_the_engines_arithmetic() {
         fn check<L: ContactLaw>(law: L) {
-            let diss = Dissipation { gamma_n: 2.0, gamma_s: 5.0 };
+            let diss = Dissipation::new(2.0, 5.0);
             // Bottom at 0.5, distance 0.96; left wall distance 0.93; walls moving at 1.5.
             let x = vec![Vec2::new(0.93, 0.5 + 0.96)];
             let v = vec![Vec2::new(0.7, -0.4)];

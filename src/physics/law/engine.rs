@@ -2,7 +2,7 @@
 //! style, and the values the fragment needs.
 
 use crate::physics::M;
-use crate::physics::dissipation::Dissipation;
+use crate::physics::dissipation::{Dissipation, LimitDamping};
 
 /// Atom style of an engine's data file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -51,6 +51,11 @@ pub(super) fn granular(
     note: String,
     d: &Dissipation,
 ) -> Result<EngineLaw, String> {
+    if d.limit_damping == LimitDamping::Normal {
+        return Err("LAMMPS's limit_damping cuts the whole contact (limit_damping = \"contact\"); it \
+                    cannot keep the shear of a cut normal force (\"normal\")"
+            .into());
+    }
     let x_t = if d.gamma_n > 0.0 {
         d.gamma_s / d.gamma_n
     } else if d.gamma_s == 0.0 {
@@ -76,6 +81,16 @@ pub(super) fn granular(
             ("gamma_n", n(d.gamma_n * M)),
             ("x_t", n(x_t)),
             ("mu", n(NEVER_BINDING_MU)),
+            // After `damping velocity`: the normal force is cut at zero where it
+            // would attract, and the Coulomb limit then cuts the shear.
+            (
+                "limit_damping",
+                if d.limit_damping == LimitDamping::Contact {
+                    " limit_damping".into()
+                } else {
+                    String::new()
+                },
+            ),
         ],
     })
 }

@@ -23,7 +23,7 @@ pub use hertz::Hertz;
 pub use hooke::Hooke;
 pub use wca::{WCA_R0, Wca};
 
-use super::dissipation::Dissipation;
+use super::dissipation::{Dissipation, LimitDamping};
 use super::{D, M};
 use crate::Vec2;
 use serde::{Deserialize, Serialize};
@@ -130,9 +130,9 @@ fn granular_wall(
         (dy, 1.0)
     };
     let v_n = vn * n;
-    let damp = -d.gamma_n * M * v_n;
-    let shear = -d.gamma_s * M * (rel - (v_n * n) * e);
-    WallContact { total: ((push(radius - r) + damp) * n) * e + shear, dissipation: (damp * n) * e + shear }
+    let (normal, damp, keep) = d.normal_force(push(radius - r), -d.gamma_n * M * v_n);
+    let shear = -d.gamma_s * M * (rel - (v_n * n) * e) * keep;
+    WallContact { total: (normal * n) * e + shear, dissipation: (damp * n) * e + shear }
 }
 
 /// Eqs. (3), (4) for laws that need |r| anyway, in the arithmetic LAMMPS's pair
@@ -144,9 +144,9 @@ fn projected_contact(push: impl Fn(f64) -> f64, r: Vec2, r2: f64, dv: Vec2, d: &
     let dist = r2.sqrt();
     let n = r * (1.0 / dist);
     let vn = dv.dot(&n);
-    let damp = -d.gamma_n * M * vn;
-    let shear = -d.gamma_s * M * (dv - vn * n);
-    Contact { total: (push(D - dist) + damp) * n + shear, normal: damp * n, shear }
+    let (normal, damp, keep) = d.normal_force(push(D - dist), -d.gamma_n * M * vn);
+    let shear = -d.gamma_s * M * (dv - vn * n) * keep;
+    Contact { total: normal * n + shear, normal: damp * n, shear }
 }
 
 /// Makes, from the one list of law types, the scene's `model` names
@@ -207,6 +207,10 @@ macro_rules! laws {
             }
             /// LIGGGHTS keywords, where LIGGGHTS runs the law exactly.
             pub fn liggghts(&self, d: &Dissipation) -> Result<EngineLaw, String> {
+                if d.limit_damping != LimitDamping::Off {
+                    return Err("the LIGGGHTS deck has no limit_damping form (LIGGGHTS's limitForce \
+                                was not checked against it)".into());
+                }
                 match self {
                     $(Model::$law(l) if $law::IN_LIGGGHTS => Ok(l.liggghts(d)),)+
                     other => {
