@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Installs the two reference engines the cross-check needs, only where missing:
+# Installs the three reference engines the cross-check needs, only where missing:
 #   LAMMPS 22 Jul 2025 (pip wheel with MPI, DPD-BASIC, GRANULAR, OPENMP) into .venv/ of this repo,
-#   LIGGGHTS 3.8.0 from Debian (without recommends: the full set pulls in ParaView).
-# Idempotent: when both answer, it only prints where they are.
+#   LIGGGHTS 3.8.0 from Debian (without recommends: the full set pulls in ParaView),
+#   Yade 2023.02a from Debian (without recommends; about 150 packages).
+# Idempotent: when all answer, it only prints where they are.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 venv="$root/.venv"
@@ -30,4 +31,16 @@ else
   apt-get install -y -qq --no-install-recommends liggghts >/dev/null
   command -v liggghts >/dev/null || { echo "apt-get did not provide liggghts" >&2; exit 1; }
   echo "LIGGGHTS: $(command -v liggghts) (installed)"
+fi
+
+if command -v yade >/dev/null 2>&1; then
+  echo "Yade:     $(command -v yade) (present)"
+else
+  echo "Yade:     installing Debian package yade"
+  if [ "$(id -u)" -ne 0 ]; then echo "Yade needs root for apt-get: run 'sudo apt-get install -y --no-install-recommends yade'" >&2; exit 1; fi
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends yade >/dev/null
+  command -v yade >/dev/null || { echo "apt-get did not provide yade" >&2; exit 1; }
+  echo "Yade:     $(command -v yade) (installed)"
 fi

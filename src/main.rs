@@ -32,6 +32,7 @@ struct Cli {
 enum EngineChoice {
     Lammps,
     Liggghts,
+    Yade,
     /// Every engine that can run the scene.
     All,
 }
@@ -88,7 +89,7 @@ enum Command {
         scene: Option<PathBuf>,
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
-        /// The engines for a scene: lammps, liggghts, or all that can run it.
+        /// The engines for a scene: lammps, liggghts, yade, or all that can run it.
         #[arg(long, value_enum, default_value = "all", conflicts_with = "suite")]
         engine: EngineChoice,
         /// Seeds per ensemble for a scene.
@@ -327,7 +328,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
         }
         Command::Deck { scene, set, engine, out, force } => {
             let scene = Scene::load(scene.as_deref(), &set)?;
-            if !force && (out.join("in.bed").exists() || out.join("bed.data").exists()) {
+            if !force && ["in.bed", "bed.data", "bed.py", "bed.csv"].iter().any(|f| out.join(f).exists()) {
                 anyhow::bail!(
                     "{} already holds a deck: choose another --out, or pass --force to overwrite it",
                     out.display()
@@ -335,11 +336,18 @@ fn execute(command: Command) -> anyhow::Result<()> {
             }
             let state = vibrobed::scene::initial::initial_state(&scene)?;
             let deck = write_deck(engine, &scene, &state, &DeckSettings::for_scene(&scene), &out)?;
+            let (data, how) = match engine {
+                Engine::Lammps => ("bed.data", "lmp -in in.bed".to_string()),
+                Engine::Liggghts => ("bed.data", "liggghts -in in.bed".to_string()),
+                Engine::Yade => {
+                    let launcher = std::fs::read_to_string(engine.binary()?)?;
+                    ("bed.csv", format!("{} bed.py", vibrobed::engine::yade_python(&launcher)?.0))
+                }
+            };
             say!(
-                "wrote {} and {}; run it with: {} -in in.bed (in {})",
+                "wrote {} and {}; run it with: {how} (in {})",
                 deck.display(),
-                out.join("bed.data").display(),
-                if engine == Engine::Lammps { "lmp" } else { "liggghts" },
+                out.join(data).display(),
                 out.display()
             );
             Ok(())
@@ -354,6 +362,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
                     EngineChoice::All => None,
                     EngineChoice::Lammps => Some(vec![Engine::Lammps]),
                     EngineChoice::Liggghts => Some(vec![Engine::Liggghts]),
+                    EngineChoice::Yade => Some(vec![Engine::Yade]),
                 };
                 if let Some(e) = asked.as_ref() {
                     command.push(format!("--engine {}", e[0].name().to_lowercase()));

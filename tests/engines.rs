@@ -205,11 +205,13 @@ fn engine_output_is_parsed_and_starts_from_the_deck_state_exactly() {
 #[test]
 fn every_deck_sees_a_ten_percent_wrong_gamma_n_or_gamma_s_in_the_exactness_check() {
     let dir = tempfile::tempdir().unwrap();
-    let cases: [(Engine, &[&str]); 4] = [
+    let cases: [(Engine, &[&str]); 6] = [
         (Engine::Lammps, &["model=wca", "frame=lab"]),
         (Engine::Lammps, &["model=hertz", "frame=container"]),
         (Engine::Lammps, &["model=hooke", "k=2e4", "frame=container"]),
         (Engine::Liggghts, &["model=hooke", "k=2e4", "frame=container"]),
+        (Engine::Yade, &["model=hooke", "k=2e4", "frame=container", "limit_damping=normal"]),
+        (Engine::Yade, &["model=hooke", "k=2e4", "frame=lab", "limit_damping=normal"]),
     ];
     for (engine, sets) in cases {
         let sc = scene(&[sets, &["gamma_n=3", "gamma_s=1"][..]].concat());

@@ -20,6 +20,7 @@ const TEMPLATES: &[(&str, &str)] = &[
     ("lammps/law_wca.in", include_str!("../../lammps_inputs/lammps/law_wca.in")),
     ("lammps/law_granular.in", include_str!("../../lammps_inputs/lammps/law_granular.in")),
     ("liggghts/bed.in", include_str!("../../lammps_inputs/liggghts/bed.in")),
+    ("yade/bed.py", include_str!("../../lammps_inputs/yade/bed.py")),
 ];
 
 fn template(name: &str) -> &'static str {
@@ -92,14 +93,24 @@ pub fn write_deck(
     let (lo, hi) =
         state.x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
     let y_box = ((lo - scene.amplitude() - 2.0).min(-scene.amplitude() - 2.0), hi + 2.0);
-    let data = lammps_data::render_style(
-        &state,
-        (0.0, scene.width),
-        y_box,
-        &format!("vibrobed scene {} ({} frame)", scene.name, scene.frame.name()),
-        law.atom_style,
-    );
-    write_atomic(&dir.join("bed.data"), data.as_bytes())?;
+    if engine == Engine::Yade {
+        // Yade's script reads a plain table, every number in shortest round-trip form.
+        let mut csv = String::from("id,x,y,vx,vy\n");
+        for i in 0..state.x.len() {
+            let (x, v) = (state.x[i], state.v[i]);
+            csv.push_str(&format!("{},{:e},{:e},{:e},{:e}\n", state.id[i], x.x, x.y, v.x, v.y));
+        }
+        write_atomic(&dir.join("bed.csv"), csv.as_bytes())?;
+    } else {
+        let data = lammps_data::render_style(
+            &state,
+            (0.0, scene.width),
+            y_box,
+            &format!("vibrobed scene {} ({} frame)", scene.name, scene.frame.name()),
+            law.atom_style,
+        );
+        write_atomic(&dir.join("bed.data"), data.as_bytes())?;
+    }
 
     let mut values: Vec<(&str, String)> = vec![
         ("name", scene.name.clone()),
@@ -145,9 +156,15 @@ pub fn write_deck(
             render(template("lammps/bed.in"), &values)
         }
         Engine::Liggghts => render(template(law.fragment), &values),
+        Engine::Yade => {
+            let (python, module) = super::yade_python(&std::fs::read_to_string(engine.binary()?)?)?;
+            values.push(("python", python));
+            values.push(("yade_py", module));
+            render(template(law.fragment), &values)
+        }
     }
     .map_err(anyhow::Error::msg)?;
-    let path = dir.join("in.bed");
+    let path = dir.join(if engine == Engine::Yade { "bed.py" } else { "in.bed" });
     write_atomic(&path, deck.as_bytes())?;
     Ok(path)
 }

@@ -22,15 +22,17 @@ use std::time::{Duration, Instant};
 pub enum Engine {
     Lammps,
     Liggghts,
+    Yade,
 }
 
 impl Engine {
-    pub const ALL: [Engine; 2] = [Engine::Lammps, Engine::Liggghts];
+    pub const ALL: [Engine; 3] = [Engine::Lammps, Engine::Liggghts, Engine::Yade];
 
     pub fn name(self) -> &'static str {
         match self {
             Engine::Lammps => "LAMMPS",
             Engine::Liggghts => "LIGGGHTS",
+            Engine::Yade => "Yade",
         }
     }
 
@@ -38,11 +40,12 @@ impl Engine {
         match self {
             Engine::Lammps => "VIBROBED_LMP",
             Engine::Liggghts => "VIBROBED_LIGGGHTS",
+            Engine::Yade => "VIBROBED_YADE",
         }
     }
 
-    /// The engine's binary: `VIBROBED_LMP` / `VIBROBED_LIGGGHTS`, else the
-    /// project's venv (LAMMPS) or the PATH (LIGGGHTS).
+    /// The engine's binary: `VIBROBED_LMP` / `VIBROBED_LIGGGHTS` / `VIBROBED_YADE`,
+    /// else the project's venv (LAMMPS) or the PATH (LIGGGHTS, Yade's launcher).
     pub fn binary(self) -> anyhow::Result<PathBuf> {
         if let Some(p) = std::env::var_os(self.env_var()) {
             let p = PathBuf::from(p);
@@ -57,9 +60,12 @@ impl Engine {
                 Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/lmp"),
                 PathBuf::from(".venv/bin/lmp"),
             ],
-            Engine::Liggghts => std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default())
-                .map(|d| d.join("liggghts"))
-                .collect(),
+            Engine::Liggghts | Engine::Yade => {
+                let name = if self == Engine::Yade { "yade" } else { "liggghts" };
+                std::env::split_paths(&std::env::var_os("PATH").unwrap_or_default())
+                    .map(|d| d.join(name))
+                    .collect()
+            }
         };
         candidates.into_iter().find(|p| p.is_file()).ok_or_else(|| {
             let what = match self {
@@ -67,6 +73,7 @@ impl Engine {
                     "LAMMPS 22 Jul 2025 (lmp from the pip package lammps[mpi]==2025.7.22.4.0 in .venv/)"
                 }
                 Engine::Liggghts => "LIGGGHTS 3.8.0 (the Debian package liggghts, on the PATH)",
+                Engine::Yade => "Yade 2023.02a (the Debian package yade, its launcher `yade` on the PATH)",
             };
             anyhow::anyhow!(
                 "{what} was not found: run scripts/install-engines.sh, or set {} to the binary",
@@ -77,6 +84,11 @@ impl Engine {
 
     /// The version line the engine prints.
     pub fn version(self) -> anyhow::Result<String> {
+        if self == Engine::Yade {
+            let text = std::fs::read_to_string(self.binary()?)?;
+            let (_, py) = yade_python(&text)?;
+            return Ok(format!("Yade {} (its Python module {py})", yade_version(&text).unwrap_or("unknown")));
+        }
         let out = Command::new(self.binary()?).arg("-h").output()?;
         let text = String::from_utf8_lossy(&out.stdout);
         let line = text
@@ -91,7 +103,25 @@ impl Engine {
         match self {
             Engine::Lammps => setup.law.lammps(&setup.dissipation),
             Engine::Liggghts => setup.law.liggghts(&setup.dissipation),
+            Engine::Yade => setup.law.yade(&setup.dissipation),
         }
+    }
+
+    /// How the deck is run: Yade's own Python (from its launcher's first line)
+    /// on `bed.py`, or the engine's binary with `-in`.
+    fn command(self, deck: &Path) -> anyhow::Result<Command> {
+        let bin = self.binary()?;
+        let name = deck.file_name().and_then(|n| n.to_str()).context("a deck file name")?.to_string();
+        Ok(if self == Engine::Yade {
+            let (python, _) = yade_python(&std::fs::read_to_string(&bin)?)?;
+            let mut c = Command::new(python);
+            c.arg(name);
+            c
+        } else {
+            let mut c = Command::new(bin);
+            c.args(["-in", &name, "-log", "log.txt", "-screen", "none"]);
+            c
+        })
     }
 
     /// The engine's law for `scene`, or why the engine cannot run the scene
@@ -108,6 +138,26 @@ impl Engine {
         }
         Ok(law)
     }
+}
+
+/// Yade's launcher is a Python script: its interpreter (first line) and the
+/// folder of its `yade` module (its `sys.path.insert(1, ...)`).
+pub fn yade_python(launcher: &str) -> anyhow::Result<(String, String)> {
+    let python = launcher.lines().next().and_then(|l| l.strip_prefix("#!")).map(str::trim);
+    let module = launcher.lines().find_map(|l| {
+        let rest = l.trim().strip_prefix("sys.path.insert(1,")?;
+        Some(rest.trim().trim_end_matches(')').trim().trim_matches(|c| c == '\'' || c == '"').to_string())
+    });
+    match (python, module) {
+        (Some(p), Some(m)) => Ok((p.to_string(), m)),
+        _ => bail!("Yade's launcher names no Python (#! line) or no module folder (sys.path.insert(1, ...))"),
+    }
+}
+
+/// The version Yade's launcher states (`...,version,...='...','2023.02a',...`).
+fn yade_version(launcher: &str) -> Option<&str> {
+    let line = launcher.lines().find(|l| l.starts_with("features,version,"))?;
+    line.split('\'').find(|p| p.starts_with(|c: char| c.is_ascii_digit()))
 }
 
 /// Run the deck in its folder; on failure, the engine's ERROR line.
@@ -134,19 +184,22 @@ pub fn run_deck_with(engine: Engine, deck: &Path, launch: &Launch) -> anyhow::Re
     let dir = deck.parent().unwrap_or(Path::new("."));
     let bin = engine.binary()?;
     let mut cmd = if launch.mpi_ranks > 1 {
+        if engine == Engine::Yade {
+            bail!("Yade decks run in one process (MPI ranks were asked for)");
+        }
         let mpirun = bin.with_file_name("mpirun");
         let mut c = Command::new(&mpirun);
         c.args(["-np", &launch.mpi_ranks.to_string()]).arg(&bin);
+        c.args(["-in", deck.file_name().unwrap().to_str().unwrap(), "-log", "log.txt", "-screen", "none"]);
         c
     } else {
-        Command::new(&bin)
+        engine.command(deck)?
     };
     // A short private TMPDIR per launch: Open MPI (LIGGGHTS's) keeps its session
     // directory there, and singletons started at the same moment can otherwise
     // collide on one ("ORTE_ERROR_LOG ... session_dir.c").
     let tmp = tempfile::Builder::new().prefix("vb").tempdir_in(std::env::temp_dir())?;
-    cmd.args(["-in", deck.file_name().unwrap().to_str().unwrap(), "-log", "log.txt", "-screen", "none"])
-        .args(&launch.args)
+    cmd.args(&launch.args)
         .current_dir(dir)
         .env("OMP_NUM_THREADS", launch.omp_threads.to_string())
         .env("TMPDIR", tmp.path());

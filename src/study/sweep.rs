@@ -146,11 +146,12 @@ impl Sweep {
             None | Some("native") => None,
             Some("lammps") => Some(Engine::Lammps),
             Some("liggghts") => Some(Engine::Liggghts),
+            Some("yade") => Some(Engine::Yade),
             Some(other) => {
                 return Err(SceneError::new(
                     &file,
                     "engine",
-                    format!("must be native, lammps or liggghts (got {other:?})"),
+                    format!("must be native, lammps, liggghts or yade (got {other:?})"),
                 ));
             }
         };

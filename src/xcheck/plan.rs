@@ -276,7 +276,7 @@ fn engine_named(name: &str) -> Result<Engine, String> {
     Engine::ALL
         .into_iter()
         .find(|e| e.name().eq_ignore_ascii_case(name))
-        .ok_or_else(|| format!("must name engines among lammps, liggghts (got {name:?})"))
+        .ok_or_else(|| format!("must name engines among lammps, liggghts, yade (got {name:?})"))
 }
 
 /// The engines asked for (None: all) that can run `scene`, and those that

@@ -15,6 +15,7 @@ pub struct Hooke {
 
 impl ContactLaw for Hooke {
     const IN_LIGGGHTS: bool = true;
+    const IN_YADE: bool = true;
 
     fn with_stiffness(k: f64) -> Hooke {
         Hooke { k }
@@ -54,6 +55,24 @@ impl ContactLaw for Hooke {
                 ("gamma_n", n(d.gamma_n * M)),
                 ("gamma_s", n(d.gamma_s * M)),
                 ("mu", n(NEVER_BINDING_MU)),
+            ],
+        }
+    }
+    /// ViscElMat with ks = 0 and Law2_ScGeom_ViscElPhys_Basic: the contact's kn, cn,
+    /// cs are two materials' values in series, so each material carries twice
+    /// k, gamma_n m and gamma_s m (measured: material kn = 2e4, cn = cs = 2 give a
+    /// contact of 1e4, 1, 1, at a wall too).
+    fn yade(&self, d: &Dissipation) -> EngineLaw {
+        let n = engine_number;
+        EngineLaw {
+            fragment: "yade/bed.py",
+            atom_style: AtomStyle::Sphere,
+            moving_walls: true,
+            walls_hold_to: Some(GRANULAR_PLANE),
+            values: vec![
+                ("kn_material", n(2.0 * self.k)),
+                ("cn_material", n(2.0 * d.gamma_n * M)),
+                ("cs_material", n(2.0 * d.gamma_s * M)),
             ],
         }
     }

@@ -33,6 +33,8 @@ use serde::{Deserialize, Serialize};
 pub trait ContactLaw: Copy + Send + Sync + 'static {
     /// Whether LIGGGHTS runs this law exactly ([`ContactLaw::liggghts`]).
     const IN_LIGGGHTS: bool = false;
+    /// Whether Yade runs this law exactly ([`ContactLaw::yade`]).
+    const IN_YADE: bool = false;
 
     /// The law with the scene's stiffness `k` (a law without one ignores it).
     fn with_stiffness(k: f64) -> Self;
@@ -50,6 +52,10 @@ pub trait ContactLaw: Copy + Send + Sync + 'static {
     /// LIGGGHTS keywords; called only when `IN_LIGGGHTS`.
     fn liggghts(&self, _d: &Dissipation) -> EngineLaw {
         unreachable!("{} has no LIGGGHTS form", std::any::type_name::<Self>())
+    }
+    /// Yade's materials and laws; called only when `IN_YADE`.
+    fn yade(&self, _d: &Dissipation) -> EngineLaw {
+        unreachable!("{} has no Yade form", std::any::type_name::<Self>())
     }
 
     /// Force magnitude at distance r (positive = repulsive).
@@ -218,6 +224,31 @@ macro_rules! laws {
                             .into_iter().filter(|l| l.1).map(|l| l.0).collect();
                         Err(format!(
                             "LIGGGHTS runs only the {} law exactly; this scene's model is {}",
+                            exact.join(", "),
+                            other.kind().name()
+                        ))
+                    }
+                }
+            }
+        }
+
+        impl Model {
+            /// Yade's materials and laws, where Yade runs the law exactly.
+            pub fn yade(&self, d: &Dissipation) -> Result<EngineLaw, String> {
+                match self {
+                    $(Model::$law(l) if $law::IN_YADE && d.limit_damping == LimitDamping::Normal => {
+                        Ok(l.yade(d))
+                    })+
+                    $(Model::$law(_) if $law::IN_YADE => Err(
+                        "Yade's ViscElPhys cuts an attractive normal force at zero and keeps the shear, \
+                         where the paper's Eq. (3) lets it attract: run it with limit_damping = \"normal\" \
+                         (--set limit_damping=normal)".to_string()
+                    ),)+
+                    other => {
+                        let exact: Vec<&str> = [$(($name, $law::IN_YADE)),+]
+                            .into_iter().filter(|l| l.1).map(|l| l.0).collect();
+                        Err(format!(
+                            "Yade runs only the {} law exactly; this scene's model is {}",
                             exact.join(", "),
                             other.kind().name()
                         ))
