@@ -81,6 +81,26 @@ fn decks_carry_the_scene_in_each_engines_words() {
     ] {
         assert!(lig.contains(must), "LIGGGHTS deck lacks `{must}`:\n{lig}");
     }
+    let yade = deck_text(
+        Engine::Yade,
+        &scene(&["model=hooke", "k=2e4", "gamma_n=3", "gamma_s=1.5", "limit_damping=normal"]),
+        &dir.path().join("yade"),
+    );
+    for must in [
+        "ViscElMat(kn=4e4, cn=6e0, ks=0.0, cs=3e0,",
+        "Law2_ScGeom_ViscElPhys_Basic()",
+        "b.state.blockedDOFs = \"zXYZ\"",
+        "DT = 4e-4",
+        "AMPLITUDE = 1.2e0",
+        "LAB = \"lab\" == \"lab\"",
+        "sys.path.insert(1, \"/",
+    ] {
+        assert!(yade.contains(must), "Yade deck lacks `{must}`:\n{yade}");
+    }
+    let paper = scene(&["model=hooke"]);
+    let lab = vibrobed::scene::initial::initial_state(&paper).unwrap();
+    let e = write_deck(Engine::Yade, &paper, &lab, &DeckSettings::for_scene(&paper), &dir.path().join("y2"));
+    assert!(e.unwrap_err().to_string().contains("limit_damping = \"normal\""));
     // LAMMPS sorts its atoms in space unless told to keep the data file's order
     // (the engines verdict's control).
     assert!(!wca.contains("atom_modify"), "{wca}");
