@@ -123,10 +123,13 @@ pub fn section(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
         })?;
     }
     let settled = brackets.iter().filter(|b| b.low.is_some() && b.high.is_some()).count();
+    let none = brackets.iter().filter(|b| b.high.is_none()).count();
+    let at_lowest = brackets.iter().filter(|b| b.high.is_some() && b.low.is_none()).count();
     render(
         "onset",
         json!({
             "found": true, "sweep": ONSET_FIG2, "rows": rows, "chart": chart, "settled": settled,
+            "without": none, "at_lowest": at_lowest,
             "points": brackets.len(), "scan": onset.scan, "resolution": onset.resolution,
             "seeds": onset.seeds.len(), "key": onset.key,
         }),
