@@ -21,26 +21,24 @@ else
   echo "LAMMPS:   $venv/bin/lmp (installed)"
 fi
 
-if command -v liggghts >/dev/null 2>&1; then
-  echo "LIGGGHTS: $(command -v liggghts) (present)"
-else
-  echo "LIGGGHTS: installing Debian package liggghts"
-  if [ "$(id -u)" -ne 0 ]; then echo "LIGGGHTS needs root for apt-get: run 'sudo apt-get install -y --no-install-recommends liggghts'" >&2; exit 1; fi
+# A Debian package whose command is on the PATH once installed.
+apt_engine() {
+  local label=$1 command=$2
+  if command -v "$command" >/dev/null 2>&1; then
+    echo "$label $(command -v "$command") (present)"
+    return
+  fi
+  echo "$label installing Debian package $command"
+  if [ "$(id -u)" -ne 0 ]; then
+    echo "$command needs root for apt-get: run 'sudo apt-get install -y --no-install-recommends $command'" >&2
+    exit 1
+  fi
   export DEBIAN_FRONTEND=noninteractive
   apt-get update -qq
-  apt-get install -y -qq --no-install-recommends liggghts >/dev/null
-  command -v liggghts >/dev/null || { echo "apt-get did not provide liggghts" >&2; exit 1; }
-  echo "LIGGGHTS: $(command -v liggghts) (installed)"
-fi
+  apt-get install -y -qq --no-install-recommends "$command" >/dev/null
+  command -v "$command" >/dev/null || { echo "apt-get did not provide $command" >&2; exit 1; }
+  echo "$label $(command -v "$command") (installed)"
+}
 
-if command -v yade >/dev/null 2>&1; then
-  echo "Yade:     $(command -v yade) (present)"
-else
-  echo "Yade:     installing Debian package yade"
-  if [ "$(id -u)" -ne 0 ]; then echo "Yade needs root for apt-get: run 'sudo apt-get install -y --no-install-recommends yade'" >&2; exit 1; fi
-  export DEBIAN_FRONTEND=noninteractive
-  apt-get update -qq
-  apt-get install -y -qq --no-install-recommends yade >/dev/null
-  command -v yade >/dev/null || { echo "apt-get did not provide yade" >&2; exit 1; }
-  echo "Yade:     $(command -v yade) (installed)"
-fi
+apt_engine "LIGGGHTS:" liggghts
+apt_engine "Yade:    " yade

@@ -155,6 +155,12 @@ fn projected_contact(push: impl Fn(f64) -> f64, r: Vec2, r2: f64, dv: Vec2, d: &
     Contact { total: normal * n + shear, normal: damp * n, shear }
 }
 
+/// Why `engine` cannot run `model`: it runs exactly the laws marked in `laws`.
+fn runs_only(engine: &str, laws: &[(&str, bool)], model: ModelKind) -> String {
+    let exact: Vec<&str> = laws.iter().filter(|l| l.1).map(|l| l.0).collect();
+    format!("{engine} runs only the {} law exactly; this scene's model is {}", exact.join(", "), model.name())
+}
+
 /// Makes, from the one list of law types, the scene's `model` names
 /// ([`ModelKind`]), the law with its parameters ([`Model`]), and `with_law!`,
 /// which runs generic code with the concrete law so that the force loop is
@@ -219,15 +225,7 @@ macro_rules! laws {
                 }
                 match self {
                     $(Model::$law(l) if $law::IN_LIGGGHTS => Ok(l.liggghts(d)),)+
-                    other => {
-                        let exact: Vec<&str> = [$(($name, $law::IN_LIGGGHTS)),+]
-                            .into_iter().filter(|l| l.1).map(|l| l.0).collect();
-                        Err(format!(
-                            "LIGGGHTS runs only the {} law exactly; this scene's model is {}",
-                            exact.join(", "),
-                            other.kind().name()
-                        ))
-                    }
+                    other => Err(runs_only("LIGGGHTS", &[$(($name, $law::IN_LIGGGHTS)),+], other.kind())),
                 }
             }
         }
@@ -244,15 +242,7 @@ macro_rules! laws {
                          where the paper's Eq. (3) lets it attract: run it with limit_damping = \"normal\" \
                          (--set limit_damping=normal)".to_string()
                     ),)+
-                    other => {
-                        let exact: Vec<&str> = [$(($name, $law::IN_YADE)),+]
-                            .into_iter().filter(|l| l.1).map(|l| l.0).collect();
-                        Err(format!(
-                            "Yade runs only the {} law exactly; this scene's model is {}",
-                            exact.join(", "),
-                            other.kind().name()
-                        ))
-                    }
+                    other => Err(runs_only("Yade", &[$(($name, $law::IN_YADE)),+], other.kind())),
                 }
             }
         }
