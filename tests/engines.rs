@@ -350,28 +350,50 @@ fn a_stopped_sweep_stops_its_engine_runs() {
     assert_eq!(results.lines().count(), 1, "a stopped engine run was recorded: {results}");
 }
 
-/// The quick suite's statistics (not only its exactness) see a deck whose
-/// gamma_n is 10 % off, and pass the right deck. The right half fails by chance
-/// at the suite's false-alarm rate, 1 %.
+/// The quick suite's statistics (not only its exactness) see a hooke deck whose
+/// gamma_n is 10 % off, in every engine (LAMMPS, LIGGGHTS, Yade in both frames),
+/// and pass the right LAMMPS hooke deck (the quick suite itself passes every
+/// right deck). The right half fails by chance at the suite's false-alarm rate,
+/// 1 %. The wca (gamma = 2) and hertz (gamma = 5) beds are not here: measured,
+/// gamma_n 10 % off moves their kinetic energy by z = 2.9 at 8 seeds, below the
+/// suite's power; only their exactness sees it (every_deck above).
 #[test]
-fn the_quick_statistics_fail_a_deck_with_gamma_n_ten_percent_off_and_pass_the_right_one() {
+fn the_quick_statistics_fail_every_deck_with_gamma_n_ten_percent_off_and_pass_the_right_one() {
     let quick = Plan::suite("quick").unwrap();
-    let hooke = quick.cases.iter().find(|c| c.scene.model.name() == "hooke").unwrap();
-    let case = |label: &str, factor: f64| {
-        let mut c = hooke.clone();
-        c.label = label.to_string();
-        c.engines = vec![Engine::Lammps];
-        c.exactness = false;
-        c.engine_scene.gamma_n *= factor;
-        c
-    };
-    for (label, factor, agrees) in [("right deck", 1.0, true), ("gamma_n 10 % off", 1.1, false)] {
-        let plan = Plan { control: None, cases: vec![case(label, factor)], ..quick.clone() };
+    let mut wrong = Vec::new();
+    for c in quick.cases.iter().filter(|c| !c.metrics.is_empty() && c.scene.model.name() == "hooke") {
+        for &engine in &c.engines {
+            let mut case = c.clone();
+            case.label = format!("{}, {} deck with gamma_n 10 % off", c.label, engine.name());
+            case.engines = vec![engine];
+            case.exactness = false;
+            // Half the suite's seeds: a 10 % gamma_n moves the kinetic energy by
+            // ~10 standard errors at 16 (measured), so 8 still see it.
+            case.seeds = c.seeds / 2;
+            case.engine_scene.gamma_n *= 1.1;
+            wrong.push(case);
+        }
+    }
+    // LAMMPS and LIGGGHTS; Yade in both frames.
+    assert_eq!(wrong.len(), 4);
+    let mut right = quick.cases.iter().find(|c| c.scene.model.name() == "hooke").unwrap().clone();
+    right.label = "right LAMMPS hooke deck".into();
+    right.engines = vec![Engine::Lammps];
+    right.exactness = false;
+    for (cases, agrees) in [(vec![right], true), (wrong, false)] {
+        let plan = Plan { control: None, cases, ..quick.clone() };
         let dir = tempfile::tempdir().unwrap();
         let outcome = run_suite(&plan, dir.path()).unwrap();
         println!("{}", outcome.table);
         assert!(outcome.verdicts.iter().all(|v| v.group == "statistics"));
-        assert_eq!(outcome.failures.is_empty(), agrees, "{label}: {}", outcome.table);
+        if agrees {
+            assert!(outcome.failures.is_empty(), "{}", outcome.table);
+        } else {
+            for case in &plan.cases {
+                let failed = outcome.verdicts.iter().any(|v| !v.ok && v.name.starts_with(&case.label));
+                assert!(failed, "{} passed every statistic:\n{}", case.label, outcome.table);
+            }
+        }
     }
 }
 
