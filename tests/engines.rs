@@ -367,9 +367,9 @@ fn the_quick_statistics_fail_every_deck_with_gamma_n_ten_percent_off_and_pass_th
             case.label = format!("{}, {} deck with gamma_n 10 % off", c.label, engine.name());
             case.engines = vec![engine];
             case.exactness = false;
-            // Half the suite's seeds: a 10 % gamma_n moves the kinetic energy by
-            // ~10 standard errors at 16 (measured), so 8 still see it.
-            case.seeds = c.seeds / 2;
+            // 8 seeds: a 10 % gamma_n moves the kinetic energy by 7-11 standard
+            // errors there (measured), well beyond the bound.
+            case.seeds = 8;
             case.engine_scene.gamma_n *= 1.1;
             wrong.push(case);
         }
