@@ -396,6 +396,10 @@ fn execute(command: Command) -> anyhow::Result<()> {
             for (e, why) in plan.cases.iter().flat_map(|c| &c.cannot) {
                 say!("not in {}: {why}", e.name());
             }
+            // --force over a report: the new one replaces its files, none left beside it.
+            if force && out.join("REPORT.md").exists() {
+                vibrobed::xcheck::suite::clear_report(&out)?;
+            }
             let outcome = run_suite(&plan, &out)?;
             say!("{}", outcome.table);
             say!("report: {}", outcome.report.display());

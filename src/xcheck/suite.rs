@@ -77,6 +77,27 @@ impl Outcome {
     }
 }
 
+/// Whether `name` is a file a report writes at the top of its folder.
+fn written_by_a_report(name: &str) -> bool {
+    ["REPORT.md", "exactness.csv", "exactness.svg", "engines.csv", "statistics.csv"].contains(&name)
+        || (name.starts_with("density-") && name.ends_with(".svg"))
+}
+
+/// Remove an earlier report's files from `out` (a report over it must not leave
+/// figures the new one no longer writes beside it); other files stay.
+pub fn clear_report(out: &Path) -> anyhow::Result<()> {
+    let Ok(entries) = std::fs::read_dir(out) else { return Ok(()) };
+    for entry in entries {
+        let entry = entry?;
+        let name = entry.file_name();
+        if entry.file_type()?.is_file() && name.to_str().is_some_and(written_by_a_report) {
+            std::fs::remove_file(entry.path())
+                .with_context(|| format!("cannot remove {}", entry.path().display()))?;
+        }
+    }
+    Ok(())
+}
+
 /// Run a plan's cases into `out`: exactness, the engines' control, statistics,
 /// and the report.
 pub fn run_suite(plan: &Plan, out: &Path) -> anyhow::Result<Outcome> {
@@ -601,6 +622,20 @@ fn record(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_earlier_report_is_cleared_and_nothing_else() {
+        let dir = tempfile::tempdir().unwrap();
+        let report = ["REPORT.md", "exactness.csv", "density-wca-lammps.svg", "statistics.csv"];
+        let mine = ["notes.md", "density.csv", "my.svg"];
+        for f in report.iter().chain(&mine) {
+            std::fs::write(dir.path().join(f), "x").unwrap();
+        }
+        std::fs::create_dir(dir.path().join("runs")).unwrap();
+        clear_report(dir.path()).unwrap();
+        assert!(report.iter().all(|f| !dir.path().join(f).exists()));
+        assert!(mine.iter().all(|f| dir.path().join(f).exists()) && dir.path().join("runs").is_dir());
+    }
 
     #[test]
     fn junit_holds_one_case_per_comparison_and_a_failure_for_each_disagreement() {
