@@ -423,3 +423,37 @@ fn limit_damping_follows_lammps_and_differs_from_the_papers_law() {
         assert!(wrong.worst_floor_ratio() > 100.0, "{model:?}: the cut did not act: {wrong:?}");
     }
 }
+
+/// Yade runs as a library in its own Python, not through its launcher, which
+/// opens a TCP prompt and an XML-RPC server: the deck's process holds no socket
+/// at any time it is looked at.
+#[test]
+fn a_yade_deck_opens_no_socket() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scene(&["model=hooke", "k=2e4", "frame=container", "limit_damping=normal"]);
+    let lab = vibrobed::scene::initial::initial_state(&sc).unwrap();
+    let deck = write_deck(Engine::Yade, &sc, &lab, &DeckSettings::for_scene(&sc), dir.path()).unwrap();
+    let launcher = std::fs::read_to_string(Engine::Yade.binary().unwrap()).unwrap();
+    let (python, _) = vibrobed::engine::yade_python(&launcher).unwrap();
+    let mut child = std::process::Command::new(python)
+        .arg(deck.file_name().unwrap())
+        .current_dir(dir.path())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut looked = 0;
+    while child.try_wait().unwrap().is_none() {
+        if let Ok(fds) = std::fs::read_dir(format!("/proc/{}/fd", child.id())) {
+            looked += 1;
+            for fd in fds.flatten() {
+                let target =
+                    std::fs::read_link(fd.path()).map(|t| t.display().to_string()).unwrap_or_default();
+                assert!(!target.starts_with("socket:"), "the Yade deck holds {target}");
+            }
+        }
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    }
+    assert!(child.wait().unwrap().success());
+    assert!(looked > 3, "the run ended before it was looked at ({looked} times)");
+}
