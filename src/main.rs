@@ -339,10 +339,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
             let (data, how) = match engine {
                 Engine::Lammps => ("bed.data", "lmp -in in.bed".to_string()),
                 Engine::Liggghts => ("bed.data", "liggghts -in in.bed".to_string()),
-                Engine::Yade => {
-                    let launcher = std::fs::read_to_string(engine.binary()?)?;
-                    ("bed.csv", format!("{} bed.py", vibrobed::engine::yade_python(&launcher)?.0))
-                }
+                Engine::Yade => ("bed.csv", format!("{} bed.py", vibrobed::engine::yade_python()?.0)),
             };
             say!(
                 "wrote {} and {}; run it with: {how} (in {})",

@@ -433,8 +433,7 @@ fn a_yade_deck_opens_no_socket() {
     let sc = scene(&["model=hooke", "k=2e4", "frame=container", "limit_damping=normal"]);
     let lab = vibrobed::scene::initial::initial_state(&sc).unwrap();
     let deck = write_deck(Engine::Yade, &sc, &lab, &DeckSettings::for_scene(&sc), dir.path()).unwrap();
-    let launcher = std::fs::read_to_string(Engine::Yade.binary().unwrap()).unwrap();
-    let (python, _) = vibrobed::engine::yade_python(&launcher).unwrap();
+    let (python, _) = vibrobed::engine::yade_python().unwrap();
     let mut child = std::process::Command::new(python)
         .arg(deck.file_name().unwrap())
         .current_dir(dir.path())

@@ -157,7 +157,7 @@ pub fn write_deck(
         }
         Engine::Liggghts => render(template(law.fragment), &values),
         Engine::Yade => {
-            let (python, module) = super::yade_python(&std::fs::read_to_string(engine.binary()?)?)?;
+            let (python, module) = super::yade_python()?;
             values.push(("python", python));
             values.push(("yade_py", module));
             render(template(law.fragment), &values)

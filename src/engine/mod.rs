@@ -85,8 +85,8 @@ impl Engine {
     /// The version line the engine prints.
     pub fn version(self) -> anyhow::Result<String> {
         if self == Engine::Yade {
-            let text = std::fs::read_to_string(self.binary()?)?;
-            let (_, py) = yade_python(&text)?;
+            let text = yade_launcher()?;
+            let (_, py) = parse_yade_launcher(&text)?;
             return Ok(format!("Yade {} (its Python module {py})", yade_version(&text).unwrap_or("unknown")));
         }
         let out = Command::new(self.binary()?).arg("-h").output()?;
@@ -107,21 +107,28 @@ impl Engine {
         }
     }
 
-    /// How the deck is run: Yade's own Python (from its launcher's first line)
-    /// on `bed.py`, or the engine's binary with `-in`.
-    fn command(self, deck: &Path) -> anyhow::Result<Command> {
-        let bin = self.binary()?;
+    /// How the deck is run: Yade's own Python on `bed.py`, or the engine's binary
+    /// with `-in` (under the venv's mpirun for more than one rank).
+    fn command(self, deck: &Path, mpi_ranks: usize) -> anyhow::Result<Command> {
         let name = deck.file_name().and_then(|n| n.to_str()).context("a deck file name")?.to_string();
-        Ok(if self == Engine::Yade {
-            let (python, _) = yade_python(&std::fs::read_to_string(&bin)?)?;
-            let mut c = Command::new(python);
+        if self == Engine::Yade {
+            if mpi_ranks > 1 {
+                bail!("Yade decks run in one process (MPI ranks were asked for)");
+            }
+            let mut c = Command::new(yade_python()?.0);
             c.arg(name);
+            return Ok(c);
+        }
+        let bin = self.binary()?;
+        let mut c = if mpi_ranks > 1 {
+            let mut c = Command::new(bin.with_file_name("mpirun"));
+            c.args(["-np", &mpi_ranks.to_string()]).arg(&bin);
             c
         } else {
-            let mut c = Command::new(bin);
-            c.args(["-in", &name, "-log", "log.txt", "-screen", "none"]);
-            c
-        })
+            Command::new(bin)
+        };
+        c.args(["-in", &name, "-log", "log.txt", "-screen", "none"]);
+        Ok(c)
     }
 
     /// The engine's law for `scene`, or why the engine cannot run the scene
@@ -140,9 +147,21 @@ impl Engine {
     }
 }
 
-/// Yade's launcher is a Python script: its interpreter (first line) and the
-/// folder of its `yade` module (its `sys.path.insert(1, ...)`).
-pub fn yade_python(launcher: &str) -> anyhow::Result<(String, String)> {
+/// The text of Yade's launcher (a Python script).
+fn yade_launcher() -> anyhow::Result<String> {
+    let path = Engine::Yade.binary()?;
+    std::fs::read_to_string(&path).with_context(|| format!("cannot read Yade's launcher {}", path.display()))
+}
+
+/// Yade's Python interpreter and the folder of its `yade` module, read off its
+/// launcher.
+pub fn yade_python() -> anyhow::Result<(String, String)> {
+    parse_yade_launcher(&yade_launcher()?)
+}
+
+/// The launcher's interpreter (first line) and the folder of its `yade` module
+/// (its `sys.path.insert(1, ...)`).
+fn parse_yade_launcher(launcher: &str) -> anyhow::Result<(String, String)> {
     let python = launcher.lines().next().and_then(|l| l.strip_prefix("#!")).map(str::trim);
     let module = launcher.lines().find_map(|l| {
         let rest = l.trim().strip_prefix("sys.path.insert(1,")?;
@@ -182,19 +201,7 @@ impl Default for Launch {
 
 pub fn run_deck_with(engine: Engine, deck: &Path, launch: &Launch) -> anyhow::Result<()> {
     let dir = deck.parent().unwrap_or(Path::new("."));
-    let bin = engine.binary()?;
-    let mut cmd = if launch.mpi_ranks > 1 {
-        if engine == Engine::Yade {
-            bail!("Yade decks run in one process (MPI ranks were asked for)");
-        }
-        let mpirun = bin.with_file_name("mpirun");
-        let mut c = Command::new(&mpirun);
-        c.args(["-np", &launch.mpi_ranks.to_string()]).arg(&bin);
-        c.args(["-in", deck.file_name().unwrap().to_str().unwrap(), "-log", "log.txt", "-screen", "none"]);
-        c
-    } else {
-        engine.command(deck)?
-    };
+    let mut cmd = engine.command(deck, launch.mpi_ranks)?;
     // A short private TMPDIR per launch: Open MPI (LIGGGHTS's) keeps its session
     // directory there, and singletons started at the same moment can otherwise
     // collide on one ("ORTE_ERROR_LOG ... session_dir.c").
