@@ -350,32 +350,34 @@ fn a_stopped_sweep_stops_its_engine_runs() {
     assert_eq!(results.lines().count(), 1, "a stopped engine run was recorded: {results}");
 }
 
-/// The quick suite's statistics (not only its exactness) see a hooke deck whose
-/// gamma_n is 10 % off, in every engine (LAMMPS, LIGGGHTS, Yade in both frames),
-/// and pass the right LAMMPS hooke deck (the quick suite itself passes every
-/// right deck). The right half fails by chance at the suite's false-alarm rate,
-/// 1 %. The wca (gamma = 2) and hertz (gamma = 5) beds are not here: measured,
-/// gamma_n 10 % off moves their kinetic energy by z = 2.9 at 8 seeds, below the
-/// suite's power; only their exactness sees it (every_deck above).
+/// The quick suite's statistics (not only its exactness) see a deck whose gamma_n
+/// is 10 % off, on every bed that has statistics and in every engine (wca and
+/// hertz in LAMMPS, hooke in LAMMPS, LIGGGHTS and Yade in both frames), and pass
+/// the right LAMMPS hooke deck (the quick suite itself passes every right deck).
+/// The right half fails by chance at the suite's false-alarm rate, 1 %.
 #[test]
 fn the_quick_statistics_fail_every_deck_with_gamma_n_ten_percent_off_and_pass_the_right_one() {
     let quick = Plan::suite("quick").unwrap();
     let mut wrong = Vec::new();
-    for c in quick.cases.iter().filter(|c| !c.metrics.is_empty() && c.scene.model.name() == "hooke") {
+    for c in quick.cases.iter().filter(|c| !c.metrics.is_empty()) {
         for &engine in &c.engines {
             let mut case = c.clone();
             case.label = format!("{}, {} deck with gamma_n 10 % off", c.label, engine.name());
             case.engines = vec![engine];
             case.exactness = false;
-            // 8 seeds: a 10 % gamma_n moves the kinetic energy by 7-11 standard
-            // errors there (measured), well beyond the bound.
-            case.seeds = 8;
+            // On the stiff hooke bed a 10 % gamma_n moves the kinetic energy by 7-11
+            // standard errors at 8 seeds (measured), well beyond the bound. On the wca
+            // and hertz beds it moves by 2-3 %, and the granular temperature by
+            // about 9 standard errors at the suite's 16 seeds (measured 2026-12-16).
+            if c.scene.model.name() == "hooke" {
+                case.seeds = case.seeds.min(8);
+            }
             case.engine_scene.gamma_n *= 1.1;
             wrong.push(case);
         }
     }
-    // LAMMPS and LIGGGHTS; Yade in both frames.
-    assert_eq!(wrong.len(), 4);
+    // wca and hertz in LAMMPS; hooke in LAMMPS and LIGGGHTS; Yade in both frames.
+    assert_eq!(wrong.len(), 6);
     let mut right = quick.cases.iter().find(|c| c.scene.model.name() == "hooke").unwrap().clone();
     right.label = "right LAMMPS hooke deck".into();
     right.engines = vec![Engine::Lammps];

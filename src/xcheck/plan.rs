@@ -19,6 +19,11 @@ pub enum Metric {
     Density,
     /// Kinetic energy per disc in each phase bin.
     KineticEnergy,
+    /// Granular temperature in each phase bin: the kinetic energy per disc about
+    /// the bed's centre-of-mass velocity. The drive sets the bed's collective
+    /// motion, which dominates the kinetic energy; the fluctuations about it are
+    /// what the dissipation balances, so they follow gamma_n more closely.
+    Temperature,
     /// W_in - dE per cycle.
     Dissipation,
     /// Energy lost in one cycle with the drive off.
@@ -28,8 +33,14 @@ pub enum Metric {
 }
 
 impl Metric {
-    pub const ALL: [Metric; 5] =
-        [Metric::Density, Metric::KineticEnergy, Metric::Dissipation, Metric::FreeCooling, Metric::Heaps];
+    pub const ALL: [Metric; 6] = [
+        Metric::Density,
+        Metric::KineticEnergy,
+        Metric::Temperature,
+        Metric::Dissipation,
+        Metric::FreeCooling,
+        Metric::Heaps,
+    ];
 }
 
 /// A suite file as written.

@@ -1,7 +1,8 @@
 //! Statistics where chaos makes trajectories diverge: ensembles over seeds of
 //! what a run shows, computed from dumps and thermo by the native observables.
 //!
-//! Per run: rho(y, phase) and the kinetic energy per phase after the transient;
+//! Per run: rho(y, phase), the kinetic energy and the granular temperature per
+//! phase after the transient;
 //! the energy dissipated per cycle from the budget, D = W_in - dE, where the
 //! container's work comes from a momentum balance (below) and E from the dumped
 //! states at the cycle boundaries; the heap wavelength from h(x) at phase 0; and,
@@ -26,6 +27,8 @@ pub struct RunObservables {
     pub density: DensityProfile,
     /// Mean kinetic energy per disc (lab frame) in each phase bin.
     pub kinetic_per_phase: Vec<f64>,
+    /// Mean kinetic energy per disc about the centre-of-mass velocity, per phase bin.
+    pub temperature_per_phase: Vec<f64>,
     /// Mean over the cycles after the transient of W_in - dE.
     pub dissipated_per_cycle: f64,
     /// Heap count W / lambda from h(x) at phase 0 after the transient.
@@ -62,7 +65,9 @@ pub fn observe(scene: &Scene, run: &EngineRun) -> anyhow::Result<RunObservables>
     let container = setup.container;
     let o = &scene.output;
     let mut density = DensityProfile::new(o.density_bin, o.phase_bins as usize, scene.width);
-    let mut ke = vec![(0.0, 0u64); o.phase_bins as usize];
+    // Per phase bin: frames, and the sums of kinetic energy and temperature.
+    let mut frames = vec![0u64; o.phase_bins as usize];
+    let (mut ke, mut temperature) = (vec![0.0; frames.len()], vec![0.0; frames.len()]);
     let mut energy_at: Vec<(u64, f64)> = Vec::new();
     for f in &run.frames {
         let t = f.step as f64 * dt;
@@ -73,8 +78,9 @@ pub fn observe(scene: &Scene, run: &EngineRun) -> anyhow::Result<RunObservables>
             let k: f64 = f.v.iter().map(|v| 0.5 * M * (v.x * v.x + (v.y + dv) * (v.y + dv))).sum::<f64>()
                 / f.x.len() as f64;
             let p = density.phase_bin(t);
-            ke[p].0 += k;
-            ke[p].1 += 1;
+            temperature[p] += granular_temperature(&f.v);
+            ke[p] += k;
+            frames[p] += 1;
         }
         if f.step >= from && f.step % spc == 0 {
             let e = frame_energies(&setup, t, f)?;
@@ -98,12 +104,23 @@ pub fn observe(scene: &Scene, run: &EngineRun) -> anyhow::Result<RunObservables>
     let at = scene.surface_sampling();
     let profiles = at.profiles(&run.frames, dt, |t| setup.walls_at(t).bottom);
     let xs = at.columns();
+    let per_frame = |sums: Vec<f64>| -> Vec<f64> {
+        sums.iter().zip(&frames).map(|(s, &n)| if n > 0 { s / n as f64 } else { f64::NAN }).collect()
+    };
     Ok(RunObservables {
+        temperature_per_phase: per_frame(temperature),
         density,
-        kinetic_per_phase: ke.iter().map(|(s, n)| if *n > 0 { s / *n as f64 } else { f64::NAN }).collect(),
+        kinetic_per_phase: per_frame(ke),
         dissipated_per_cycle: losses.iter().sum::<f64>() / losses.len() as f64,
         heaps: surface::dominant_wave(&profiles, &xs, scene.width).map(|w| w.heaps),
     })
+}
+
+/// Kinetic energy per disc about the centre-of-mass velocity (the same in every frame).
+fn granular_temperature(v: &[crate::Vec2]) -> f64 {
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<crate::Vec2>() / n;
+    v.iter().map(|v| 0.5 * M * (v - mean).norm_squared()).sum::<f64>() / n
 }
 
 /// The free-cooling scene: the same bed with the drive off, for one cycle.
@@ -202,6 +219,7 @@ pub struct Ensemble {
     pub density: Vec<Estimate>,
     pub density_bins: (usize, usize),
     pub kinetic: Vec<Estimate>,
+    pub temperature: Vec<Estimate>,
     pub dissipated: Estimate,
     pub free_cooling: Estimate,
     pub heaps: Option<Estimate>,
@@ -224,12 +242,16 @@ pub fn ensemble(runs: &[RunObservables], cooling: &[f64], height_bins: usize) ->
     let kinetic = (0..phases)
         .map(|p| estimate(&runs.iter().map(|r| r.kinetic_per_phase[p]).collect::<Vec<_>>()))
         .collect();
+    let temperature = (0..phases)
+        .map(|p| estimate(&runs.iter().map(|r| r.temperature_per_phase[p]).collect::<Vec<_>>()))
+        .collect();
     // A run without heaps is a NaN among the others, not left out.
     let heaps: Vec<f64> = runs.iter().map(|r| r.heaps.unwrap_or(f64::NAN)).collect();
     Ensemble {
         density,
         density_bins: (phases, height_bins),
         kinetic,
+        temperature,
         dissipated: estimate(&runs.iter().map(|r| r.dissipated_per_cycle).collect::<Vec<_>>()),
         free_cooling: estimate(cooling),
         heaps: runs.iter().any(|r| r.heaps.is_some()).then(|| estimate(&heaps)),

@@ -526,6 +526,12 @@ fn comparisons(
             Metric::KineticEnergy => {
                 compare("kinetic energy per disc, per phase", a.kinetic.clone(), b.kinetic.clone(), alpha)
             }
+            Metric::Temperature => compare(
+                "granular temperature, per phase",
+                a.temperature.clone(),
+                b.temperature.clone(),
+                alpha,
+            ),
             Metric::Dissipation => {
                 compare("dissipation per cycle (W_in - dE)", vec![a.dissipated], vec![b.dissipated], alpha)
             }
