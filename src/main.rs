@@ -434,10 +434,16 @@ fn execute(command: Command) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Bench { scene, set, cycles, scaling, history } => {
-            let scene = Scene::load(scene.as_deref(), &set)?;
+            let one = Scene::load(scene.as_deref(), &set)?;
+            // No scene and no keys: every law.
+            let scenes = if scene.is_none() && set.is_empty() {
+                vibrobed::study::bench::default_scenes(&one)?
+            } else {
+                vec![one]
+            };
             let work = tempfile::tempdir()?;
             let scaling: Vec<usize> = scaling.into_iter().map(|n| n as usize).collect();
-            say_raw!("{}", vibrobed::study::bench::bench(&scene, cycles, &scaling, &history, work.path())?);
+            say_raw!("{}", vibrobed::study::bench::bench(&scenes, cycles, &scaling, &history, work.path())?);
             Ok(())
         }
         Command::Sweep { sweep, out, jobs, plan: only_plan, shard, slurm } => {

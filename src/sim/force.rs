@@ -96,47 +96,97 @@ pub struct ForceField<L: ContactLaw> {
 }
 
 impl<L: ContactLaw> ForceField<L> {
-    /// The pair sums of one half's particles into `buf` (indexed from the half's
-    /// first particle), by Newton's third law within the half: each contact is
-    /// evaluated once and added to i, subtracted from j. Contacts that cross to the
-    /// other half are evaluated here too, for this half's particle only (see
-    /// [`HalfList`]), with the same arguments as there, so the same bits.
-    fn pair_half(
+    /// Contact (i, j), if i and j touch.
+    #[inline(always)]
+    fn contact(&self, x: &[Vec2], v: &[Vec2], i: usize, j: usize) -> Option<Contact> {
+        let range = self.law.range();
+        let r = x[i] - x[j];
+        let r2 = r.norm_squared();
+        (r2 < range * range).then(|| self.law.contact(r, r2, v[i] - v[j], &self.dissipation))
+    }
+
+    /// The pair sums of one half's particles are made in `buf` (indexed from the
+    /// half's first particle) in two parts. First [`ForceField::crossing_into`]:
+    /// the contacts that cross from the other half, for this half's particle only
+    /// (see [`HalfList`]), with the same arguments as there, so the same bits.
+    #[inline(always)]
+    fn crossing_into(
+        &self,
+        x: &[Vec2],
+        v: &[Vec2],
+        crossing: &[(u32, u32)],
+        first: usize,
+        buf: &mut [PairSum],
+    ) {
+        buf.fill(PairSum::default());
+        for &(i, j) in crossing {
+            if let Some(c) = self.contact(x, v, i as usize, j as usize) {
+                buf[j as usize - first].add(&c, -1.0);
+            }
+        }
+    }
+
+    /// Then, particle by particle, [`ForceField::row`]: particle i's own list,
+    /// each contact evaluated once (Newton's third law: added to i, subtracted
+    /// from j). Every listed j is above i, so i's sum, returned, is complete
+    /// after its own list: the particle is finished there, while its sum is
+    /// still in the cache, in one pass over the half instead of two.
+    #[inline(always)]
+    fn row(&self, x: &[Vec2], v: &[Vec2], half: &HalfList, i: usize, buf: &mut [PairSum]) -> PairSum {
+        let own = &half.particles;
+        let mut acc = PairSum::default();
+        for &j in half.of(i) {
+            let j = j as usize;
+            if let Some(c) = self.contact(x, v, i, j) {
+                acc.add(&c, 1.0);
+                if j < own.end {
+                    buf[j - own.start].add(&c, -1.0);
+                }
+            }
+        }
+        let k = i - own.start;
+        buf[k].add_sum(&acc);
+        buf[k]
+    }
+
+    /// Each particle of the half: its row, its force, its kicks and drift into
+    /// `next` (and its force into `out` at the end of a block), booked into the
+    /// half's sums. A method, not a closure, so that it is compiled into the
+    /// caller with the caller's vector units.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn finish_half(
         &self,
         x: &[Vec2],
         v: &[Vec2],
         half: &HalfList,
-        crossing: &[(u32, u32)],
         buf: &mut [PairSum],
-    ) {
-        let range = self.law.range();
-        let rc2 = range * range;
-        let diss = self.dissipation;
-        let own = half.particles.clone();
-        buf.fill(PairSum::default());
-        let contact = |i: usize, j: usize| {
-            let r = x[i] - x[j];
-            let r2 = r.norm_squared();
-            (r2 < rc2).then(|| self.law.contact(r, r2, v[i] - v[j], &diss))
-        };
-        for i in own.clone() {
-            let mut acc = PairSum::default();
-            for &j in half.of(i) {
-                let j = j as usize;
-                if let Some(c) = contact(i, j) {
-                    acc.add(&c, 1.0);
-                    if own.contains(&j) {
-                        buf[j - own.start].add(&c, -1.0);
-                    }
-                }
+        next: [&mut [Vec2]; 2],
+        out: &mut [ParticleForce],
+        step: &HalfStep,
+    ) -> Result<HalfSums, Fault> {
+        let [x_next, v_next] = next;
+        let mut sums = HalfSums::default();
+        for (k, i) in half.particles.clone().enumerate() {
+            let pair = self.row(x, v, half, i, buf);
+            let (mut xi, mut vi) = (x[i], v[i]);
+            let f = self.finish(i, &pair, xi, vi, step.walls)?;
+            sums.powers.add(&Powers::of(&f, vi, step.ledger.wall, step.ledger.container));
+            if let Some(h) = step.kick {
+                vi += (h / M) * f.total;
             }
-            buf[i - own.start].add_sum(&acc);
-        }
-        for &(i, j) in crossing {
-            if let Some(c) = contact(i as usize, j as usize) {
-                buf[j as usize - own.start].add(&c, -1.0);
+            if let Some(d) = &step.drift {
+                let moved = d.kick_and_drift(i, &f, &mut vi, &mut xi, half.reference(i), &mut sums.next)?;
+                sums.moved = sums.moved.max(moved);
+            }
+            (x_next[k], v_next[k]) = (xi, vi);
+            // A fused step has used its forces already; only the last step of a
+            // block leaves them, for the next block's first half kick.
+            if step.drift.is_none() {
+                out[k] = f;
             }
         }
+        Ok(sums)
     }
 
     /// Force on particle i from its pair sum, the three walls and the body force.
@@ -218,6 +268,7 @@ impl<L: ContactLaw> ForceField<L> {
     /// of the next step's first half kick with the largest squared displacement
     /// from the neighbour list's reference. Every member returns the same.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     pub fn compute_shared(
         &self,
         views: &StepViews,
@@ -237,7 +288,6 @@ impl<L: ContactLaw> ForceField<L> {
             // slot, are written by the member doing the half alone.
             let (x, v) = unsafe { (views.x[cur].whole(), views.v[cur].whole()) };
             let buf = unsafe { views.pairs.part(own.clone()) };
-            self.pair_half(x, v, half, nl.crossing(h), buf);
             let (x_next, v_next, out) = unsafe {
                 (
                     views.x[1 - cur].part(own.clone()),
@@ -245,35 +295,10 @@ impl<L: ContactLaw> ForceField<L> {
                     views.out.part(own.clone()),
                 )
             };
-            let mut finish = || -> Result<HalfSums, Fault> {
-                let mut sums = HalfSums::default();
-                for (k, i) in own.clone().enumerate() {
-                    let (mut xi, mut vi) = (x[i], v[i]);
-                    let f = self.finish(i, &buf[k], xi, vi, walls)?;
-                    sums.powers.add(&Powers::of(&f, vi, ledger.wall, ledger.container));
-                    if let Some(h) = kick {
-                        vi += (h / M) * f.total;
-                    }
-                    if let Some(d) = &drift {
-                        sums.moved = sums.moved.max(d.kick_and_drift(
-                            i,
-                            &f,
-                            &mut vi,
-                            &mut xi,
-                            half.reference(i),
-                            &mut sums.next,
-                        )?);
-                    }
-                    (x_next[k], v_next[k]) = (xi, vi);
-                    // A fused step has used its forces already; only the last step
-                    // of a block leaves them, for the next block's first half kick.
-                    if drift.is_none() {
-                        out[k] = f;
-                    }
-                }
-                Ok(sums)
-            };
-            unsafe { views.sums.set(slot(cur, h), finish()) };
+            self.crossing_into(x, v, nl.crossing(h), own.start, buf);
+            let step = HalfStep { walls, ledger, kick, drift };
+            let sums = self.finish_half(x, v, half, buf, [x_next, v_next], out, &step);
+            unsafe { views.sums.set(slot(cur, h), sums) };
         }
         m.sync();
         let sums = views.reduce(cur)?;
@@ -321,6 +346,14 @@ impl PairSum {
         self.normal += o.normal;
         self.shear += o.shear;
     }
+}
+
+/// What a step does to each particle after its force (see [`ForceField::compute_shared`]).
+struct HalfStep<'w> {
+    walls: &'w WallsAt,
+    ledger: LedgerVelocities,
+    kick: Option<f64>,
+    drift: Option<Drift>,
 }
 
 /// What one half of the particles adds to the step's totals.

@@ -13,13 +13,13 @@ use crate::physics::container::{Frame, WallsAt};
 use crate::physics::dissipation::Dissipation;
 use crate::physics::law::with_law;
 use crate::physics::setup::Setup;
-use crate::physics::state::State;
+use crate::physics::state::{Snapshot, State};
 use crate::sim::force::{
     Drift, Fault, ForceField, HalfSums, LedgerVelocities, ParticleForce, Powers, Scratch, StepViews, slot,
 };
 use crate::sim::ledger::{Energies, Ledger};
-use crate::sim::neighbour::{GridTooLarge, NeighbourList};
-use crate::sim::team::{Member, Pace, Phased, Team};
+use crate::sim::neighbour::{GridTooLarge, NeighbourList, Positions, permute};
+use crate::sim::team::{Disjoint, Member, Pace, Phased, Team};
 
 /// Verlet skin, in d. Particles move ~0.01 d per step at the paper's speeds, so
 /// the list lasts tens of steps.
@@ -203,6 +203,7 @@ impl Simulation {
         let end = {
             let shared = Shared {
                 views: self.scratch.views(&mut self.x, &mut self.v, &mut self.forces),
+                id: Disjoint::new(&mut self.id),
                 list: Phased::new(&mut self.nl),
                 binned: Phased::new(&mut binned),
             };
@@ -281,10 +282,27 @@ impl Simulation {
         energies_with(&self.setup, self.time(), &self.x, &self.v, &self.nl)
     }
 
-    /// The current state seen from `frame`.
+    /// The current state seen from `frame`, in id order.
     pub fn state_in(&self, frame: Frame) -> State {
-        let here = State { id: self.id.clone(), x: self.x.clone(), v: self.v.clone() };
-        self.setup.container.shift(&here, self.setup.frame, frame, self.time())
+        self.setup.container.shift(&self.by_id(), self.setup.frame, frame, self.time())
+    }
+
+    /// The current state in the frame of integration, in id order (the list
+    /// builds keep the particles in space order).
+    pub fn by_id(&self) -> State {
+        let mut order: Vec<u32> = (0..self.id.len() as u32).collect();
+        order.sort_by_key(|&k| self.id[k as usize]);
+        let (mut id, mut x, mut v) = (self.id.clone(), self.x.clone(), self.v.clone());
+        permute(&mut id, &order);
+        permute(&mut x, &order);
+        permute(&mut v, &order);
+        State { id, x, v }
+    }
+
+    /// The current frame as an engine dumps it: frame of integration, id order.
+    pub fn snapshot(&self) -> Snapshot {
+        let State { id, x, v } = self.by_id();
+        Snapshot { step: self.step, time: Some(self.time()), id, x, v }
     }
 
     /// The current state in the lab frame.
@@ -369,6 +387,7 @@ impl From<GridTooLarge> for Failure {
 /// A simulation's arrays as its team shares them over a block of steps.
 struct Shared<'a> {
     views: StepViews<'a>,
+    id: Disjoint<'a, u64>,
     list: Phased<'a, NeighbourList>,
     binned: Phased<'a, Result<(), GridTooLarge>>,
 }
@@ -391,9 +410,43 @@ struct BlockEnd {
 }
 
 impl Stepper {
-    /// One member's part of `steps` steps. The state alternates between its two
-    /// copies step by step and is left in copy 0.
+    /// One member's part of `steps` steps, compiled for the widest vector units
+    /// the processor has (checked at run time, so one binary runs on any x86-64).
+    /// The arithmetic is the same operations in the same order either way (Rust
+    /// never fuses a multiply and an add on its own), so the bits are too.
     fn run(&self, shared: &Shared, steps: u64, m: &Member) -> BlockEnd {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx2") && has!("fma") {
+                // SAFETY: the processor has these features, checked just now.
+                return unsafe { self.run_avx512(shared, steps, m) };
+            }
+            if has!("avx2") && has!("fma") {
+                // SAFETY: as above.
+                return unsafe { self.run_avx2(shared, steps, m) };
+            }
+        }
+        self.run_any(shared, steps, m)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx2,fma")]
+    unsafe fn run_avx512(&self, shared: &Shared, steps: u64, m: &Member) -> BlockEnd {
+        self.run_any(shared, steps, m)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn run_avx2(&self, shared: &Shared, steps: u64, m: &Member) -> BlockEnd {
+        self.run_any(shared, steps, m)
+    }
+
+    /// The steps themselves, inlined (with the force pass) into each of the
+    /// above. The state alternates between its two copies step by step and is
+    /// left in copy 0.
+    #[inline(always)]
+    fn run_any(&self, shared: &Shared, steps: u64, m: &Member) -> BlockEnd {
         let mut end =
             BlockEnd { step: self.start, ledger: self.ledger, timings: Timings::default(), outcome: Ok(()) };
         let (mut pending, mut cur) = (None, 0);
@@ -422,6 +475,7 @@ impl Stepper {
     /// One step; `pending` is its first half kick and drift if the previous step
     /// already did them. With `fuse`, returns this step's successor's.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn step(
         &self,
         s: &Shared,
@@ -444,8 +498,17 @@ impl Stepper {
         let t1 = self.timed.then(std::time::Instant::now);
 
         if moved > s.list_ref().displacement_limit2() {
-            // SAFETY: x is only read while the list is built.
-            NeighbourList::build_shared(&s.list, &s.binned, unsafe { s.views.x[cur].whole() }, m)?;
+            // The build puts the particles in space order: positions, velocities
+            // and ids of the current copy. The forces need not follow: this step
+            // writes them all before anything reads them again.
+            let (v, id) = (&s.views.v[cur], &s.id);
+            // SAFETY: called by the leader alone, in the build's phase of its own.
+            let others = |order: &[u32]| unsafe {
+                permute(v.part(0..order.len()), order);
+                permute(id.part(0..order.len()), order);
+            };
+            let x = Positions::Sorted { x: &s.views.x[cur], others: &others };
+            NeighbourList::build_shared(&s.list, &s.binned, &x, m)?;
         }
         let t2 = self.timed.then(std::time::Instant::now);
         // f = F(x, v_{n+1/2}, t), booked with v_{n+1/2}, then v += dt/2 f/m.
@@ -476,6 +539,7 @@ impl Shared<'_> {
 /// Each member's part of v += dt/2 f/m; x += dt v on state copy `cur` in place,
 /// booked with v_{n+1/2}; the powers and the largest squared displacement since
 /// the last list build.
+#[inline(always)]
 fn kick_and_drift(
     views: &StepViews,
     cur: usize,

@@ -6,7 +6,7 @@
 //! build: then no pair can have closed in by more than the skin.
 
 use crate::Vec2;
-use crate::sim::team::{Member, Phased, Team};
+use crate::sim::team::{Disjoint, Member, Phased, Team};
 
 /// Largest grid a build may allocate, in cells per particle (plus a constant).
 /// A grid beyond this means a particle has flown far from the bed.
@@ -34,6 +34,27 @@ pub struct NeighbourList {
     width: Option<f64>,
 }
 
+/// The positions a build lists, and whether it may reorder the particles.
+pub enum Positions<'s, 'a> {
+    /// Listed as they are.
+    Fixed(&'s [Vec2]),
+    /// First put in the grid's cell order (column by column, bottom to top),
+    /// together with the particles' other arrays, which `others` permutes the same
+    /// way: neighbours in space become neighbours in memory, a few columns apart
+    /// however wide the bed, which keeps the pair loop's reads in few cache lines
+    /// at any N; and the halves split into a left and a right part of the bed.
+    /// The order depends on the positions alone, so on no thread count.
+    Sorted { x: &'s Disjoint<'a, Vec2>, others: &'s (dyn Fn(&[u32]) + Sync) },
+}
+
+/// Put `a` in `order`: a[k] becomes the old a[order[k]].
+pub fn permute<T: Copy>(a: &mut [T], order: &[u32]) {
+    let old = a.to_vec();
+    for (slot, &from) in a.iter_mut().zip(order) {
+        *slot = old[from as usize];
+    }
+}
+
 /// The cost of finishing one particle, in particles of a cell walked by the pair
 /// loop (measured on the Fig. 1 bed; it only sets where the halves split).
 const PARTICLE_WORK: usize = 3;
@@ -43,8 +64,9 @@ const PARTICLE_WORK: usize = 3;
 /// other particle's sums. Contacts within the half are evaluated once (Newton's
 /// third law); a contact that crosses to the other half is evaluated in both,
 /// each half adding it to its own particle only, so no half waits for the
-/// other's sums. Particles are in layer order, so only layers at the split
-/// cross. The split falls where the estimated work is halved.
+/// other's sums. List builds keep the particles in space order, column by
+/// column, so only the columns at the split cross. The split falls where the
+/// estimated work is halved.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct HalfList {
     pub particles: std::ops::Range<usize>,
@@ -169,31 +191,47 @@ impl NeighbourList {
     pub fn build(&mut self, x: &[Vec2]) -> Result<(), GridTooLarge> {
         let mut binned = Ok(());
         let (list, slot) = (Phased::new(self), Phased::new(&mut binned));
-        Team::new(1).run(|m| NeighbourList::build_shared(&list, &slot, x, m))
+        Team::new(1).run(|m| NeighbourList::build_shared(&list, &slot, &Positions::Fixed(x), m))
     }
 
-    /// The same build shared by a team: the leader bins and splits, each member
-    /// lists its halves, then finds their crossing pairs in the other half's
-    /// lists. `binned` is a slot for the leader's outcome.
+    /// The same build shared by a team: the leader bins (and reorders, when the
+    /// positions may be sorted) and splits, each member lists its halves, then
+    /// finds their crossing pairs in the other half's lists. `binned` is a slot
+    /// for the leader's outcome.
     pub fn build_shared(
         list: &Phased<NeighbourList>,
         binned: &Phased<Result<(), GridTooLarge>>,
-        x: &[Vec2],
+        x: &Positions,
         m: &Member,
     ) -> Result<(), GridTooLarge> {
+        // SAFETY (all of x's uses): the leader alone writes the positions, in its
+        // phase; from the barrier on they are only read until the next step.
+        let read = || match x {
+            Positions::Fixed(x) => *x,
+            Positions::Sorted { x, .. } => unsafe { x.whole() },
+        };
         if m.leads() {
             // SAFETY: the leader alone touches the list and the slot in this phase.
             unsafe {
                 let l = list.get_mut();
-                *binned.get_mut() = l.bin(x);
-                if binned.get().is_ok() {
+                let outcome = l.bin(read());
+                if outcome.is_ok() {
+                    if let Positions::Sorted { x, others } = x {
+                        let order = l.grid.cell_items.clone();
+                        permute(x.part(0..order.len()), &order);
+                        others(&order);
+                        l.grid.in_cell_order(&order);
+                    }
+                    l.split();
                     l.builds += 1;
                 }
+                *binned.get_mut() = outcome;
             }
         }
         m.sync();
         // SAFETY: read by all until the leader's next bin, many barriers on.
         unsafe { binned.get() }.clone()?;
+        let x = read();
         let p = list.as_ptr();
         for h in m.halves() {
             // SAFETY: the grid is only read; half h's lists are this member's.
@@ -208,7 +246,7 @@ impl NeighbourList {
         Ok(())
     }
 
-    /// Sort the particles into the cell grid, and split them into halves.
+    /// Sort the particles into the cell grid (a counting sort, stable in index order).
     fn bin(&mut self, x: &[Vec2]) -> Result<(), GridTooLarge> {
         let n = x.len();
         let reach = self.cutoff + self.skin;
@@ -282,10 +320,16 @@ impl NeighbourList {
             g.cell_items[g.fill[c] as usize] = i as u32;
             g.fill[c] += 1;
         }
+        Ok(())
+    }
 
-        // Split where the work is halved: a particle's pair work grows with the
-        // particles of its cell (`fill` now holds each cell's end, so its count is
-        // fill - start), plus a fixed cost of finishing it.
+    /// Split the particles, in their order, where the estimated work is halved: a
+    /// particle's pair work grows with the particles of its cell (`fill` holds
+    /// each cell's end after binning, so its count is fill - start), plus a fixed
+    /// cost of finishing it.
+    fn split(&mut self) {
+        let g = &self.grid;
+        let n = g.cell_of.len();
         let weight = |c: &u32| (g.fill[*c as usize] - g.cell_start[*c as usize]) as usize + PARTICLE_WORK;
         let total: usize = g.cell_of.iter().map(weight).sum();
         let (mut split, mut done) = (n, 0);
@@ -298,7 +342,6 @@ impl NeighbourList {
         }
         self.halves[0].particles = 0..split;
         self.halves[1].particles = split..n;
-        Ok(())
     }
 
     /// Contacts (pairs closer than the cutoff) of every particle.
@@ -343,6 +386,15 @@ fn find_crossing(other: &HalfList, mine: &std::ops::Range<usize>, crossing: &mut
 }
 
 impl Grid {
+    /// The grid of the same positions after the particles were put in `order`
+    /// (its own cell order): particle k is the old order[k].
+    fn in_cell_order(&mut self, order: &[u32]) {
+        permute(&mut self.cell_of, order);
+        for (k, item) in self.cell_items.iter_mut().enumerate() {
+            *item = k as u32;
+        }
+    }
+
     #[inline(always)]
     fn cell_xy(&self, p: &Vec2) -> (usize, usize) {
         let cx = (((p.x - self.lo.x) * self.inv.x) as usize).min(self.cols - 1);
@@ -352,7 +404,7 @@ impl Grid {
     #[inline(always)]
     fn cell(&self, p: &Vec2) -> usize {
         let (cx, cy) = self.cell_xy(p);
-        cy * self.cols + cx
+        cx * self.rows + cy
     }
 
     /// The lists of the half's particles, and their reference positions.
@@ -366,27 +418,30 @@ impl Grid {
         for i in half.particles.clone() {
             let p = &x[i];
             let (cx, cy) = self.cell_xy(p);
-            // Half the stencil: later particles of i's own cell (a cell holds its
-            // particles in index order), then the cells E, NE, N, NW. Each pair is
-            // met exactly once.
-            let own = cy * cols + cx;
-            let east = (cx + 1 < cols).then_some(own + 1);
-            let north = (cy + 1 < rows)
-                .then(|| (cy + 1) * cols + cx.saturating_sub(1)..(cy + 1) * cols + (cx + 2).min(cols));
-            let others = east.into_iter().chain(north.into_iter().flatten());
+            // The nine cells around i's in index order, keeping only particles
+            // above i: each pair is met once, in the list of its lower particle, so
+            // every list is ascending (which the force pass relies on). In space
+            // order the cells before i's hold none above it and are skipped whole,
+            // leaving i's own cell, N, SE, E and NE: the classic half stencil.
+            let (mut cells, mut found, mut candidates) = ([0usize; 9], 0, 0);
+            for c in cx.saturating_sub(1)..(cx + 2).min(cols) {
+                for cell in c * rows + cy.saturating_sub(1)..c * rows + (cy + 2).min(rows) {
+                    let these = items(cell);
+                    if these.last().is_some_and(|&j| j as usize > i) {
+                        cells[found] = cell;
+                        found += 1;
+                        candidates += these.len();
+                    }
+                }
+            }
             // Room for every candidate, then keep the near ones without a branch:
             // whether a candidate is near is a coin toss the predictor loses.
-            let candidates = items(own).len() + others.clone().map(|c| items(c).len()).sum::<usize>();
             let mut len = half.neighbours.len();
             half.neighbours.resize(len + candidates, 0);
-            for &j in items(own) {
-                half.neighbours[len] = j;
-                len += usize::from((j as usize > i) & ((p - x[j as usize]).norm_squared() < self.reach2));
-            }
-            for cell in others {
+            for &cell in &cells[..found] {
                 for &j in items(cell) {
                     half.neighbours[len] = j;
-                    len += usize::from((p - x[j as usize]).norm_squared() < self.reach2);
+                    len += usize::from((j as usize > i) & ((p - x[j as usize]).norm_squared() < self.reach2));
                 }
             }
             half.neighbours.truncate(len);
@@ -408,8 +463,8 @@ mod tests {
         (0..n).map(|_| Vec2::new(rng.random::<f64>() * w, rng.random::<f64>() * h)).collect()
     }
 
-    /// Every pair within the cutoff is listed, each pair exactly once, and only
-    /// pairs within cutoff + skin are listed.
+    /// Every pair within the cutoff is listed, each pair exactly once, in the list
+    /// of its lower particle, and only pairs within cutoff + skin are listed.
     fn assert_exact(nl: &NeighbourList, x: &[Vec2]) {
         assert_eq!(nl.missing_pair(x), None);
         let reach = nl.cutoff + nl.skin;
@@ -417,7 +472,7 @@ mod tests {
         for i in 0..x.len() {
             for &j in nl.of(i) {
                 assert!((x[i] - x[j as usize]).norm() < reach);
-                assert!(j as usize != i);
+                assert!(j as usize > i, "pair ({i}, {j}) in the list of its upper particle");
                 assert!(seen.insert((i.min(j as usize), i.max(j as usize))), "pair ({i}, {j}) listed twice");
             }
         }
@@ -454,7 +509,9 @@ mod tests {
         let mut shared = NeighbourList::new(1.122, 0.3);
         let mut binned = Ok(());
         let (list, slot) = (Phased::new(&mut shared), Phased::new(&mut binned));
-        crate::sim::team::Team::new(2).run(|m| NeighbourList::build_shared(&list, &slot, &x, m)).unwrap();
+        crate::sim::team::Team::new(2)
+            .run(|m| NeighbourList::build_shared(&list, &slot, &Positions::Fixed(&x), m))
+            .unwrap();
         assert_eq!(shared.halves(), nl.halves());
         assert_eq!(shared.crossing, nl.crossing);
         assert_eq!(shared.builds(), 1);
@@ -472,7 +529,8 @@ mod tests {
                         .map(move |&j| (i as u32, j))
                 })
                 .collect();
-            assert!(!expected.is_empty());
+            // Lists are ascending: only the upper half is reached from the other.
+            assert_eq!(expected.is_empty(), h == 0);
             assert_eq!(nl.crossing(h), expected);
         }
     }

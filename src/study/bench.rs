@@ -12,7 +12,6 @@ use crate::scene::initial::equilibrated;
 use crate::sim::integrator::{SKIN, Simulation, Timings};
 use anyhow::Context;
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::Path;
 use std::time::Instant;
 
@@ -80,116 +79,252 @@ pub fn time_lammps(
     loop_time(&log).context("no `Loop time` in the LAMMPS log")
 }
 
-/// The whole benchmark; returns the report text and appends to `history_csv`.
+/// The configurations LAMMPS is timed in: its best at each thread count is the
+/// one native is measured against.
+fn lammps_configs() -> [(&'static str, usize, Launch); 4] {
+    let omp = |threads: usize| Launch {
+        args: vec!["-sf".into(), "omp".into(), "-pk".into(), "omp".into(), threads.to_string()],
+        omp_threads: threads,
+        mpi_ranks: 1,
+    };
+    [
+        ("plain, 1 process", 1, Launch::default()),
+        ("OPENMP styles, 1 thread", 1, omp(1)),
+        ("OPENMP styles, 2 threads", 2, omp(2)),
+        ("MPI, 2 processes", 2, Launch { mpi_ranks: 2, ..Launch::default() }),
+    ]
+}
+
+/// The scenes `vibrobed bench` times when given none: every law on the Fig. 1 bed,
+/// wca in the lab frame as the paper runs it, the granular laws in the container
+/// frame, where LAMMPS holds its walls still.
+pub fn default_scenes(base: &Scene) -> anyhow::Result<Vec<Scene>> {
+    let mut scenes = vec![base.clone()];
+    for model in ["hooke", "hertz"] {
+        let sets = [format!("model={model}"), "frame=container".to_string()];
+        scenes.push(Scene::load(None, &sets)?);
+    }
+    Ok(scenes)
+}
+
+/// One law timed side by side: every configuration of both codes, each round.
+struct SideBySide {
+    rows: Vec<Measurement>,
+    /// Per round, native's rate over LAMMPS's best of that round, at 1 and 2 threads.
+    round_ratios: Vec<[f64; 2]>,
+}
+
+impl SideBySide {
+    /// Best of `rounds` rounds, each timing every configuration of both codes in
+    /// turn: the machine is shared, its load drifts over minutes, and the fastest
+    /// repeat of each is the one least disturbed.
+    fn measure(scene: &Scene, lab: &State, cycles: u64, rounds: usize, work: &Path) -> anyhow::Result<Self> {
+        let steps = cycles * scene.steps_per_cycle;
+        // As a run goes: uninterrupted between its density samples.
+        let run_block = scene.output.density_every;
+        let configs = lammps_configs();
+        let row = |code: &str, config: String, threads: usize| Measurement {
+            code: code.into(),
+            config,
+            threads,
+            n: scene.n,
+            steps,
+            seconds: f64::INFINITY,
+        };
+        let mut rows: Vec<Measurement> = [1, 2]
+            .into_iter()
+            .map(|t| row("vibrobed", format!("native, {t} thread(s)"), t))
+            .chain(configs.iter().map(|(config, t, _)| row("LAMMPS", config.to_string(), *t)))
+            .collect();
+        let mut round_ratios = Vec::new();
+        for _ in 0..rounds {
+            let mut round = vec![0.0; rows.len()];
+            for (k, r) in rows.iter_mut().enumerate() {
+                let seconds = match k.checked_sub(2) {
+                    None => time_native(scene, lab, steps, r.threads, run_block)?.0,
+                    Some(i) => {
+                        time_lammps(scene, lab, steps, &configs[i].2, &work.join(format!("lammps-{i}")))?
+                    }
+                };
+                r.seconds = r.seconds.min(seconds);
+                round[k] = r.n as f64 * steps as f64 / seconds;
+            }
+            let ratio = |t: usize| {
+                let best = |code: &str| {
+                    rows.iter()
+                        .zip(&round)
+                        .filter(|(r, _)| r.code == code && r.threads == t)
+                        .map(|(_, rate)| *rate)
+                        .fold(0.0, f64::max)
+                };
+                best("vibrobed") / best("LAMMPS")
+            };
+            round_ratios.push([ratio(1), ratio(2)]);
+        }
+        Ok(SideBySide { rows, round_ratios })
+    }
+
+    fn best(&self, code: &str, threads: usize) -> f64 {
+        self.rows
+            .iter()
+            .filter(|r| r.code == code && r.threads == threads)
+            .map(Measurement::rate)
+            .fold(0.0, f64::max)
+    }
+
+    /// Native's best over LAMMPS's best at `threads`, and the range of the rounds' ratios.
+    fn ratio(&self, threads: usize) -> (f64, f64, f64) {
+        let per_round = self.round_ratios.iter().map(|r| r[threads - 1]);
+        let lo = per_round.clone().fold(f64::INFINITY, f64::min);
+        let hi = per_round.fold(0.0, f64::max);
+        (self.best("vibrobed", threads) / self.best("LAMMPS", threads), lo, hi)
+    }
+}
+
+/// The history's columns; a file with others is not appended to.
+const HISTORY_HEADER: [&str; 12] = [
+    "date",
+    "git",
+    "machine_cores",
+    "lammps",
+    "model",
+    "frame",
+    "code",
+    "configuration",
+    "threads",
+    "n",
+    "steps",
+    "atom_steps_per_second",
+];
+
+/// Append the rows of one law to the history, after checking that its header is ours.
+fn append_history(history_csv: &Path, scene: &Scene, rows: &[Measurement]) -> anyhow::Result<()> {
+    if let Ok(text) = std::fs::read_to_string(history_csv) {
+        let header = text.lines().next().unwrap_or("");
+        anyhow::ensure!(
+            text.is_empty() || header == HISTORY_HEADER.join(","),
+            "{}: its header is `{header}`, not `{}`; give another --history file (this one is \
+             left as it is)",
+            history_csv.display(),
+            HISTORY_HEADER.join(",")
+        );
+    }
+    let new = std::fs::metadata(history_csv).map(|m| m.len() == 0).unwrap_or(true);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(history_csv)
+        .with_context(|| format!("cannot open {}", history_csv.display()))?;
+    let mut w = csv::Writer::from_writer(file);
+    if new {
+        w.write_record(HISTORY_HEADER)?;
+    }
+    let date = chrono::Local::now().format("%Y-%m-%d %H:%M").to_string();
+    let lammps = Engine::Lammps.version().unwrap_or_default();
+    for r in rows {
+        w.write_record([
+            date.clone(),
+            env!("VIBROBED_GIT_COMMIT").to_string(),
+            cores().to_string(),
+            lammps.clone(),
+            scene.model.name().to_string(),
+            scene.frame.name().to_string(),
+            r.code.clone(),
+            r.config.clone(),
+            r.threads.to_string(),
+            r.n.to_string(),
+            r.steps.to_string(),
+            format!("{:.0}", r.rate()),
+        ])?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+fn cores() -> usize {
+    std::thread::available_parallelism().map(|c| c.get()).unwrap_or(1)
+}
+
+/// The whole benchmark over `scenes` (one per law by default); returns the report
+/// text and appends to `history_csv`. The scaling table is of the first scene.
 pub fn bench(
-    scene: &Scene,
+    scenes: &[Scene],
     cycles: u64,
     scaling: &[usize],
     history_csv: &Path,
     work: &Path,
 ) -> anyhow::Result<String> {
     let mut out = String::new();
-    let lab = equilibrated(scene, 5)?;
-    let steps = cycles * scene.steps_per_cycle;
-    // As a run goes: uninterrupted between its density samples.
-    let run_block = scene.output.density_every;
-    let n = scene.n;
-    let configs: [(&str, usize, Launch); 4] = [
-        ("plain, 1 process", 1, Launch::default()),
-        (
-            "OPENMP styles, 1 thread",
-            1,
-            Launch {
-                args: vec!["-sf".into(), "omp".into(), "-pk".into(), "omp".into(), "1".into()],
-                ..Launch::default()
-            },
-        ),
-        (
-            "OPENMP styles, 2 threads",
-            2,
-            Launch {
-                args: vec!["-sf".into(), "omp".into(), "-pk".into(), "omp".into(), "2".into()],
-                omp_threads: 2,
-                mpi_ranks: 1,
-            },
-        ),
-        ("MPI, 2 processes", 2, Launch { mpi_ranks: 2, ..Launch::default() }),
-    ];
-    // Best of REPEATS rounds, each round timing every configuration of both codes
-    // in turn: the machine is shared, its load drifts over minutes, and the
-    // fastest repeat of each is the one least disturbed.
-    let mut rows: Vec<Measurement> = [1, 2]
-        .into_iter()
-        .map(|threads| Measurement {
-            code: "vibrobed".into(),
-            config: format!("native, {threads} thread(s)"),
-            threads,
-            n,
-            steps,
-            seconds: f64::INFINITY,
-        })
-        .chain(configs.iter().map(|(config, threads, _)| Measurement {
-            code: "LAMMPS".into(),
-            config: config.to_string(),
-            threads: *threads,
-            n,
-            steps,
-            seconds: f64::INFINITY,
-        }))
-        .collect();
-    for _ in 0..REPEATS {
-        for (k, row) in rows.iter_mut().enumerate() {
-            let seconds = match k.checked_sub(2) {
-                None => time_native(scene, &lab, steps, row.threads, run_block)?.0,
-                Some(i) => time_lammps(scene, &lab, steps, &configs[i].2, &work.join(format!("lammps-{i}")))?,
-            };
-            row.seconds = row.seconds.min(seconds);
-        }
-    }
-    let best = |code: &str, threads: usize| {
-        rows.iter()
-            .filter(|r| r.code == code && r.threads == threads)
-            .map(Measurement::rate)
-            .fold(0.0, f64::max)
-    };
-    let _ = writeln!(
-        out,
-        "Bed: {} ({} discs, {} model, W = {}), {} steps from an equilibrated state, same deck for both \
-         codes; best of {REPEATS} rounds over all configurations. LAMMPS times are its own loop times.\n",
-        scene.name,
-        n,
-        scene.model.name(),
-        scene.width,
-        steps
+    let mut summary = String::from(
+        "| law | frame | native 1 | best LAMMPS 1 | ratio 1 (rounds) | native 2 | best LAMMPS 2 | ratio 2 \
+         (rounds) |\n|---|---|---|---|---|---|---|---|\n",
     );
-    let _ =
-        writeln!(out, "| code | configuration | threads | atom-steps/s | seconds |\n|---|---|---|---|---|");
-    for r in &rows {
+    for scene in scenes {
+        let lab = equilibrated(scene, 5)?;
+        let steps = cycles * scene.steps_per_cycle;
+        let side = SideBySide::measure(scene, &lab, cycles, REPEATS, work)?;
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {:.3e} | {:.2} |",
-            r.code,
-            r.config,
-            r.threads,
-            r.rate(),
-            r.seconds
+            "## {} ({} frame)\n\nBed: {} ({} discs, W = {}), {} steps from an equilibrated state, same deck \
+             for both codes; best of {REPEATS} rounds over all configurations. LAMMPS times are its own \
+             loop times.\n",
+            scene.model.name(),
+            scene.frame.name(),
+            scene.name,
+            scene.n,
+            scene.width,
+            steps
         );
-    }
-    let (r1, r2) = (best("vibrobed", 1) / best("LAMMPS", 1), best("vibrobed", 2) / best("LAMMPS", 2));
-    let _ = writeln!(out, "\nRatio, one thread (native / best LAMMPS on one thread): **{r1:.1}x**");
-    let _ = writeln!(out, "Ratio, two threads (native / best LAMMPS on two threads): **{r2:.1}x**\n");
+        let _ = writeln!(
+            out,
+            "| code | configuration | threads | atom-steps/s | seconds |\n|---|---|---|---|---|"
+        );
+        for r in &side.rows {
+            let _ = writeln!(
+                out,
+                "| {} | {} | {} | {:.3e} | {:.2} |",
+                r.code,
+                r.config,
+                r.threads,
+                r.rate(),
+                r.seconds
+            );
+        }
+        let ((r1, lo1, hi1), (r2, lo2, hi2)) = (side.ratio(1), side.ratio(2));
+        let _ = writeln!(
+            out,
+            "\nRatio, one thread (native / best LAMMPS on one thread): **{r1:.1}x** (rounds {lo1:.1}-{hi1:.1})"
+        );
+        let _ = writeln!(
+            out,
+            "Ratio, two threads (native / best LAMMPS on two threads): **{r2:.1}x** (rounds {lo2:.1}-{hi2:.1})\n"
+        );
+        let _ = writeln!(
+            summary,
+            "| {} | {} | {:.3e} | {:.3e} | **{r1:.1}x** ({lo1:.1}-{hi1:.1}) | {:.3e} | {:.3e} | **{r2:.1}x** \
+             ({lo2:.1}-{hi2:.1}) |",
+            scene.model.name(),
+            scene.frame.name(),
+            side.best("vibrobed", 1),
+            side.best("LAMMPS", 1),
+            side.best("vibrobed", 2),
+            side.best("LAMMPS", 2),
+        );
 
-    // Where the time goes, one thread, each part of the step on its own (unfused).
-    let (seconds, p, _) = time_native(scene, &lab, steps, 1, 1)?;
-    let part = |d: std::time::Duration| 100.0 * d.as_secs_f64() / seconds;
-    let _ = writeln!(
-        out,
-        "Native time per part of the step (one thread): forces with the final kick {:.0} %, kick + drift \
-         with the first ledger half {:.0} %, neighbour list {:.0} %.\n",
-        part(p.forces),
-        part(p.kick_drift),
-        part(p.neighbours)
-    );
+        // Where the time goes, one thread, each part of the step on its own (unfused).
+        let (seconds, p, _) = time_native(scene, &lab, steps, 1, 1)?;
+        let part = |d: std::time::Duration| 100.0 * d.as_secs_f64() / seconds;
+        let _ = writeln!(
+            out,
+            "Native time per part of the step (one thread): forces with the final kick {:.0} %, kick + \
+             drift with the first ledger half {:.0} %, neighbour list {:.0} %.\n",
+            part(p.forces),
+            part(p.kick_drift),
+            part(p.neighbours)
+        );
+        append_history(history_csv, scene, &side.rows)?;
+    }
+    out = format!("# Speed, native against LAMMPS\n\n{summary}\n{out}");
 
     let best_of = |f: &mut dyn FnMut() -> anyhow::Result<f64>| -> anyhow::Result<f64> {
         let mut best = f64::INFINITY;
@@ -198,10 +333,14 @@ pub fn bench(
         }
         Ok(best)
     };
-    // Cost against N: widen the bed at the Fig. 1 depth (N / W = 9.8).
+    // Cost against N: widen the first bed at the Fig. 1 depth (N / W = 9.8).
+    let scene = &scenes[0];
+    let run_block = scene.output.density_every;
     let _ = writeln!(
         out,
-        "| N | W | atom-steps/s, 1 thread | atom-steps/s, 2 threads | bytes per disc |\n|---|---|---|---|---|"
+        "## Cost against N ({})\n\n| N | W | atom-steps/s, 1 thread | atom-steps/s, 2 threads | bytes per disc \
+         |\n|---|---|---|---|---|",
+        scene.model.name()
     );
     for &m in scaling {
         let mut s = scene.clone();
@@ -222,30 +361,6 @@ pub fn bench(
         );
     }
 
-    let new = !history_csv.exists();
-    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(history_csv)?;
-    if new {
-        writeln!(
-            f,
-            "date,git,machine_cores,lammps,code,configuration,threads,n,steps,atom_steps_per_second"
-        )?;
-    }
-    let date = chrono::Local::now().format("%Y-%m-%d %H:%M").to_string();
-    let cores = std::thread::available_parallelism().map(|c| c.get()).unwrap_or(1);
-    let lammps = Engine::Lammps.version().unwrap_or_default().replace(',', " ");
-    for r in &rows {
-        writeln!(
-            f,
-            "{date},{},{cores},{lammps},{},{},{},{},{},{:.0}",
-            env!("VIBROBED_GIT_COMMIT"),
-            r.code,
-            r.config,
-            r.threads,
-            r.n,
-            r.steps,
-            r.rate()
-        )?;
-    }
     // The processor, where the system names it (Linux).
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
@@ -259,7 +374,9 @@ pub fn bench(
         .unwrap_or_else(|| "processor not named".to_string());
     let _ = writeln!(
         out,
-        "\nMachine: {cores} cores ({cpu}); {lammps}; vibrobed git {}. History: {}",
+        "\nMachine: {} cores ({cpu}); {}; vibrobed git {}. History: {}",
+        cores(),
+        Engine::Lammps.version().unwrap_or_default(),
         env!("VIBROBED_GIT_COMMIT"),
         history_csv.display()
     );

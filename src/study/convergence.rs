@@ -23,7 +23,7 @@ use crate::io::template;
 use crate::observe::density::DensityProfile;
 use crate::observe::distance::max_distance;
 use crate::observe::surface;
-use crate::physics::state::{Snapshot, State};
+use crate::physics::state::State;
 use crate::scene::Scene;
 use crate::scene::initial::equilibrated;
 use crate::sim::integrator::{SKIN, Simulation};
@@ -70,16 +70,6 @@ fn simulate(s: &Scene, lab: &State, steps: u64) -> anyhow::Result<Simulation> {
     let mut sim = Simulation::new(s.setup(), &lab)?;
     sim.advance(steps)?;
     Ok(sim)
-}
-
-fn frame_of(sim: &Simulation) -> Snapshot {
-    Snapshot {
-        step: sim.step,
-        time: Some(sim.time()),
-        id: sim.id.clone(),
-        x: sim.x.clone(),
-        v: sim.v.clone(),
-    }
 }
 
 /// rho(y, phase) and h(x) profiles of a run of `PROFILE_CYCLES` cycles.
@@ -156,8 +146,11 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
         let start = equilibrated(&small, 3)?;
         // Positions: reference at dt / 16 of the finest.
         let fine = STEPS_PER_CYCLE.last().unwrap() * REFERENCE_FACTOR;
-        let reference =
-            frame_of(&simulate(&with_dt(&small, fine), &start, (HORIZON * fine as f64).round() as u64)?);
+        let reference = Simulation::snapshot(&simulate(
+            &with_dt(&small, fine),
+            &start,
+            (HORIZON * fine as f64).round() as u64,
+        )?);
         // Throughputs of the Fig. 1 bed at 1/2500 on one thread, native and LAMMPS.
         let fig1 = scene(sets, &["cycles=1".into()])?;
         let fig1_start = equilibrated(&fig1, 1)?;
@@ -214,7 +207,7 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
         for &spc in STEPS_PER_CYCLE {
             let s = with_dt(&small, spc);
             let steps = (HORIZON * spc as f64).round() as u64;
-            let native_err = max_distance(&frame_of(&simulate(&s, &start, steps)?), &reference)?;
+            let native_err = max_distance(&Simulation::snapshot(&simulate(&s, &start, steps)?), &reference)?;
             let lammps_err = if lammps {
                 let settings = DeckSettings {
                     steps,

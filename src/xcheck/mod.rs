@@ -17,7 +17,7 @@ pub mod suite;
 use crate::engine::deck::DeckSettings;
 use crate::engine::log::ThermoLog;
 use crate::engine::{Engine, EngineRun, run_engine};
-use crate::physics::state::{Snapshot, State};
+use crate::physics::state::State;
 use crate::scene::Scene;
 use crate::sim::integrator::{Simulation, next_multiple};
 
@@ -25,13 +25,7 @@ use crate::sim::integrator::{Simulation, next_multiple};
 /// steps (frame of integration), and step, t, vcm_x, vcm_y every `thermo_every`.
 pub fn native_run(scene: &Scene, lab: &State, settings: &DeckSettings) -> anyhow::Result<EngineRun> {
     let mut sim = Simulation::new(scene.setup(), lab)?;
-    let snap = |sim: &Simulation| Snapshot {
-        step: sim.step,
-        time: Some(sim.time()),
-        id: sim.id.clone(),
-        x: sim.x.clone(),
-        v: sim.v.clone(),
-    };
+    let snap = Simulation::snapshot;
     let vcm = |sim: &Simulation| {
         let n = sim.len() as f64;
         let s = sim.v.iter().fold(crate::Vec2::zeros(), |a, v| a + v) / n;
