@@ -21,6 +21,7 @@ const TEMPLATES: &[(&str, &str)] = &[
     ("paper/nowave.md", include_str!("../../templates/paper/nowave.md")),
     ("paper/onset.md", include_str!("../../templates/paper/onset.md")),
     ("paper/near_onset.md", include_str!("../../templates/paper/near_onset.md")),
+    ("paper/onset_others.md", include_str!("../../templates/paper/onset_others.md")),
     ("paper/detector.md", include_str!("../../templates/paper/detector.md")),
     ("paper/depth.md", include_str!("../../templates/paper/depth.md")),
     ("paper/macros.md", include_str!("../../templates/paper/macros.md")),

@@ -107,6 +107,7 @@ fn build(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
         detector::section(out)?,
         onset::section(sweeps, out)?,
         onset::near_section(sweeps, out)?,
+        onset::others_section(sweeps, out, &ONSETS[1..])?,
         fig1::section(out)?,
         fig2.text.clone(),
         fig2::lammps_section(out)?,

@@ -45,6 +45,63 @@ fn show(v: Option<f64>) -> String {
     v.map_or("-".into(), |v| format!("{v}"))
 }
 
+/// A bracket in words: the onset's bracket, the window of waves above it, and
+/// each probe's seeds with waves.
+fn described(onset: &Onset, b: &Bracket) -> (String, String, String) {
+    let scanned = onset
+        .scan
+        .iter()
+        .all(|v| b.probes.iter().any(|p| (p.0 - v).abs() < 1e-9 && p.2 >= onset.seeds.len()));
+    let bracket = match (b.low, b.high) {
+        (Some(lo), Some(hi)) => format!("({lo}, {hi}]"),
+        (None, Some(hi)) => format!("<= {hi} (waves at the lowest value probed)"),
+        _ if b.probes.is_empty() => "not probed yet".into(),
+        _ if !scanned => "scan in progress".into(),
+        _ => format!("none up to {}", show(b.probes.iter().map(|p| p.0).reduce(f64::max))),
+    };
+    let window = match (b.window_end, b.next_none) {
+        (Some(end), Some(none)) => format!("waves to {end}, none at {none}"),
+        (Some(end), None) => format!("waves to {end} (the highest probed)"),
+        _ => "-".into(),
+    };
+    let probes = b.probes.iter().map(|(v, w, n)| format!("{v}: {w}/{n}")).collect::<Vec<_>>().join(", ");
+    (bracket, window, probes)
+}
+
+#[derive(Serialize)]
+struct OtherRow {
+    point: String,
+    bracket: String,
+    window: String,
+    probes: String,
+}
+
+/// The other onset searches (the no-wave cases, Fig. 3), each point's bracket as
+/// measured so far, with the contrast cut its file states.
+pub fn others_section(sweeps: &Path, out: &Path, names: &[&str]) -> anyhow::Result<String> {
+    let mut searches = Vec::new();
+    for name in names {
+        let Ok(onset) = Onset::load(&sweeps.join(format!("{name}.toml"))) else { continue };
+        let Some(results) = read_rows(out, name) else {
+            searches.push(json!({ "name": name, "found": false }));
+            continue;
+        };
+        let rows: Vec<OtherRow> = onset
+            .brackets(&results)
+            .iter()
+            .map(|b| {
+                let (bracket, window, probes) = described(&onset, b);
+                OtherRow { point: b.labels.join(", "), bracket, window, probes }
+            })
+            .collect();
+        searches.push(json!({
+            "name": name, "found": true, "rows": rows, "key": onset.key, "scan": onset.scan,
+            "seeds": onset.seeds.len(), "cut": onset.detector.contrast_cut, "resolution": onset.resolution,
+        }));
+    }
+    render("onset_others", json!({ "searches": searches }))
+}
+
 /// The brackets of the onset search in `out`, planned from its file in `sweeps`.
 pub fn brackets(sweeps: &Path, out: &Path) -> Option<(Onset, Vec<Bracket>)> {
     let onset = Onset::load(&sweeps.join(format!("{ONSET_FIG2}.toml"))).ok()?;
@@ -60,27 +117,12 @@ pub fn section(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
     let mut csv = String::from("gamma,g_s_over_2pi2,onset_low,onset_high,onset,window_end,next_none\n");
     let mut rows = Vec::new();
     let mut series: Vec<Series> = Vec::new();
-    let scanned = |b: &Bracket| {
-        onset.scan.iter().all(|v| b.probes.iter().any(|p| (p.0 - v).abs() < 1e-9 && p.2 >= onset.seeds.len()))
-    };
     for b in &brackets {
         let (gamma, g) = (b.labels[0].clone(), b.labels[1].clone());
         let case = case_name(
             gamma.replace("+", " ").split(' ').next().and_then(|v| v.parse().ok()).unwrap_or(f64::NAN),
         );
-        let bracket = match (b.low, b.high) {
-            (Some(lo), Some(hi)) => format!("({lo}, {hi}]"),
-            (None, Some(hi)) => format!("<= {hi} (waves at the lowest value probed)"),
-            _ if b.probes.is_empty() => "not probed yet".into(),
-            _ if !scanned(b) => "scan in progress".into(),
-            _ => format!("none up to {}", show(b.probes.iter().map(|p| p.0).reduce(f64::max))),
-        };
-        let window = match (b.window_end, b.next_none) {
-            (Some(end), Some(none)) => format!("waves to {end}, none at {none}"),
-            (Some(end), None) => format!("waves to {end} (the highest probed)"),
-            _ => "-".into(),
-        };
-        let probes = b.probes.iter().map(|(v, w, n)| format!("{v}: {w}/{n}")).collect::<Vec<_>>().join(", ");
+        let (bracket, window, probes) = described(&onset, b);
         let _ = writeln!(
             csv,
             "{gamma},{g},{},{},{},{},{}",

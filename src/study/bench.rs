@@ -291,14 +291,14 @@ pub fn bench(
             );
         }
         let ((r1, lo1, hi1), (r2, lo2, hi2)) = (side.ratio(1), side.ratio(2));
-        let _ = writeln!(
-            out,
-            "\nRatio, one thread (native / best LAMMPS on one thread): **{r1:.1}x** (rounds {lo1:.1}-{hi1:.1})"
-        );
-        let _ = writeln!(
-            out,
-            "Ratio, two threads (native / best LAMMPS on two threads): **{r2:.1}x** (rounds {lo2:.1}-{hi2:.1})\n"
-        );
+        out.push('\n');
+        for (on, (r, lo, hi)) in [("one thread", side.ratio(1)), ("two threads", side.ratio(2))] {
+            let _ = writeln!(
+                out,
+                "Ratio, {on} (native / best LAMMPS on {on}): **{r:.1}x** (rounds {lo:.1}-{hi:.1})"
+            );
+        }
+        out.push('\n');
         let _ = writeln!(
             summary,
             "| {} | {} | {:.3e} | {:.3e} | **{r1:.1}x** ({lo1:.1}-{hi1:.1}) | {:.3e} | {:.3e} | **{r2:.1}x** \
@@ -338,8 +338,8 @@ pub fn bench(
     let run_block = scene.output.density_every;
     let _ = writeln!(
         out,
-        "## Cost against N ({})\n\n| N | W | atom-steps/s, 1 thread | atom-steps/s, 2 threads | bytes per disc \
-         |\n|---|---|---|---|---|",
+        "## Cost against N ({})\n\n| N | W | atom-steps/s, 1 thread | atom-steps/s, 2 threads | \
+         bytes per disc |\n|---|---|---|---|---|",
         scene.model.name()
     );
     for &m in scaling {
