@@ -4,12 +4,18 @@
 //!
 //! Stable means: the run finishes (no NaN, no centre on or through a wall: the
 //! simulator stops on either), every disc ends inside the container, and the
-//! energy budget closes every cycle to `BUDGET_PER_CYCLE` of the energy that
-//! passes through the contacts in that cycle: the dissipation plus the kinetic
-//! energy at the cycle's start and end. (Relative to the dissipation alone, as
-//! thermo.csv reports it, a weakly damped disc bouncing at 50 d/cycle shows 1e-2:
-//! its O((omega dt)^2) ledger error is set by the impact energy, ~100 times the
-//! little it dissipates. The paper's bed closes to ~3e-4 of its dissipation.)
+//! energy budget closes. Closes means two things. Every cycle's budget error
+//! stays below `BUDGET_PER_CYCLE` of the energy that passes through the contacts
+//! in that cycle (the dissipation plus the kinetic energy at the cycle's start
+//! and end): a ceiling that only a run gone wrong reaches (relative to the
+//! dissipation alone, as thermo.csv reports it, a weakly damped disc bouncing at
+//! 50 d/cycle shows 1e-2: its ledger error is set by the impact energy, ~100
+//! times the little it dissipates). And the error converges: the same scene at
+//! dt/2 shows at most half of it, where the scheme's second order predicts a
+//! quarter (measured: 3.9-4.4 on every scene here, 12.8 on the thrown hertz
+//! disc, 2.3 on hooke at the stiffest accurate k, where omega dt = 0.6 is not yet
+//! small). A ledger that drops or doubles a term makes an error that does not
+//! shrink with dt, however small it is.
 
 use std::path::Path;
 use vibrobed::Vec2;
@@ -33,8 +39,36 @@ fn scene(sets: &[&str]) -> Scene {
 
 /// Run and check the three conditions of stability; returns the worst cycle's budget error.
 fn assert_stable(scene: &Scene, dir: &Path) -> f64 {
-    let out = dir.join("run");
-    let summary = run(scene, &RunOptions::new(&out)).unwrap_or_else(|e| panic!("{}: {e:#}", scene.name));
+    let worst = stable_budget(scene, &dir.join("run"));
+    // The budget error must shrink with dt as the scheme's order says: the
+    // ledger is second order in dt (`vibrobed convergence`: the budget converges
+    // at order 2), so the same scene at dt/2 should show about a quarter of it,
+    // while a ledger that misses or doubles a term shows an error that does not
+    // shrink. Required: at least half that, order 1 (the halved run is another
+    // realisation of a chaotic bed, so its error scatters about the quarter).
+    let mut fine = scene.clone();
+    fine.steps_per_cycle *= 2;
+    fine.steps *= 2;
+    fine.output.density_every *= 2;
+    fine.output.dump_every *= 2;
+    let finer = stable_budget(&fine, &dir.join("half-dt"));
+    println!(
+        "{}: budget error {worst:.2e} at dt, {finer:.2e} at dt/2 (ratio {:.1})",
+        scene.name,
+        worst / finer
+    );
+    assert!(
+        worst >= 2.0 * finer,
+        "{}: the budget error does not converge: {worst:.2e} at dt, {finer:.2e} at dt/2",
+        scene.name
+    );
+    worst
+}
+
+/// Run `scene` into `out`, check that it stays stable (finishes, every disc
+/// inside), and return its worst cycle's budget error.
+fn stable_budget(scene: &Scene, out: &Path) -> f64 {
+    let summary = run(scene, &RunOptions::new(out)).unwrap_or_else(|e| panic!("{}: {e:#}", scene.name));
     let last = dump::read(&out.join("final.lammpstrj")).unwrap().pop().unwrap();
     let bottom = scene.container().y_b(last.time.unwrap());
     for (id, p) in last.id.iter().zip(&last.x) {
