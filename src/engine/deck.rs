@@ -40,7 +40,8 @@ pub struct DeckSettings {
     pub dump_every: u64,
     pub thermo_every: u64,
     /// LAMMPS's spatial sort of its atoms (its default). Off, LAMMPS sums its
-    /// forces in the data file's order, as the native code does (LAMMPS only).
+    /// forces in the data file's order, another order than its own, as the
+    /// native code's is (LAMMPS only).
     pub sort_atoms: bool,
 }
 

@@ -337,7 +337,7 @@ fn engines_section(
     }
     // Verdict over independent starts: is native farther from LIGGGHTS than LAMMPS is?
     // Control: LAMMPS with its atoms left in the data file's order (the same
-    // physics, every force summed in another order, as native sums them),
+    // physics, every force summed in another order, as native's own order is),
     // against LIGGGHTS. A skin change is too weak a control: it keeps LAMMPS's
     // atom order and reorders only within the lists (measured: over 24 starts
     // native is 1.3-1.6x farther from LIGGGHTS than LAMMPS at skin 0.5 in every
