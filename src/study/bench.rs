@@ -47,7 +47,7 @@ pub fn time_native(
 ) -> anyhow::Result<(f64, Timings, usize)> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     pool.install(|| {
-        let mut sim = Simulation::new(scene.setup(), &lab)?;
+        let mut sim = Simulation::new(scene.setup(), lab)?;
         sim.profile = Some(Timings::default());
         // Both threads on every block: this measures what two threads do (a run
         // drops to one while the second core is busy elsewhere, see `team::Pace`).
