@@ -104,6 +104,9 @@ struct Grid {
     fill: Vec<u32>,
     /// Each particle's cell.
     cell_of: Vec<u32>,
+    /// Whether the particles are in cell order (`cell_items` is 0, 1, 2, ...):
+    /// then a column's cells hold one run of consecutive particles.
+    in_order: bool,
 }
 
 impl NeighbourList {
@@ -320,6 +323,7 @@ impl NeighbourList {
             g.cell_items[g.fill[c] as usize] = i as u32;
             g.fill[c] += 1;
         }
+        g.in_order = g.cell_items.iter().enumerate().all(|(k, &i)| i as usize == k);
         Ok(())
     }
 
@@ -393,6 +397,7 @@ impl Grid {
         for (k, item) in self.cell_items.iter_mut().enumerate() {
             *item = k as u32;
         }
+        self.in_order = true;
     }
 
     #[inline(always)]
@@ -418,6 +423,28 @@ impl Grid {
         for i in half.particles.clone() {
             let p = &x[i];
             let (cx, cy) = self.cell_xy(p);
+            if self.in_order {
+                // The same stencil as below, where the particles are in cell order:
+                // i's own cell after i and the N cell are one run of particles, the
+                // SE, E and NE cells another, so no cell needs looking up.
+                let start = |cell: usize| cell_start[cell] as usize;
+                let own = cx * rows + cy;
+                let up = i + 1..start(own + 1 + usize::from(cy + 1 < rows));
+                let east = if cx + 1 < cols {
+                    start((cx + 1) * rows + cy.saturating_sub(1))..start((cx + 1) * rows + (cy + 2).min(rows))
+                } else {
+                    0..0
+                };
+                let mut len = half.neighbours.len();
+                half.neighbours.resize(len + up.len() + east.len(), 0);
+                for j in up.chain(east) {
+                    half.neighbours[len] = j as u32;
+                    len += usize::from((p - x[j]).norm_squared() < self.reach2);
+                }
+                half.neighbours.truncate(len);
+                half.start.push(len as u32);
+                continue;
+            }
             // The nine cells around i's in index order, keeping only particles
             // above i: each pair is met once, in the list of its lower particle, so
             // every list is ascending (which the force pass relies on). In space
@@ -476,6 +503,31 @@ mod tests {
                 assert!(seen.insert((i.min(j as usize), i.max(j as usize))), "pair ({i}, {j}) listed twice");
             }
         }
+    }
+
+    /// Positions in cell order take the run-by-run search: it lists exactly what
+    /// the cell-by-cell search lists, in the same order.
+    #[test]
+    fn a_state_in_cell_order_lists_the_same_pairs_in_the_same_order() {
+        let x = random_state(1500, 40.0, 25.0, 5);
+        let mut sorted = NeighbourList::new(1.122, 0.3);
+        let mut xs = x.clone();
+        let mut binned = Ok(());
+        let (list, slot) = (Phased::new(&mut sorted), Phased::new(&mut binned));
+        let view = Disjoint::new(&mut xs);
+        let none = |_: &[u32]| {};
+        let positions = Positions::Sorted { x: &view, others: &none };
+        Team::new(1).run(|m| NeighbourList::build_shared(&list, &slot, &positions, m)).unwrap();
+        assert!(sorted.grid.in_order);
+        assert_exact(&sorted, &xs);
+        let mut general = NeighbourList::new(1.122, 0.3);
+        general.bin(&xs).unwrap();
+        general.grid.in_order = false;
+        general.split();
+        for h in 0..2 {
+            general.grid.search(&xs, &mut general.halves[h]);
+        }
+        assert_eq!(general.halves(), sorted.halves());
     }
 
     #[test]
