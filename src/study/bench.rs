@@ -292,7 +292,7 @@ pub fn bench(
         }
         let ((r1, lo1, hi1), (r2, lo2, hi2)) = (side.ratio(1), side.ratio(2));
         out.push('\n');
-        for (on, (r, lo, hi)) in [("one thread", side.ratio(1)), ("two threads", side.ratio(2))] {
+        for (on, (r, lo, hi)) in [("one thread", (r1, lo1, hi1)), ("two threads", (r2, lo2, hi2))] {
             let _ = writeln!(
                 out,
                 "Ratio, {on} (native / best LAMMPS on {on}): **{r:.1}x** (rounds {lo:.1}-{hi:.1})"

@@ -239,12 +239,11 @@ pub fn ensemble(runs: &[RunObservables], cooling: &[f64], height_bins: usize) ->
             });
         }
     }
-    let kinetic = (0..phases)
-        .map(|p| estimate(&runs.iter().map(|r| r.kinetic_per_phase[p]).collect::<Vec<_>>()))
-        .collect();
-    let temperature = (0..phases)
-        .map(|p| estimate(&runs.iter().map(|r| r.temperature_per_phase[p]).collect::<Vec<_>>()))
-        .collect();
+    let per_phase = |of: fn(&RunObservables) -> &[f64]| -> Vec<Estimate> {
+        (0..phases).map(|p| estimate(&runs.iter().map(|r| of(r)[p]).collect::<Vec<_>>())).collect()
+    };
+    let kinetic = per_phase(|r| &r.kinetic_per_phase);
+    let temperature = per_phase(|r| &r.temperature_per_phase);
     // A run without heaps is a NaN among the others, not left out.
     let heaps: Vec<f64> = runs.iter().map(|r| r.heaps.unwrap_or(f64::NAN)).collect();
     Ensemble {
