@@ -267,6 +267,24 @@ fn a_sweep_records_every_run_and_an_interrupted_one_does_only_what_is_missing() 
 }
 
 #[test]
+fn a_sweep_records_a_scene_its_checks_refuse_once_and_does_not_retry_it() {
+    let dir = tempfile::tempdir().unwrap();
+    // Without allow_unstable_dt, dt = 1/20 cycle is refused before the first step.
+    let sweep = "name = \"t\"\n[set]\nn = 100\nwidth = 20.0\ncycles = 1\n\
+                 [[axis]]\nkeys = [\"steps_per_cycle\"]\nvalues = [2500, 20]\n";
+    std::fs::write(dir.path().join("t.toml"), sweep).unwrap();
+    let o = vibrobed(&["sweep", "t.toml", "--out", "s", "--jobs", "2"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    let full = std::fs::read_to_string(dir.path().join("s/results.csv")).unwrap();
+    let refused: Vec<&str> = full.lines().filter(|r| r.contains(",refused,")).collect();
+    assert_eq!(refused.len(), 1, "{full}");
+    assert!(refused[0].contains("beyond the stability bound"), "the reason is kept: {full}");
+    assert_eq!(full.lines().filter(|r| r.contains(",ok,")).count(), 1, "{full}");
+    let o = vibrobed(&["sweep", "t.toml", "--out", "s"], dir.path());
+    assert!(text(&o).contains("0 runs done now") && text(&o).contains("2 already done"), "{}", text(&o));
+}
+
+#[test]
 fn a_sweep_file_with_a_bad_value_is_refused_before_anything_runs() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(
@@ -395,9 +413,15 @@ fn the_paper_report_renders_from_a_folder_without_results_and_says_what_is_missi
         vibrobed(&["paper", "--report-only", "--out", "p", "--sweeps", sweeps.to_str().unwrap()], dir.path());
     assert!(o.status.success(), "{}", text(&o));
     let report = std::fs::read_to_string(dir.path().join("p/REPORT.md")).unwrap();
-    for sweep in
-        ["null-still", "onset-fig2", "fig2-near-onset", "fig1-native", "fig2-accel", "nowave", "depth"]
-    {
+    for sweep in [
+        "null-still",
+        "onset-fig2",
+        "fig2-near-onset",
+        "fig3-near-onset",
+        "fig1-native",
+        "fig2-accel",
+        "nowave",
+    ] {
         assert!(report.contains(&format!("`{sweep}` has no results")), "{sweep}:\n{report}");
     }
 }

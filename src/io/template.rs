@@ -22,6 +22,7 @@ const TEMPLATES: &[(&str, &str)] = &[
     ("paper/onset.md", include_str!("../../templates/paper/onset.md")),
     ("paper/near_onset.md", include_str!("../../templates/paper/near_onset.md")),
     ("paper/onset_others.md", include_str!("../../templates/paper/onset_others.md")),
+    ("paper/fig3_near_onset.md", include_str!("../../templates/paper/fig3_near_onset.md")),
     ("paper/detector.md", include_str!("../../templates/paper/detector.md")),
     ("paper/depth.md", include_str!("../../templates/paper/depth.md")),
     ("paper/macros.md", include_str!("../../templates/paper/macros.md")),

@@ -2,7 +2,7 @@
 //! fits (Eq. 6), and the same scenes in LAMMPS. Fig. 3 reads its sweep the
 //! same way ([`reading`]).
 
-use super::fit::{Fit, verdict};
+use super::fit::{Fit, design_of, joint_verdict};
 use super::{G, GAMMA, by_point, case_name, pm, read_rows, render, wave_length, write_csv};
 use crate::io::plot::{self, Series};
 use crate::observe::statistics::{Estimate, compare, estimate, student_t_quantile};
@@ -24,6 +24,33 @@ pub const PAPER_FITS: &[(&str, f64, f64, f64, f64)] = &[
 ];
 
 pub const CASE_COLOURS: [RGBColor; 3] = [BLUE, RED, GREEN];
+
+/// The g_s points of the paper's own fits (single runs): case I without its last
+/// two points, and with them; cases II and III over the whole range. Read off
+/// Fig. 2 (0.25 apart above the paper's lower limit 0.75); the estimate of the
+/// paper's uncertainty rests on them.
+fn paper_design(fit_name: &str) -> Vec<f64> {
+    let upto =
+        |hi: f64| (0..).map(|k| 1.0 + 0.25 * k as f64).take_while(|g| *g <= hi + 1e-9).collect::<Vec<_>>();
+    match fit_name {
+        "I" => upto(2.0),
+        _ => upto(2.5),
+    }
+}
+
+/// A fit against the paper's line of the same name, in one joint test of
+/// intercept and slope (`fit::joint_verdict`): the paper's (lambda_s0, alpha),
+/// the statistic and whether they agree. None without a paper line or a statistic.
+pub fn against_paper(name: &str, fit: &Fit) -> Option<((f64, f64), f64, bool)> {
+    let p = PAPER_FITS.iter().find(|p| p.0 == name)?;
+    let (q, ok) = joint_verdict(fit, (p.2, p.3), design_of(&paper_design(name)))?;
+    Some(((p.2, p.3), q, ok))
+}
+
+/// The joint verdict in words.
+pub fn agreement(ok: bool) -> &'static str {
+    if ok { "**agrees**" } else { "**disagrees**" }
+}
 
 /// The fits of one reading of Fig. 2 (or of Fig. 3), by case label.
 pub struct Reading {
@@ -98,10 +125,9 @@ struct FitCells {
     runs: usize,
     intercept: String,
     slope: String,
-    paper_intercept: String,
-    paper_slope: String,
-    verdict_intercept: String,
-    verdict_slope: String,
+    paper: String,
+    chi2: String,
+    verdict: String,
 }
 
 impl Reading {
@@ -120,39 +146,41 @@ impl Reading {
     pub fn fit_rows(&self, csv: &mut String, label: &str) -> Vec<FitRow> {
         let mut rows = Vec::new();
         for (name, _, fit) in &self.fits {
-            let paper = PAPER_FITS.iter().find(|p| p.0 == name);
             let cells = fit.map(|f| {
                 let (ci0, ci1) = (f.ci(f.se_intercept), f.ci(f.se_slope));
-                let _ = writeln!(csv, "{label},{name},{},{},{ci0},{},{ci1}", f.n, f.intercept, f.slope);
-                let (p0, p1, v0, v1) = match paper {
-                    Some(p) => (
-                        p.2.to_string(),
-                        p.3.to_string(),
-                        verdict(p.2, f.intercept, ci0),
-                        verdict(p.3, f.slope, ci1),
-                    ),
-                    None => ("-".into(), "-".into(), "-".into(), "-".into()),
-                };
+                let joint = against_paper(name, &f);
+                let (q, ok) = joint.map_or((f64::NAN, String::new()), |j| (j.1, j.2.to_string()));
+                let _ =
+                    writeln!(csv, "{label},{name},{},{},{ci0},{},{ci1},{q},{ok}", f.n, f.intercept, f.slope);
                 FitCells {
                     runs: f.n,
                     intercept: format!("{:.1} ± {ci0:.1}", f.intercept),
                     slope: format!("{:.1} ± {ci1:.1}", f.slope),
-                    paper_intercept: p0,
-                    paper_slope: p1,
-                    verdict_intercept: v0,
-                    verdict_slope: v1,
+                    paper: joint.map_or("-".into(), |j| format!("{} + {} g", j.0.0, j.0.1)),
+                    chi2: joint.map_or("-".into(), |j| format!("{:.2}", j.1)),
+                    verdict: joint.map_or("-".into(), |j| agreement(j.2).to_string()),
                 }
             });
             rows.push(FitRow { name: name.clone(), fit: cells });
         }
         rows
     }
+
+    /// Each fit's joint verdict against the paper, in words, by fit name.
+    pub fn verdicts(&self) -> Vec<(String, String)> {
+        let word = |name: &str, fit: &Option<Fit>| match fit {
+            None => "no fit (< 3 runs with waves)".to_string(),
+            Some(f) => against_paper(name, f)
+                .map_or("-".into(), |j| format!("{} (chi-square {:.2}, {} runs)", agreement(j.2), j.1, f.n)),
+        };
+        self.fits.iter().map(|(name, _, fit)| (name.clone(), word(name, fit))).collect()
+    }
 }
 
 /// What one reading of Fig. 2 shows, for choosing between the readings.
 #[derive(Serialize)]
 struct ReadingSummary {
-    label: &'static str,
+    label: String,
     first_i: String,
     last_i: String,
     /// Points with waves in every seed, cases I, II, III.
@@ -162,22 +190,12 @@ struct ReadingSummary {
 }
 
 impl ReadingSummary {
-    fn of(label: &'static str, r: &Reading) -> ReadingSummary {
+    fn of(label: String, r: &Reading) -> ReadingSummary {
         let span = r.span.iter().find(|p| p.0 == 2.0).and_then(|p| p.1);
         let count = |gamma: f64| r.points.iter().filter(|p| p.0 == gamma && p.4 > 0 && p.3 == p.4).count();
-        let (mut agreeing, mut decided) = (0, 0);
-        for (name, _, fit) in &r.fits {
-            let (Some(f), Some(p)) = (fit, PAPER_FITS.iter().find(|p| p.0 == name)) else { continue };
-            for (paper, ours, half) in
-                [(p.2, f.intercept, f.ci(f.se_intercept)), (p.3, f.slope, f.ci(f.se_slope))]
-            {
-                let v = verdict(paper, ours, half);
-                if !v.starts_with("inconclusive") {
-                    decided += 1;
-                    agreeing += usize::from(v.contains("agrees") && !v.contains("disagrees"));
-                }
-            }
-        }
+        let joint: Vec<bool> =
+            r.fits.iter().filter_map(|(name, _, fit)| Some(against_paper(name, fit.as_ref()?)?.2)).collect();
+        let (agreeing, decided) = (joint.iter().filter(|ok| **ok).count(), joint.len());
         let g = |v: Option<f64>| v.map_or("-".into(), |g| g.to_string());
         ReadingSummary {
             label,
@@ -280,13 +298,22 @@ struct ReadingView {
     unstable_contrasts: String,
 }
 
-pub fn section(out: &Path) -> anyhow::Result<Fig2> {
-    let mut csv = String::from("reading,case,runs,lambda_s0,ci95_lambda_s0,alpha,ci95_alpha\n");
+/// A fit's verdicts in every reading, for the side-by-side table.
+#[derive(Serialize)]
+struct SideBySide {
+    case: String,
+    cells: Vec<String>,
+}
+
+/// `near`: the readings at the onset's 1 + delta, set beside the two held here.
+pub fn section(out: &Path, near: Option<&[(f64, Reading)]>) -> anyhow::Result<Fig2> {
+    let mut csv = String::from("reading,case,runs,lambda_s0,ci95_lambda_s0,alpha,ci95_alpha,chi2,agrees\n");
     let mut pts = String::from("reading,gamma,g_s_over_2pi2,seeds_with_waves,seeds,lambda_mean,lambda_se\n");
     let mut accel = None;
     let mut charts = Vec::new();
     let mut summaries = Vec::new();
     let mut views = Vec::new();
+    let mut verdicts: Vec<(String, Vec<(String, String)>)> = Vec::new();
     for (sweep, label) in [("fig2-accel", "Gamma = 1.2 held"), ("fig2-amplitude", "A = 1.2 held")] {
         let Some(rows) = read_rows(out, sweep) else {
             views.push(ReadingView::missing(label, sweep));
@@ -335,11 +362,28 @@ pub fn section(out: &Path) -> anyhow::Result<Fig2> {
             unstable_contrasts,
         });
         charts.push((label, lambda_series(&r)));
-        summaries.push(ReadingSummary::of(label, &r));
+        summaries.push(ReadingSummary::of(label.to_string(), &r));
+        verdicts.push((label.to_string(), r.verdicts()));
         if sweep == "fig2-accel" {
             accel = Some(r);
         }
     }
+    for (delta, r) in near.unwrap_or_default() {
+        let label = format!("Gamma = Gamma_c (1 + {delta})");
+        summaries.push(ReadingSummary::of(label.clone(), r));
+        verdicts.push((label, r.verdicts()));
+    }
+    let side: Vec<SideBySide> = PAPER_FITS
+        .iter()
+        .map(|p| SideBySide {
+            case: p.0.to_string(),
+            cells: verdicts
+                .iter()
+                .map(|(_, v)| v.iter().find(|f| f.0 == p.0).map_or("not run".into(), |f| f.1.clone()))
+                .collect(),
+        })
+        .collect();
+    let headers: Vec<&String> = verdicts.iter().map(|v| &v.0).collect();
     write_csv(out, "fig2_fits.csv", &csv)?;
     write_csv(out, "fig2_points.csv", &pts)?;
     if !charts.is_empty() {
@@ -356,11 +400,12 @@ pub fn section(out: &Path) -> anyhow::Result<Fig2> {
             }
         })?;
     }
-    let compared = summaries.len() == 2;
+    let compared = summaries.len() >= 2;
     let text = render(
         "fig2",
         json!({
             "readings": views, "summaries": summaries, "compared": compared, "chart": !charts.is_empty(),
+            "side": side, "headers": headers,
             "paper_onset": PAPER_ONSET.to_string(), "paper_unstable_i": PAPER_UNSTABLE_I.to_string(),
         }),
     )?;

@@ -1,9 +1,14 @@
-//! Fig. 3: the standard model, Eq. (10), read as Fig. 2 is.
+//! Fig. 3: the standard model, Eq. (10), read as Fig. 2 is: with Gamma held at
+//! 1.2, and at each point's own onset.
 
-use super::fig2::{Reading, reading};
-use super::{read_rows, render, wave_length, write_csv};
+use super::fig2::{CASE_COLOURS, Reading, fit_series, points_series, reading};
+use super::fit::joint_between;
+use super::{distinct, onset, read_rows, render, wave_length, write_csv};
 use crate::io::plot;
+use crate::study::sweep::SweepResult;
+use serde::Serialize;
 use serde_json::json;
+use std::fmt::Write as _;
 use std::path::Path;
 
 pub fn section(out: &Path, accel: Option<&Reading>) -> anyhow::Result<String> {
@@ -38,4 +43,122 @@ pub fn section(out: &Path, accel: Option<&Reading>) -> anyhow::Result<String> {
         plot::xy_chart(a, "Fig. 3, Hertz k = 1.82e4: lambda vs g_s", axes, (0.4, 2.6), (0.0, 70.0), &series)
     })?;
     render("fig3", json!({ "found": true, "points": r.point_rows(), "fits": fits, "slopes": slopes }))
+}
+
+#[derive(Serialize)]
+struct NearRow {
+    delta: String,
+    n: String,
+    gamma: String,
+    runs: usize,
+    fit: String,
+    rises: &'static str,
+    against_wca: Vec<String>,
+    verdict: String,
+}
+
+/// Fig. 3 at its onset: the Hertz bed at Gamma_c (1 + delta) of the onset
+/// searches `onset::FIG3_ONSETS`, each bed (N) and gamma fitted to Eq. (6) and
+/// compared with the WCA fits of Fig. 2 at the same delta (`near`).
+pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) -> anyhow::Result<String> {
+    let brackets: Vec<_> = onset::FIG3_ONSETS
+        .iter()
+        .filter_map(|name| onset::brackets(sweeps, out, name))
+        .flat_map(|b| b.1)
+        .collect();
+    let Some(rows) = read_rows(out, onset::NEAR_FIG3).filter(|_| !brackets.is_empty()) else {
+        return render("fig3_near_onset", json!({ "found": false, "sweep": onset::NEAR_FIG3 }));
+    };
+    let wca_cases = ["I", "II", "III"];
+    let mut table = Vec::new();
+    let mut csv = String::from("delta,n,gamma,runs,lambda_s0,alpha,ci95_alpha,chi2_I,chi2_II,chi2_III\n");
+    let mut charts = Vec::new();
+    for (delta, mine) in onset::by_delta(&rows, &brackets) {
+        let wca = near.and_then(|n| n.iter().find(|r| r.0 == delta)).map(|r| &r.1);
+        let mut series = Vec::new();
+        for n in distinct(&mine, "n") {
+            let bed: Vec<SweepResult> = mine.iter().filter(|r| r.axis("n") == Some(n)).cloned().collect();
+            let r = reading(&bed, None, &wave_length);
+            for (k, (name, gamma, fit)) in r.fits.iter().enumerate() {
+                let colour = CASE_COLOURS[(k + if n < 1900.0 { 1 } else { 0 }) % 3];
+                series.push(points_series(&r, *gamma, colour, format!("N = {n}, {name}")));
+                series.extend(fit.as_ref().map(|f| fit_series(f, colour, &format!("fit N = {n}, {name}"))));
+                let Some(f) = fit else {
+                    table.push(NearRow {
+                        delta: delta.to_string(),
+                        n: n.to_string(),
+                        gamma: gamma.to_string(),
+                        runs: 0,
+                        fit: "fewer than 3 runs with waves".into(),
+                        rises: "-",
+                        against_wca: vec!["-".into(); wca_cases.len()],
+                        verdict: "no fit".into(),
+                    });
+                    continue;
+                };
+                let rises = f.slope - f.ci(f.se_slope) > 0.0;
+                let joint: Vec<Option<(f64, bool)>> = wca_cases
+                    .iter()
+                    .map(|case| {
+                        let w = wca?.fits.iter().find(|w| w.0 == *case)?.2.as_ref()?;
+                        joint_between(f, w)
+                    })
+                    .collect();
+                let same: Vec<&str> = wca_cases
+                    .iter()
+                    .zip(&joint)
+                    .filter(|(_, j)| j.is_some_and(|j| j.1))
+                    .map(|(c, _)| *c)
+                    .collect();
+                let chi = |j: &Option<(f64, bool)>| j.map_or(String::new(), |j| j.0.to_string());
+                let _ = writeln!(
+                    csv,
+                    "{delta},{n},{gamma},{},{},{},{},{}",
+                    f.n,
+                    f.intercept,
+                    f.slope,
+                    f.ci(f.se_slope),
+                    joint.iter().map(chi).collect::<Vec<_>>().join(",")
+                );
+                let verdict = match (rises, same.is_empty()) {
+                    (false, _) => "**disagrees**: lambda does not rise with g_s".to_string(),
+                    (true, true) => "**disagrees**: rises, but as no WCA case".to_string(),
+                    (true, false) => format!("**agrees**: the law of WCA case {}", same.join(", ")),
+                };
+                table.push(NearRow {
+                    delta: delta.to_string(),
+                    n: n.to_string(),
+                    gamma: gamma.to_string(),
+                    runs: f.n,
+                    fit: format!(
+                        "{:.1} ± {:.1} + ({:.1} ± {:.1}) g",
+                        f.intercept,
+                        f.ci(f.se_intercept),
+                        f.slope,
+                        f.ci(f.se_slope)
+                    ),
+                    rises: if rises { "yes" } else { "no" },
+                    against_wca: joint
+                        .iter()
+                        .map(|j| j.map_or("-".into(), |j| format!("{:.2}", j.0)))
+                        .collect(),
+                    verdict,
+                });
+            }
+        }
+        charts.push((delta, series));
+    }
+    write_csv(out, "fig3_near_onset.csv", &csv)?;
+    plot::png(&out.join("fig3_near_onset.png"), (1100, 520 * charts.len() as u32), |a| {
+        for (area, (delta, series)) in a.split_evenly((charts.len(), 1)).iter().zip(&charts) {
+            let title = format!("Fig. 3, Hertz at Gamma = Gamma_c (1 + {delta}): lambda vs g_s");
+            plot::xy_chart(area, &title, ("g_s / (2 pi)^2", "lambda / d"), (0.4, 2.6), (0.0, 70.0), series);
+        }
+    })?;
+    let deltas: Vec<String> = onset::DELTAS.iter().map(|d| d.to_string()).collect();
+    render(
+        "fig3_near_onset",
+        json!({ "found": true, "rows": table, "deltas": deltas, "seeds": onset::NEAR_SEEDS.len(),
+                "searches": onset::FIG3_ONSETS }),
+    )
 }

@@ -78,32 +78,23 @@ pub fn design_of(xs: &[f64]) -> (f64, f64, f64) {
 /// fitted to g_s > 0 are strongly correlated, so separate tests of each say little.
 /// Returns (the statistic, agrees), or None without a finite statistic.
 pub fn joint_verdict(ours: &Fit, paper: (f64, f64), paper_design: (f64, f64, f64)) -> Option<(f64, bool)> {
-    const CHI2_2_95: f64 = 5.991;
-    let (a, b) = (ours.covariance(), covariance(ours.s2, paper_design));
-    let c = [[a[0][0] + b[0][0], a[0][1] + b[0][1]], [a[1][0] + b[1][0], a[1][1] + b[1][1]]];
-    let det = c[0][0] * c[1][1] - c[0][1] * c[1][0];
-    let (d0, d1) = (ours.intercept - paper.0, ours.slope - paper.1);
-    let q = (c[1][1] * d0 * d0 - 2.0 * c[0][1] * d0 * d1 + c[0][0] * d1 * d1) / det;
-    q.is_finite().then_some((q, q <= CHI2_2_95))
+    let d = (ours.intercept - paper.0, ours.slope - paper.1);
+    joint(d, ours.covariance(), covariance(ours.s2, paper_design))
 }
 
-/// "agrees" when the paper's value is inside our interval, else by how much it is
-/// off; "inconclusive" when the interval is too wide to tell.
-pub fn verdict(paper: f64, ours: f64, half: f64) -> String {
-    if half > INCONCLUSIVE * paper.abs() && (ours - paper).abs() <= half {
-        format!(
-            "inconclusive (interval ±{half:.1} wider than {:.0} % of the paper's value)",
-            100.0 * INCONCLUSIVE
-        )
-    } else if (ours - paper).abs() <= half {
-        "**agrees**".to_string()
-    } else {
-        format!(
-            "**disagrees**: off by {:+.2} ({:.1}x the half-width)",
-            ours - paper,
-            (ours - paper).abs() / half
-        )
-    }
+/// Whether two fits (say, of two laws) have the same intercept and slope: the
+/// same test, with each fit's own covariance.
+pub fn joint_between(a: &Fit, b: &Fit) -> Option<(f64, bool)> {
+    joint((a.intercept - b.intercept, a.slope - b.slope), a.covariance(), b.covariance())
+}
+
+/// d^T (A + B)^-1 d against the chi-square with two degrees of freedom at 95 %.
+fn joint(d: (f64, f64), a: [[f64; 2]; 2], b: [[f64; 2]; 2]) -> Option<(f64, bool)> {
+    const CHI2_2_95: f64 = 5.991;
+    let c = [[a[0][0] + b[0][0], a[0][1] + b[0][1]], [a[1][0] + b[1][0], a[1][1] + b[1][1]]];
+    let det = c[0][0] * c[1][1] - c[0][1] * c[1][0];
+    let q = (c[1][1] * d.0 * d.0 - 2.0 * c[0][1] * d.0 * d.1 + c[0][0] * d.1 * d.1) / det;
+    q.is_finite().then_some((q, q <= CHI2_2_95))
 }
 
 #[cfg(test)]
@@ -142,5 +133,19 @@ mod tests {
         // wrong way: the joint test says no.
         let (q, ok) = joint_verdict(&f, (9.0 + 3.0, 16.0 + 2.5), paper).unwrap();
         assert!(!ok, "moved along the anticorrelation's wrong side: {q}");
+    }
+
+    #[test]
+    fn two_fits_of_one_line_agree_and_of_two_lines_do_not() {
+        let xs: Vec<f64> = (0..12).map(|i| 0.5 + 0.2 * i as f64).collect();
+        let noise = [0.5, -0.4, 0.3, -0.6, 0.2, 0.4, -0.3, -0.1, 0.6, -0.5, 0.1, -0.2];
+        let line = |a: f64, b: f64, flip: f64| -> Fit {
+            Fit::of(&xs.iter().zip(noise).map(|(x, e)| (*x, a + b * x + flip * e)).collect::<Vec<_>>())
+                .unwrap()
+        };
+        let (q, ok) = joint_between(&line(9.0, 16.0, 1.0), &line(9.0, 16.0, -1.0)).unwrap();
+        assert!(ok, "the same line, other noise: {q}");
+        let (q, ok) = joint_between(&line(9.0, 16.0, 1.0), &line(9.0, 12.0, -1.0)).unwrap();
+        assert!(!ok, "slopes 16 and 12 with scatter 0.4: {q}");
     }
 }

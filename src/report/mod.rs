@@ -46,7 +46,8 @@ pub const SWEEPS: &[&str] = &[
 
 /// The onset searches (`vibrobed onset`), run first: the Fig. 2 reading at the
 /// onset needs them.
-pub const ONSETS: &[&str] = &[onset::ONSET_FIG2, "onset-nowave", "onset-fig3", "onset-fig3-scaled"];
+pub const ONSETS: &[&str] =
+    &[onset::ONSET_FIG2, "onset-nowave", onset::FIG3_ONSETS[0], onset::FIG3_ONSETS[1], "onset-fig3-scaled"];
 
 /// The sweeps' axis columns the report reads.
 const GAMMA: &str = "gamma_n+gamma_s";
@@ -63,7 +64,8 @@ pub struct PaperOptions {
 
 /// Run what is missing (unless told not to) and write the report; returns its
 /// path. Order: the Fig. 2 onset, Fig. 2 at the onset's 1 + delta, the other
-/// onsets, then the sweeps; every stage resumes where it stopped.
+/// onsets with Fig. 3 at its onset's 1 + delta after its own, then the sweeps;
+/// every stage resumes where it stopped.
 pub fn paper(opts: &PaperOptions) -> anyhow::Result<PathBuf> {
     if opts.run {
         let mut errors = Vec::new();
@@ -76,13 +78,20 @@ pub fn paper(opts: &PaperOptions) -> anyhow::Result<PathBuf> {
             errors.extend(run_onset(&o, &sweep_opts(name))?.errors);
             Ok(())
         };
+        // Each reading at the onset's 1 + delta right after the searches it needs.
+        let near = |names: &[&str], name: &str, errors: &mut Vec<String>| -> anyhow::Result<()> {
+            if let Some(sweep) = onset::near_sweep(&opts.sweeps, &opts.out, names, name)? {
+                errors.extend(run_sweep(&sweep, &sweep_opts(name))?.errors);
+            }
+            Ok(())
+        };
         onsets(ONSETS[0], &mut errors)?;
-        if let Some((o, brackets)) = onset::brackets(&opts.sweeps, &opts.out) {
-            let mut near = o.near_onset(&brackets, onset::DELTAS, onset::NEAR_SEEDS)?;
-            near.name = onset::NEAR_ONSET.to_string();
-            errors.extend(run_sweep(&near, &sweep_opts(onset::NEAR_ONSET))?.errors);
+        near(&[onset::ONSET_FIG2], onset::NEAR_ONSET, &mut errors)?;
+        for name in &ONSETS[1..4] {
+            onsets(name, &mut errors)?;
         }
-        for name in &ONSETS[1..] {
+        near(onset::FIG3_ONSETS, onset::NEAR_FIG3, &mut errors)?;
+        for name in &ONSETS[4..] {
             onsets(name, &mut errors)?;
         }
         for name in SWEEPS {
@@ -102,12 +111,14 @@ pub fn paper(opts: &PaperOptions) -> anyhow::Result<PathBuf> {
 
 /// The whole report, section by section.
 fn build(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
-    let fig2 = fig2::section(out)?;
+    let near = onset::near_readings(sweeps, out);
+    let fig2 = fig2::section(out, near.as_deref())?;
     let sections = vec![
         detector::section(out)?,
         onset::section(sweeps, out)?,
-        onset::near_section(sweeps, out)?,
+        onset::near_section(out, near.as_deref())?,
         onset::others_section(sweeps, out, &ONSETS[1..])?,
+        fig3::near_section(sweeps, out, near.as_deref())?,
         fig1::section(out)?,
         fig2.text.clone(),
         fig2::lammps_section(out)?,

@@ -1,11 +1,11 @@
 //! Near the threshold: each Fig. 2 point's wave onset in Gamma, and Fig. 2 read
 //! at Gamma = Gamma_c (1 + delta), with the fits' joint verdicts.
 
-use super::fig2::{CASE_COLOURS, PAPER_FITS, PAPER_UNSTABLE_I, reading};
-use super::fit::{design_of, joint_verdict};
+use super::fig2::{CASE_COLOURS, PAPER_FITS, PAPER_UNSTABLE_I, Reading, against_paper, agreement, reading};
 use super::{case_name, read_rows, render, wave_length, write_csv};
 use crate::io::plot::{self, Series};
 use crate::study::onset::{Bracket, Onset};
+use crate::study::sweep::{Sweep, SweepResult};
 use serde::Serialize;
 use serde_json::json;
 use std::fmt::Write as _;
@@ -14,22 +14,12 @@ use std::path::Path;
 /// The onset search of Fig. 2's bed, and the readings made from it.
 pub const ONSET_FIG2: &str = "onset-fig2";
 pub const NEAR_ONSET: &str = "fig2-near-onset";
+/// Fig. 3's onset searches, and its reading at their onsets.
+pub const FIG3_ONSETS: &[&str] = &["onset-fig3", "onset-fig3-range"];
+pub const NEAR_FIG3: &str = "fig3-near-onset";
 /// Gamma = Gamma_c (1 + delta) for these deltas, with these seeds.
 pub const DELTAS: &[f64] = &[0.1, 0.2];
 pub const NEAR_SEEDS: &[u64] = &[1, 2, 3, 4];
-
-/// The g_s points of the paper's own fits (single runs): case I without its last
-/// two points, and with them; cases II and III over the whole range. Read off
-/// Fig. 2 (0.25 apart above the paper's lower limit 0.75); the estimate of the
-/// paper's uncertainty rests on them.
-fn paper_design(case: &str) -> Vec<f64> {
-    let upto =
-        |hi: f64| (0..).map(|k| 1.0 + 0.25 * k as f64).take_while(|g| *g <= hi + 1e-9).collect::<Vec<_>>();
-    match case {
-        "I" => upto(2.0),
-        _ => upto(2.5),
-    }
-}
 
 #[derive(Serialize)]
 struct Row {
@@ -64,7 +54,11 @@ fn described(onset: &Onset, b: &Bracket) -> (String, String, String) {
         (Some(end), None) => format!("waves to {end} (the highest probed)"),
         _ => "-".into(),
     };
-    let probes = b.probes.iter().map(|(v, w, n)| format!("{v}: {w}/{n}")).collect::<Vec<_>>().join(", ");
+    let mut probes: Vec<(f64, String)> =
+        b.probes.iter().map(|(v, w, n)| (*v, format!("{v}: {w}/{n}"))).collect();
+    probes.extend(b.refused.iter().map(|(v, _)| (*v, format!("{v}: refused"))));
+    probes.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let probes = probes.into_iter().map(|p| p.1).collect::<Vec<_>>().join(", ");
     (bracket, window, probes)
 }
 
@@ -86,32 +80,89 @@ pub fn others_section(sweeps: &Path, out: &Path, names: &[&str]) -> anyhow::Resu
             searches.push(json!({ "name": name, "found": false }));
             continue;
         };
-        let rows: Vec<OtherRow> = onset
-            .brackets(&results)
+        let brackets = onset.brackets(&results);
+        let rows: Vec<OtherRow> = brackets
             .iter()
             .map(|b| {
                 let (bracket, window, probes) = described(&onset, b);
                 OtherRow { point: b.labels.join(", "), bracket, window, probes }
             })
             .collect();
+        // Each refused probe's reason, once per point.
+        let refused: Vec<String> = brackets
+            .iter()
+            .filter_map(|b| {
+                let values: Vec<String> = b.refused.iter().map(|r| r.0.to_string()).collect();
+                let reason = &b.refused.first()?.1;
+                Some(format!("{} at {} {}: {reason}", b.labels.join(", "), onset.key, values.join(", ")))
+            })
+            .collect();
         searches.push(json!({
-            "name": name, "found": true, "rows": rows, "key": onset.key, "scan": onset.scan,
+            "name": name, "found": true, "rows": rows, "refused": refused, "below": onset.below,
+            "key": onset.key, "scan": onset.scan,
             "seeds": onset.seeds.len(), "cut": onset.detector.contrast_cut, "resolution": onset.resolution,
         }));
     }
     render("onset_others", json!({ "searches": searches }))
 }
 
-/// The brackets of the onset search in `out`, planned from its file in `sweeps`.
-pub fn brackets(sweeps: &Path, out: &Path) -> Option<(Onset, Vec<Bracket>)> {
-    let onset = Onset::load(&sweeps.join(format!("{ONSET_FIG2}.toml"))).ok()?;
-    let rows = read_rows(out, ONSET_FIG2)?;
+/// The brackets of the onset search `name` in `out`, planned from its file in `sweeps`.
+pub fn brackets(sweeps: &Path, out: &Path, name: &str) -> Option<(Onset, Vec<Bracket>)> {
+    let onset = Onset::load(&sweeps.join(format!("{name}.toml"))).ok()?;
+    let rows = read_rows(out, name)?;
     let b = onset.brackets(&rows);
     Some((onset, b))
 }
 
+/// The runs at `1 + delta` times each settled onset of the searches `names`
+/// (`Onset::near_onset`), as one sweep called `name`; None before any search
+/// has results.
+pub fn near_sweep(sweeps: &Path, out: &Path, names: &[&str], name: &str) -> anyhow::Result<Option<Sweep>> {
+    let mut all: Option<Sweep> = None;
+    for search in names {
+        let Some((o, b)) = brackets(sweeps, out, search) else { continue };
+        let part = o.near_onset(&b, DELTAS, NEAR_SEEDS)?;
+        match &mut all {
+            Some(sweep) if sweep.columns != part.columns => {
+                anyhow::bail!("{search}: its axes differ from those of {}", names[0])
+            }
+            Some(sweep) => sweep.runs.extend(part.runs),
+            None => all = Some(part),
+        }
+    }
+    Ok(all.map(|s| Sweep { name: name.to_string(), ..s }))
+}
+
+/// The runs of a near-onset sweep by delta: each run's delta is its Gamma over
+/// its point's onset, less 1 (the point's labels are the bracket's).
+pub fn by_delta(rows: &[SweepResult], brackets: &[Bracket]) -> Vec<(f64, Vec<SweepResult>)> {
+    let delta_of = |r: &SweepResult| {
+        let b = brackets.iter().find(|b| {
+            b.labels.len() <= r.axes.len() && b.labels.iter().zip(&r.axes).all(|(l, (_, v))| l == v)
+        })?;
+        Some(((r.axis("accel")? / b.onset()? - 1.0) * 100.0).round() / 100.0)
+    };
+    DELTAS
+        .iter()
+        .map(|&d| {
+            (d, rows.iter().filter(|r| delta_of(r).is_some_and(|x| (x - d).abs() < 1e-9)).cloned().collect())
+        })
+        .collect()
+}
+
+/// Fig. 2 read at Gamma_c (1 + delta), one reading per delta (None before the runs).
+pub fn near_readings(sweeps: &Path, out: &Path) -> Option<Vec<(f64, Reading)>> {
+    let rows = read_rows(out, NEAR_ONSET)?;
+    let (_, brackets) = brackets(sweeps, out, ONSET_FIG2)?;
+    let readings = by_delta(&rows, &brackets)
+        .into_iter()
+        .map(|(d, mine)| (d, reading(&mine, Some(PAPER_UNSTABLE_I), &wave_length)))
+        .collect();
+    Some(readings)
+}
+
 pub fn section(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
-    let Some((onset, brackets)) = brackets(sweeps, out) else {
+    let Some((onset, brackets)) = brackets(sweeps, out, ONSET_FIG2) else {
         return render("onset", json!({ "found": false, "sweep": ONSET_FIG2 }));
     };
     let mut csv = String::from("gamma,g_s_over_2pi2,onset_low,onset_high,onset,window_end,next_none\n");
@@ -190,45 +241,23 @@ struct JointRow {
 }
 
 /// Fig. 2's third reading: Gamma held at Gamma_c (1 + delta).
-pub fn near_section(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
-    let (Some(rows), Some((_, brackets))) = (read_rows(out, NEAR_ONSET), brackets(sweeps, out)) else {
+pub fn near_section(out: &Path, near: Option<&[(f64, Reading)]>) -> anyhow::Result<String> {
+    let Some(near) = near else {
         return render("near_onset", json!({ "found": false, "sweep": NEAR_ONSET }));
-    };
-    // Each run's delta, from its Gamma over its point's onset.
-    let onset_of = |r: &crate::study::sweep::SweepResult| {
-        let labels: Vec<&str> = r.axes.iter().take(2).map(|(_, v)| v.as_str()).collect();
-        brackets.iter().find(|b| b.labels.iter().map(String::as_str).eq(labels.iter().copied()))?.onset()
-    };
-    let delta_of = |r: &crate::study::sweep::SweepResult| {
-        Some(((r.axis("accel")? / onset_of(r)? - 1.0) * 100.0).round() / 100.0)
     };
     let mut joint = Vec::new();
     let mut csv = String::from("delta,case,runs,lambda_s0,alpha,chi2,agrees\n");
     let mut charts = Vec::new();
-    for &delta in DELTAS {
-        let mine: Vec<_> =
-            rows.iter().filter(|r| delta_of(r).is_some_and(|d| (d - delta).abs() < 1e-9)).cloned().collect();
-        let r = reading(&mine, Some(PAPER_UNSTABLE_I), &wave_length);
+    for (delta, r) in near {
         for (name, _, fit) in &r.fits {
             let Some(p) = PAPER_FITS.iter().find(|p| p.0 == name) else { continue };
-            let case = name.split(',').next().unwrap_or(name);
-            let mut design = paper_design(case);
-            if name.contains("all") {
-                design.extend([2.25, 2.5]);
-            }
-            let (text, stat, verdict) =
-                match fit.as_ref().and_then(|f| Some((f, joint_verdict(f, (p.2, p.3), design_of(&design))?)))
-                {
-                    Some((f, (q, ok))) => {
-                        let _ = writeln!(csv, "{delta},{name},{},{},{},{q},{ok}", f.n, f.intercept, f.slope);
-                        (
-                            format!("{:.1} + {:.1} g", f.intercept, f.slope),
-                            format!("{q:.2}"),
-                            if ok { "**agrees**" } else { "**disagrees**" },
-                        )
-                    }
-                    None => ("no fit".into(), "-".into(), "-"),
-                };
+            let (text, stat, verdict) = match fit.as_ref().and_then(|f| Some((f, against_paper(name, f)?))) {
+                Some((f, (_, q, ok))) => {
+                    let _ = writeln!(csv, "{delta},{name},{},{},{},{q},{ok}", f.n, f.intercept, f.slope);
+                    (format!("{:.1} + {:.1} g", f.intercept, f.slope), format!("{q:.2}"), agreement(ok))
+                }
+                None => ("no fit".into(), "-".into(), "-"),
+            };
             joint.push(JointRow {
                 delta: delta.to_string(),
                 case: name.to_string(),
@@ -239,8 +268,7 @@ pub fn near_section(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
                 verdict,
             });
         }
-        let series = r.case_series(&|name| format!("case {name}"));
-        charts.push((delta, series));
+        charts.push((*delta, r.case_series(&|name| format!("case {name}"))));
     }
     write_csv(out, "fig2_near_onset.csv", &csv)?;
     plot::png(&out.join("fig2_near_onset.png"), (1100, 520 * charts.len() as u32), |a| {

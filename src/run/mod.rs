@@ -142,7 +142,8 @@ pub struct Interrupted {
 pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
     // Everything that can refuse the scene comes before anything is written.
     let state = initial_state(scene)?;
-    let dt_bound = check_time_step(scene, &state, opts.allow_unstable_dt)?;
+    let dt_bound =
+        check_time_step(scene, &state, opts.allow_unstable_dt).map_err(|e| Refused(format!("{e:#}")))?;
     check_budget(scene, opts.allow_long)?;
     let claim = Claim::fresh(&opts.out, opts.force)?;
     write(claim.dir(), "scene.toml", &scene.to_toml())?;
@@ -453,6 +454,13 @@ fn unstable(claim: Claim, scene: &Scene, sim: &Simulation, thermo: &Thermo, e: U
     };
     RunUnstable { unstable: e, note }.into()
 }
+
+/// A scene the checks before the first step refuse (a start outside the container,
+/// a dt beyond the stability bound, an impact the law cannot stop): running it
+/// again refuses it again, so a sweep records it as such and does not retry it.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Refused(pub String);
 
 /// A run stopped because it went unstable (a sweep records these as such).
 #[derive(Debug, thiserror::Error)]

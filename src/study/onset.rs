@@ -10,6 +10,8 @@
 //! resolution = 0.05                      # bisect the lowest edge to this width
 //! seeds = [1, 2, 3]                      # every probe runs each seed
 //! contrast_cut = 0.0                     # the wave rule (`surface::Detector`)
+//! below = [0.8, 0.6]                     # optional: probed in turn, highest first,
+//!                                        # while the lowest value probed has waves
 //! ```
 //! A probe shows waves when the majority of its seeds do. The scan comes first:
 //! waves need not persist above the onset (a bed may have waves at 1.2 and none
@@ -44,6 +46,8 @@ struct RawOnset {
     seeds: Vec<u64>,
     #[serde(default)]
     contrast_cut: f64,
+    #[serde(default)]
+    below: Vec<f64>,
 }
 
 fn default_key() -> String {
@@ -58,6 +62,9 @@ pub struct Onset {
     pub resolution: f64,
     pub seeds: Vec<u64>,
     pub detector: Detector,
+    /// Values below the scan, probed highest first only while waves reach down to
+    /// the lowest value probed (descending).
+    pub below: Vec<f64>,
     /// The file's name, folder and grid, for planning probes.
     file: String,
     base: PathBuf,
@@ -83,6 +90,9 @@ pub struct Bracket {
     pub next_none: Option<f64>,
     /// Values probed, with (seeds showing waves, seeds run).
     pub probes: Vec<(f64, usize, usize)>,
+    /// Values whose scene the run's checks refused, with the first reason given:
+    /// they decide nothing and are not probed again.
+    pub refused: Vec<(f64, String)>,
 }
 
 impl Bracket {
@@ -151,6 +161,15 @@ impl Onset {
                 format!("must be in 0..=1 (got {})", o.contrast_cut),
             ));
         }
+        let mut below = o.below;
+        below.sort_by(|a, b| b.total_cmp(a));
+        if below.iter().any(|v| !v.is_finite() || *v >= o.scan[0]) || below.windows(2).any(|w| w[0] == w[1]) {
+            return Err(SceneError::new(
+                &file,
+                "onset.below",
+                format!("needs distinct finite values below the scan's lowest {}", o.scan[0]),
+            ));
+        }
         let detector = Detector { contrast_cut: o.contrast_cut };
         // Every point must resolve at every scan value: plan the scan once now.
         let points = grid(&raw.axis);
@@ -161,12 +180,14 @@ impl Onset {
             resolution: o.resolution,
             seeds: o.seeds,
             detector,
+            below,
             file,
             base,
             raw,
             points,
         };
-        onset.plan(&vec![onset.scan.clone(); onset.points.len()])?;
+        let every: Vec<f64> = onset.scan.iter().chain(&onset.below).copied().collect();
+        onset.plan(&vec![every; onset.points.len()])?;
         Ok(onset)
     }
 
@@ -214,9 +235,21 @@ impl Onset {
         // The key's column is named by the key itself (it has no unit).
         let column = &self.key;
         let mut by_point: BTreeMap<Vec<String>, BTreeMap<i64, (f64, usize, usize)>> = BTreeMap::new();
-        for r in rows.iter().filter(|r| matches!(r.row.status.as_str(), "ok" | "unstable" | "invalid")) {
+        let mut refused: BTreeMap<Vec<String>, BTreeMap<i64, (f64, String)>> = BTreeMap::new();
+        for r in
+            rows.iter().filter(|r| matches!(r.row.status.as_str(), "ok" | "unstable" | "invalid" | "refused"))
+        {
             let labels: Vec<String> = r.axes.iter().take(axes).map(|(_, v)| v.clone()).collect();
             let Some(value) = r.axis(column) else { continue };
+            if r.row.status == "refused" {
+                let key = (value * 1e9).round() as i64;
+                refused
+                    .entry(labels)
+                    .or_default()
+                    .entry(key)
+                    .or_insert_with(|| (value, r.row.message.clone()));
+                continue;
+            }
             let e = by_point
                 .entry(labels)
                 .or_default()
@@ -230,7 +263,8 @@ impl Onset {
             .map(|labels| {
                 let probes: Vec<(f64, usize, usize)> =
                     by_point.get(&labels).map(|m| m.values().copied().collect()).unwrap_or_default();
-                bracket(labels, probes, self.seeds.len())
+                let refused = refused.get(&labels).map(|m| m.values().cloned().collect()).unwrap_or_default();
+                Bracket { refused, ..bracket(labels, probes, self.seeds.len()) }
             })
             .collect()
     }
@@ -274,13 +308,19 @@ impl Onset {
         brackets
             .iter()
             .map(|b| {
-                let probed =
-                    |v: f64| b.probes.iter().any(|p| (p.0 - v).abs() < 1e-9 && p.2 >= self.seeds.len());
+                let probed = |v: f64| {
+                    b.probes.iter().any(|p| (p.0 - v).abs() < 1e-9 && p.2 >= self.seeds.len())
+                        || b.refused.iter().any(|r| (r.0 - v).abs() < 1e-9)
+                };
                 let scan: Vec<f64> = self.scan.iter().copied().filter(|v| !probed(*v)).collect();
                 if !scan.is_empty() {
                     return scan;
                 }
                 match (b.low, b.high) {
+                    // Waves at the lowest value probed: go down while the file allows.
+                    (None, Some(hi)) => {
+                        self.below.iter().copied().find(|v| *v < hi && !probed(*v)).into_iter().collect()
+                    }
                     (Some(lo), Some(hi)) if !b.settled(self.resolution) => {
                         let mid = on_grid(0.5 * (lo + hi), self.resolution);
                         // On a coarse grid the middle may round onto an edge.
@@ -309,7 +349,7 @@ fn bracket(labels: Vec<String>, mut probes: Vec<(f64, usize, usize)>, seeds: usi
     let gap = above.iter().position(|p| !shows_waves(p));
     let window_end = high.map(|_| above[..gap.unwrap_or(above.len())].last().map_or(f64::NAN, |p| p.0));
     let next_none = gap.map(|g| above[g].0);
-    Bracket { labels, low, high, window_end, next_none, probes }
+    Bracket { labels, low, high, window_end, next_none, probes, refused: Vec::new() }
 }
 
 /// Each grid point's value index on every axis, the last axis fastest (the
@@ -457,6 +497,40 @@ mod tests {
         // The search sets the key and the seed itself.
         std::fs::write(&file, text.replace("keys = [\"g_s\"]", "keys = [\"accel\"]")).unwrap();
         assert_eq!(Onset::load(&file).err().unwrap().key, "onset.key");
+    }
+
+    #[test]
+    fn waves_from_the_scans_start_go_down_the_values_below_and_refusals_are_not_probed_again() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("o.toml");
+        let text = "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 2\n\
+                    [onset]\nscan = [1.2, 1.6]\nresolution = 0.1\nseeds = [1, 2]\nbelow = [0.8, 1.0]\n";
+        std::fs::write(&file, text).unwrap();
+        let onset = Onset::load(&file).unwrap();
+        assert_eq!(onset.below, vec![1.0, 0.8], "highest first");
+        let round = |probes: Vec<(f64, usize, usize)>, refused: Vec<(f64, String)>| {
+            onset.next_round(&[Bracket { refused, ..bracket(vec![], probes, 2) }])
+        };
+        let scanned = vec![(1.2, 2, 2), (1.6, 2, 2)];
+        assert_eq!(round(scanned.clone(), vec![]), vec![vec![1.0]]);
+        let mut lower = scanned.clone();
+        lower.push((1.0, 2, 2));
+        assert_eq!(round(lower.clone(), vec![]), vec![vec![0.8]]);
+        // None at 1.0: the edge (1.0, 1.2] is bisected as any other.
+        let none = vec![(1.0, 0, 2), (1.2, 2, 2), (1.6, 2, 2)];
+        assert_eq!(round(none, vec![]), vec![vec![1.1]]);
+        // Waves down to the last value below: nothing more to probe.
+        lower.push((0.8, 2, 2));
+        assert_eq!(round(lower, vec![]), vec![Vec::<f64>::new()]);
+        // Without waves anywhere, the values below are not probed.
+        assert_eq!(round(vec![(1.2, 0, 2), (1.6, 0, 2)], vec![]), vec![Vec::<f64>::new()]);
+        // A refused value counts as probed: it is neither planned again nor decides.
+        let refused = vec![(1.6, "refused".to_string())];
+        assert_eq!(round(vec![(1.2, 0, 2)], refused.clone()), vec![Vec::<f64>::new()]);
+        assert_eq!(round(vec![], refused), vec![vec![1.2]]);
+        // Values below must lie below the scan.
+        std::fs::write(&file, text.replace("below = [0.8, 1.0]", "below = [1.2]")).unwrap();
+        assert_eq!(Onset::load(&file).err().unwrap().key, "onset.below");
     }
 
     #[test]

@@ -31,7 +31,7 @@ use crate::io::write_atomic;
 use crate::observe::surface::{Evidence, WaveReading};
 use crate::physics::container::OMEGA;
 use crate::run::folder::{self, Claim};
-use crate::run::{Interrupted, RunOptions, RunUnstable, resume, run};
+use crate::run::{Interrupted, Refused, RunOptions, RunUnstable, resume, run};
 use crate::scene::budget::Budget;
 use crate::scene::initial::initial_state;
 use crate::scene::{Layer, Scene, SceneError, insert_dotted};
@@ -550,10 +550,10 @@ fn read_rows(sweep: &Sweep, out: &Path, check_scenes: bool) -> anyhow::Result<Ve
 
 /// Whether a row records a failure that the next sweep retries (an error).
 fn is_retried(sweep: &Sweep, fields: &[String]) -> bool {
-    !matches!(fields[sweep.columns.len() + 2].as_str(), "ok" | "unstable" | "invalid")
+    !matches!(fields[sweep.columns.len() + 2].as_str(), "ok" | "unstable" | "invalid" | "refused")
 }
 
-/// Rows done in `out`: ok, unstable or invalid, from the same scene as planned.
+/// Rows done in `out`: ok, unstable, invalid or refused, from the same scene as planned.
 fn done_rows(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<(String, Vec<String>)>> {
     Ok(read_rows(sweep, out, true)?.into_iter().filter(|(_, f)| !is_retried(sweep, f)).collect())
 }
@@ -889,6 +889,9 @@ fn execute(
         // Rerunning would give the same engine run: recorded, not retried.
         Err(e) if e.downcast_ref::<WallsLeftBehind>().is_some() => {
             ResultRow::new(&run_plan.id, engine, "invalid", seconds, format!("{e:#}"))
+        }
+        Err(e) if e.downcast_ref::<Refused>().is_some() => {
+            ResultRow::new(&run_plan.id, engine, "refused", seconds, format!("{e:#}"))
         }
         Err(e) => ResultRow::new(&run_plan.id, engine, "error", seconds, format!("{e:#}")),
     })
