@@ -290,13 +290,10 @@ impl Simulation {
     /// The current state in the frame of integration, in id order (the list
     /// builds keep the particles in space order).
     pub fn by_id(&self) -> State {
-        let mut order: Vec<u32> = (0..self.id.len() as u32).collect();
-        order.sort_by_key(|&k| self.id[k as usize]);
-        let (mut id, mut x, mut v) = (self.id.clone(), self.x.clone(), self.v.clone());
-        permute(&mut id, &order);
-        permute(&mut x, &order);
-        permute(&mut v, &order);
-        State { id, x, v }
+        let mut order: Vec<usize> = (0..self.id.len()).collect();
+        order.sort_by_key(|&k| self.id[k]);
+        let gather = |a: &[Vec2]| order.iter().map(|&k| a[k]).collect();
+        State { id: order.iter().map(|&k| self.id[k]).collect(), x: gather(&self.x), v: gather(&self.v) }
     }
 
     /// The current frame as an engine dumps it: frame of integration, id order.

@@ -220,7 +220,7 @@ fn append_history(history_csv: &Path, scene: &Scene, rows: &[Measurement]) -> an
         w.write_record(HISTORY_HEADER)?;
     }
     let date = chrono::Local::now().format("%Y-%m-%d %H:%M").to_string();
-    let lammps = Engine::Lammps.version().unwrap_or_default();
+    let lammps = lammps_version().to_string();
     for r in rows {
         w.write_record([
             date.clone(),
@@ -376,9 +376,15 @@ pub fn bench(
         out,
         "\nMachine: {} cores ({cpu}); {}; vibrobed git {}. History: {}",
         cores(),
-        Engine::Lammps.version().unwrap_or_default(),
+        lammps_version(),
         env!("VIBROBED_GIT_COMMIT"),
         history_csv.display()
     );
     Ok(out)
+}
+
+/// LAMMPS's version line, asked of the engine (a subprocess) once per run.
+fn lammps_version() -> &'static str {
+    static VERSION: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    VERSION.get_or_init(|| Engine::Lammps.version().unwrap_or_default())
 }
