@@ -149,12 +149,7 @@ pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) 
         charts.push((delta, series));
     }
     write_csv(out, "fig3_near_onset.csv", &csv)?;
-    plot::png(&out.join("fig3_near_onset.png"), (1100, 520 * charts.len() as u32), |a| {
-        for (area, (delta, series)) in a.split_evenly((charts.len(), 1)).iter().zip(&charts) {
-            let title = format!("Fig. 3, Hertz at Gamma = Gamma_c (1 + {delta}): lambda vs g_s");
-            plot::xy_chart(area, &title, ("g_s / (2 pi)^2", "lambda / d"), (0.4, 2.6), (0.0, 70.0), series);
-        }
-    })?;
+    onset::delta_charts(&out.join("fig3_near_onset.png"), "Fig. 3, Hertz", &charts)?;
     let deltas: Vec<String> = onset::DELTAS.iter().map(|d| d.to_string()).collect();
     render(
         "fig3_near_onset",

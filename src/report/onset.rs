@@ -240,6 +240,16 @@ struct JointRow {
     verdict: &'static str,
 }
 
+/// lambda against g_s at the onset's 1 + delta, one chart per delta.
+pub fn delta_charts(path: &Path, figure: &str, charts: &[(f64, Vec<Series>)]) -> anyhow::Result<()> {
+    plot::png(path, (1100, 520 * charts.len() as u32), |a| {
+        for (area, (delta, series)) in a.split_evenly((charts.len(), 1)).iter().zip(charts) {
+            let title = format!("{figure} at Gamma = Gamma_c (1 + {delta}): lambda vs g_s");
+            plot::xy_chart(area, &title, ("g_s / (2 pi)^2", "lambda / d"), (0.4, 2.6), (0.0, 70.0), series);
+        }
+    })
+}
+
 /// Fig. 2's third reading: Gamma held at Gamma_c (1 + delta).
 pub fn near_section(out: &Path, near: Option<&[(f64, Reading)]>) -> anyhow::Result<String> {
     let Some(near) = near else {
@@ -271,11 +281,6 @@ pub fn near_section(out: &Path, near: Option<&[(f64, Reading)]>) -> anyhow::Resu
         charts.push((*delta, r.case_series(&|name| format!("case {name}"))));
     }
     write_csv(out, "fig2_near_onset.csv", &csv)?;
-    plot::png(&out.join("fig2_near_onset.png"), (1100, 520 * charts.len() as u32), |a| {
-        for (area, (delta, series)) in a.split_evenly((charts.len(), 1)).iter().zip(&charts) {
-            let title = format!("Fig. 2 at Gamma = Gamma_c (1 + {delta}): lambda vs g_s");
-            plot::xy_chart(area, &title, ("g_s / (2 pi)^2", "lambda / d"), (0.4, 2.6), (0.0, 70.0), series);
-        }
-    })?;
+    delta_charts(&out.join("fig2_near_onset.png"), "Fig. 2", &charts)?;
     render("near_onset", json!({ "found": true, "rows": joint, "deltas": DELTAS, "seeds": NEAR_SEEDS.len() }))
 }
