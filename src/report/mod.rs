@@ -28,26 +28,44 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// The sweeps of the report, run after the onset searches, most needed first:
-/// the detector's checks, then the figures.
-pub const SWEEPS: &[&str] = &[
-    "null-still",
-    "null-gamma1",
-    "fig2-accel",
-    "fig2-amplitude",
-    "nowave",
-    "fig1-native",
-    "fig3-hertz",
-    "depth",
-    "fig2-lammps",
-    "fig1-lammps",
-    "nowave-lammps",
+/// One stage of the campaign: an onset search, a reading at the onsets of some
+/// searches (a sweep planned from their brackets), or a plain sweep; each is
+/// named by its file in `sweeps/paper/` (a reading, by its results folder).
+enum Stage {
+    Onset(&'static str),
+    Near(&'static [&'static str], &'static str),
+    Sweep(&'static str),
+}
+
+/// The campaign, most needed first: the Fig. 2 onset and the reading at it, the
+/// detector's checks, the held readings, the no-wave cases, Fig. 3 at its onset
+/// (read again once its wider range has onsets), then the other figures. A
+/// reading at the onset runs right after the searches it needs.
+const STAGES: &[Stage] = &[
+    Stage::Onset(onset::ONSET_FIG2),
+    Stage::Near(&[onset::ONSET_FIG2], onset::NEAR_ONSET),
+    Stage::Sweep("null-still"),
+    Stage::Sweep("null-gamma1"),
+    Stage::Sweep("fig2-accel"),
+    Stage::Sweep("fig2-amplitude"),
+    Stage::Onset("onset-nowave"),
+    Stage::Sweep("nowave"),
+    Stage::Onset(onset::FIG3_ONSETS[0]),
+    Stage::Near(onset::FIG3_ONSETS, onset::NEAR_FIG3),
+    Stage::Onset(onset::FIG3_ONSETS[1]),
+    Stage::Near(onset::FIG3_ONSETS, onset::NEAR_FIG3),
+    Stage::Onset("onset-fig3-scaled"),
+    Stage::Sweep("fig1-native"),
+    Stage::Sweep("fig3-hertz"),
+    Stage::Sweep("depth"),
+    Stage::Sweep("fig2-lammps"),
+    Stage::Sweep("fig1-lammps"),
+    Stage::Sweep("nowave-lammps"),
 ];
 
-/// The onset searches (`vibrobed onset`), run first: the Fig. 2 reading at the
-/// onset needs them.
-pub const ONSETS: &[&str] =
-    &[onset::ONSET_FIG2, "onset-nowave", onset::FIG3_ONSETS[0], onset::FIG3_ONSETS[1], "onset-fig3-scaled"];
+/// The onset searches other than Fig. 2's, for the report's section on them.
+const OTHER_ONSETS: &[&str] =
+    &["onset-nowave", onset::FIG3_ONSETS[0], onset::FIG3_ONSETS[1], "onset-fig3-scaled"];
 
 /// The sweeps' axis columns the report reads.
 const GAMMA: &str = "gamma_n+gamma_s";
@@ -63,9 +81,7 @@ pub struct PaperOptions {
 }
 
 /// Run what is missing (unless told not to) and write the report; returns its
-/// path. Order: the Fig. 2 onset, Fig. 2 at the onset's 1 + delta, the other
-/// onsets with Fig. 3 at its onset's 1 + delta after its own, then the sweeps;
-/// every stage resumes where it stopped.
+/// path. The stages run in the order of `STAGES`; each resumes where it stopped.
 pub fn paper(opts: &PaperOptions) -> anyhow::Result<PathBuf> {
     if opts.run {
         let mut errors = Vec::new();
@@ -73,30 +89,22 @@ pub fn paper(opts: &PaperOptions) -> anyhow::Result<PathBuf> {
             progress: opts.progress,
             ..SweepOptions::new(opts.out.join(name), opts.jobs)
         };
-        let onsets = |name: &str, errors: &mut Vec<String>| -> anyhow::Result<()> {
-            let o = Onset::load(&opts.sweeps.join(format!("{name}.toml")))?;
-            errors.extend(run_onset(&o, &sweep_opts(name))?.errors);
-            Ok(())
-        };
-        // Each reading at the onset's 1 + delta right after the searches it needs.
-        let near = |names: &[&str], name: &str, errors: &mut Vec<String>| -> anyhow::Result<()> {
-            if let Some(sweep) = onset::near_sweep(&opts.sweeps, &opts.out, names, name)? {
-                errors.extend(run_sweep(&sweep, &sweep_opts(name))?.errors);
-            }
-            Ok(())
-        };
-        onsets(ONSETS[0], &mut errors)?;
-        near(&[onset::ONSET_FIG2], onset::NEAR_ONSET, &mut errors)?;
-        for name in &ONSETS[1..4] {
-            onsets(name, &mut errors)?;
-        }
-        near(onset::FIG3_ONSETS, onset::NEAR_FIG3, &mut errors)?;
-        for name in &ONSETS[4..] {
-            onsets(name, &mut errors)?;
-        }
-        for name in SWEEPS {
-            let sweep = Sweep::load(&opts.sweeps.join(format!("{name}.toml")))?;
-            errors.extend(run_sweep(&sweep, &sweep_opts(name))?.errors);
+        for stage in STAGES {
+            let outcome = match stage {
+                Stage::Onset(name) => {
+                    let o = Onset::load(&opts.sweeps.join(format!("{name}.toml")))?;
+                    run_onset(&o, &sweep_opts(name))?.errors
+                }
+                Stage::Near(names, name) => match onset::near_sweep(&opts.sweeps, &opts.out, names, name)? {
+                    Some(sweep) => run_sweep(&sweep, &sweep_opts(name))?.errors,
+                    None => Vec::new(),
+                },
+                Stage::Sweep(name) => {
+                    let sweep = Sweep::load(&opts.sweeps.join(format!("{name}.toml")))?;
+                    run_sweep(&sweep, &sweep_opts(name))?.errors
+                }
+            };
+            errors.extend(outcome);
         }
         if !errors.is_empty() {
             bail!("{} run(s) failed (run again to retry them):\n  {}", errors.len(), errors.join("\n  "));
@@ -117,7 +125,7 @@ fn build(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
         detector::section(out)?,
         onset::section(sweeps, out)?,
         onset::near_section(out, near.as_deref())?,
-        onset::others_section(sweeps, out, &ONSETS[1..])?,
+        onset::others_section(sweeps, out, OTHER_ONSETS)?,
         fig3::near_section(sweeps, out, near.as_deref())?,
         fig1::section(out)?,
         fig2.text.clone(),
