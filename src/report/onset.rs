@@ -4,6 +4,7 @@
 use super::fig2::{CASE_COLOURS, PAPER_FITS, PAPER_UNSTABLE_I, Reading, against_paper, agreement, reading};
 use super::{case_name, read_rows, render, wave_length, write_csv};
 use crate::io::plot::{self, Series};
+use crate::observe::surface::Detector;
 use crate::study::onset::{Bracket, Onset};
 use crate::study::sweep::{Sweep, SweepResult};
 use serde::Serialize;
@@ -68,6 +69,9 @@ struct OtherRow {
     bracket: String,
     window: String,
     probes: String,
+    /// The same probes read with the other rule (heaps, or any significant pattern).
+    other_bracket: String,
+    other_window: String,
 }
 
 /// The other onset searches (the no-wave cases, Fig. 3), each point's bracket as
@@ -81,11 +85,18 @@ pub fn others_section(sweeps: &Path, out: &Path, names: &[&str]) -> anyhow::Resu
             continue;
         };
         let brackets = onset.brackets(&results);
+        // The other reading of "waves": any significant pattern when the file
+        // asks for heaps, heaps (Fig. 2's onset rule) when it asks for any.
+        let fig2_cut = Onset::load(&sweeps.join(format!("{ONSET_FIG2}.toml")))?.detector;
+        let other = if onset.detector.contrast_cut > 0.0 { Detector { contrast_cut: 0.0 } } else { fig2_cut };
+        let others = onset.brackets_by(&results, other);
         let rows: Vec<OtherRow> = brackets
             .iter()
-            .map(|b| {
+            .zip(&others)
+            .map(|(b, o)| {
                 let (bracket, window, probes) = described(&onset, b);
-                OtherRow { point: b.labels.join(", "), bracket, window, probes }
+                let (other_bracket, other_window, _) = described(&onset, o);
+                OtherRow { point: b.labels.join(", "), bracket, window, probes, other_bracket, other_window }
             })
             .collect();
         // Each refused probe's reason, once per point.
@@ -101,6 +112,7 @@ pub fn others_section(sweeps: &Path, out: &Path, names: &[&str]) -> anyhow::Resu
             "name": name, "found": true, "rows": rows, "refused": refused, "below": onset.below,
             "key": onset.key, "scan": onset.scan,
             "seeds": onset.seeds.len(), "cut": onset.detector.contrast_cut, "resolution": onset.resolution,
+            "other_cut": other.contrast_cut,
         }));
     }
     render("onset_others", json!({ "searches": searches }))

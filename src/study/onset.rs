@@ -231,6 +231,12 @@ impl Onset {
 
     /// Where each point stands, from the probes in `rows`.
     pub fn brackets(&self, rows: &[SweepResult]) -> Vec<Bracket> {
+        self.brackets_by(rows, self.detector)
+    }
+
+    /// The same probes read with another wave rule (the bisection followed the
+    /// file's own, so these brackets are as narrow as its probes happen to allow).
+    pub fn brackets_by(&self, rows: &[SweepResult], detector: Detector) -> Vec<Bracket> {
         let axes = self.raw.axis.len();
         // The key's column is named by the key itself (it has no unit).
         let column = &self.key;
@@ -255,7 +261,7 @@ impl Onset {
                 .or_default()
                 .entry((value * 1e9).round() as i64)
                 .or_insert((value, 0, 0));
-            e.1 += usize::from(r.row.status == "ok" && self.detector.waves(r.row.wave_contrast));
+            e.1 += usize::from(r.row.status == "ok" && detector.waves(r.row.wave_contrast));
             e.2 += 1;
         }
         self.point_labels()
