@@ -124,7 +124,7 @@ fn build(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
     let sections = vec![
         detector::section(out)?,
         onset::section(sweeps, out)?,
-        onset::near_section(out, near.as_deref())?,
+        onset::near_section(sweeps, out, near.as_deref())?,
         onset::others_section(sweeps, out, OTHER_ONSETS)?,
         fig3::near_section(sweeps, out, near.as_deref())?,
         fig1::section(out)?,

@@ -164,13 +164,69 @@ pub fn by_delta(rows: &[SweepResult], brackets: &[Bracket]) -> Vec<(f64, Vec<Swe
 
 /// Fig. 2 read at Gamma_c (1 + delta), one reading per delta (None before the runs).
 pub fn near_readings(sweeps: &Path, out: &Path) -> Option<Vec<(f64, Reading)>> {
+    near_readings_by(sweeps, out, &wave_length)
+}
+
+/// The same with another rule for which runs show waves.
+fn near_readings_by(
+    sweeps: &Path,
+    out: &Path,
+    waves: &dyn Fn(&SweepResult) -> Option<f64>,
+) -> Option<Vec<(f64, Reading)>> {
     let rows = read_rows(out, NEAR_ONSET)?;
     let (_, brackets) = brackets(sweeps, out, ONSET_FIG2)?;
     let readings = by_delta(&rows, &brackets)
         .into_iter()
-        .map(|(d, mine)| (d, reading(&mine, Some(PAPER_UNSTABLE_I), &wave_length)))
-        .collect();
-    Some(readings)
+        .map(|(d, mine)| (d, reading(&mine, Some(PAPER_UNSTABLE_I), waves)));
+    Some(readings.collect())
+}
+
+/// Contrast cuts the third reading is refitted at, besides the detector's own.
+const CUTS: &[f64] = &[0.0, 0.2, 0.4];
+
+#[derive(Serialize)]
+struct CutRow {
+    cut: String,
+    delta: String,
+    cells: Vec<String>,
+}
+
+/// The third reading's fits at other contrast cuts (the runs stay where the
+/// detector's onset put them; only which of them count as waves changes).
+fn cut_rows(sweeps: &Path, out: &Path) -> Vec<CutRow> {
+    let own = super::detector::detector().contrast_cut;
+    let mut cuts: Vec<f64> = CUTS.iter().copied().chain([own]).collect();
+    cuts.sort_by(f64::total_cmp);
+    let mut rows = Vec::new();
+    for cut in cuts {
+        let rule = Detector { contrast_cut: cut };
+        let waves = |r: &SweepResult| {
+            (r.row.status == "ok" && rule.waves(r.row.wave_contrast))
+                .then_some(r.row.wave_wavelength)
+                .flatten()
+        };
+        for (delta, r) in near_readings_by(sweeps, out, &waves).unwrap_or_default() {
+            let cells = PAPER_FITS
+                .iter()
+                .map(|p| match r.fits.iter().find(|f| f.0 == p.0).and_then(|f| f.2) {
+                    Some(f) => match against_paper(p.0, &f) {
+                        Some((_, q, ok)) => format!(
+                            "{:.1} + {:.1} g ({} runs; chi-square {q:.2}, {})",
+                            f.intercept,
+                            f.slope,
+                            f.n,
+                            if ok { "agrees" } else { "disagrees" }
+                        ),
+                        None => format!("{:.1} + {:.1} g ({} runs)", f.intercept, f.slope, f.n),
+                    },
+                    None => "no fit".into(),
+                })
+                .collect();
+            let label = if cut == own { format!("{cut} (the detector's)") } else { cut.to_string() };
+            rows.push(CutRow { cut: label, delta: delta.to_string(), cells });
+        }
+    }
+    rows
 }
 
 pub fn section(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
@@ -263,7 +319,7 @@ pub fn delta_charts(path: &Path, figure: &str, charts: &[(f64, Vec<Series>)]) ->
 }
 
 /// Fig. 2's third reading: Gamma held at Gamma_c (1 + delta).
-pub fn near_section(out: &Path, near: Option<&[(f64, Reading)]>) -> anyhow::Result<String> {
+pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) -> anyhow::Result<String> {
     let Some(near) = near else {
         return render("near_onset", json!({ "found": false, "sweep": NEAR_ONSET }));
     };
@@ -294,5 +350,10 @@ pub fn near_section(out: &Path, near: Option<&[(f64, Reading)]>) -> anyhow::Resu
     }
     write_csv(out, "fig2_near_onset.csv", &csv)?;
     delta_charts(&out.join("fig2_near_onset.png"), "Fig. 2", &charts)?;
-    render("near_onset", json!({ "found": true, "rows": joint, "deltas": DELTAS, "seeds": NEAR_SEEDS.len() }))
+    let cases: Vec<&str> = PAPER_FITS.iter().map(|p| p.0).collect();
+    render(
+        "near_onset",
+        json!({ "found": true, "rows": joint, "deltas": DELTAS, "seeds": NEAR_SEEDS.len(),
+                "cut_rows": cut_rows(sweeps, out), "cases": cases }),
+    )
 }
