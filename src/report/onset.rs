@@ -5,7 +5,7 @@ use super::fig2::{CASE_COLOURS, PAPER_FITS, PAPER_UNSTABLE_I, Reading, against_p
 use super::{case_name, read_rows, render, wave_length, write_csv};
 use crate::io::plot::{self, Series};
 use crate::observe::surface::Detector;
-use crate::study::onset::{Bracket, Onset};
+use crate::study::onset::{Bracket, Onset, plot_onsets};
 use crate::study::sweep::{Sweep, SweepResult};
 use serde::Serialize;
 use serde_json::json;
@@ -85,6 +85,9 @@ pub fn others_section(sweeps: &Path, out: &Path, names: &[&str]) -> anyhow::Resu
             continue;
         };
         let brackets = onset.brackets(&results);
+        let png = out.join(format!("{name}.png"));
+        plot_onsets(&onset, &brackets, &png)?;
+        let plot = png.is_file();
         // The other reading of "waves": any significant pattern when the file
         // asks for heaps, heaps (Fig. 2's onset rule) when it asks for any.
         let fig2_cut = Onset::load(&sweeps.join(format!("{ONSET_FIG2}.toml")))?.detector;
@@ -110,6 +113,7 @@ pub fn others_section(sweeps: &Path, out: &Path, names: &[&str]) -> anyhow::Resu
             .collect();
         searches.push(json!({
             "name": name, "found": true, "rows": rows, "refused": refused, "below": onset.below,
+            "plot": plot,
             "key": onset.key, "scan": onset.scan,
             "seeds": onset.seeds.len(), "cut": onset.detector.contrast_cut, "resolution": onset.resolution,
             "other_cut": other.contrast_cut,

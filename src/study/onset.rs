@@ -418,7 +418,53 @@ pub fn run_onset(onset: &Onset, opts: &SweepOptions) -> anyhow::Result<OnsetOutc
     let brackets = onset.brackets(&read_done(&opts.out)?);
     let csv = opts.out.join("onset.csv");
     write_atomic(&csv, onset_csv(onset, &brackets).as_bytes())?;
+    // A missing font costs the figure, not the search.
+    if let Err(e) = plot_onsets(onset, &brackets, &opts.out.join("onset.png")) {
+        eprintln!("warning: {}: no onset plot: {e:#}", onset.name);
+    }
     Ok(OnsetOutcome { brackets, ran, skipped, errors, csv })
+}
+
+/// onset.png: each bracketed onset (its middle, the bar spanning the bracket)
+/// against the last axis, one series per value of the other axes; against the
+/// point's place in the grid when the last axis is not a number.
+pub fn plot_onsets(onset: &Onset, brackets: &[Bracket], path: &Path) -> anyhow::Result<()> {
+    use crate::io::plot::{self, Series};
+    use plotters::style::{BLACK, BLUE, CYAN, GREEN, MAGENTA, RED};
+    let Some(last) = onset.raw.axis.last() else { return Ok(()) };
+    let numeric = brackets.iter().all(|b| b.labels.last().is_some_and(|l| l.parse::<f64>().is_ok()));
+    let mut series: Vec<Series> = Vec::new();
+    for (k, b) in brackets.iter().enumerate() {
+        let (Some(lo), Some(hi)) = (b.low, b.high) else { continue };
+        let x =
+            if numeric { b.labels.last().and_then(|l| l.parse().ok()).unwrap_or(f64::NAN) } else { k as f64 };
+        let rest = b.labels[..b.labels.len() - 1].join(", ");
+        let label = if numeric { rest } else { b.labels.join(", ") };
+        let point = (x, 0.5 * (lo + hi), 0.5 * (hi - lo));
+        match series.iter_mut().find(|s| s.label == label && numeric) {
+            Some(s) => s.points.push(point),
+            None => {
+                let colour = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK][series.len() % 6];
+                series.push(Series { label, colour, points: vec![point], line: false, thin: false })
+            }
+        }
+    }
+    if series.is_empty() {
+        return Ok(());
+    }
+    let xs = series.iter().flat_map(|s| s.points.iter().map(|p| p.0));
+    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let pad = 0.1 * (x1 - x0).max(1.0);
+    let top = onset.scan.last().copied().unwrap_or(1.0) * 1.1;
+    let axis = match (&last.unit, numeric) {
+        (_, false) => "point (in the file's order)".to_string(),
+        (Some(unit), true) => format!("{} / {unit}", last.keys.join(" = ")),
+        (None, true) => last.keys.join(" = "),
+    };
+    let title = format!("{}: onset of {} (bar: the bracket)", onset.name, onset.key);
+    plot::png(path, (1100, 520), |a| {
+        plot::xy_chart(a, &title, (&axis, &onset.key), (x0 - pad, x1 + pad), (0.0, top), &series)
+    })
 }
 
 fn read_done(out: &Path) -> anyhow::Result<Vec<SweepResult>> {
@@ -537,6 +583,27 @@ mod tests {
         // Values below must lie below the scan.
         std::fs::write(&file, text.replace("below = [0.8, 1.0]", "below = [1.2]")).unwrap();
         assert_eq!(Onset::load(&file).err().unwrap().key, "onset.below");
+    }
+
+    #[test]
+    fn the_onset_plot_shows_the_bracketed_points_and_is_skipped_without_any() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("o.toml");
+        let text = "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 2\n[[axis]]\nkeys = [\"g_s\"]\n\
+                    unit = \"(2 pi)^2\"\nvalues = [1.0, 2.0]\n\
+                    [onset]\nscan = [0.8, 1.6]\nresolution = 0.1\nseeds = [1]\n";
+        std::fs::write(&file, text).unwrap();
+        let onset = Onset::load(&file).unwrap();
+        let png = dir.path().join("onset.png");
+        let none = vec![bracket(vec!["1.0".into()], vec![(0.8, 0, 1), (1.6, 0, 1)], 1)];
+        plot_onsets(&onset, &none, &png).unwrap();
+        assert!(!png.exists(), "no onset, no figure");
+        if let Err(e) = crate::io::plot::ready() {
+            panic!("{e}: install a TrueType font (Debian's fonts-dejavu-core) to test the figures");
+        }
+        let some = vec![bracket(vec!["1.0".into()], vec![(0.8, 0, 1), (1.6, 1, 1)], 1)];
+        plot_onsets(&onset, &some, &png).unwrap();
+        assert!(std::fs::metadata(&png).unwrap().len() > 1000, "a figure was drawn");
     }
 
     #[test]
