@@ -1,11 +1,12 @@
 //! Fig. 3: the standard model, Eq. (10), read as Fig. 2 is: with Gamma held at
 //! 1.2, and at each point's own onset.
 
-use super::fig2::{CASE_COLOURS, Reading, fit_series, points_series, reading};
+use super::fig2::{Reading, fit_series, points_series, reading};
 use super::fit::joint_between;
 use super::{distinct, onset, read_rows, render, wave_length, write_csv};
 use crate::io::plot;
 use crate::study::sweep::SweepResult;
+use plotters::style::{BLUE, GREEN, MAGENTA, RED, RGBColor};
 use serde::Serialize;
 use serde_json::json;
 use std::fmt::Write as _;
@@ -45,6 +46,9 @@ pub fn section(out: &Path, accel: Option<&Reading>) -> anyhow::Result<String> {
     render("fig3", json!({ "found": true, "points": r.point_rows(), "fits": fits, "slopes": slopes }))
 }
 
+/// One colour per bed and gamma.
+const COLOURS: [RGBColor; 4] = [BLUE, RED, GREEN, MAGENTA];
+
 #[derive(Serialize)]
 struct NearRow {
     delta: String,
@@ -73,14 +77,17 @@ pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) 
     let mut table = Vec::new();
     let mut csv = String::from("delta,n,gamma,runs,lambda_s0,alpha,ci95_alpha,chi2_I,chi2_II,chi2_III\n");
     let mut charts = Vec::new();
+    let mut beds = Vec::new();
     for (delta, mine) in onset::by_delta(&rows, &brackets) {
         let wca = near.and_then(|n| n.iter().find(|r| r.0 == delta)).map(|r| &r.1);
-        let mut series = Vec::new();
+        let (mut series, mut drawn) = (Vec::new(), 0);
         for n in distinct(&mine, "n") {
             let bed: Vec<SweepResult> = mine.iter().filter(|r| r.axis("n") == Some(n)).cloned().collect();
             let r = reading(&bed, None, &wave_length);
-            for (k, (name, gamma, fit)) in r.fits.iter().enumerate() {
-                let colour = CASE_COLOURS[(k + if n < 1900.0 { 1 } else { 0 }) % 3];
+            beds.push(json!({ "delta": delta.to_string(), "n": n.to_string(), "points": r.point_rows() }));
+            for (name, gamma, fit) in &r.fits {
+                let colour = COLOURS[drawn % COLOURS.len()];
+                drawn += 1;
                 series.push(points_series(&r, *gamma, colour, format!("N = {n}, {name}")));
                 series.extend(fit.as_ref().map(|f| fit_series(f, colour, &format!("fit N = {n}, {name}"))));
                 let Some(f) = fit else {
@@ -153,7 +160,7 @@ pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) 
     let deltas: Vec<String> = onset::DELTAS.iter().map(|d| d.to_string()).collect();
     render(
         "fig3_near_onset",
-        json!({ "found": true, "rows": table, "deltas": deltas, "seeds": onset::NEAR_SEEDS.len(),
+        json!({ "found": true, "rows": table, "beds": beds, "deltas": deltas, "seeds": onset::NEAR_SEEDS.len(),
                 "searches": onset::FIG3_ONSETS }),
     )
 }
