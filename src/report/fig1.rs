@@ -121,7 +121,8 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
     });
     // The nine phases 0 ... 4 pi of the first seed.
     let run = out.join("fig1-native/runs/seed=1");
-    let mut panel = false;
+    // Run folders are not committed: from a clone, the panel drawn before stays.
+    let mut panel = out.join("fig1_panel.png").is_file();
     if let (Ok(frames), Ok(scene)) =
         (dump::read(&run.join("snapshots.lammpstrj")), Scene::load(Some(&run.join("scene.toml")), &[]))
     {
