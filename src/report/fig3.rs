@@ -58,7 +58,16 @@ struct NearRow {
     fit: String,
     rises: &'static str,
     against_wca: Vec<String>,
+    against_scaled: Vec<String>,
     verdict: String,
+}
+
+/// The paper's effective diameter of the WCA disc (ref. 10; Fig. 3's k is the
+/// WCA stiffness there).
+const D_EFF: f64 = 0.71;
+
+fn shown(j: &Option<(f64, bool)>) -> String {
+    j.map_or("-".into(), |j| format!("{:.2}", j.0))
 }
 
 /// Fig. 3 at its onset: the Hertz bed at Gamma_c (1 + delta) of the onset
@@ -75,7 +84,9 @@ pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) 
     };
     let wca_cases = ["I", "II", "III"];
     let mut table = Vec::new();
-    let mut csv = String::from("delta,n,gamma,runs,lambda_s0,alpha,ci95_alpha,chi2_I,chi2_II,chi2_III\n");
+    let mut csv = String::from(
+        "delta,n,gamma,runs,lambda_s0,alpha,ci95_alpha,chi2_I,chi2_II,chi2_III,chi2_deff_I,chi2_deff_II,chi2_deff_III\n",
+    );
     let mut charts = Vec::new();
     let mut beds = Vec::new();
     for (delta, mine) in onset::by_delta(&rows, &brackets) {
@@ -91,46 +102,58 @@ pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) 
                 series.push(points_series(&r, *gamma, colour, format!("N = {n}, {name}")));
                 series.extend(fit.as_ref().map(|f| fit_series(f, colour, &format!("fit N = {n}, {name}"))));
                 let Some(f) = fit else {
+                    let on = r.points.iter().filter(|p| p.0 == *gamma && p.3 > 0);
+                    let (points, runs) = on.fold((0, 0), |(k, n), p| (k + 1, n + p.3));
                     table.push(NearRow {
                         delta: delta.to_string(),
                         n: n.to_string(),
                         gamma: gamma.to_string(),
-                        runs: 0,
-                        fit: "fewer than 3 runs with waves".into(),
+                        runs,
+                        fit: format!("no line: waves at {points} g_s (a line needs two, and 3 runs)"),
                         rises: "-",
                         against_wca: vec!["-".into(); wca_cases.len()],
+                        against_scaled: vec!["-".into(); wca_cases.len()],
                         verdict: "no fit".into(),
                     });
                     continue;
                 };
                 let rises = f.slope - f.ci(f.se_slope) > 0.0;
-                let joint: Vec<Option<(f64, bool)>> = wca_cases
-                    .iter()
-                    .map(|case| {
-                        let w = wca?.fits.iter().find(|w| w.0 == *case)?.2.as_ref()?;
-                        joint_between(f, w)
-                    })
-                    .collect();
-                let same: Vec<&str> = wca_cases
-                    .iter()
-                    .zip(&joint)
-                    .filter(|(_, j)| j.is_some_and(|j| j.1))
-                    .map(|(c, _)| *c)
-                    .collect();
+                // Against each WCA case in units of d, and in units of the WCA
+                // disc's effective diameter (the paper's d_eff, at which k was set).
+                let against = |s: f64| -> Vec<Option<(f64, bool)>> {
+                    wca_cases
+                        .iter()
+                        .map(|case| {
+                            let w = wca?.fits.iter().find(|w| w.0 == *case)?.2.as_ref()?;
+                            joint_between(f, w, s)
+                        })
+                        .collect()
+                };
+                let (joint, scaled) = (against(1.0), against(D_EFF));
+                let same = |j: &[Option<(f64, bool)>]| -> Vec<&str> {
+                    wca_cases.iter().zip(j).filter(|(_, j)| j.is_some_and(|j| j.1)).map(|(c, _)| *c).collect()
+                };
+                let (same_d, same_eff) = (same(&joint), same(&scaled));
                 let chi = |j: &Option<(f64, bool)>| j.map_or(String::new(), |j| j.0.to_string());
                 let _ = writeln!(
                     csv,
-                    "{delta},{n},{gamma},{},{},{},{},{}",
+                    "{delta},{n},{gamma},{},{},{},{},{},{}",
                     f.n,
                     f.intercept,
                     f.slope,
                     f.ci(f.se_slope),
-                    joint.iter().map(chi).collect::<Vec<_>>().join(",")
+                    joint.iter().map(chi).collect::<Vec<_>>().join(","),
+                    scaled.iter().map(chi).collect::<Vec<_>>().join(",")
                 );
-                let verdict = match (rises, same.is_empty()) {
+                let unit = |c: &[&str], unit: &str| {
+                    (!c.is_empty()).then(|| format!("in units of {unit} as WCA case {}", c.join(", ")))
+                };
+                let same_as: Vec<String> =
+                    [unit(&same_d, "d"), unit(&same_eff, "d_eff")].into_iter().flatten().collect();
+                let verdict = match (rises, same_as.is_empty()) {
                     (false, _) => "**disagrees**: lambda does not rise with g_s".to_string(),
                     (true, true) => "**disagrees**: rises, but as no WCA case".to_string(),
-                    (true, false) => format!("**agrees**: the law of WCA case {}", same.join(", ")),
+                    (true, false) => format!("**agrees** {}", same_as.join("; ")),
                 };
                 table.push(NearRow {
                     delta: delta.to_string(),
@@ -145,10 +168,8 @@ pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) 
                         f.ci(f.se_slope)
                     ),
                     rises: if rises { "yes" } else { "no" },
-                    against_wca: joint
-                        .iter()
-                        .map(|j| j.map_or("-".into(), |j| format!("{:.2}", j.0)))
-                        .collect(),
+                    against_wca: joint.iter().map(shown).collect(),
+                    against_scaled: scaled.iter().map(shown).collect(),
                     verdict,
                 });
             }

@@ -83,9 +83,14 @@ pub fn joint_verdict(ours: &Fit, paper: (f64, f64), paper_design: (f64, f64, f64
 }
 
 /// Whether two fits (say, of two laws) have the same intercept and slope: the
-/// same test, with each fit's own covariance.
-pub fn joint_between(a: &Fit, b: &Fit) -> Option<(f64, bool)> {
-    joint((a.intercept - b.intercept, a.slope - b.slope), a.covariance(), b.covariance())
+/// same test, with each fit's own covariance. `b` is first read with lengths in
+/// a unit `s` times its own (lambda / s against g_s / s, as when a disc's
+/// effective diameter s is taken as the unit): its intercept becomes
+/// lambda_s0 / s and its slope stays.
+pub fn joint_between(a: &Fit, b: &Fit, s: f64) -> Option<(f64, bool)> {
+    let c = b.covariance();
+    let scaled = [[c[0][0] / (s * s), c[0][1] / s], [c[1][0] / s, c[1][1]]];
+    joint((a.intercept - b.intercept / s, a.slope - b.slope), a.covariance(), scaled)
 }
 
 /// d^T (A + B)^-1 d against the chi-square with two degrees of freedom at 95 %.
@@ -143,9 +148,14 @@ mod tests {
             Fit::of(&xs.iter().zip(noise).map(|(x, e)| (*x, a + b * x + flip * e)).collect::<Vec<_>>())
                 .unwrap()
         };
-        let (q, ok) = joint_between(&line(9.0, 16.0, 1.0), &line(9.0, 16.0, -1.0)).unwrap();
+        let (q, ok) = joint_between(&line(9.0, 16.0, 1.0), &line(9.0, 16.0, -1.0), 1.0).unwrap();
         assert!(ok, "the same line, other noise: {q}");
-        let (q, ok) = joint_between(&line(9.0, 16.0, 1.0), &line(9.0, 12.0, -1.0)).unwrap();
+        let (q, ok) = joint_between(&line(9.0, 16.0, 1.0), &line(9.0, 12.0, -1.0), 1.0).unwrap();
         assert!(!ok, "slopes 16 and 12 with scatter 0.4: {q}");
+        // A line in units of d against the same bed measured in units of 0.5 d:
+        // lambda doubles, and so does g_s, so the intercept doubles and the slope stays.
+        let half = line(18.0, 16.0, -1.0);
+        assert!(joint_between(&half, &line(9.0, 16.0, 1.0), 0.5).unwrap().1, "the same law, rescaled");
+        assert!(!joint_between(&half, &line(9.0, 16.0, 1.0), 1.0).unwrap().1, "not without the rescaling");
     }
 }
