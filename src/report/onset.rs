@@ -39,16 +39,23 @@ fn show(v: Option<f64>) -> String {
 /// A bracket in words: the onset's bracket, the window of waves above it, and
 /// each probe's seeds with waves.
 fn described(onset: &Onset, b: &Bracket) -> (String, String, String) {
+    let refused = |v: f64| b.refused.iter().any(|r| (r.0 - v).abs() < 1e-9);
     let scanned = onset
         .scan
         .iter()
-        .all(|v| b.probes.iter().any(|p| (p.0 - v).abs() < 1e-9 && p.2 >= onset.seeds.len()));
+        .all(|&v| refused(v) || b.probes.iter().any(|p| (p.0 - v).abs() < 1e-9 && p.2 >= onset.seeds.len()));
+    let refused_from = b.refused.iter().map(|r| r.0).reduce(f64::min);
     let bracket = match (b.low, b.high) {
         (Some(lo), Some(hi)) => format!("({lo}, {hi}]"),
         (None, Some(hi)) => format!("<= {hi} (waves at the lowest value probed)"),
+        _ if b.probes.is_empty() && refused_from.is_some() => "every probe refused".into(),
         _ if b.probes.is_empty() => "not probed yet".into(),
         _ if !scanned => "scan in progress".into(),
         _ => format!("none up to {}", show(b.probes.iter().map(|p| p.0).reduce(f64::max))),
+    };
+    let bracket = match refused_from {
+        Some(r) if !b.probes.is_empty() => format!("{bracket}; refused from {r}"),
+        _ => bracket,
     };
     let window = match (b.window_end, b.next_none) {
         (Some(end), Some(none)) => format!("waves to {end}, none at {none}"),
