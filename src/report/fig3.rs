@@ -84,9 +84,8 @@ pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) 
     };
     let wca_cases = ["I", "II", "III"];
     let mut table = Vec::new();
-    let mut csv = String::from(
-        "delta,n,gamma,runs,lambda_s0,alpha,ci95_alpha,chi2_I,chi2_II,chi2_III,chi2_deff_I,chi2_deff_II,chi2_deff_III\n",
-    );
+    let mut csv = String::from("delta,n,gamma,runs,lambda_s0,alpha,ci95_alpha,chi2_I,chi2_II,chi2_III,");
+    csv.push_str("chi2_deff_I,chi2_deff_II,chi2_deff_III\n");
     let mut charts = Vec::new();
     let mut beds = Vec::new();
     for (delta, mine) in onset::by_delta(&rows, &brackets) {
@@ -181,7 +180,7 @@ pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) 
     let deltas: Vec<String> = onset::DELTAS.iter().map(|d| d.to_string()).collect();
     render(
         "fig3_near_onset",
-        json!({ "found": true, "rows": table, "beds": beds, "deltas": deltas, "seeds": onset::NEAR_SEEDS.len(),
-                "searches": onset::FIG3_ONSETS }),
+        json!({ "found": true, "rows": table, "beds": beds, "deltas": deltas,
+                "seeds": onset::NEAR_SEEDS.len(), "searches": onset::FIG3_ONSETS }),
     )
 }

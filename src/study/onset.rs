@@ -503,6 +503,15 @@ fn onset_csv(onset: &Onset, brackets: &[Bracket]) -> String {
 mod tests {
     use super::*;
 
+    /// An onset file of `text` in a new folder, loaded; the folder lives as long as the result.
+    fn onset_file(text: &str) -> (tempfile::TempDir, PathBuf, Onset) {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("o.toml");
+        std::fs::write(&file, text).unwrap();
+        let onset = Onset::load(&file).unwrap();
+        (dir, file, onset)
+    }
+
     #[test]
     fn the_bracket_is_the_lowest_wave_value_and_the_highest_none_below_it() {
         // Waves at 1.2 and 1.6 (majority of 3), none at 0.8, 1.0 and 2.0; one seed at 0.6.
@@ -523,13 +532,10 @@ mod tests {
 
     #[test]
     fn the_scan_comes_first_then_the_lowest_edge_is_bisected_to_the_resolution() {
-        let dir = tempfile::tempdir().unwrap();
-        let file = dir.path().join("o.toml");
         let text = "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 2\n[[axis]]\nkeys = [\"g_s\"]\n\
                     values = [39.47841760435743]\n\
                     [onset]\nscan = [0.8, 1.6, 2.4]\nresolution = 0.2\nseeds = [1, 2, 3]\n";
-        std::fs::write(&file, text).unwrap();
-        let onset = Onset::load(&file).unwrap();
+        let (_dir, file, onset) = onset_file(text);
         let round = |probes: Vec<(f64, usize, usize)>| onset.next_round(&[bracket(vec![], probes, 3)]);
         assert_eq!(round(vec![]), vec![vec![0.8, 1.6, 2.4]]);
         assert_eq!(round(vec![(0.8, 0, 3), (1.6, 2, 3)]), vec![vec![2.4]]);
@@ -553,12 +559,9 @@ mod tests {
 
     #[test]
     fn waves_from_the_scans_start_go_down_the_values_below_and_refusals_are_not_probed_again() {
-        let dir = tempfile::tempdir().unwrap();
-        let file = dir.path().join("o.toml");
         let text = "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 2\n\
                     [onset]\nscan = [1.2, 1.6]\nresolution = 0.1\nseeds = [1, 2]\nbelow = [0.8, 1.0]\n";
-        std::fs::write(&file, text).unwrap();
-        let onset = Onset::load(&file).unwrap();
+        let (_dir, file, onset) = onset_file(text);
         assert_eq!(onset.below, vec![1.0, 0.8], "highest first");
         let round = |probes: Vec<(f64, usize, usize)>, refused: Vec<(f64, String)>| {
             onset.next_round(&[Bracket { refused, ..bracket(vec![], probes, 2) }])
@@ -587,13 +590,10 @@ mod tests {
 
     #[test]
     fn the_onset_plot_shows_the_bracketed_points_and_is_skipped_without_any() {
-        let dir = tempfile::tempdir().unwrap();
-        let file = dir.path().join("o.toml");
         let text = "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 2\n[[axis]]\nkeys = [\"g_s\"]\n\
                     unit = \"(2 pi)^2\"\nvalues = [1.0, 2.0]\n\
                     [onset]\nscan = [0.8, 1.6]\nresolution = 0.1\nseeds = [1]\n";
-        std::fs::write(&file, text).unwrap();
-        let onset = Onset::load(&file).unwrap();
+        let (dir, _file, onset) = onset_file(text);
         let png = dir.path().join("onset.png");
         let none = vec![bracket(vec!["1.0".into()], vec![(0.8, 0, 1), (1.6, 0, 1)], 1)];
         plot_onsets(&onset, &none, &png).unwrap();
