@@ -334,11 +334,20 @@ fn a_stopped_sweep_stops_its_engine_runs() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
+    // Until both engines run (the venv's lmp script starts the binary as its
+    // child, and the binary writes its log): a stop before that would not show
+    // whether the binary itself is stopped.
     let t0 = std::time::Instant::now();
-    while processes_in(&d.join("s/runs")).iter().filter(|c| c.trim() == "lmp").count() < 2 {
+    let logs = || {
+        std::fs::read_dir(d.join("s/runs"))
+            .map(|dirs| dirs.filter(|e| e.as_ref().is_ok_and(|e| e.path().join("log.txt").is_file())).count())
+            .unwrap_or(0)
+    };
+    while logs() < 2 {
         assert!(t0.elapsed().as_secs() < 120, "the engine runs never started");
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
+    std::thread::sleep(std::time::Duration::from_millis(500));
     let term = std::process::Command::new("kill").args(["-TERM", &child.id().to_string()]).status();
     assert!(term.unwrap().success());
     let out = child.wait_with_output().unwrap();

@@ -242,8 +242,10 @@ pub struct EngineStopped {
 /// How long a stopped engine gets to end on SIGTERM before it is killed.
 const STOP_GRACE: Duration = Duration::from_secs(10);
 
-/// Wait for the engine; on an interrupt stop it (SIGTERM, which mpirun passes on
-/// to its ranks, then SIGKILL) and say so.
+/// Wait for the engine; on an interrupt stop it and every process it started
+/// (SIGTERM to its process group, then SIGKILL) and say so. The group matters:
+/// the venv's `lmp` is a Python script that runs the real binary as its child,
+/// which a signal to the script alone would leave running.
 fn wait_unless_interrupted(child: &mut Child, engine: Engine) -> anyhow::Result<ExitStatus> {
     loop {
         if let Some(status) = child.try_wait()? {
@@ -254,7 +256,7 @@ fn wait_unless_interrupted(child: &mut Child, engine: Engine) -> anyhow::Result<
             let asked = Instant::now();
             while child.try_wait()?.is_none() {
                 if asked.elapsed() > STOP_GRACE {
-                    let _ = child.kill();
+                    kill_group(child);
                     child.wait()?;
                     break;
                 }
@@ -268,19 +270,41 @@ fn wait_unless_interrupted(child: &mut Child, engine: Engine) -> anyhow::Result<
 
 #[cfg(unix)]
 fn terminate(child: &Child) {
-    // SAFETY: kill(2) on the pid of a child not yet reaped (so not reused).
+    signal_group(child, libc::SIGTERM);
+}
+#[cfg(unix)]
+fn kill_group(child: &mut Child) {
+    signal_group(child, libc::SIGKILL);
+}
+/// Signal the child's process group (the child leads it, see `stop_with_parent`).
+#[cfg(unix)]
+fn signal_group(child: &Child, signal: libc::c_int) {
+    // SAFETY: kill(2) on the group of a child not yet reaped (so its pid, which
+    // names the group, is not reused).
     unsafe {
-        libc::kill(child.id() as libc::pid_t, libc::SIGTERM);
+        libc::kill(-(child.id() as libc::pid_t), signal);
     }
 }
 #[cfg(not(unix))]
 fn terminate(child: &mut Child) {
     let _ = child.kill();
 }
+#[cfg(not(unix))]
+fn kill_group(child: &mut Child) {
+    let _ = child.kill();
+}
 
-/// The engine gets SIGTERM when vibrobed dies, however it dies (Linux): no
-/// engine outlives the run that started it.
+/// The engine leads a process group of its own, so that a stop reaches what it
+/// starts (Unix); and it gets SIGTERM when vibrobed dies, however it dies
+/// (Linux). A launcher that runs the engine as its child passes that last signal
+/// on only if it forwards signals: the venv's `lmp` script does not, so a
+/// vibrobed killed outright (SIGKILL) can leave its LAMMPS runs behind.
 fn stop_with_parent(cmd: &mut Command) {
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::CommandExt;
+        cmd.process_group(0);
+    }
     #[cfg(target_os = "linux")]
     {
         use std::os::unix::process::CommandExt;
