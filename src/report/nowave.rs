@@ -216,9 +216,12 @@ fn kept_series(path: &Path) -> BTreeMap<(String, String, String), RunWindows> {
     runs
 }
 
+/// h(x) per sampled phase, per cycle.
+type Phases = Vec<Vec<Vec<f64>>>;
+
 /// Profiles per sampled phase (each one per cycle) from a run's surface.csv, and
 /// the column centres.
-fn surface_profiles(path: &Path) -> anyhow::Result<(Vec<f64>, Vec<Vec<Vec<f64>>>)> {
+fn surface_profiles(path: &Path) -> anyhow::Result<(Vec<f64>, Phases)> {
     let mut r = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
     let head = r.headers()?.clone();
     let col = |name: &str| {
@@ -236,7 +239,7 @@ fn surface_profiles(path: &Path) -> anyhow::Result<(Vec<f64>, Vec<Vec<Vec<f64>>>
     }
     let first = by_phase.values().next().and_then(|c| c.values().next());
     let xs = first.map(|v| v.iter().map(|p| p.0).collect()).unwrap_or_default();
-    let phases: Vec<Vec<Vec<f64>>> = by_phase
+    let phases: Phases = by_phase
         .into_values()
         .map(|cycles| cycles.into_values().map(|v| v.into_iter().map(|p| p.1).collect()).collect())
         .collect();

@@ -240,8 +240,10 @@ impl Onset {
         let axes = self.raw.axis.len();
         // The key's column is named by the key itself (it has no unit).
         let column = &self.key;
-        let mut by_point: BTreeMap<Vec<String>, BTreeMap<i64, (f64, usize, usize)>> = BTreeMap::new();
-        let mut refused: BTreeMap<Vec<String>, BTreeMap<i64, (f64, String)>> = BTreeMap::new();
+        // Per point's labels, per value (in units of 1e-9).
+        type ByValue<T> = BTreeMap<Vec<String>, BTreeMap<i64, T>>;
+        let mut by_point: ByValue<(f64, usize, usize)> = BTreeMap::new();
+        let mut refused: ByValue<(f64, String)> = BTreeMap::new();
         for r in
             rows.iter().filter(|r| matches!(r.row.status.as_str(), "ok" | "unstable" | "invalid" | "refused"))
         {
