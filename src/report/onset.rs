@@ -97,8 +97,8 @@ pub fn others_section(sweeps: &Path, out: &Path, names: &[&str]) -> anyhow::Resu
         let plot = png.is_file();
         // The other reading of "waves": any significant pattern when the file
         // asks for heaps, heaps (Fig. 2's onset rule) when it asks for any.
-        let fig2_cut = Onset::load(&sweeps.join(format!("{ONSET_FIG2}.toml")))?.detector;
-        let other = if onset.detector.contrast_cut > 0.0 { Detector { contrast_cut: 0.0 } } else { fig2_cut };
+        let heaps = super::detector::detector();
+        let other = if onset.detector.contrast_cut > 0.0 { Detector { contrast_cut: 0.0 } } else { heaps };
         let others = onset.brackets_by(&results, other);
         let rows: Vec<OtherRow> = brackets
             .iter()
@@ -173,23 +173,24 @@ pub fn by_delta(rows: &[SweepResult], brackets: &[Bracket]) -> Vec<(f64, Vec<Swe
         .collect()
 }
 
-/// Fig. 2 read at Gamma_c (1 + delta), one reading per delta (None before the runs).
-pub fn near_readings(sweeps: &Path, out: &Path) -> Option<Vec<(f64, Reading)>> {
-    near_readings_by(sweeps, out, &wave_length)
-}
-
-/// The same with another rule for which runs show waves.
-fn near_readings_by(
-    sweeps: &Path,
-    out: &Path,
-    waves: &dyn Fn(&SweepResult) -> Option<f64>,
-) -> Option<Vec<(f64, Reading)>> {
+/// The runs of Fig. 2's third reading by delta, read once (None before the runs).
+fn near_runs(sweeps: &Path, out: &Path) -> Option<Vec<(f64, Vec<SweepResult>)>> {
     let rows = read_rows(out, NEAR_ONSET)?;
     let (_, brackets) = brackets(sweeps, out, ONSET_FIG2)?;
-    let readings = by_delta(&rows, &brackets)
-        .into_iter()
-        .map(|(d, mine)| (d, reading(&mine, Some(PAPER_UNSTABLE_I), waves)));
-    Some(readings.collect())
+    Some(by_delta(&rows, &brackets))
+}
+
+/// Each delta's runs read as Fig. 2, with `waves` the rule for which runs show waves.
+fn readings_of(
+    runs: &[(f64, Vec<SweepResult>)],
+    waves: &dyn Fn(&SweepResult) -> Option<f64>,
+) -> Vec<(f64, Reading)> {
+    runs.iter().map(|(d, mine)| (*d, reading(mine, Some(PAPER_UNSTABLE_I), waves))).collect()
+}
+
+/// Fig. 2 read at Gamma_c (1 + delta), one reading per delta (None before the runs).
+pub fn near_readings(sweeps: &Path, out: &Path) -> Option<Vec<(f64, Reading)>> {
+    Some(readings_of(&near_runs(sweeps, out)?, &wave_length))
 }
 
 /// Contrast cuts the third reading is refitted at, besides the detector's own.
@@ -208,6 +209,7 @@ fn cut_rows(sweeps: &Path, out: &Path) -> Vec<CutRow> {
     let own = super::detector::detector().contrast_cut;
     let mut cuts: Vec<f64> = CUTS.iter().copied().chain([own]).collect();
     cuts.sort_by(f64::total_cmp);
+    let runs = near_runs(sweeps, out).unwrap_or_default();
     let mut rows = Vec::new();
     for cut in cuts {
         let rule = Detector { contrast_cut: cut };
@@ -216,7 +218,7 @@ fn cut_rows(sweeps: &Path, out: &Path) -> Vec<CutRow> {
                 .then_some(r.row.wave_wavelength)
                 .flatten()
         };
-        for (delta, r) in near_readings_by(sweeps, out, &waves).unwrap_or_default() {
+        for (delta, r) in readings_of(&runs, &waves) {
             let cells = PAPER_FITS
                 .iter()
                 .map(|p| match r.fits.iter().find(|f| f.0 == p.0).and_then(|f| f.2) {
