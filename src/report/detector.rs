@@ -11,6 +11,11 @@ use serde::Serialize;
 use serde_json::json;
 use std::path::Path;
 
+/// The onset search of Fig. 2's bed, and the readings made from it: the runs
+/// whose contrasts the cut is derived from.
+pub const ONSET_FIG2: &str = "onset-fig2";
+pub const NEAR_ONSET: &str = "fig2-near-onset";
+
 /// The onset file whose wave rule every section reads runs with: the one
 /// source of the contrast cut.
 const RULE_FILE: &str = include_str!("../../sweeps/paper/onset-fig2.toml");
@@ -103,7 +108,7 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
             .collect::<Vec<_>>()
     });
     // The cut's derivation, redone on every evidence contrast now on disk.
-    let contrasts: Vec<f64> = [super::onset::ONSET_FIG2, super::onset::NEAR_ONSET]
+    let contrasts: Vec<f64> = [ONSET_FIG2, NEAR_ONSET]
         .iter()
         .filter_map(|s| read_rows(out, s))
         .flatten()

@@ -1,6 +1,7 @@
 //! Near the threshold: each Fig. 2 point's wave onset in Gamma, and Fig. 2 read
 //! at Gamma = Gamma_c (1 + delta), with the fits' joint verdicts.
 
+use super::detector::detector;
 use super::fig2::{CASE_COLOURS, PAPER_FITS, PAPER_UNSTABLE_I, Reading, against_paper, agreement, reading};
 use super::{case_name, read_rows, render, wave_length, write_csv};
 use crate::io::plot::{self, Series};
@@ -12,9 +13,7 @@ use serde_json::json;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// The onset search of Fig. 2's bed, and the readings made from it.
-pub const ONSET_FIG2: &str = "onset-fig2";
-pub const NEAR_ONSET: &str = "fig2-near-onset";
+pub use super::detector::{NEAR_ONSET, ONSET_FIG2};
 /// Fig. 3's onset searches, and its reading at their onsets.
 pub const FIG3_ONSETS: &[&str] = &["onset-fig3", "onset-fig3-range"];
 pub const NEAR_FIG3: &str = "fig3-near-onset";
@@ -97,7 +96,7 @@ pub fn others_section(sweeps: &Path, out: &Path, names: &[&str]) -> anyhow::Resu
         let plot = png.is_file();
         // The other reading of "waves": any significant pattern when the file
         // asks for heaps, heaps (Fig. 2's onset rule) when it asks for any.
-        let heaps = super::detector::detector();
+        let heaps = detector();
         let other = if onset.detector.contrast_cut > 0.0 { Detector { contrast_cut: 0.0 } } else { heaps };
         let others = onset.brackets_by(&results, other);
         let rows: Vec<OtherRow> = brackets
@@ -206,7 +205,7 @@ struct CutRow {
 /// The third reading's fits at other contrast cuts (the runs stay where the
 /// detector's onset put them; only which of them count as waves changes).
 fn cut_rows(sweeps: &Path, out: &Path) -> Vec<CutRow> {
-    let own = super::detector::detector().contrast_cut;
+    let own = detector().contrast_cut;
     let mut cuts: Vec<f64> = CUTS.iter().copied().chain([own]).collect();
     cuts.sort_by(f64::total_cmp);
     let runs = near_runs(sweeps, out).unwrap_or_default();
