@@ -74,11 +74,8 @@ fn shown(j: &Option<(f64, bool)>) -> String {
 /// searches `onset::FIG3_ONSETS`, each bed (N) and gamma fitted to Eq. (6) and
 /// compared with the WCA fits of Fig. 2 at the same delta (`near`).
 pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) -> anyhow::Result<String> {
-    let brackets: Vec<_> = onset::FIG3_ONSETS
-        .iter()
-        .filter_map(|name| onset::brackets(sweeps, out, name))
-        .flat_map(|b| b.1)
-        .collect();
+    let brackets: Vec<_> =
+        onset::first_settled(sweeps, out, onset::FIG3_ONSETS).into_iter().flat_map(|b| b.1).collect();
     let Some(rows) = read_rows(out, onset::NEAR_FIG3).filter(|_| !brackets.is_empty()) else {
         return render("fig3_near_onset", json!({ "found": false, "sweep": onset::NEAR_FIG3 }));
     };

@@ -42,8 +42,9 @@ enum Stage {
 /// (read again once its wider range has onsets), then the other figures. A
 /// reading at the onset runs right after the searches it needs.
 const STAGES: &[Stage] = &[
-    Stage::Onset(onset::ONSET_FIG2),
-    Stage::Near(&[onset::ONSET_FIG2], onset::NEAR_ONSET),
+    Stage::Onset(onset::FIG2_ONSETS[0]),
+    Stage::Onset(onset::FIG2_ONSETS[1]),
+    Stage::Near(onset::FIG2_ONSETS, onset::NEAR_ONSET),
     Stage::Sweep("null-still"),
     Stage::Sweep("null-gamma1"),
     Stage::Sweep("fig2-accel"),
@@ -64,8 +65,13 @@ const STAGES: &[Stage] = &[
 ];
 
 /// The onset searches other than Fig. 2's, for the report's section on them.
-const OTHER_ONSETS: &[&str] =
-    &["onset-nowave", onset::FIG3_ONSETS[0], onset::FIG3_ONSETS[1], "onset-fig3-scaled"];
+const OTHER_ONSETS: &[&str] = &[
+    onset::FIG2_ONSETS[1],
+    "onset-nowave",
+    onset::FIG3_ONSETS[0],
+    onset::FIG3_ONSETS[1],
+    "onset-fig3-scaled",
+];
 
 /// The sweeps' axis columns the report reads.
 const GAMMA: &str = "gamma_n+gamma_s";

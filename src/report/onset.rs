@@ -10,10 +10,14 @@ use crate::study::onset::{Bracket, Onset, plot_onsets};
 use crate::study::sweep::{Sweep, SweepResult};
 use serde::Serialize;
 use serde_json::json;
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
 pub use super::detector::{NEAR_ONSET, ONSET_FIG2};
+/// Fig. 2's onset searches: the whole bed, then its window above lift-off
+/// where the first found heaps below it.
+pub const FIG2_ONSETS: &[&str] = &[ONSET_FIG2, "onset-fig2-lifted"];
 /// Fig. 3's onset searches, and its reading at their onsets.
 pub const FIG3_ONSETS: &[&str] = &["onset-fig3", "onset-fig3-range"];
 pub const NEAR_FIG3: &str = "fig3-near-onset";
@@ -136,13 +140,45 @@ pub fn brackets(sweeps: &Path, out: &Path, name: &str) -> Option<(Onset, Vec<Bra
     Some((onset, b))
 }
 
+/// The brackets of the searches `names` (those with results), where each point
+/// keeps its onset only in the first search that settles it: a later search may
+/// settle a point an earlier one left open (`onset-fig2-lifted`), or repeat one
+/// as a control, and a reading at the onsets must run and read each point once.
+pub fn first_settled(sweeps: &Path, out: &Path, names: &[&str]) -> Vec<(Onset, Vec<Bracket>)> {
+    let mut searches: Vec<(Onset, Vec<Bracket>)> =
+        names.iter().filter_map(|name| brackets(sweeps, out, name)).collect();
+    let settled: Vec<Vec<bool>> =
+        searches.iter().map(|(o, bs)| bs.iter().map(|b| o.settled_onset(b).is_some()).collect()).collect();
+    let mut lists: Vec<&mut Vec<Bracket>> = searches.iter_mut().map(|s| &mut s.1).collect();
+    keep_first_settled(&mut lists, &settled);
+    searches
+}
+
+/// Clear the onset (`low`) of every bracket whose point a different search
+/// settles first; `settled[k][i]`: whether search k's bracket i is settled.
+fn keep_first_settled(searches: &mut [&mut Vec<Bracket>], settled: &[Vec<bool>]) {
+    let mut owner: BTreeMap<Vec<String>, usize> = BTreeMap::new();
+    for (k, bs) in searches.iter().enumerate() {
+        for (b, _) in bs.iter().zip(&settled[k]).filter(|(_, s)| **s) {
+            owner.entry(b.labels.clone()).or_insert(k);
+        }
+    }
+    for (k, bs) in searches.iter_mut().enumerate() {
+        for b in bs.iter_mut() {
+            if owner.get(&b.labels).is_some_and(|&first| first != k) {
+                b.low = None;
+            }
+        }
+    }
+}
+
 /// The runs at `1 + delta` times each settled onset of the searches `names`
-/// (`Onset::near_onset`), as one sweep called `name`; None before any search
-/// has results.
+/// (`Onset::near_onset`, each point once: `first_settled`), as one sweep called
+/// `name`; None before any search has results.
 pub fn near_sweep(sweeps: &Path, out: &Path, names: &[&str], name: &str) -> anyhow::Result<Option<Sweep>> {
     let mut all: Option<Sweep> = None;
-    for search in names {
-        let Some((o, b)) = brackets(sweeps, out, search) else { continue };
+    for (o, b) in first_settled(sweeps, out, names) {
+        let search = &o.name;
         let part = o.near_onset(&b, DELTAS, NEAR_SEEDS)?;
         match &mut all {
             Some(sweep) if sweep.columns != part.columns => {
@@ -160,7 +196,9 @@ pub fn near_sweep(sweeps: &Path, out: &Path, names: &[&str], name: &str) -> anyh
 pub fn by_delta(rows: &[SweepResult], brackets: &[Bracket]) -> Vec<(f64, Vec<SweepResult>)> {
     let delta_of = |r: &SweepResult| {
         let b = brackets.iter().find(|b| {
-            b.labels.len() <= r.axes.len() && b.labels.iter().zip(&r.axes).all(|(l, (_, v))| l == v)
+            b.onset().is_some()
+                && b.labels.len() <= r.axes.len()
+                && b.labels.iter().zip(&r.axes).all(|(l, (_, v))| l == v)
         })?;
         Some(((r.axis("accel")? / b.onset()? - 1.0) * 100.0).round() / 100.0)
     };
@@ -175,7 +213,8 @@ pub fn by_delta(rows: &[SweepResult], brackets: &[Bracket]) -> Vec<(f64, Vec<Swe
 /// The runs of Fig. 2's third reading by delta, read once (None before the runs).
 fn near_runs(sweeps: &Path, out: &Path) -> Option<Vec<(f64, Vec<SweepResult>)>> {
     let rows = read_rows(out, NEAR_ONSET)?;
-    let (_, brackets) = brackets(sweeps, out, ONSET_FIG2)?;
+    let brackets: Vec<Bracket> =
+        first_settled(sweeps, out, FIG2_ONSETS).into_iter().flat_map(|s| s.1).collect();
     Some(by_delta(&rows, &brackets))
 }
 
@@ -368,4 +407,47 @@ pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) 
         json!({ "found": true, "rows": joint, "deltas": DELTAS, "seeds": NEAR_SEEDS.len(),
                 "cut_rows": cut_rows(sweeps, out), "cases": cases }),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{G, GAMMA};
+    use super::*;
+
+    fn bracket(g: &str, low: Option<f64>, high: Option<f64>) -> Bracket {
+        Bracket {
+            labels: vec!["6.0".into(), g.into()],
+            low,
+            high,
+            window_end: None,
+            next_none: None,
+            probes: Vec::new(),
+            refused: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_point_keeps_its_onset_only_in_the_first_search_that_settles_it() {
+        // The whole bed: 2.0 has waves at its lowest probe (no onset), 2.5 is settled.
+        let mut whole = vec![bracket("2.0", None, Some(0.8)), bracket("2.5", Some(1.35), Some(1.4))];
+        // Above lift-off: 2.0 settled there, 2.5 repeated as a control.
+        let mut lifted = vec![bracket("2.0", Some(1.25), Some(1.3)), bracket("2.5", Some(1.35), Some(1.4))];
+        keep_first_settled(&mut [&mut whole, &mut lifted], &[vec![false, true], vec![true, true]]);
+        assert_eq!(whole[1].onset(), Some(1.375), "the first search keeps what it settled");
+        assert_eq!(lifted[1].onset(), None, "the control is not read twice");
+        assert_eq!(lifted[0].onset(), Some(1.275), "the lifted search settles what the first left open");
+        assert_eq!(whole[0].onset(), None);
+        // The runs of each point are read at the onset they were planned from.
+        let run = |g: &str, accel: f64| SweepResult {
+            axes: vec![
+                (GAMMA.into(), "6.0".into()),
+                (G.into(), g.into()),
+                ("accel".into(), accel.to_string()),
+            ],
+            row: crate::study::sweep::ResultRow::new("", None, "ok", 0.0, String::new()),
+        };
+        let brackets: Vec<Bracket> = whole.into_iter().chain(lifted).collect();
+        let by = by_delta(&[run("2.0", 1.275 * 1.1), run("2.5", 1.375 * 1.2)], &brackets);
+        assert_eq!(by.iter().map(|(d, rs)| (*d, rs.len())).collect::<Vec<_>>(), vec![(0.1, 1), (0.2, 1)]);
+    }
 }

@@ -290,9 +290,7 @@ impl Onset {
         let values: Vec<Vec<f64>> = brackets
             .iter()
             .map(|b| {
-                // Only an onset bisected to the resolution: a bracket still being
-                // narrowed would place these runs at a provisional Gamma.
-                let onset = b.onset().filter(|_| b.settled(self.resolution));
+                let onset = self.settled_onset(b);
                 deltas
                     .iter()
                     .filter_map(|d| onset.map(|o| on_grid(o * (1.0 + d), self.resolution / 10.0)))
@@ -300,6 +298,12 @@ impl Onset {
             })
             .collect();
         self.plan_with(&values, seeds)
+    }
+
+    /// A bracket's onset once it is bisected to the resolution: a bracket still
+    /// being narrowed would place runs at a provisional value.
+    pub fn settled_onset(&self, b: &Bracket) -> Option<f64> {
+        b.onset().filter(|_| b.settled(self.resolution))
     }
 
     /// Each point's axis labels, as the sweep writes them.

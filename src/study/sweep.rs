@@ -346,7 +346,13 @@ pub struct ResultRow {
 }
 
 impl ResultRow {
-    fn new(id: &str, engine: Option<Engine>, status: &str, seconds: f64, message: String) -> ResultRow {
+    pub(crate) fn new(
+        id: &str,
+        engine: Option<Engine>,
+        status: &str,
+        seconds: f64,
+        message: String,
+    ) -> ResultRow {
         ResultRow {
             id: id.to_string(),
             engine: engine.map_or("native", Engine::name).to_string(),
