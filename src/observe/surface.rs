@@ -113,72 +113,129 @@ pub struct Wave {
     pub contrast: f64,
 }
 
-/// Fraction of variance explained by a + b cos(kx) + c sin(kx), summed over
-/// profiles: (explained sum of squares, total sum of squares).
-fn explained(profiles: &[Vec<f64>], xs: &[f64], k: f64) -> (f64, f64) {
-    let (cs, sn): (Vec<f64>, Vec<f64>) = xs.iter().map(|x| ((k * x).cos(), (k * x).sin())).unzip();
-    let n = xs.len() as f64;
-    // Normal equations on centred basis functions: [[Scc Scs] [Scs Sss]] [b c] = [Sch Ssh].
-    let (mc, ms) = (cs.iter().sum::<f64>() / n, sn.iter().sum::<f64>() / n);
-    let (mut scc, mut scs, mut sss) = (0.0, 0.0, 0.0);
-    for i in 0..xs.len() {
-        let (c, s) = (cs[i] - mc, sn[i] - ms);
-        scc += c * c;
-        scs += c * s;
-        sss += s * s;
-    }
-    let det = scc * sss - scs * scs;
-    let (mut ess, mut tss) = (0.0, 0.0);
-    for h in profiles {
-        let mh = h.iter().sum::<f64>() / n;
-        let (mut sch, mut ssh, mut shh) = (0.0, 0.0, 0.0);
-        for i in 0..xs.len() {
-            let (c, s, d) = (cs[i] - mc, sn[i] - ms, h[i] - mh);
-            sch += c * d;
-            ssh += s * d;
-            shh += d * d;
+/// One wavenumber k's basis on the columns: cos(kx) and sin(kx) less their means,
+/// and the matrix of the normal equations [[Scc Scs] [Scs Sss]].
+struct Basis {
+    c: Vec<f64>,
+    s: Vec<f64>,
+    scc: f64,
+    scs: f64,
+    sss: f64,
+}
+
+impl Basis {
+    fn new(xs: &[f64], k: f64) -> Basis {
+        let n = xs.len() as f64;
+        let (cs, sn): (Vec<f64>, Vec<f64>) = xs.iter().map(|x| ((k * x).cos(), (k * x).sin())).unzip();
+        let (mc, ms) = (cs.iter().sum::<f64>() / n, sn.iter().sum::<f64>() / n);
+        let c: Vec<f64> = cs.iter().map(|v| v - mc).collect();
+        let s: Vec<f64> = sn.iter().map(|v| v - ms).collect();
+        let (mut scc, mut scs, mut sss) = (0.0, 0.0, 0.0);
+        for (a, b) in c.iter().zip(&s) {
+            scc += a * a;
+            scs += a * b;
+            sss += b * b;
         }
+        Basis { c, s, scc, scs, sss }
+    }
+}
+
+/// Profiles less their means, and their total sum of squares: what the contrast
+/// needs of them at every wavenumber, worked out once instead of once per k.
+struct Centred {
+    d: Vec<Vec<f64>>,
+    tss: f64,
+}
+
+impl Centred {
+    fn new(profiles: &[Vec<f64>], columns: usize) -> Centred {
+        let n = columns as f64;
+        let mut tss = 0.0;
+        let d = profiles
+            .iter()
+            .map(|h| {
+                let h = &h[..columns];
+                let mh = h.iter().sum::<f64>() / n;
+                let d: Vec<f64> = h.iter().map(|v| v - mh).collect();
+                let mut shh = 0.0;
+                for v in &d {
+                    shh += v * v;
+                }
+                tss += shh;
+                d
+            })
+            .collect();
+        Centred { d, tss }
+    }
+
+    /// The fraction of the variance that a + b cos(kx) + c sin(kx), fitted to each
+    /// profile by least squares, explains summed over the profiles.
+    fn contrast(&self, basis: &Basis) -> f64 {
+        let Basis { c, s, scc, scs, sss } = basis;
+        let det = scc * sss - scs * scs;
+        let mut ess = 0.0;
         if det > 1e-12 * scc * sss {
-            let b = (sss * sch - scs * ssh) / det;
-            let c = (scc * ssh - scs * sch) / det;
-            ess += b * sch + c * ssh;
+            for d in &self.d {
+                let (mut sch, mut ssh) = (0.0, 0.0);
+                for ((d, c), s) in d.iter().zip(c).zip(s) {
+                    sch += c * d;
+                    ssh += s * d;
+                }
+                let b = (sss * sch - scs * ssh) / det;
+                let c = (scc * ssh - scs * sch) / det;
+                ess += b * sch + c * ssh;
+            }
         }
-        tss += shh;
+        if self.tss > 0.0 { ess / self.tss } else { 0.0 }
     }
-    (ess, tss)
 }
 
-/// The contrast of `q` heaps across the width: the fraction of the profiles'
-/// variance that a + b cos(kx) + c sin(kx) explains, k = 2 pi q / W.
-fn contrast_at(profiles: &[Vec<f64>], xs: &[f64], width: f64, q: f64) -> f64 {
-    let (e, t) = explained(profiles, xs, std::f64::consts::TAU * q / width);
-    if t > 0.0 { e / t } else { 0.0 }
+/// k = 2 pi q / W for q heaps.
+fn wavenumber(q: f64, width: f64) -> f64 {
+    std::f64::consts::TAU * q / width
 }
 
-/// Scan heap counts from 1 to W / (4 d) in steps of `step`: the best (q, contrast).
-fn scan(profiles: &[Vec<f64>], xs: &[f64], width: f64, step: f64) -> (f64, f64) {
-    let score = |q: f64| contrast_at(profiles, xs, width, q);
+/// The heap counts a scan visits: from 1 to W / (4 d) (at most half the columns)
+/// in steps of `step`, 1 first as the starting best.
+fn scan_counts(xs: &[f64], width: f64, step: f64) -> Vec<f64> {
     let q_max = (width / 4.0).min(xs.len() as f64 / 2.0);
-    let mut best = (1.0, score(1.0));
+    let mut counts = vec![1.0];
     let mut q = 1.0;
     while q <= q_max {
-        let s = score(q);
-        if s > best.1 {
-            best = (q, s);
-        }
+        counts.push(q);
         q += step;
     }
-    best
+    counts
 }
+
+/// The best (q, contrast) over `counts` (the first of equals), with each count's
+/// basis from `basis`.
+fn best_of(counts: &[f64], basis: impl Fn(usize) -> f64, start: Option<(f64, f64)>) -> (f64, f64) {
+    let mut best = start;
+    for (i, &q) in counts.iter().enumerate() {
+        let s = basis(i);
+        match best {
+            Some((_, b)) if !(s > b) => {}
+            _ => best = Some((q, s)),
+        }
+    }
+    best.expect("a scan visits q = 1 at least")
+}
+
+/// Bytes of bases a contrast test keeps at once: it scans in chunks of heap
+/// counts, each chunk's bases shared by the observed profiles and all shuffles.
+const BASES_BYTES: usize = 4 << 20;
 
 /// Scan heap counts from 1 to W / (4 d) and refine the best one.
 pub fn dominant_wave(profiles: &[Vec<f64>], xs: &[f64], width: f64) -> Option<Wave> {
     if profiles.is_empty() || xs.len() < 4 {
         return None;
     }
-    let score = |q: f64| contrast_at(profiles, xs, width, q);
+    let centred = Centred::new(profiles, xs.len());
+    let score = |q: f64| centred.contrast(&Basis::new(xs, wavenumber(q, width)));
     let step = 0.01;
-    let best = scan(profiles, xs, width, step);
+    let counts = scan_counts(xs, width, step);
+    let best = best_of(&counts, |i| score(counts[i]), None);
     // Golden-section refinement within one scan step either side.
     let (mut a, mut b) = (best.0 - step, best.0 + step);
     let g = 0.5 * (5f64.sqrt() - 1.0);
@@ -235,20 +292,34 @@ pub fn contrast_p_value(profiles: &[Vec<f64>], xs: &[f64], width: f64) -> Option
     if profiles.is_empty() || xs.len() < 4 {
         return None;
     }
-    let observed = scan(profiles, xs, width, TEST_STEP).1;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0xc0ffee);
     let mut order: Vec<usize> = (0..xs.len()).collect();
+    let orders: Vec<Vec<usize>> = (0..SHUFFLES)
+        .map(|_| {
+            order.shuffle(&mut rng);
+            order.clone()
+        })
+        .collect();
+    let observed_profiles = Centred::new(profiles, xs.len());
     let mut shuffled = profiles.to_vec();
-    let mut at_least = 0;
-    for _ in 0..SHUFFLES {
-        order.shuffle(&mut rng);
-        for (to, from) in shuffled.iter_mut().zip(profiles) {
-            for (slot, &i) in to.iter_mut().zip(&order) {
-                *slot = from[i];
+    let (mut observed, mut shuffles) = (None, vec![None; SHUFFLES]);
+    let counts = scan_counts(xs, width, TEST_STEP);
+    let per_chunk = (BASES_BYTES / (16 * xs.len())).max(1);
+    for chunk in counts.chunks(per_chunk) {
+        let bases: Vec<Basis> = chunk.iter().map(|&q| Basis::new(xs, wavenumber(q, width))).collect();
+        observed = Some(best_of(chunk, |i| observed_profiles.contrast(&bases[i]), observed));
+        for (best, order) in shuffles.iter_mut().zip(&orders) {
+            for (to, from) in shuffled.iter_mut().zip(profiles) {
+                for (slot, &i) in to.iter_mut().zip(order) {
+                    *slot = from[i];
+                }
             }
+            let centred = Centred::new(&shuffled, xs.len());
+            *best = Some(best_of(chunk, |i| centred.contrast(&bases[i]), *best));
         }
-        at_least += usize::from(scan(&shuffled, xs, width, TEST_STEP).1 >= observed);
     }
+    let observed = observed?.1;
+    let at_least = shuffles.iter().filter(|b| b.is_some_and(|b| b.1 >= observed)).count();
     Some((1 + at_least) as f64 / (1 + SHUFFLES) as f64)
 }
 
@@ -454,6 +525,77 @@ mod tests {
         assert!(Evidence::of(&[waves]).contrast.is_some());
         let flat = WaveReading::of(&bed(0.0, &mut rng), &xs, width);
         assert_eq!(Evidence::of(&[flat, flat]).contrast, None);
+    }
+
+    /// The contrast as a direct sum, every profile centred at every k: the
+    /// oracle the scans' shared bases and centred profiles must equal bit for bit.
+    fn direct_contrast(profiles: &[Vec<f64>], xs: &[f64], width: f64, q: f64) -> f64 {
+        let k = std::f64::consts::TAU * q / width;
+        let (cs, sn): (Vec<f64>, Vec<f64>) = xs.iter().map(|x| ((k * x).cos(), (k * x).sin())).unzip();
+        let n = xs.len() as f64;
+        let (mc, ms) = (cs.iter().sum::<f64>() / n, sn.iter().sum::<f64>() / n);
+        let (mut scc, mut scs, mut sss) = (0.0, 0.0, 0.0);
+        for i in 0..xs.len() {
+            let (c, s) = (cs[i] - mc, sn[i] - ms);
+            scc += c * c;
+            scs += c * s;
+            sss += s * s;
+        }
+        let det = scc * sss - scs * scs;
+        let (mut ess, mut tss) = (0.0, 0.0);
+        for h in profiles {
+            let mh = h.iter().sum::<f64>() / n;
+            let (mut sch, mut ssh, mut shh) = (0.0, 0.0, 0.0);
+            for i in 0..xs.len() {
+                let (c, s, d) = (cs[i] - mc, sn[i] - ms, h[i] - mh);
+                sch += c * d;
+                ssh += s * d;
+                shh += d * d;
+            }
+            if det > 1e-12 * scc * sss {
+                ess += (sss * sch - scs * ssh) / det * sch + (scc * ssh - scs * sch) / det * ssh;
+            }
+            tss += shh;
+        }
+        if tss > 0.0 { ess / tss } else { 0.0 }
+    }
+
+    #[test]
+    fn the_shared_bases_give_the_bits_of_the_direct_sum_and_the_p_value_of_a_scan_per_shuffle() {
+        let width = 150.0;
+        let xs = columns(width, 1.0);
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let profiles: Vec<Vec<f64>> = (0..12)
+            .map(|c| {
+                let sign = if c % 2 == 0 { 0.04 } else { -0.04 };
+                xs.iter().map(|x| 8.0 + sign * (0.2 * x).cos() + rng.random::<f64>()).collect()
+            })
+            .collect();
+        let centred = Centred::new(&profiles, xs.len());
+        for q in [1.0, 2.37, 5.5, 11.0, 37.5] {
+            let shared = centred.contrast(&Basis::new(&xs, wavenumber(q, width)));
+            assert_eq!(shared.to_bits(), direct_contrast(&profiles, &xs, width, q).to_bits(), "q = {q}");
+        }
+        // The p-value by a full scan of each shuffle, one basis per (shuffle, q).
+        use rand::seq::SliceRandom;
+        let scan_max = |ps: &[Vec<f64>]| {
+            let counts = scan_counts(&xs, width, TEST_STEP);
+            counts.iter().map(|&q| direct_contrast(ps, &xs, width, q)).fold(f64::NEG_INFINITY, f64::max)
+        };
+        let observed = scan_max(&profiles);
+        let mut rng = ChaCha8Rng::seed_from_u64(0xc0ffee);
+        let mut order: Vec<usize> = (0..xs.len()).collect();
+        let at_least = (0..SHUFFLES)
+            .filter(|_| {
+                order.shuffle(&mut rng);
+                let shuffled: Vec<Vec<f64>> =
+                    profiles.iter().map(|h| order.iter().map(|&i| h[i]).collect()).collect();
+                scan_max(&shuffled) >= observed
+            })
+            .count();
+        let p = contrast_p_value(&profiles, &xs, width).unwrap();
+        assert_eq!(p, (1 + at_least) as f64 / (1 + SHUFFLES) as f64);
+        assert!(p > 1.0 / (SHUFFLES + 1) as f64 && p < 1.0, "the test must decide something: p = {p}");
     }
 
     #[test]
