@@ -6,10 +6,10 @@
 //! not count). Heights are measured from the container bottom.
 //!
 //! Wavelength: with side walls the heap count need not be whole (the paper finds
-//! 5.5 heaps in W = 150), so instead of FFT bins a continuous range of
-//! wavenumbers is scanned, fitting h(x) = a + b cos(kx) + c sin(kx) by least
-//! squares at each and keeping the k that explains most of the variance summed
-//! over all sampled profiles.
+//! 5.5 heaps in W = 150), so instead of the FFT's whole-heap bins a fine grid of
+//! heap counts (1/100 apart, by a zero-padded FFT) is scanned, fitting
+//! h(x) = a + b cos(kx) + c sin(kx) by least squares at each, and the k that
+//! explains most of the variance summed over all sampled profiles is refined.
 
 use crate::Vec2;
 use crate::physics::state::Snapshot;
@@ -195,36 +195,120 @@ fn wavenumber(q: f64, width: f64) -> f64 {
     std::f64::consts::TAU * q / width
 }
 
-/// The heap counts a scan visits: from 1 to W / (4 d) (at most half the columns)
-/// in steps of `step`, 1 first as the starting best.
-fn scan_counts(xs: &[f64], width: f64, step: f64) -> Vec<f64> {
-    let q_max = (width / 4.0).min(xs.len() as f64 / 2.0);
-    let mut counts = vec![1.0];
-    let mut q = 1.0;
-    while q <= q_max {
-        counts.push(q);
-        q += step;
-    }
-    counts
+/// The contrast at every heap count q = j / per_heap from 1 to W / (4 d) (at
+/// most half the columns), for many sets of profiles on the same columns.
+///
+/// The columns sit at x_i = (i + 1/2) w, so k x_i = theta_j (i + 1/2) with
+/// theta_j = 2 pi j / L, L = columns * per_heap: the sums of a profile against
+/// cos(k x) and sin(k x) at every j are one zero-padded real FFT of length L,
+/// and the matrix of the normal equations one FFT of the ones. A scan costs
+/// O(L log L) per profile instead of O(columns) per profile and heap count.
+struct Scan {
+    per_heap: usize,
+    /// The heap counts' indices j.
+    js: std::ops::RangeInclusive<usize>,
+    columns: usize,
+    fft: std::sync::Arc<dyn realfft::RealToComplex<f64>>,
+    /// Per j: mean cos and sin over the columns, and [Scc, Scs, Sss] of the centred basis.
+    gram: Vec<(f64, f64, [f64; 3])>,
 }
 
-/// The best (q, contrast) over `counts` (the first of equals), with each count's
-/// basis from `basis`.
-fn best_of(counts: &[f64], basis: impl Fn(usize) -> f64, start: Option<(f64, f64)>) -> (f64, f64) {
-    let mut best = start;
-    for (i, &q) in counts.iter().enumerate() {
-        let s = basis(i);
-        match best {
-            Some((_, b)) if !(s > b) => {}
-            _ => best = Some((q, s)),
+impl Scan {
+    fn new(xs: &[f64], width: f64, per_heap: usize) -> Scan {
+        let columns = xs.len();
+        let w = width / columns as f64;
+        assert!(
+            xs.iter().enumerate().all(|(i, x)| (x - (i as f64 + 0.5) * w).abs() <= 1e-9 * width),
+            "the heap scan needs the evenly spaced columns of `columns()`"
+        );
+        let q_max = (width / 4.0).min(columns as f64 / 2.0);
+        let js = per_heap..=((q_max * per_heap as f64 + 1e-9).floor() as usize).max(per_heap);
+        let len = columns * per_heap;
+        let fft = realfft::RealFftPlanner::<f64>::new().plan_fft_forward(len);
+        let ones = Self::sums(&fft, &vec![1.0; columns], len);
+        let n = columns as f64;
+        // Sum over the columns of e^(i m theta_j (i + 1/2)), from the ones' transform.
+        let at = |m: usize, j: usize| {
+            let k = (m * j) % len;
+            // The conjugate, e^(+i ...): O_k's for k <= L / 2, O_(L - k) itself above.
+            let (o, sign) = if k <= len / 2 { (ones[k], -1.0) } else { (ones[len - k], 1.0) };
+            let half = std::f64::consts::PI * (m * j) as f64 / len as f64;
+            rotated(o.re, sign * o.im, half)
+        };
+        let gram = js
+            .clone()
+            .map(|j| {
+                let (c1, s1) = at(1, j);
+                let (c2, s2) = at(2, j);
+                let (mc, ms) = (c1 / n, s1 / n);
+                // cos^2 = (1 + cos 2a) / 2, sin^2 = (1 - cos 2a) / 2, cos sin = sin 2a / 2.
+                let scc = 0.5 * (n + c2) - n * mc * mc;
+                let sss = 0.5 * (n - c2) - n * ms * ms;
+                let scs = 0.5 * s2 - n * mc * ms;
+                (mc, ms, [scc, scs, sss])
+            })
+            .collect();
+        Scan { per_heap, js, columns, fft, gram }
+    }
+
+    /// The transform sum_i h_i e^(-2 pi i j i / L) of `h` zero-padded to `len`.
+    fn sums(
+        fft: &std::sync::Arc<dyn realfft::RealToComplex<f64>>,
+        h: &[f64],
+        len: usize,
+    ) -> Vec<realfft::num_complex::Complex<f64>> {
+        let mut input = vec![0.0; len];
+        input[..h.len()].copy_from_slice(h);
+        let mut output = fft.make_output_vec();
+        fft.process(&mut input, &mut output).expect("buffers sized by the plan");
+        output
+    }
+
+    /// Each heap count's contrast on `centred`: the fraction of the profiles'
+    /// variance that a + b cos(kx) + c sin(kx), fitted to each, explains.
+    fn contrasts(&self, centred: &Centred) -> Vec<f64> {
+        let len = self.columns * self.per_heap;
+        let mut ess = vec![0.0; self.gram.len()];
+        for d in &centred.d {
+            let sd: f64 = d.iter().sum();
+            let sums = Self::sums(&self.fft, d, len);
+            for ((j, e), &(mc, ms, [scc, scs, sss])) in self.js.clone().zip(&mut ess).zip(&self.gram) {
+                let half = std::f64::consts::PI * j as f64 / len as f64;
+                let (c, s) = rotated(sums[j].re, -sums[j].im, half);
+                let (sch, ssh) = (c - mc * sd, s - ms * sd);
+                let det = scc * sss - scs * scs;
+                if det > 1e-12 * scc * sss {
+                    let b = (sss * sch - scs * ssh) / det;
+                    let c = (scc * ssh - scs * sch) / det;
+                    *e += b * sch + c * ssh;
+                }
+            }
+        }
+        ess.iter().map(|e| if centred.tss > 0.0 { e / centred.tss } else { 0.0 }).collect()
+    }
+
+    /// The heap count of index j of `contrasts`.
+    fn heaps(&self, index: usize) -> f64 {
+        (self.js.start() + index) as f64 / self.per_heap as f64
+    }
+}
+
+/// (re + i im) e^(i a), as (re, im).
+fn rotated(re: f64, im: f64, a: f64) -> (f64, f64) {
+    let (sin, cos) = a.sin_cos();
+    (re * cos - im * sin, re * sin + im * cos)
+}
+
+/// The first largest value and its index.
+fn first_max(values: &[f64]) -> (usize, f64) {
+    let mut best = (0, values[0]);
+    for (i, &v) in values.iter().enumerate() {
+        if v > best.1 {
+            best = (i, v);
         }
     }
-    best.expect("a scan visits q = 1 at least")
+    best
 }
-
-/// Bytes of bases a contrast test keeps at once: it scans in chunks of heap
-/// counts, each chunk's bases shared by the observed profiles and all shuffles.
-const BASES_BYTES: usize = 4 << 20;
 
 /// Scan heap counts from 1 to W / (4 d) and refine the best one.
 pub fn dominant_wave(profiles: &[Vec<f64>], xs: &[f64], width: f64) -> Option<Wave> {
@@ -233,9 +317,10 @@ pub fn dominant_wave(profiles: &[Vec<f64>], xs: &[f64], width: f64) -> Option<Wa
     }
     let centred = Centred::new(profiles, xs.len());
     let score = |q: f64| centred.contrast(&Basis::new(xs, wavenumber(q, width)));
-    let step = 0.01;
-    let counts = scan_counts(xs, width, step);
-    let best = best_of(&counts, |i| score(counts[i]), None);
+    let scan = Scan::new(xs, width, 100);
+    let step = 1.0 / scan.per_heap as f64;
+    let (index, contrast) = first_max(&scan.contrasts(&centred));
+    let best = (scan.heaps(index), contrast);
     // Golden-section refinement within one scan step either side.
     let (mut a, mut b) = (best.0 - step, best.0 + step);
     let g = 0.5 * (5f64.sqrt() - 1.0);
@@ -276,9 +361,9 @@ pub const PERMUTATIONS: usize = 999;
 
 /// Random placements of the columns behind each contrast p-value.
 pub const SHUFFLES: usize = 99;
-/// The heap-count step of the contrast scan in the contrast test (coarser than
-/// the wavelength's, the same for the observed profiles and their shuffles).
-const TEST_STEP: f64 = 0.05;
+/// Heap counts per heap in the contrast test's scan (coarser than the
+/// wavelength's 100, the same for the observed profiles and their shuffles).
+const TEST_PER_HEAP: usize = 20;
 
 /// How likely a surface without a spatial pattern, as rough as this one, shows a
 /// contrast as high: the fraction of SHUFFLES random placements of each profile's
@@ -292,34 +377,22 @@ pub fn contrast_p_value(profiles: &[Vec<f64>], xs: &[f64], width: f64) -> Option
     if profiles.is_empty() || xs.len() < 4 {
         return None;
     }
+    let scan = Scan::new(xs, width, TEST_PER_HEAP);
+    let best = |ps: &[Vec<f64>]| first_max(&scan.contrasts(&Centred::new(ps, xs.len()))).1;
+    let observed = best(profiles);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0xc0ffee);
     let mut order: Vec<usize> = (0..xs.len()).collect();
-    let orders: Vec<Vec<usize>> = (0..SHUFFLES)
-        .map(|_| {
-            order.shuffle(&mut rng);
-            order.clone()
-        })
-        .collect();
-    let observed_profiles = Centred::new(profiles, xs.len());
     let mut shuffled = profiles.to_vec();
-    let (mut observed, mut shuffles) = (None, vec![None; SHUFFLES]);
-    let counts = scan_counts(xs, width, TEST_STEP);
-    let per_chunk = (BASES_BYTES / (16 * xs.len())).max(1);
-    for chunk in counts.chunks(per_chunk) {
-        let bases: Vec<Basis> = chunk.iter().map(|&q| Basis::new(xs, wavenumber(q, width))).collect();
-        observed = Some(best_of(chunk, |i| observed_profiles.contrast(&bases[i]), observed));
-        for (best, order) in shuffles.iter_mut().zip(&orders) {
-            for (to, from) in shuffled.iter_mut().zip(profiles) {
-                for (slot, &i) in to.iter_mut().zip(order) {
-                    *slot = from[i];
-                }
+    let mut at_least = 0;
+    for _ in 0..SHUFFLES {
+        order.shuffle(&mut rng);
+        for (to, from) in shuffled.iter_mut().zip(profiles) {
+            for (slot, &i) in to.iter_mut().zip(&order) {
+                *slot = from[i];
             }
-            let centred = Centred::new(&shuffled, xs.len());
-            *best = Some(best_of(chunk, |i| centred.contrast(&bases[i]), *best));
         }
+        at_least += usize::from(best(&shuffled) >= observed);
     }
-    let observed = observed?.1;
-    let at_least = shuffles.iter().filter(|b| b.is_some_and(|b| b.1 >= observed)).count();
     Some((1 + at_least) as f64 / (1 + SHUFFLES) as f64)
 }
 
@@ -561,7 +634,7 @@ mod tests {
     }
 
     #[test]
-    fn the_shared_bases_give_the_bits_of_the_direct_sum_and_the_p_value_of_a_scan_per_shuffle() {
+    fn the_fft_scan_gives_the_direct_sums_contrasts_and_p_value() {
         let width = 150.0;
         let xs = columns(width, 1.0);
         let mut rng = ChaCha8Rng::seed_from_u64(7);
@@ -571,17 +644,22 @@ mod tests {
                 xs.iter().map(|x| 8.0 + sign * (0.2 * x).cos() + rng.random::<f64>()).collect()
             })
             .collect();
-        let centred = Centred::new(&profiles, xs.len());
-        for q in [1.0, 2.37, 5.5, 11.0, 37.5] {
-            let shared = centred.contrast(&Basis::new(&xs, wavenumber(q, width)));
-            assert_eq!(shared.to_bits(), direct_contrast(&profiles, &xs, width, q).to_bits(), "q = {q}");
-        }
-        // The p-value by a full scan of each shuffle, one basis per (shuffle, q).
-        use rand::seq::SliceRandom;
-        let scan_max = |ps: &[Vec<f64>]| {
-            let counts = scan_counts(&xs, width, TEST_STEP);
-            counts.iter().map(|&q| direct_contrast(ps, &xs, width, q)).fold(f64::NEG_INFINITY, f64::max)
+        let scan = Scan::new(&xs, width, TEST_PER_HEAP);
+        let direct_scan = |ps: &[Vec<f64>]| -> Vec<f64> {
+            (0..scan.gram.len()).map(|i| direct_contrast(ps, &xs, width, scan.heaps(i))).collect()
         };
+        let fft = scan.contrasts(&Centred::new(&profiles, xs.len()));
+        let direct = direct_scan(&profiles);
+        assert_eq!((scan.heaps(0), scan.heaps(fft.len() - 1)), (1.0, 37.5));
+        let worst = fft.iter().zip(&direct).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        assert!(worst < 1e-12, "largest difference {worst:e}");
+        // The direct sums' own contrast, one centring per heap count, agrees too.
+        let centred = Centred::new(&profiles, xs.len());
+        let shared = centred.contrast(&Basis::new(&xs, wavenumber(5.5, width)));
+        assert!((shared - direct_contrast(&profiles, &xs, width, 5.5)).abs() < 1e-15);
+        // The p-value by a direct scan of each shuffle.
+        use rand::seq::SliceRandom;
+        let scan_max = |ps: &[Vec<f64>]| direct_scan(ps).into_iter().fold(f64::NEG_INFINITY, f64::max);
         let observed = scan_max(&profiles);
         let mut rng = ChaCha8Rng::seed_from_u64(0xc0ffee);
         let mut order: Vec<usize> = (0..xs.len()).collect();
