@@ -62,6 +62,7 @@ const STAGES: &[Stage] = &[
     Stage::Sweep("fig2-lammps"),
     Stage::Sweep("fig1-lammps"),
     Stage::Sweep("nowave-lammps"),
+    Stage::Sweep("sublift-lammps"),
 ];
 
 /// The onset searches other than Fig. 2's, for the report's section on them.

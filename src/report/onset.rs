@@ -3,7 +3,7 @@
 
 use super::detector::detector;
 use super::fig2::{CASE_COLOURS, PAPER_FITS, PAPER_UNSTABLE_I, Reading, against_paper, agreement, reading};
-use super::{case_name, read_rows, render, wave_length, write_csv};
+use super::{G as G_KEY, GAMMA as GAMMA_KEY, case_name, read_rows, render, wave_length, write_csv};
 use crate::io::plot::{self, Series};
 use crate::observe::surface::Detector;
 use crate::study::onset::{Bracket, Onset, plot_onsets};
@@ -343,9 +343,50 @@ pub fn section(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
             "found": true, "sweep": ONSET_FIG2, "rows": rows, "chart": chart, "settled": settled,
             "without": none, "at_lowest": at_lowest,
             "points": brackets.len(), "scan": onset.scan, "resolution": onset.resolution,
-            "seeds": onset.seeds.len(), "key": onset.key,
+            "seeds": onset.seeds.len(), "key": onset.key, "sublift": sublift(out),
         }),
     )
+}
+
+/// Gamma of the heaps below lift-off that `SUBLIFT` runs again in LAMMPS.
+const SUBLIFT_ACCEL: f64 = 0.8;
+const SUBLIFT: &str = "sublift-lammps";
+
+/// The heaps below lift-off in both codes: each seed of `SUBLIFT`'s point, native
+/// (its onset-fig2 probe) beside LAMMPS; None before the LAMMPS runs.
+fn sublift(out: &Path) -> Option<serde_json::Value> {
+    let lammps = read_rows(out, SUBLIFT)?;
+    let native = read_rows(out, ONSET_FIG2).unwrap_or_default();
+    let reading = |r: &SweepResult| {
+        let row = &r.row;
+        match (row.status.as_str(), row.wave_contrast) {
+            ("ok", Some(c)) => format!(
+                "{}: contrast {c:.2}, {:.1} heaps at phase {}",
+                if detector().waves(Some(c)) { "heaps" } else { "ripples" },
+                row.wave_heaps.unwrap_or(f64::NAN),
+                row.wave_phase.unwrap_or(f64::NAN)
+            ),
+            ("ok", None) => "no pattern".to_string(),
+            (status, _) => status.to_string(),
+        }
+    };
+    let same = |a: &SweepResult, b: &SweepResult, key: &str| a.label(key) == b.label(key);
+    let rows: Vec<serde_json::Value> = lammps
+        .iter()
+        .map(|l| {
+            let n = native.iter().find(|n| {
+                same(n, l, GAMMA_KEY)
+                    && same(n, l, G_KEY)
+                    && same(n, l, "seed")
+                    && n.axis("accel").is_some_and(|a| (a - SUBLIFT_ACCEL).abs() < 1e-9)
+            });
+            json!({
+                "gamma": l.label(GAMMA_KEY), "g": l.label(G_KEY), "seed": l.label("seed"),
+                "native": n.map_or("not run".to_string(), reading), "lammps": reading(l),
+            })
+        })
+        .collect();
+    Some(json!({ "sweep": SUBLIFT, "accel": SUBLIFT_ACCEL, "rows": rows }))
 }
 
 #[derive(Serialize)]
