@@ -188,9 +188,20 @@ impl Simulation {
     ///
     /// The whole block runs in one region of the simulation's thread team.
     pub fn advance(&mut self, steps: u64) -> Result<(), Unstable> {
-        if steps == 0 {
-            return Ok(());
+        let mut left = steps;
+        while left > 0 {
+            // A block that tries a team size is cut short (see `Pace::block_steps`);
+            // where a block ends changes no bit.
+            let members = self.pace.members(self.team.size(), left);
+            let block = self.pace.block_steps(self.team.size(), members, left);
+            self.advance_block(block, members)?;
+            left -= block;
         }
+        Ok(())
+    }
+
+    /// `steps` steps (> 0) by `members` of the team, timed for the pace.
+    fn advance_block(&mut self, steps: u64, members: usize) -> Result<(), Unstable> {
         let stepper = Stepper {
             setup: self.setup,
             start: self.step,
@@ -198,7 +209,6 @@ impl Simulation {
             timed: self.profile.is_some(),
         };
         let mut binned = Ok(());
-        let members = self.pace.members(self.team.size(), steps);
         let clock = std::time::Instant::now();
         let end = {
             let shared = Shared {

@@ -88,8 +88,11 @@ impl Team {
 /// thread pays only if its core is really free: on a shared machine it can
 /// halve the speed for minutes (measured here: two threads at 100 µs/step
 /// against one at 55). So the team times its blocks in each size, keeps to the
-/// faster, and tries the other for two blocks every `RETRY` (timing the second).
-/// The halves are the same either way, and so are the bits.
+/// faster, and tries the other for two blocks (timing the second) after `RETRY`
+/// blocks, then after twice as many each time the try changes nothing, up to
+/// `MAX_RETRY`: on a quiet machine the tries cost little, and a size that
+/// slows down is left at once (its own timing shows it). The halves are the
+/// same either way, and so are the bits.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Pace {
     /// Nanoseconds per step, smoothed, alone and with the whole team (0: not yet timed).
@@ -100,6 +103,11 @@ pub struct Pace {
     last: usize,
     /// Always the whole team (the benchmark measures what two threads can do).
     pinned: bool,
+    /// The block at which the other size is tried next, the blocks between
+    /// tries (0: `RETRY`), and the size chosen before the current try.
+    next_try: u64,
+    interval: u64,
+    before_try: usize,
     /// Steps run with the whole team, and in all.
     pub steps_shared: u64,
     pub steps: u64,
@@ -107,6 +115,7 @@ pub struct Pace {
 
 impl Pace {
     const RETRY: u64 = 32;
+    const MAX_RETRY: u64 = 1024;
     /// Blocks shorter than this are run with the whole team and not timed.
     const TIMED: u64 = 8;
 
@@ -115,22 +124,49 @@ impl Pace {
         Pace { pinned: true, ..Pace::default() }
     }
 
+    /// Steps at most in a block that tries a size or times it for the first time:
+    /// long enough to time, short enough that a slower size costs little (a run
+    /// that observes rarely would otherwise spend whole cycles on one thread).
+    const TRY_STEPS: u64 = 250;
+
+    /// How many of `steps` the next block runs with `members` (from
+    /// [`Pace::members`]): all of them, but for a try.
+    pub fn block_steps(&self, size: usize, members: usize, steps: u64) -> u64 {
+        let untimed = self.ns_per_step[usize::from(members > 1)] == 0.0;
+        let trying = size > 1 && !self.pinned && steps >= Self::TIMED && (self.trying() || untimed);
+        if trying { steps.min(Self::TRY_STEPS) } else { steps }
+    }
+
     /// Members for a block of `steps` on a team of `size`.
     pub fn members(&self, size: usize, steps: u64) -> usize {
         if size == 1 || steps < Self::TIMED || self.pinned {
             return size;
         }
+        let first = self.faster(size);
+        if !self.trying() {
+            return first;
+        }
+        // The size a try started from, once its first block is booked.
+        let from = if self.before_try == 0 { first } else { self.before_try.min(size) };
+        if from == 1 { size } else { 1 }
+    }
+
+    /// The size whose timed blocks are faster (timing both first: the whole team, then one).
+    fn faster(&self, size: usize) -> usize {
         let [alone, shared] = self.ns_per_step;
-        let first = if alone == 0.0 || shared == 0.0 {
-            // Time both first: the whole team, then one.
+        if alone == 0.0 || shared == 0.0 {
             if shared == 0.0 { size } else { 1 }
         } else if alone < shared {
             1
         } else {
             size
-        };
-        let other = if first == 1 { size } else { 1 };
-        if self.blocks % Self::RETRY >= Self::RETRY - 2 { other } else { first }
+        }
+    }
+
+    /// Whether the next block belongs to a try of the other size.
+    fn trying(&self) -> bool {
+        let next = if self.interval == 0 { Self::RETRY - 2 } else { self.next_try };
+        (next..next + 2).contains(&self.blocks)
     }
 
     /// Book a block of `steps` run by `members` in `seconds`.
@@ -142,15 +178,34 @@ impl Pace {
         if steps < Self::TIMED {
             return;
         }
-        self.blocks += 1;
+        if self.trying() && self.before_try == 0 {
+            // A try times the other size afresh: its last timing may be from
+            // a thousand blocks ago, on a machine that has changed since.
+            self.before_try = self.faster(2);
+            self.ns_per_step[usize::from(self.before_try == 1)] = 0.0;
+        }
         let switched = members != self.last;
         self.last = members;
-        if switched {
-            return;
+        if !switched {
+            let k = usize::from(members > 1);
+            let ns = 1e9 * seconds / steps as f64;
+            self.ns_per_step[k] =
+                if self.ns_per_step[k] == 0.0 { ns } else { 0.5 * (self.ns_per_step[k] + ns) };
         }
-        let k = usize::from(members > 1);
-        let ns = 1e9 * seconds / steps as f64;
-        self.ns_per_step[k] = if self.ns_per_step[k] == 0.0 { ns } else { 0.5 * (self.ns_per_step[k] + ns) };
+        self.count_block();
+    }
+
+    /// Count a timed block; after the last block of a try, plan the next one.
+    fn count_block(&mut self) {
+        let was_trying = self.trying();
+        self.blocks += 1;
+        if was_trying && !self.trying() {
+            let interval = self.interval.max(Self::RETRY);
+            let changed = self.faster(2) != self.before_try;
+            self.interval = if changed { Self::RETRY } else { (2 * interval).min(Self::MAX_RETRY) };
+            self.next_try = self.blocks + self.interval - 2;
+            self.before_try = 0;
+        }
     }
 }
 
@@ -361,19 +416,29 @@ mod tests {
             assert_eq!(pace.members(2, 25), expect);
             pace.book(expect, 25, 25.0 * if expect == 2 { 100e-6 } else { 50e-6 });
         }
-        // One thread is faster: it keeps to it, and tries two for two blocks every RETRY.
-        let mut shared = 0;
-        for _ in 0..3 * Pace::RETRY {
-            let m = pace.members(2, 25);
-            shared += usize::from(m == 2);
-            pace.book(m, 25, 25.0 * if m == 2 { 100e-6 } else { 50e-6 });
-        }
-        assert_eq!(shared, 6);
-        // When the second core frees up, the team goes back to two.
-        for _ in 0..2 * Pace::RETRY {
-            let m = pace.members(2, 25);
-            pace.book(m, 25, 25.0 * if m == 2 { 30e-6 } else { 50e-6 });
-        }
+        // One thread is faster: it keeps to it, and tries two for two blocks after
+        // RETRY blocks, then after twice as many each time nothing changes.
+        let run = |pace: &mut Pace, blocks: u64, shared_us: f64| {
+            let mut sizes = Vec::new();
+            for _ in 0..blocks {
+                let m = pace.members(2, 25);
+                sizes.push((pace.blocks, m));
+                pace.book(m, 25, 25.0 * if m == 2 { shared_us } else { 50e-6 });
+            }
+            sizes
+        };
+        let on = |sizes: &[(u64, usize)], m: usize| -> Vec<u64> {
+            sizes.iter().filter(|s| s.1 == m).map(|s| s.0).collect()
+        };
+        let sizes = run(&mut pace, 1000, 100e-6);
+        assert_eq!(on(&sizes, 2), [30, 31, 94, 95, 222, 223, 478, 479, 990, 991]);
+        // When the second core frees up, the next try (after the longest wait,
+        // MAX_RETRY) finds it and the team goes back to two, trying one again
+        // after RETRY blocks.
+        let sizes = run(&mut pace, 1100, 30e-6);
+        assert_eq!(on(&sizes, 2)[0], 992 + Pace::MAX_RETRY - 2);
+        let alone_after: Vec<u64> = on(&sizes, 1).into_iter().filter(|&b| b > 2014).collect();
+        assert_eq!(alone_after[..2], [2014 + Pace::RETRY, 2015 + Pace::RETRY]);
         assert_eq!(pace.members(2, 25), 2);
         assert_eq!(pace.members(1, 25), 1);
         assert_eq!(pace.members(2, 3), 2, "short blocks are not timed");
