@@ -440,6 +440,11 @@ mod tests {
         let alone_after: Vec<u64> = on(&sizes, 1).into_iter().filter(|&b| b > 2014).collect();
         assert_eq!(alone_after[..2], [2014 + Pace::RETRY, 2015 + Pace::RETRY]);
         assert_eq!(pace.members(2, 25), 2);
+        // Only a try, or a size's first timing, is cut short.
+        assert_eq!(pace.block_steps(2, 2, 2500), 2500);
+        assert_eq!(Pace::default().block_steps(2, 2, 2500), Pace::TRY_STEPS);
+        assert_eq!(Pace::default().block_steps(1, 1, 2500), 2500);
+        assert_eq!(Pace::pinned().block_steps(2, 2, 2500), 2500);
         assert_eq!(pace.members(1, 25), 1);
         assert_eq!(pace.members(2, 3), 2, "short blocks are not timed");
         assert!((0..100).all(|_| Pace::pinned().members(2, 25) == 2));
