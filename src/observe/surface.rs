@@ -209,8 +209,20 @@ struct Scan {
     js: std::ops::RangeInclusive<usize>,
     columns: usize,
     fft: std::sync::Arc<dyn realfft::RealToComplex<f64>>,
-    /// Per j: mean cos and sin over the columns, and [Scc, Scs, Sss] of the centred basis.
-    gram: Vec<(f64, f64, [f64; 3])>,
+    /// Per j: what the profiles' transforms are combined with (see [`Gram`]).
+    gram: Vec<Gram>,
+}
+
+/// One heap count's basis, as the scan needs it for every profile: the mean cos
+/// and sin over the columns, [Scc, Scs, Sss] of the centred basis and its
+/// determinant (None where the fit is degenerate), and e^(i theta_j / 2), which
+/// turns the transform's phase from column i to column centre i + 1/2.
+struct Gram {
+    mc: f64,
+    ms: f64,
+    matrix: [f64; 3],
+    det: Option<f64>,
+    half_turn: (f64, f64),
 }
 
 impl Scan {
@@ -232,8 +244,8 @@ impl Scan {
             let k = (m * j) % len;
             // The conjugate, e^(+i ...): O_k's for k <= L / 2, O_(L - k) itself above.
             let (o, sign) = if k <= len / 2 { (ones[k], -1.0) } else { (ones[len - k], 1.0) };
-            let half = std::f64::consts::PI * (m * j) as f64 / len as f64;
-            rotated(o.re, sign * o.im, half)
+            let (sin, cos) = (std::f64::consts::PI * (m * j) as f64 / len as f64).sin_cos();
+            turned(o.re, sign * o.im, (cos, sin))
         };
         let gram = js
             .clone()
@@ -245,7 +257,15 @@ impl Scan {
                 let scc = 0.5 * (n + c2) - n * mc * mc;
                 let sss = 0.5 * (n - c2) - n * ms * ms;
                 let scs = 0.5 * s2 - n * mc * ms;
-                (mc, ms, [scc, scs, sss])
+                let det = scc * sss - scs * scs;
+                let (sin, cos) = (std::f64::consts::PI * j as f64 / len as f64).sin_cos();
+                Gram {
+                    mc,
+                    ms,
+                    matrix: [scc, scs, sss],
+                    det: (det > 1e-12 * scc * sss).then_some(det),
+                    half_turn: (cos, sin),
+                }
             })
             .collect();
         Scan { per_heap, js, columns, fft, gram }
@@ -272,16 +292,14 @@ impl Scan {
         for d in &centred.d {
             let sd: f64 = d.iter().sum();
             let sums = Self::sums(&self.fft, d, len);
-            for ((j, e), &(mc, ms, [scc, scs, sss])) in self.js.clone().zip(&mut ess).zip(&self.gram) {
-                let half = std::f64::consts::PI * j as f64 / len as f64;
-                let (c, s) = rotated(sums[j].re, -sums[j].im, half);
-                let (sch, ssh) = (c - mc * sd, s - ms * sd);
-                let det = scc * sss - scs * scs;
-                if det > 1e-12 * scc * sss {
-                    let b = (sss * sch - scs * ssh) / det;
-                    let c = (scc * ssh - scs * sch) / det;
-                    *e += b * sch + c * ssh;
-                }
+            for ((j, e), g) in self.js.clone().zip(&mut ess).zip(&self.gram) {
+                let Some(det) = g.det else { continue };
+                let (c, s) = turned(sums[j].re, -sums[j].im, g.half_turn);
+                let (sch, ssh) = (c - g.mc * sd, s - g.ms * sd);
+                let [scc, scs, sss] = g.matrix;
+                let b = (sss * sch - scs * ssh) / det;
+                let c = (scc * ssh - scs * sch) / det;
+                *e += b * sch + c * ssh;
             }
         }
         ess.iter().map(|e| if centred.tss > 0.0 { e / centred.tss } else { 0.0 }).collect()
@@ -293,9 +311,8 @@ impl Scan {
     }
 }
 
-/// (re + i im) e^(i a), as (re, im).
-fn rotated(re: f64, im: f64, a: f64) -> (f64, f64) {
-    let (sin, cos) = a.sin_cos();
+/// (re + i im) (cos + i sin), as (re, im).
+fn turned(re: f64, im: f64, (cos, sin): (f64, f64)) -> (f64, f64) {
     (re * cos - im * sin, re * sin + im * cos)
 }
 
@@ -601,7 +618,7 @@ mod tests {
     }
 
     /// The contrast as a direct sum, every profile centred at every k: the
-    /// oracle the scans' shared bases and centred profiles must equal bit for bit.
+    /// oracle the FFT scan and the shared basis must match to roundoff.
     fn direct_contrast(profiles: &[Vec<f64>], xs: &[f64], width: f64, q: f64) -> f64 {
         let k = std::f64::consts::TAU * q / width;
         let (cs, sn): (Vec<f64>, Vec<f64>) = xs.iter().map(|x| ((k * x).cos(), (k * x).sin())).unzip();
