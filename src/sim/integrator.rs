@@ -190,10 +190,9 @@ impl Simulation {
     pub fn advance(&mut self, steps: u64) -> Result<(), Unstable> {
         let mut left = steps;
         while left > 0 {
-            // A block that tries a team size is cut short (see `Pace::block_steps`);
+            // A block that tries a team size is cut short (see `Pace::plan`);
             // where a block ends changes no bit.
-            let members = self.pace.members(self.team.size(), left);
-            let block = self.pace.block_steps(self.team.size(), members, left);
+            let (members, block) = self.pace.plan(self.team.size(), left);
             self.advance_block(block, members)?;
             left -= block;
         }

@@ -104,10 +104,11 @@ pub struct Pace {
     /// Always the whole team (the benchmark measures what two threads can do).
     pinned: bool,
     /// The block at which the other size is tried next, the blocks between
-    /// tries (0: `RETRY`), and the size chosen before the current try.
+    /// tries (0: `RETRY`), and whether one thread was the faster when the
+    /// current try began.
     next_try: u64,
     interval: u64,
-    before_try: usize,
+    before_try: Option<bool>,
     /// Steps run with the whole team, and in all.
     pub steps_shared: u64,
     pub steps: u64,
@@ -129,38 +130,30 @@ impl Pace {
     /// that observes rarely would otherwise spend whole cycles on one thread).
     const TRY_STEPS: u64 = 250;
 
-    /// How many of `steps` the next block runs with `members` (from
-    /// [`Pace::members`]): all of them, but for a try.
-    pub fn block_steps(&self, size: usize, members: usize, steps: u64) -> u64 {
-        let untimed = self.ns_per_step[usize::from(members > 1)] == 0.0;
-        let trying = size > 1 && !self.pinned && steps >= Self::TIMED && (self.trying() || untimed);
-        if trying { steps.min(Self::TRY_STEPS) } else { steps }
-    }
-
-    /// Members for a block of `steps` on a team of `size`.
-    pub fn members(&self, size: usize, steps: u64) -> usize {
+    /// Members and steps for the next block of (up to) `steps` on a team of
+    /// `size`: the faster size, the other during a try; a try, or a size's first
+    /// timing, runs at most `TRY_STEPS` of them.
+    pub fn plan(&self, size: usize, steps: u64) -> (usize, u64) {
         if size == 1 || steps < Self::TIMED || self.pinned {
-            return size;
+            return (size, steps);
         }
-        let first = self.faster(size);
-        if !self.trying() {
-            return first;
-        }
-        // The size a try started from, once its first block is booked.
-        let from = if self.before_try == 0 { first } else { self.before_try.min(size) };
-        if from == 1 { size } else { 1 }
+        let trying = self.trying();
+        // A try runs the size other than the one faster when it began.
+        let alone = if trying {
+            !self.before_try.unwrap_or_else(|| self.alone_faster())
+        } else {
+            self.alone_faster()
+        };
+        let untimed = self.ns_per_step[usize::from(!alone)] == 0.0;
+        let members = if alone { 1 } else { size };
+        (members, if trying || untimed { steps.min(Self::TRY_STEPS) } else { steps })
     }
 
-    /// The size whose timed blocks are faster (timing both first: the whole team, then one).
-    fn faster(&self, size: usize) -> usize {
+    /// Whether one thread's timed blocks are faster (timing both first: the
+    /// whole team, then one).
+    fn alone_faster(&self) -> bool {
         let [alone, shared] = self.ns_per_step;
-        if alone == 0.0 || shared == 0.0 {
-            if shared == 0.0 { size } else { 1 }
-        } else if alone < shared {
-            1
-        } else {
-            size
-        }
+        if alone == 0.0 || shared == 0.0 { shared != 0.0 } else { alone < shared }
     }
 
     /// Whether the next block belongs to a try of the other size.
@@ -178,11 +171,12 @@ impl Pace {
         if steps < Self::TIMED {
             return;
         }
-        if self.trying() && self.before_try == 0 {
+        if self.trying() && self.before_try.is_none() {
             // A try times the other size afresh: its last timing may be from
             // a thousand blocks ago, on a machine that has changed since.
-            self.before_try = self.faster(2);
-            self.ns_per_step[usize::from(self.before_try == 1)] = 0.0;
+            let alone = self.alone_faster();
+            self.before_try = Some(alone);
+            self.ns_per_step[usize::from(alone)] = 0.0;
         }
         let switched = members != self.last;
         self.last = members;
@@ -201,10 +195,10 @@ impl Pace {
         self.blocks += 1;
         if was_trying && !self.trying() {
             let interval = self.interval.max(Self::RETRY);
-            let changed = self.faster(2) != self.before_try;
+            let changed = self.before_try != Some(self.alone_faster());
             self.interval = if changed { Self::RETRY } else { (2 * interval).min(Self::MAX_RETRY) };
             self.next_try = self.blocks + self.interval - 2;
-            self.before_try = 0;
+            self.before_try = None;
         }
     }
 }
@@ -413,7 +407,7 @@ mod tests {
         // The whole team is timed first, then one thread; the first block of each
         // is not timed (it moves the particles between caches).
         for expect in [2, 2, 1, 1] {
-            assert_eq!(pace.members(2, 25), expect);
+            assert_eq!(pace.plan(2, 25).0, expect);
             pace.book(expect, 25, 25.0 * if expect == 2 { 100e-6 } else { 50e-6 });
         }
         // One thread is faster: it keeps to it, and tries two for two blocks after
@@ -421,7 +415,7 @@ mod tests {
         let run = |pace: &mut Pace, blocks: u64, shared_us: f64| {
             let mut sizes = Vec::new();
             for _ in 0..blocks {
-                let m = pace.members(2, 25);
+                let m = pace.plan(2, 25).0;
                 sizes.push((pace.blocks, m));
                 pace.book(m, 25, 25.0 * if m == 2 { shared_us } else { 50e-6 });
             }
@@ -439,14 +433,14 @@ mod tests {
         assert_eq!(on(&sizes, 2)[0], 992 + Pace::MAX_RETRY - 2);
         let alone_after: Vec<u64> = on(&sizes, 1).into_iter().filter(|&b| b > 2014).collect();
         assert_eq!(alone_after[..2], [2014 + Pace::RETRY, 2015 + Pace::RETRY]);
-        assert_eq!(pace.members(2, 25), 2);
+        assert_eq!(pace.plan(2, 25).0, 2);
         // Only a try, or a size's first timing, is cut short.
-        assert_eq!(pace.block_steps(2, 2, 2500), 2500);
-        assert_eq!(Pace::default().block_steps(2, 2, 2500), Pace::TRY_STEPS);
-        assert_eq!(Pace::default().block_steps(1, 1, 2500), 2500);
-        assert_eq!(Pace::pinned().block_steps(2, 2, 2500), 2500);
-        assert_eq!(pace.members(1, 25), 1);
-        assert_eq!(pace.members(2, 3), 2, "short blocks are not timed");
-        assert!((0..100).all(|_| Pace::pinned().members(2, 25) == 2));
+        assert_eq!(pace.plan(2, 2500).1, 2500);
+        assert_eq!(Pace::default().plan(2, 2500).1, Pace::TRY_STEPS);
+        assert_eq!(Pace::default().plan(1, 2500).1, 2500);
+        assert_eq!(Pace::pinned().plan(2, 2500).1, 2500);
+        assert_eq!(pace.plan(1, 25).0, 1);
+        assert_eq!(pace.plan(2, 3).0, 2, "short blocks are not timed");
+        assert!((0..100).all(|_| Pace::pinned().plan(2, 25).0 == 2));
     }
 }
