@@ -3,7 +3,7 @@
 
 use super::detector::detector;
 use super::fig2::{CASE_COLOURS, PAPER_FITS, PAPER_UNSTABLE_I, Reading, against_paper, agreement, reading};
-use super::{G as G_KEY, GAMMA as GAMMA_KEY, case_name, read_rows, render, wave_length, write_csv};
+use super::{G, GAMMA, case_name, read_rows, render, wave_length, write_csv};
 use crate::io::plot::{self, Series};
 use crate::observe::surface::Detector;
 use crate::study::onset::{Bracket, Onset, plot_onsets};
@@ -375,13 +375,13 @@ fn sublift(out: &Path) -> Option<serde_json::Value> {
         .iter()
         .map(|l| {
             let n = native.iter().find(|n| {
-                same(n, l, GAMMA_KEY)
-                    && same(n, l, G_KEY)
+                same(n, l, GAMMA)
+                    && same(n, l, G)
                     && same(n, l, "seed")
                     && n.axis("accel").is_some_and(|a| (a - SUBLIFT_ACCEL).abs() < 1e-9)
             });
             json!({
-                "gamma": l.label(GAMMA_KEY), "g": l.label(G_KEY), "seed": l.label("seed"),
+                "gamma": l.label(GAMMA), "g": l.label(G), "seed": l.label("seed"),
                 "native": n.map_or("not run".to_string(), reading), "lammps": reading(l),
             })
         })
@@ -452,7 +452,6 @@ pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) 
 
 #[cfg(test)]
 mod tests {
-    use super::super::{G, GAMMA};
     use super::*;
 
     fn bracket(g: &str, low: Option<f64>, high: Option<f64>) -> Bracket {
