@@ -3,8 +3,7 @@
 //! wall), and the uniform body force of the frame.
 //!
 //! Each particle's force is kept split by cause, because the energy ledger needs
-//! the work of each cause separately (see `observe::energy`). The split costs
-//! register accumulators only. A step is split into two fixed halves of the
+//! the work of each cause separately (see `observe::energy`). A step is split into two fixed halves of the
 //! particles (see `neighbour::HalfList`), each summed in list order whichever
 //! thread does it, so the result does not depend on the number of threads.
 
@@ -96,60 +95,67 @@ pub struct ForceField<L: ContactLaw> {
 }
 
 impl<L: ContactLaw> ForceField<L> {
-    /// Contact (i, j), if i and j touch.
+    /// The pair sums of one half's particles into `buf` (indexed from the half's
+    /// first particle), in three passes, none of which branches on whether a pair
+    /// touches (a coin toss the predictor loses, and each miss costs as much as a
+    /// contact): the listed pairs that touch are gathered into `work` (the half's
+    /// own first, then those that cross from the other half, see [`HalfList`]);
+    /// each contact's force is computed; and the forces are added to both
+    /// particles (Newton's third law), or to this half's only for a crossing
+    /// pair. Each pass goes in list order whichever thread does it, so the sums
+    /// do not depend on the number of threads.
     #[inline(always)]
-    fn contact(&self, x: &[Vec2], v: &[Vec2], i: usize, j: usize) -> Option<Contact> {
-        let range = self.law.range();
-        let r = x[i] - x[j];
-        let r2 = r.norm_squared();
-        (r2 < range * range).then(|| self.law.contact(r, r2, v[i] - v[j], &self.dissipation))
-    }
-
-    /// The pair sums of one half's particles are made in `buf` (indexed from the
-    /// half's first particle) in two parts. First [`ForceField::crossing_into`]:
-    /// the contacts that cross from the other half, for this half's particle only
-    /// (see [`HalfList`]), with the same arguments as there, so the same bits.
-    #[inline(always)]
-    fn crossing_into(
+    fn pair_sums(
         &self,
         x: &[Vec2],
         v: &[Vec2],
+        half: &HalfList,
         crossing: &[(u32, u32)],
-        first: usize,
         buf: &mut [PairSum],
+        work: &mut ContactWork,
     ) {
+        let range2 = self.law.range() * self.law.range();
+        let own = half.particles.clone();
+        let listed = half.pairs();
+        let room = listed.len() + crossing.len();
+        // Grown, never cleared: every slot read below was written this step.
+        if work.pairs.len() < room {
+            work.pairs.resize(room, (0, 0));
+        }
+        let touch = |(i, j): (u32, u32)| (x[i as usize] - x[j as usize]).norm_squared() < range2;
+        let (mut len, pairs) = (0, &mut work.pairs);
+        for p in listed {
+            pairs[len] = p;
+            len += usize::from(touch(p));
+        }
+        let mine = len;
+        for &p in crossing {
+            pairs[len] = p;
+            len += usize::from(touch(p));
+        }
+        if work.forces.len() < len {
+            work.forces.resize(len, Contact::default());
+        }
+        let (pairs, forces) = (&work.pairs[..len], &mut work.forces[..len]);
+        for (f, &(i, j)) in forces.iter_mut().zip(pairs) {
+            let (i, j) = (i as usize, j as usize);
+            let r = x[i] - x[j];
+            *f = self.law.contact(r, r.norm_squared(), v[i] - v[j], &self.dissipation);
+        }
         buf.fill(PairSum::default());
-        for &(i, j) in crossing {
-            if let Some(c) = self.contact(x, v, i as usize, j as usize) {
-                buf[j as usize - first].add(&c, -1.0);
+        let (forces, crossing_forces) = forces.split_at(mine);
+        for (&(i, j), c) in pairs.iter().zip(forces) {
+            buf[i as usize - own.start].add(c);
+            if (j as usize) < own.end {
+                buf[j as usize - own.start].sub(c);
             }
+        }
+        for (&(_, j), c) in pairs[mine..].iter().zip(crossing_forces) {
+            buf[j as usize - own.start].sub(c);
         }
     }
 
-    /// Then, particle by particle, [`ForceField::row`]: particle i's own list,
-    /// each contact evaluated once (Newton's third law: added to i, subtracted
-    /// from j). Every listed j is above i, so i's sum, returned, is complete
-    /// after its own list: the particle is finished there, while its sum is
-    /// still in the cache, in one pass over the half instead of two.
-    #[inline(always)]
-    fn row(&self, x: &[Vec2], v: &[Vec2], half: &HalfList, i: usize, buf: &mut [PairSum]) -> PairSum {
-        let own = &half.particles;
-        let mut acc = PairSum::default();
-        for &j in half.of(i) {
-            let j = j as usize;
-            if let Some(c) = self.contact(x, v, i, j) {
-                acc.add(&c, 1.0);
-                if j < own.end {
-                    buf[j - own.start].add(&c, -1.0);
-                }
-            }
-        }
-        let k = i - own.start;
-        buf[k].add_sum(&acc);
-        buf[k]
-    }
-
-    /// Each particle of the half: its row, its force, its kicks and drift into
+    /// Each particle of the half: its force, its kicks and drift into
     /// `next` (and its force into `out` at the end of a block), booked into the
     /// half's sums. A method, not a closure, so that it is compiled into the
     /// caller with the caller's vector units.
@@ -168,7 +174,7 @@ impl<L: ContactLaw> ForceField<L> {
         let [x_next, v_next] = next;
         let mut sums = HalfSums::default();
         for (k, i) in half.particles.clone().enumerate() {
-            let pair = self.row(x, v, half, i, buf);
+            let pair = buf[k];
             let (mut xi, mut vi) = (x[i], v[i]);
             let f = self.finish(i, &pair, xi, vi, step.walls)?;
             sums.powers.add(&Powers::of(&f, vi, step.ledger.wall, step.ledger.container));
@@ -295,7 +301,8 @@ impl<L: ContactLaw> ForceField<L> {
                     views.out.part(own.clone()),
                 )
             };
-            self.crossing_into(x, v, nl.crossing(h), own.start, buf);
+            let work = unsafe { &mut views.contacts.part(h..h + 1)[0] };
+            self.pair_sums(x, v, half, nl.crossing(h), buf, work);
             let step = HalfStep { walls, ledger, kick, drift };
             let sums = self.finish_half(x, v, half, buf, [x_next, v_next], out, &step);
             unsafe { views.sums.set(slot(cur, h), sums) };
@@ -335,16 +342,17 @@ pub struct PairSum {
 
 impl PairSum {
     #[inline(always)]
-    fn add(&mut self, c: &Contact, sign: f64) {
-        self.total += sign * c.total;
-        self.normal += sign * c.normal;
-        self.shear += sign * c.shear;
+    fn add(&mut self, c: &Contact) {
+        self.total += c.total;
+        self.normal += c.normal;
+        self.shear += c.shear;
     }
+    /// The reaction (Newton's third law): the same bits as adding -c.
     #[inline(always)]
-    fn add_sum(&mut self, o: &PairSum) {
-        self.total += o.total;
-        self.normal += o.normal;
-        self.shear += o.shear;
+    fn sub(&mut self, c: &Contact) {
+        self.total -= c.total;
+        self.normal -= c.normal;
+        self.shear -= c.shear;
     }
 }
 
@@ -376,6 +384,15 @@ pub struct Scratch {
     pairs: Vec<PairSum>,
     /// Per state copy and half: its sums or its fault.
     sums: Vec<Result<HalfSums, Fault>>,
+    /// Per half: its contacts this step.
+    contacts: Vec<ContactWork>,
+}
+
+/// One half's contacts of a step and their forces (see [`ForceField::pair_sums`]).
+#[derive(Default)]
+pub struct ContactWork {
+    pairs: Vec<(u32, u32)>,
+    forces: Vec<Contact>,
 }
 
 /// Where half h's sums go when the state is read from copy `cur`.
@@ -392,6 +409,7 @@ pub struct StepViews<'a> {
     pub out: Disjoint<'a, ParticleForce>,
     pairs: Disjoint<'a, PairSum>,
     pub sums: Disjoint<'a, Result<HalfSums, Fault>>,
+    contacts: Disjoint<'a, ContactWork>,
 }
 
 impl StepViews<'_> {
@@ -479,12 +497,14 @@ impl Scratch {
         self.v.resize(n, Vec2::zeros());
         self.pairs.resize(n, PairSum::default());
         self.sums.resize(2 * HALVES, Ok(HalfSums::default()));
+        self.contacts.resize_with(HALVES, ContactWork::default);
         StepViews {
             x: [Disjoint::new(x), Disjoint::new(&mut self.x)],
             v: [Disjoint::new(v), Disjoint::new(&mut self.v)],
             out: Disjoint::new(out),
             pairs: Disjoint::new(&mut self.pairs),
             sums: Disjoint::new(&mut self.sums),
+            contacts: Disjoint::new(&mut self.contacts),
         }
     }
 
@@ -492,6 +512,13 @@ impl Scratch {
         use std::mem::size_of;
         (self.x.capacity() + self.v.capacity()) * size_of::<Vec2>()
             + self.pairs.capacity() * size_of::<PairSum>()
+            + self
+                .contacts
+                .iter()
+                .map(|w| {
+                    w.pairs.capacity() * size_of::<(u32, u32)>() + w.forces.capacity() * size_of::<Contact>()
+                })
+                .sum::<usize>()
     }
 }
 

@@ -73,6 +73,8 @@ pub struct HalfList {
     /// Neighbours of particle i are `neighbours[start[k]..start[k + 1]]`, k = i - particles.start.
     start: Vec<u32>,
     neighbours: Vec<u32>,
+    /// The particle whose list each entry of `neighbours` is in.
+    owner: Vec<u32>,
     /// Positions of the half's particles at the last build.
     x_ref: Vec<Vec2>,
 }
@@ -82,6 +84,11 @@ impl HalfList {
     pub fn of(&self, i: usize) -> &[u32] {
         let k = i - self.particles.start;
         &self.neighbours[self.start[k] as usize..self.start[k + 1] as usize]
+    }
+    /// The half's pairs (i, j), i's list after i - 1's, each list ascending.
+    #[inline(always)]
+    pub fn pairs(&self) -> impl ExactSizeIterator<Item = (u32, u32)> + '_ {
+        self.owner.iter().copied().zip(self.neighbours.iter().copied())
     }
     /// Particle i's position at the last build.
     #[inline(always)]
@@ -131,11 +138,14 @@ impl NeighbourList {
 
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
-        let lists: usize =
-            self.halves.iter().map(|h| h.start.capacity() + h.neighbours.capacity()).sum::<usize>()
-                + self.grid.cell_start.capacity()
-                + self.grid.cell_items.capacity()
-                + self.grid.fill.capacity();
+        let lists: usize = self
+            .halves
+            .iter()
+            .map(|h| h.start.capacity() + h.neighbours.capacity() + h.owner.capacity())
+            .sum::<usize>()
+            + self.grid.cell_start.capacity()
+            + self.grid.cell_items.capacity()
+            + self.grid.fill.capacity();
         lists * size_of::<u32>()
             + self.halves.iter().map(|h| h.x_ref.capacity()).sum::<usize>() * size_of::<Vec2>()
             + self.crossing.iter().map(|c| c.capacity()).sum::<usize>() * size_of::<(u32, u32)>()
@@ -417,6 +427,7 @@ impl Grid {
         let (cols, rows) = (self.cols, self.rows);
         let (cell_start, cell_items) = (&self.cell_start, &self.cell_items);
         half.neighbours.clear();
+        half.owner.clear();
         half.start.clear();
         half.start.push(0);
         let items = |cell: usize| &cell_items[cell_start[cell] as usize..cell_start[cell + 1] as usize];
@@ -437,12 +448,16 @@ impl Grid {
                 };
                 let mut len = half.neighbours.len();
                 half.neighbours.resize(len + up.len() + east.len(), 0);
-                for j in up.chain(east) {
-                    half.neighbours[len] = j as u32;
-                    len += usize::from((p - x[j]).norm_squared() < self.reach2);
+                // Two runs, two loops: one chained loop asks at every step which run it is in.
+                for run in [up, east] {
+                    for j in run {
+                        half.neighbours[len] = j as u32;
+                        len += usize::from((p - x[j]).norm_squared() < self.reach2);
+                    }
                 }
                 half.neighbours.truncate(len);
                 half.start.push(len as u32);
+                half.owner.resize(len, i as u32);
                 continue;
             }
             // The nine cells around i's in index order, keeping only particles
@@ -473,6 +488,7 @@ impl Grid {
             }
             half.neighbours.truncate(len);
             half.start.push(len as u32);
+            half.owner.resize(len, i as u32);
         }
         half.x_ref.clear();
         half.x_ref.extend_from_slice(&x[half.particles.clone()]);

@@ -90,7 +90,7 @@ pub struct WallContact {
 }
 
 /// The force of one contact on a particle, with its dissipative parts.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Contact {
     pub total: Vec2,
     /// Eq. (3)
