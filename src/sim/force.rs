@@ -95,104 +95,109 @@ pub struct ForceField<L: ContactLaw> {
 }
 
 impl<L: ContactLaw> ForceField<L> {
-    /// The pair sums of one half's particles into `buf` (indexed from the half's
-    /// first particle), in three passes, none of which branches on whether a pair
-    /// touches (a coin toss the predictor loses, and each miss costs as much as a
-    /// contact): the listed pairs that touch are gathered into `work` (the half's
-    /// own first, then those that cross from the other half, see [`HalfList`]);
-    /// each contact's force is computed; and the forces are added to both
-    /// particles (Newton's third law), or to this half's only for a crossing
-    /// pair. Each pass goes in list order whichever thread does it, so the sums
-    /// do not depend on the number of threads.
+    /// One half's step: its pair sums, then each particle's force, its kicks and drift into `next`
+    /// (and its force into `out` at the end of a block), booked into the half's
+    /// sums. The contacts that cross from the other half (see [`HalfList`]) come
+    /// first, then the half's own, a stretch of [`STRETCH`] particles at a time:
+    /// their contacts are gathered and added to both discs (Newton's third law),
+    /// and then the stretch is finished, since every listed j is above its i and
+    /// no later stretch adds to it. The pair sums live in a ring only as long as
+    /// a stretch and the lists' reach beyond it (see [`ContactWork`]), so a
+    /// stretch's data stay in the cache between these passes at any N and no
+    /// step streams an array of sums through memory. Everything goes in list order whichever thread
+    /// does it, so the sums do not depend on the number of threads.
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn pair_sums(
+    fn half_step(
         &self,
         x: &[Vec2],
         v: &[Vec2],
         half: &HalfList,
         crossing: &[(u32, u32)],
-        buf: &mut [PairSum],
+        reach: usize,
         work: &mut ContactWork,
-    ) {
-        let range2 = self.law.range() * self.law.range();
-        let own = half.particles.clone();
-        let listed = half.pairs();
-        let room = listed.len() + crossing.len();
-        // Grown, never cleared: every slot read below was written this step.
-        if work.pairs.len() < room {
-            work.pairs.resize(room, (0, 0));
-        }
-        let touch = |(i, j): (u32, u32)| (x[i as usize] - x[j as usize]).norm_squared() < range2;
-        let (mut len, pairs) = (0, &mut work.pairs);
-        for p in listed {
-            pairs[len] = p;
-            len += usize::from(touch(p));
-        }
-        let mine = len;
-        for &p in crossing {
-            pairs[len] = p;
-            len += usize::from(touch(p));
-        }
-        if work.forces.len() < len {
-            work.forces.resize(len, Contact::default());
-        }
-        let (pairs, forces) = (&work.pairs[..len], &mut work.forces[..len]);
-        for (f, &(i, j)) in forces.iter_mut().zip(pairs) {
-            let (i, j) = (i as usize, j as usize);
-            let r = x[i] - x[j];
-            *f = self.law.contact(r, r.norm_squared(), v[i] - v[j], &self.dissipation);
-        }
-        buf.fill(PairSum::default());
-        let (forces, crossing_forces) = forces.split_at(mine);
-        for (&(i, j), c) in pairs.iter().zip(forces) {
-            buf[i as usize - own.start].add(c);
-            if (j as usize) < own.end {
-                buf[j as usize - own.start].sub(c);
-            }
-        }
-        for (&(_, j), c) in pairs[mine..].iter().zip(crossing_forces) {
-            buf[j as usize - own.start].sub(c);
-        }
-    }
-
-    /// Each particle of the half: its force, its kicks and drift into
-    /// `next` (and its force into `out` at the end of a block), booked into the
-    /// half's sums. A method, not a closure, so that it is compiled into the
-    /// caller with the caller's vector units.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn finish_half(
-        &self,
-        x: &[Vec2],
-        v: &[Vec2],
-        half: &HalfList,
-        buf: &mut [PairSum],
         next: [&mut [Vec2]; 2],
         out: &mut [ParticleForce],
         step: &HalfStep,
     ) -> Result<HalfSums, Fault> {
+        let own = half.particles.clone();
+        let (contacts, mut ring) = work.parts(STRETCH + reach);
+        let end = self.contacts(x, v, crossing.iter().copied(), contacts);
+        ring.clear_to(end.saturating_sub(own.start));
+        for (&(_, j), c) in contacts.touching() {
+            ring.at(j as usize - own.start).sub(c);
+        }
         let [x_next, v_next] = next;
         let mut sums = HalfSums::default();
-        for (k, i) in half.particles.clone().enumerate() {
-            let pair = buf[k];
-            let (mut xi, mut vi) = (x[i], v[i]);
-            let f = self.finish(i, &pair, xi, vi, step.walls)?;
-            sums.powers.add(&Powers::of(&f, vi, step.ledger.wall, step.ledger.container));
-            if let Some(h) = step.kick {
-                vi += (h / M) * f.total;
+        for first in own.clone().step_by(STRETCH) {
+            let stretch = first..(first + STRETCH).min(own.end);
+            let end = self.contacts(x, v, half.pairs_of(stretch.clone()), contacts);
+            ring.clear_to(end.clamp(stretch.end, own.end) - own.start);
+            for (&(i, j), c) in contacts.touching() {
+                ring.at(i as usize - own.start).add(c);
+                if (j as usize) < own.end {
+                    ring.at(j as usize - own.start).sub(c);
+                }
             }
-            if let Some(d) = &step.drift {
-                let moved = d.kick_and_drift(i, &f, &mut vi, &mut xi, half.reference(i), &mut sums.next)?;
-                sums.moved = sums.moved.max(moved);
-            }
-            (x_next[k], v_next[k]) = (xi, vi);
-            // A fused step has used its forces already; only the last step of a
-            // block leaves them, for the next block's first half kick.
-            if step.drift.is_none() {
-                out[k] = f;
+            for i in stretch {
+                let k = i - own.start;
+                let (mut xi, mut vi) = (x[i], v[i]);
+                let f = self.finish(i, ring.at(k), xi, vi, step.walls)?;
+                sums.powers.add(&Powers::of(&f, vi, step.ledger.wall, step.ledger.container));
+                if let Some(h) = step.kick {
+                    vi += (h / M) * f.total;
+                }
+                if let Some(d) = &step.drift {
+                    let moved =
+                        d.kick_and_drift(i, &f, &mut vi, &mut xi, half.reference(i), &mut sums.next)?;
+                    sums.moved = sums.moved.max(moved);
+                }
+                (x_next[k], v_next[k]) = (xi, vi);
+                // A fused step has used its forces already; only the last step of a
+                // block leaves them, for the next block's first half kick.
+                if step.drift.is_none() {
+                    out[k] = f;
+                }
             }
         }
         Ok(sums)
+    }
+
+    /// The listed `pairs` that touch, with their forces, into `work`, in two
+    /// passes that never branch on whether a pair touches (a coin toss the
+    /// predictor loses, at a contact's cost a miss): first the touching pairs
+    /// are gathered, then their forces computed. Returns one past the highest
+    /// particle listed as a j (0 for none): how far the contacts may reach,
+    /// into the other half too.
+    #[inline(always)]
+    fn contacts(
+        &self,
+        x: &[Vec2],
+        v: &[Vec2],
+        pairs: impl ExactSizeIterator<Item = (u32, u32)>,
+        work: &mut Contacts,
+    ) -> usize {
+        let range2 = self.law.range() * self.law.range();
+        // Grown, never cleared: every slot read was written in this call.
+        if work.pairs.len() < pairs.len() {
+            work.pairs.resize(pairs.len(), (0, 0));
+        }
+        let (mut len, mut end) = (0, 0);
+        for (i, j) in pairs {
+            work.pairs[len] = (i, j);
+            end = end.max(j + 1);
+            len += usize::from((x[i as usize] - x[j as usize]).norm_squared() < range2);
+        }
+        if work.forces.len() < len {
+            work.forces.resize(len, Contact::default());
+        }
+        work.len = len;
+        for (f, &(i, j)) in work.forces[..len].iter_mut().zip(&work.pairs[..len]) {
+            let (i, j) = (i as usize, j as usize);
+            let r = x[i] - x[j];
+            *f = self.law.contact(r, r.norm_squared(), v[i] - v[j], &self.dissipation);
+        }
+        end as usize
     }
 
     /// Force on particle i from its pair sum, the three walls and the body force.
@@ -293,7 +298,6 @@ impl<L: ContactLaw> ForceField<L> {
             // forces and the pair sums of a half's particles, and the half's sums
             // slot, are written by the member doing the half alone.
             let (x, v) = unsafe { (views.x[cur].whole(), views.v[cur].whole()) };
-            let buf = unsafe { views.pairs.part(own.clone()) };
             let (x_next, v_next, out) = unsafe {
                 (
                     views.x[1 - cur].part(own.clone()),
@@ -301,10 +305,10 @@ impl<L: ContactLaw> ForceField<L> {
                     views.out.part(own.clone()),
                 )
             };
-            let work = unsafe { &mut views.contacts.part(h..h + 1)[0] };
-            self.pair_sums(x, v, half, nl.crossing(h), buf, work);
+            let work = unsafe { &mut views.work.part(h..h + 1)[0] };
             let step = HalfStep { walls, ledger, kick, drift };
-            let sums = self.finish_half(x, v, half, buf, [x_next, v_next], out, &step);
+            let sums =
+                self.half_step(x, v, half, nl.crossing(h), nl.reach(), work, [x_next, v_next], out, &step);
             unsafe { views.sums.set(slot(cur, h), sums) };
         }
         m.sync();
@@ -381,18 +385,82 @@ pub struct Scratch {
     /// The second copy of the state (see [`ForceField::compute_shared`]).
     x: Vec<Vec2>,
     v: Vec<Vec2>,
-    pairs: Vec<PairSum>,
     /// Per state copy and half: its sums or its fault.
     sums: Vec<Result<HalfSums, Fault>>,
-    /// Per half: its contacts this step.
-    contacts: Vec<ContactWork>,
+    /// Per half: its contacts and pair sums.
+    work: Vec<ContactWork>,
 }
 
-/// One half's contacts of a step and their forces (see [`ForceField::pair_sums`]).
+/// Particles a half's step takes at a time (see [`ForceField::half_step`]): with
+/// their lists, contacts and pair sums, ~0.6 MB, well inside the L2 cache.
+const STRETCH: usize = 2048;
+
+/// A half's working memory in a step (see [`ForceField::half_step`]).
 #[derive(Default)]
 pub struct ContactWork {
+    contacts: Contacts,
+    /// The pair sums of the particles from the current stretch's first to as far
+    /// as its lists reach, particle k of the half at k mod the ring's length.
+    ring: Vec<PairSum>,
+}
+
+impl ContactWork {
+    /// The contacts, and the ring long enough for `span` particles (a power of
+    /// two at least that).
+    fn parts(&mut self, span: usize) -> (&mut Contacts, Ring<'_>) {
+        let len = span.next_power_of_two();
+        if self.ring.len() < len {
+            self.ring.resize(len, PairSum::default());
+        }
+        (&mut self.contacts, Ring { sums: &mut self.ring[..len], mask: len - 1, cleared: 0 })
+    }
+
+    fn memory_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let c = &self.contacts;
+        c.pairs.capacity() * size_of::<(u32, u32)>()
+            + c.forces.capacity() * size_of::<Contact>()
+            + self.ring.capacity() * size_of::<PairSum>()
+    }
+}
+
+/// The pair sums of a half's particles in a ring (see [`ContactWork`]).
+struct Ring<'a> {
+    sums: &'a mut [PairSum],
+    mask: usize,
+    /// Particles below this have been cleared this step.
+    cleared: usize,
+}
+
+impl Ring<'_> {
+    #[inline(always)]
+    fn at(&mut self, k: usize) -> &mut PairSum {
+        &mut self.sums[k & self.mask]
+    }
+    /// Clear the sums of the particles up to `end` (exclusive) not cleared yet:
+    /// their slots held particles whose sums have been used.
+    #[inline(always)]
+    fn clear_to(&mut self, end: usize) {
+        for k in self.cleared..end {
+            *self.at(k) = PairSum::default();
+        }
+        self.cleared = self.cleared.max(end);
+    }
+}
+
+/// The touching pairs of a stretch of a half and their forces (see
+/// [`ForceField::contacts`]): the first `len` of each.
+#[derive(Default)]
+pub struct Contacts {
     pairs: Vec<(u32, u32)>,
     forces: Vec<Contact>,
+    len: usize,
+}
+
+impl Contacts {
+    fn touching(&self) -> impl Iterator<Item = (&(u32, u32), &Contact)> {
+        self.pairs[..self.len].iter().zip(&self.forces[..self.len])
+    }
 }
 
 /// Where half h's sums go when the state is read from copy `cur`.
@@ -402,14 +470,13 @@ pub fn slot(cur: usize, h: usize) -> usize {
 }
 
 /// The arrays of a step as a team shares them (see [`crate::sim::team`]): two copies
-/// of the state, the forces, the pair sums and the halves' sums.
+/// of the state, the forces, the halves' working memory and their sums.
 pub struct StepViews<'a> {
     pub x: [Disjoint<'a, Vec2>; 2],
     pub v: [Disjoint<'a, Vec2>; 2],
     pub out: Disjoint<'a, ParticleForce>,
-    pairs: Disjoint<'a, PairSum>,
     pub sums: Disjoint<'a, Result<HalfSums, Fault>>,
-    contacts: Disjoint<'a, ContactWork>,
+    work: Disjoint<'a, ContactWork>,
 }
 
 impl StepViews<'_> {
@@ -495,30 +562,21 @@ impl Scratch {
         let n = x.len();
         self.x.resize(n, Vec2::zeros());
         self.v.resize(n, Vec2::zeros());
-        self.pairs.resize(n, PairSum::default());
         self.sums.resize(2 * HALVES, Ok(HalfSums::default()));
-        self.contacts.resize_with(HALVES, ContactWork::default);
+        self.work.resize_with(HALVES, ContactWork::default);
         StepViews {
             x: [Disjoint::new(x), Disjoint::new(&mut self.x)],
             v: [Disjoint::new(v), Disjoint::new(&mut self.v)],
             out: Disjoint::new(out),
-            pairs: Disjoint::new(&mut self.pairs),
             sums: Disjoint::new(&mut self.sums),
-            contacts: Disjoint::new(&mut self.contacts),
+            work: Disjoint::new(&mut self.work),
         }
     }
 
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
         (self.x.capacity() + self.v.capacity()) * size_of::<Vec2>()
-            + self.pairs.capacity() * size_of::<PairSum>()
-            + self
-                .contacts
-                .iter()
-                .map(|w| {
-                    w.pairs.capacity() * size_of::<(u32, u32)>() + w.forces.capacity() * size_of::<Contact>()
-                })
-                .sum::<usize>()
+            + self.work.iter().map(ContactWork::memory_bytes).sum::<usize>()
     }
 }
 
@@ -650,6 +708,59 @@ mod tests {
             let x = vec![Vec2::new(5.0, 1e-9)];
             let f = forces(&field, &x, &[Vec2::zeros()], &walls(0.0, 0.0, 10.0)).unwrap()[0];
             assert_relative_eq!(f.wall_total.y, law.force(1e-9), max_relative = 1e-6);
+        }
+        check(Hooke { k: 2e4 });
+        check(Hertz { k: 1.82e4 });
+        check(Wca);
+    }
+
+    /// A bed of many stretches (see [`STRETCH`]), whose pair sums wrap around
+    /// their ring: every particle's pair force is the direct sum of its contacts.
+    #[test]
+    fn a_bed_of_many_stretches_sums_every_contact_once() {
+        fn check<L: ContactLaw + std::fmt::Debug>(law: L) {
+            let diss = Dissipation::new(2.0, 5.0);
+            let field = ForceField { law, dissipation: diss };
+            // A jittered square lattice at spacing 0.97, column by column (as the
+            // grid orders it), so the lists reach a couple of columns up.
+            let (cols, rows) = (200, 50);
+            let jitter = |k: usize, by: f64| by * ((k * 7919 % 1000) as f64 / 1000.0 - 0.5);
+            let x: Vec<Vec2> = (0..cols * rows)
+                .map(|k| {
+                    Vec2::new(
+                        1.0 + 0.97 * (k / rows) as f64,
+                        1.0 + 0.97 * (k % rows) as f64 + jitter(k, 0.04),
+                    )
+                })
+                .collect();
+            let v: Vec<Vec2> = (0..x.len()).map(|k| Vec2::new(jitter(k, 2.0), jitter(k + 3, 2.0))).collect();
+            let n = x.len();
+            assert!(n > 4 * STRETCH);
+            let w = walls(-100.0, 0.0, 1e4);
+            let f = forces(&field, &x, &v, &w).unwrap();
+            let range2 = law.range() * law.range();
+            for i in 0..n {
+                // Two columns away a disc is out of reach.
+                let near = i.saturating_sub(2 * rows)..(i + 2 * rows).min(n);
+                let (mut sum, mut scale) = (PairSum::default(), 0.0);
+                for j in near.filter(|&j| j != i) {
+                    let r = x[i] - x[j];
+                    if r.norm_squared() < range2 {
+                        let c = law.contact(r, r.norm_squared(), v[i] - v[j], &diss);
+                        sum.add(&c);
+                        scale += c.total.norm() + c.normal.norm() + c.shear.norm();
+                    }
+                }
+                let pair_total = f[i].total - f[i].wall_total - Vec2::new(0.0, M * w.body_accel);
+                for (got, want) in
+                    [(pair_total, sum.total), (f[i].pair_normal, sum.normal), (f[i].pair_shear, sum.shear)]
+                {
+                    assert!(
+                        (got - want).norm() <= 1e-12 * scale,
+                        "{law:?}: disc {i} has {got} instead of {want}"
+                    );
+                }
+            }
         }
         check(Hooke { k: 2e4 });
         check(Hertz { k: 1.82e4 });

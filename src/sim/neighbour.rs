@@ -75,6 +75,8 @@ pub struct HalfList {
     neighbours: Vec<u32>,
     /// The particle whose list each entry of `neighbours` is in.
     owner: Vec<u32>,
+    /// The largest j - i listed.
+    reach: usize,
     /// Positions of the half's particles at the last build.
     x_ref: Vec<Vec2>,
 }
@@ -85,10 +87,13 @@ impl HalfList {
         let k = i - self.particles.start;
         &self.neighbours[self.start[k] as usize..self.start[k + 1] as usize]
     }
-    /// The half's pairs (i, j), i's list after i - 1's, each list ascending.
+    /// The pairs (i, j) listed by the particles i in `rows` (a part of the
+    /// half's), i's list after i - 1's, each list ascending.
     #[inline(always)]
-    pub fn pairs(&self) -> impl ExactSizeIterator<Item = (u32, u32)> + '_ {
-        self.owner.iter().copied().zip(self.neighbours.iter().copied())
+    pub fn pairs_of(&self, rows: std::ops::Range<usize>) -> impl ExactSizeIterator<Item = (u32, u32)> + '_ {
+        let entry = |i: usize| self.start[i - self.particles.start] as usize;
+        let entries = entry(rows.start)..entry(rows.end);
+        self.owner[entries.clone()].iter().copied().zip(self.neighbours[entries].iter().copied())
     }
     /// Particle i's position at the last build.
     #[inline(always)]
@@ -170,6 +175,10 @@ impl NeighbourList {
     /// The two halves (see [`HalfList`]).
     pub fn halves(&self) -> &[HalfList; 2] {
         &self.halves
+    }
+    /// The largest j - i listed: how far above itself a particle's contacts reach.
+    pub fn reach(&self) -> usize {
+        self.halves.iter().map(|h| h.reach).max().unwrap_or(0)
     }
     /// The pairs listed by the other half that reach into half h.
     pub fn crossing(&self, h: usize) -> &[(u32, u32)] {
@@ -492,6 +501,7 @@ impl Grid {
         }
         half.x_ref.clear();
         half.x_ref.extend_from_slice(&x[half.particles.clone()]);
+        half.reach = half.pairs_of(half.particles.clone()).map(|(i, j)| (j - i) as usize).max().unwrap_or(0);
     }
 }
 
