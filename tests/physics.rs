@@ -310,9 +310,10 @@ fn results_are_bit_identical_for_one_and_two_threads() {
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
-            // A bed of many layers, so two threads really split it, with contacts across the split.
+            // A bed of many layers, so two threads really split it, with contacts across the
+            // split, and halves of more than one stretch of the force pass (2048 discs).
             let mut sim =
-                bed(Model::Wca(Wca), Dissipation::new(2.0, 2.0), 1.2, 1100, 60.0, 1.0 / 2500.0, Frame::Lab);
+                bed(Model::Wca(Wca), Dissipation::new(2.0, 2.0), 1.2, 5000, 120.0, 1.0 / 2500.0, Frame::Lab);
             for _ in 0..2500 {
                 sim.step().unwrap();
             }
@@ -402,4 +403,25 @@ fn wca_wall_force_is_the_pair_law_at_the_wall_distance() {
     let r = sim.x[0].y;
     assert!((Wca.force(r) - TAU * TAU).abs() < 1e-6 * TAU * TAU, "rest height {r}");
     assert!(r < 1.0 && r > 0.85, "F(d) = 6 < g_s, so the disc rests at r < d: {r}");
+}
+
+/// What a run is refused for is measured before it starts (`scene::budget`):
+/// the simulation's arrays, after it has run and its lists have grown, stay
+/// within the bytes the budget counts for them.
+#[test]
+fn a_simulation_holds_no_more_memory_than_its_budget_counts() {
+    for (model, n) in [("wca", 100), ("hooke", 300), ("wca", 1470), ("hertz", 12000)] {
+        let width = (n as f64 / 9.8).max(10.0);
+        let sets = [format!("model={model}"), format!("n={n}"), format!("width={width}")];
+        let scene = vibrobed::scene::Scene::load(None, &sets).unwrap();
+        let counted = vibrobed::scene::budget::Budget::simulation_bytes(&scene);
+        let state = Lattice::new(scene.model, width).unwrap().generate(n, 3);
+        let mut sim = Simulation::new(scene.setup(), &state).unwrap();
+        sim.advance(500).unwrap();
+        let held = sim.memory_bytes() as f64;
+        assert!(
+            held <= counted,
+            "{model}, {n} discs: the simulation holds {held} bytes, its budget {counted}"
+        );
+    }
 }

@@ -37,12 +37,7 @@ impl Budget {
         let columns = (scene.width / o.surface_bin).ceil();
         let sampled = (scene.cycles() - o.transient_cycles) as f64 * o.surface_phases as f64;
         let heaps = (scene.width / 4.0).min(columns / 2.0).max(1.0);
-        let reach = scene.range() + crate::sim::integrator::SKIN;
-        // The neighbour grid's largest allowed size (see `neighbour`).
-        let cells = (MAX_CELLS_PER_PARTICLE as f64 * n + 4096.0)
-            .max(MAX_CELLS_PER_PARTICLE as f64 * 3.0 * scene.width / reach);
-        let bytes = n * 400.0
-            + cells * 8.0
+        let bytes = Budget::simulation_bytes(scene)
             + (scene.cycles() as f64 + 2.0) * 160.0
             + sampled * columns * 8.0
             + o.phase_bins as f64 * MAX_BINS as f64 * 8.0;
@@ -51,6 +46,16 @@ impl Budget {
             scan_ops: sampled * columns * heaps * SCANS_PER_HEAP,
             bytes,
         }
+    }
+
+    /// The simulation's own arrays (state, forces, lists, working memory) and its
+    /// cell grid at the largest size a build allows (see `sim::neighbour`).
+    pub fn simulation_bytes(scene: &Scene) -> f64 {
+        let n = scene.n as f64;
+        let reach = scene.range() + crate::sim::integrator::SKIN;
+        let cells = (MAX_CELLS_PER_PARTICLE as f64 * n + 4096.0)
+            .max(MAX_CELLS_PER_PARTICLE as f64 * 3.0 * scene.width / reach);
+        n * 400.0 + cells * 8.0
     }
 
     /// Estimated seconds on one core.

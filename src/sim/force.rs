@@ -121,7 +121,8 @@ impl<L: ContactLaw> ForceField<L> {
         step: &HalfStep,
     ) -> Result<HalfSums, Fault> {
         let own = half.particles.clone();
-        let (contacts, mut ring) = work.parts(STRETCH + reach);
+        // The live sums span a stretch and the reach beyond it, or the whole half.
+        let (contacts, mut ring) = work.parts((STRETCH + reach).min(own.len()));
         let end = self.contacts(x, v, crossing.iter().copied(), contacts);
         ring.clear_to(end.saturating_sub(own.start));
         for (&(_, j), c) in contacts.touching() {
