@@ -402,10 +402,7 @@ impl NeighbourList {
 /// The pairs (i, j) of `other`'s lists with j among `mine`, in list order.
 fn find_crossing(other: &HalfList, mine: &std::ops::Range<usize>, crossing: &mut Vec<(u32, u32)>) {
     crossing.clear();
-    for i in other.particles.clone() {
-        crossing
-            .extend(other.of(i).iter().filter(|&&j| mine.contains(&(j as usize))).map(|&j| (i as u32, j)));
-    }
+    crossing.extend(other.pairs_of(other.particles.clone()).filter(|&(_, j)| mine.contains(&(j as usize))));
 }
 
 impl Grid {
