@@ -374,13 +374,12 @@ fn the_quick_statistics_fail_every_deck_with_gamma_n_ten_percent_off_and_pass_th
             case.label = format!("{}, {} deck with gamma_n 10 % off", c.label, engine.name());
             case.engines = vec![engine];
             case.exactness = false;
-            // On the stiff hooke bed a 10 % gamma_n moves the kinetic energy by 7-11
-            // standard errors at 8 seeds (measured), well beyond the bound. On the wca
-            // and hertz beds it moves by 2-3 %, and the granular temperature by
-            // about 9 standard errors at the suite's 16 seeds (measured 2026-12-16).
-            if c.scene.model.name() == "hooke" {
-                case.seeds = case.seeds.min(8);
-            }
+            // Every bed at the suite's own seeds. On the stiff hooke bed a 10 % gamma_n
+            // moves the kinetic energy by 7-11 standard errors at 8 seeds (measured), too
+            // close to LIGGGHTS's bound of ~7.7 for a test of power: one run gave 6.9
+            // (2026-12-17). The shift grows as the root of the seeds. On the wca and
+            // hertz beds it moves by 2-3 %, and the granular temperature by about 9
+            // standard errors at the suite's 16 seeds (measured 2026-12-16).
             case.engine_scene.gamma_n *= 1.1;
             wrong.push(case);
         }
