@@ -3,9 +3,10 @@
 //! wall), and the uniform body force of the frame.
 //!
 //! Each particle's force is kept split by cause, because the energy ledger needs
-//! the work of each cause separately (see `observe::energy`). A step is split into two fixed halves of the
-//! particles (see `neighbour::HalfList`), each summed in list order whichever
-//! thread does it, so the result does not depend on the number of threads.
+//! the work of each cause separately (see `observe::energy`). A step is split
+//! into two fixed halves of the particles (see `neighbour::HalfList`), each
+//! summed in list order whichever thread does it, so the result does not depend
+//! on the number of threads.
 
 use crate::Vec2;
 use crate::physics::M;
@@ -95,17 +96,18 @@ pub struct ForceField<L: ContactLaw> {
 }
 
 impl<L: ContactLaw> ForceField<L> {
-    /// One half's step: its pair sums, then each particle's force, its kicks and drift into `next`
-    /// (and its force into `out` at the end of a block), booked into the half's
-    /// sums. The contacts that cross from the other half (see [`HalfList`]) come
-    /// first, then the half's own, a stretch of [`STRETCH`] particles at a time:
-    /// their contacts are gathered and added to both discs (Newton's third law),
-    /// and then the stretch is finished, since every listed j is above its i and
-    /// no later stretch adds to it. The pair sums live in a ring only as long as
-    /// a stretch and the lists' reach beyond it (see [`ContactWork`]), so a
-    /// stretch's data stay in the cache between these passes at any N and no
-    /// step streams an array of sums through memory. Everything goes in list order whichever thread
-    /// does it, so the sums do not depend on the number of threads.
+    /// One half's step: its pair sums, then each particle's force, its kicks and
+    /// drift into `next` (and its force into `out` at the end of a block), booked
+    /// into the half's sums. The contacts that cross from the other half (see
+    /// [`HalfList`]) come first, then the half's own, a stretch of [`STRETCH`]
+    /// particles at a time: their contacts are gathered and added to both discs
+    /// (Newton's third law), and then the stretch is finished, since every listed
+    /// j is above its i and no later stretch adds to it. The pair sums live in a
+    /// ring only as long as a stretch and the lists' reach beyond it (see
+    /// [`ContactWork`]), so a stretch's data stay in the cache between these
+    /// passes at any N and no step streams an array of sums through memory.
+    /// Everything goes in list order whichever thread does it, so the sums do
+    /// not depend on the number of threads.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn half_step(

@@ -436,11 +436,13 @@ impl Grid {
         half.owner.clear();
         half.start.clear();
         half.start.push(0);
+        half.reach = 0;
         let items = |cell: usize| &cell_items[cell_start[cell] as usize..cell_start[cell + 1] as usize];
         for i in half.particles.clone() {
             let p = &x[i];
             let (cx, cy) = self.cell_xy(p);
-            if self.in_order {
+            let first = half.neighbours.len();
+            let len = if self.in_order {
                 // The same stencil as below, where the particles are in cell order:
                 // i's own cell after i and the N cell are one run of particles, the
                 // SE, E and NE cells another, so no cell needs looking up.
@@ -452,7 +454,7 @@ impl Grid {
                 } else {
                     0..0
                 };
-                let mut len = half.neighbours.len();
+                let mut len = first;
                 half.neighbours.resize(len + up.len() + east.len(), 0);
                 // Two runs, two loops: one chained loop asks at every step which run it is in.
                 for run in [up, east] {
@@ -461,44 +463,48 @@ impl Grid {
                         len += usize::from((p - x[j]).norm_squared() < self.reach2);
                     }
                 }
-                half.neighbours.truncate(len);
-                half.start.push(len as u32);
-                half.owner.resize(len, i as u32);
-                continue;
-            }
-            // The nine cells around i's in index order, keeping only particles
-            // above i: each pair is met once, in the list of its lower particle, so
-            // every list is ascending (which the force pass relies on). In space
-            // order the cells before i's hold none above it and are skipped whole,
-            // leaving i's own cell, N, SE, E and NE: the classic half stencil.
-            let (mut cells, mut found, mut candidates) = ([0usize; 9], 0, 0);
-            for c in cx.saturating_sub(1)..(cx + 2).min(cols) {
-                for cell in c * rows + cy.saturating_sub(1)..c * rows + (cy + 2).min(rows) {
-                    let these = items(cell);
-                    if these.last().is_some_and(|&j| j as usize > i) {
-                        cells[found] = cell;
-                        found += 1;
-                        candidates += these.len();
+                len
+            } else {
+                // The nine cells around i's in index order, keeping only particles
+                // above i: each pair is met once, in the list of its lower particle, so
+                // every list is ascending (which the force pass relies on). In space
+                // order the cells before i's hold none above it and are skipped whole,
+                // leaving i's own cell, N, SE, E and NE: the classic half stencil.
+                let (mut cells, mut found, mut candidates) = ([0usize; 9], 0, 0);
+                for c in cx.saturating_sub(1)..(cx + 2).min(cols) {
+                    for cell in c * rows + cy.saturating_sub(1)..c * rows + (cy + 2).min(rows) {
+                        let these = items(cell);
+                        if these.last().is_some_and(|&j| j as usize > i) {
+                            cells[found] = cell;
+                            found += 1;
+                            candidates += these.len();
+                        }
                     }
                 }
-            }
-            // Room for every candidate, then keep the near ones without a branch:
-            // whether a candidate is near is a coin toss the predictor loses.
-            let mut len = half.neighbours.len();
-            half.neighbours.resize(len + candidates, 0);
-            for &cell in &cells[..found] {
-                for &j in items(cell) {
-                    half.neighbours[len] = j;
-                    len += usize::from((j as usize > i) & ((p - x[j as usize]).norm_squared() < self.reach2));
+                // Room for every candidate, then keep the near ones without a branch:
+                // whether a candidate is near is a coin toss the predictor loses.
+                let mut len = first;
+                half.neighbours.resize(len + candidates, 0);
+                for &cell in &cells[..found] {
+                    for &j in items(cell) {
+                        half.neighbours[len] = j;
+                        len += usize::from(
+                            (j as usize > i) & ((p - x[j as usize]).norm_squared() < self.reach2),
+                        );
+                    }
                 }
-            }
+                len
+            };
             half.neighbours.truncate(len);
             half.start.push(len as u32);
             half.owner.resize(len, i as u32);
+            // The list is ascending: its last entry reaches farthest.
+            if len > first {
+                half.reach = half.reach.max(half.neighbours[len - 1] as usize - i);
+            }
         }
         half.x_ref.clear();
         half.x_ref.extend_from_slice(&x[half.particles.clone()]);
-        half.reach = half.pairs_of(half.particles.clone()).map(|(i, j)| (j - i) as usize).max().unwrap_or(0);
     }
 }
 
