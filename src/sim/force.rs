@@ -125,23 +125,21 @@ impl<L: ContactLaw> ForceField<L> {
         let own = half.particles.clone();
         // The live sums span a stretch and the reach beyond it, or the whole half.
         let (contacts, mut ring) = work.parts((STRETCH + reach).min(own.len()));
-        let end = self.contacts(x, v, crossing.iter().copied(), contacts);
+        let end = self.touching(x, crossing.iter().copied(), contacts);
         ring.clear_to(end.saturating_sub(own.start));
-        for (&(_, j), c) in contacts.touching() {
-            ring.at(j as usize - own.start).sub(c);
-        }
+        self.each_contact(x, v, contacts, |_, j, c| ring.at(j - own.start).sub(c));
         let [x_next, v_next] = next;
         let mut sums = HalfSums::default();
         for first in own.clone().step_by(STRETCH) {
             let stretch = first..(first + STRETCH).min(own.end);
-            let end = self.contacts(x, v, half.pairs_of(stretch.clone()), contacts);
+            let end = self.touching(x, half.pairs_of(stretch.clone()), contacts);
             ring.clear_to(end.clamp(stretch.end, own.end) - own.start);
-            for (&(i, j), c) in contacts.touching() {
-                ring.at(i as usize - own.start).add(c);
-                if (j as usize) < own.end {
-                    ring.at(j as usize - own.start).sub(c);
+            self.each_contact(x, v, contacts, |i, j, c| {
+                ring.at(i - own.start).add(c);
+                if j < own.end {
+                    ring.at(j - own.start).sub(c);
                 }
-            }
+            });
             for i in stretch {
                 let k = i - own.start;
                 let (mut xi, mut vi) = (x[i], v[i]);
@@ -166,17 +164,14 @@ impl<L: ContactLaw> ForceField<L> {
         Ok(sums)
     }
 
-    /// The listed `pairs` that touch, with their forces, into `work`, in two
-    /// passes that never branch on whether a pair touches (a coin toss the
-    /// predictor loses, at a contact's cost a miss): first the touching pairs
-    /// are gathered, then their forces computed. Returns one past the highest
-    /// particle listed as a j (0 for none): how far the contacts may reach,
-    /// into the other half too.
+    /// The listed `pairs` that touch, into `work`, gathered in a loop that never
+    /// branches on whether a pair touches (a coin toss the predictor loses, at a
+    /// contact's cost a miss). Returns one past the highest particle listed as a
+    /// j (0 for none): how far the contacts may reach, into the other half too.
     #[inline(always)]
-    fn contacts(
+    fn touching(
         &self,
         x: &[Vec2],
-        v: &[Vec2],
         pairs: impl ExactSizeIterator<Item = (u32, u32)>,
         work: &mut Contacts,
     ) -> usize {
@@ -191,16 +186,25 @@ impl<L: ContactLaw> ForceField<L> {
             end = end.max(j + 1);
             len += usize::from((x[i as usize] - x[j as usize]).norm_squared() < range2);
         }
-        if work.forces.len() < len {
-            work.forces.resize(len, Contact::default());
-        }
         work.len = len;
-        for (f, &(i, j)) in work.forces[..len].iter_mut().zip(&work.pairs[..len]) {
+        end as usize
+    }
+
+    /// Each gathered contact's force on its i, handed to `add` with i and j as
+    /// soon as it is computed.
+    #[inline(always)]
+    fn each_contact(
+        &self,
+        x: &[Vec2],
+        v: &[Vec2],
+        work: &Contacts,
+        mut add: impl FnMut(usize, usize, &Contact),
+    ) {
+        for &(i, j) in &work.pairs[..work.len] {
             let (i, j) = (i as usize, j as usize);
             let r = x[i] - x[j];
-            *f = self.law.contact(r, r.norm_squared(), v[i] - v[j], &self.dissipation);
+            add(i, j, &self.law.contact(r, r.norm_squared(), v[i] - v[j], &self.dissipation));
         }
-        end as usize
     }
 
     /// Force on particle i from its pair sum, the three walls and the body force.
@@ -420,10 +424,7 @@ impl ContactWork {
 
     fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
-        let c = &self.contacts;
-        c.pairs.capacity() * size_of::<(u32, u32)>()
-            + c.forces.capacity() * size_of::<Contact>()
-            + self.ring.capacity() * size_of::<PairSum>()
+        self.contacts.pairs.capacity() * size_of::<(u32, u32)>() + self.ring.capacity() * size_of::<PairSum>()
     }
 }
 
@@ -451,19 +452,12 @@ impl Ring<'_> {
     }
 }
 
-/// The touching pairs of a stretch of a half and their forces (see
-/// [`ForceField::contacts`]): the first `len` of each.
+/// The touching pairs of a stretch of a half (see [`ForceField::touching`]):
+/// the first `len`.
 #[derive(Default)]
 pub struct Contacts {
     pairs: Vec<(u32, u32)>,
-    forces: Vec<Contact>,
     len: usize,
-}
-
-impl Contacts {
-    fn touching(&self) -> impl Iterator<Item = (&(u32, u32), &Contact)> {
-        self.pairs[..self.len].iter().zip(&self.forces[..self.len])
-    }
 }
 
 /// Where half h's sums go when the state is read from copy `cur`.
