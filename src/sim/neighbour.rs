@@ -432,21 +432,23 @@ impl Grid {
     fn search(&self, x: &[Vec2], half: &mut HalfList) {
         let (cols, rows) = (self.cols, self.rows);
         let (cell_start, cell_items) = (&self.cell_start, &self.cell_items);
-        half.neighbours.clear();
-        half.owner.clear();
+        let start = |cell: usize| cell_start[cell] as usize;
+        let items = |cell: usize| &cell_items[start(cell)..start(cell + 1)];
+        // Entries are written by index into lists made roomy enough for each
+        // particle's candidates as it comes (growing only when they are not),
+        // and cut to their length at the end.
+        let mut lists = Entries::take(half);
         half.start.clear();
         half.start.push(0);
         half.reach = 0;
-        let items = |cell: usize| &cell_items[cell_start[cell] as usize..cell_start[cell + 1] as usize];
         for i in half.particles.clone() {
             let p = &x[i];
             let (cx, cy) = self.cell_xy(p);
-            let first = half.neighbours.len();
-            let len = if self.in_order {
+            let first = lists.len;
+            if self.in_order {
                 // The same stencil as below, where the particles are in cell order:
                 // i's own cell after i and the N cell are one run of particles, the
                 // SE, E and NE cells another, so no cell needs looking up.
-                let start = |cell: usize| cell_start[cell] as usize;
                 let own = cx * rows + cy;
                 let up = i + 1..start(own + 1 + usize::from(cy + 1 < rows));
                 let east = if cx + 1 < cols {
@@ -454,16 +456,13 @@ impl Grid {
                 } else {
                     0..0
                 };
-                let mut len = first;
-                half.neighbours.resize(len + up.len() + east.len(), 0);
+                lists.room(up.len() + east.len());
                 // Two runs, two loops: one chained loop asks at every step which run it is in.
                 for run in [up, east] {
                     for j in run {
-                        half.neighbours[len] = j as u32;
-                        len += usize::from((p - x[j]).norm_squared() < self.reach2);
+                        lists.offer(i, j as u32, (p - x[j]).norm_squared() < self.reach2);
                     }
                 }
-                len
             } else {
                 // The nine cells around i's in index order, keeping only particles
                 // above i: each pair is met once, in the list of its lower particle, so
@@ -481,30 +480,64 @@ impl Grid {
                         }
                     }
                 }
-                // Room for every candidate, then keep the near ones without a branch:
-                // whether a candidate is near is a coin toss the predictor loses.
-                let mut len = first;
-                half.neighbours.resize(len + candidates, 0);
+                lists.room(candidates);
                 for &cell in &cells[..found] {
                     for &j in items(cell) {
-                        half.neighbours[len] = j;
-                        len += usize::from(
-                            (j as usize > i) & ((p - x[j as usize]).norm_squared() < self.reach2),
-                        );
+                        let near = (j as usize > i) & ((p - x[j as usize]).norm_squared() < self.reach2);
+                        lists.offer(i, j, near);
                     }
                 }
-                len
-            };
-            half.neighbours.truncate(len);
-            half.start.push(len as u32);
-            half.owner.resize(len, i as u32);
+            }
+            half.start.push(lists.len as u32);
             // The list is ascending: its last entry reaches farthest.
-            if len > first {
-                half.reach = half.reach.max(half.neighbours[len - 1] as usize - i);
+            if lists.len > first {
+                half.reach = half.reach.max(lists.neighbours[lists.len - 1] as usize - i);
             }
         }
+        lists.put(half);
         half.x_ref.clear();
         half.x_ref.extend_from_slice(&x[half.particles.clone()]);
+    }
+}
+
+/// A half's lists while a build writes them (see [`Grid::search`]).
+struct Entries {
+    neighbours: Vec<u32>,
+    owner: Vec<u32>,
+    len: usize,
+}
+
+impl Entries {
+    /// The half's list arrays, at the length of their room.
+    fn take(half: &mut HalfList) -> Entries {
+        let (mut neighbours, mut owner) =
+            (std::mem::take(&mut half.neighbours), std::mem::take(&mut half.owner));
+        neighbours.resize(neighbours.capacity(), 0);
+        owner.resize(owner.capacity(), 0);
+        Entries { neighbours, owner, len: 0 }
+    }
+    /// Room for `candidates` more entries.
+    #[inline(always)]
+    fn room(&mut self, candidates: usize) {
+        let need = self.len + candidates;
+        if self.neighbours.len() < need {
+            let grown = need.max(2 * self.neighbours.len());
+            self.neighbours.resize(grown, 0);
+            self.owner.resize(grown, 0);
+        }
+    }
+    /// Write i's candidate j, and keep it if `near`: no branch on whether it is,
+    /// a coin toss the predictor loses.
+    #[inline(always)]
+    fn offer(&mut self, i: usize, j: u32, near: bool) {
+        self.neighbours[self.len] = j;
+        self.owner[self.len] = i as u32;
+        self.len += usize::from(near);
+    }
+    fn put(mut self, half: &mut HalfList) {
+        self.neighbours.truncate(self.len);
+        self.owner.truncate(self.len);
+        (half.neighbours, half.owner) = (self.neighbours, self.owner);
     }
 }
 
