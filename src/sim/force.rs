@@ -712,35 +712,39 @@ mod tests {
     }
 
     /// A bed of many stretches (see [`STRETCH`]), whose pair sums wrap around
-    /// their ring: every particle's pair force is the direct sum of its contacts.
+    /// their ring: every particle's pair force is the direct sum of its contacts,
+    /// in the grid's order and in a scrambled one (as a state read from a file
+    /// may come, before its first build sorts it), whose lists are not ascending.
     #[test]
     fn a_bed_of_many_stretches_sums_every_contact_once() {
-        fn check<L: ContactLaw + std::fmt::Debug>(law: L) {
+        fn check<L: ContactLaw + std::fmt::Debug>(law: L, scrambled: bool) {
             let diss = Dissipation::new(2.0, 5.0);
             let field = ForceField { law, dissipation: diss };
             // A jittered square lattice at spacing 0.97, column by column (as the
             // grid orders it), so the lists reach a couple of columns up.
             let (cols, rows) = (200, 50);
-            let jitter = |k: usize, by: f64| by * ((k * 7919 % 1000) as f64 / 1000.0 - 0.5);
-            let x: Vec<Vec2> = (0..cols * rows)
-                .map(|k| {
-                    Vec2::new(
-                        1.0 + 0.97 * (k / rows) as f64,
-                        1.0 + 0.97 * (k % rows) as f64 + jitter(k, 0.04),
-                    )
-                })
-                .collect();
-            let v: Vec<Vec2> = (0..x.len()).map(|k| Vec2::new(jitter(k, 2.0), jitter(k + 3, 2.0))).collect();
-            let n = x.len();
+            let n = cols * rows;
             assert!(n > 4 * STRETCH);
+            let jitter = |k: usize, by: f64| by * ((k * 7919 % 1000) as f64 / 1000.0 - 0.5);
+            // Disc k sits at lattice site at[k] (7919 is prime to n).
+            let at: Vec<usize> = (0..n).map(|k| if scrambled { k * 7919 % n } else { k }).collect();
+            let mut disc = vec![0; n];
+            for (k, &site) in at.iter().enumerate() {
+                disc[site] = k;
+            }
+            let site = |s: usize| {
+                Vec2::new(1.0 + 0.97 * (s / rows) as f64, 1.0 + 0.97 * (s % rows) as f64 + jitter(s, 0.04))
+            };
+            let x: Vec<Vec2> = at.iter().map(|&s| site(s)).collect();
+            let v: Vec<Vec2> = at.iter().map(|&s| Vec2::new(jitter(s, 2.0), jitter(s + 3, 2.0))).collect();
             let w = walls(-100.0, 0.0, 1e4);
             let f = forces(&field, &x, &v, &w).unwrap();
             let range2 = law.range() * law.range();
             for i in 0..n {
                 // Two columns away a disc is out of reach.
-                let near = i.saturating_sub(2 * rows)..(i + 2 * rows).min(n);
+                let near = at[i].saturating_sub(2 * rows)..(at[i] + 2 * rows).min(n);
                 let (mut sum, mut scale) = (PairSum::default(), 0.0);
-                for j in near.filter(|&j| j != i) {
+                for j in near.map(|s| disc[s]).filter(|&j| j != i) {
                     let r = x[i] - x[j];
                     if r.norm_squared() < range2 {
                         let c = law.contact(r, r.norm_squared(), v[i] - v[j], &diss);
@@ -754,14 +758,16 @@ mod tests {
                 {
                     assert!(
                         (got - want).norm() <= 1e-12 * scale,
-                        "{law:?}: disc {i} has {got} instead of {want}"
+                        "{law:?} (scrambled: {scrambled}): disc {i} has {got} instead of {want}"
                     );
                 }
             }
         }
-        check(Hooke { k: 2e4 });
-        check(Hertz { k: 1.82e4 });
-        check(Wca);
+        for scrambled in [false, true] {
+            check(Hooke { k: 2e4 }, scrambled);
+            check(Hertz { k: 1.82e4 }, scrambled);
+            check(Wca, scrambled);
+        }
     }
 
     #[test]

@@ -503,7 +503,14 @@ impl Stepper {
         end.step += 1;
         let t1 = self.timed.then(std::time::Instant::now);
 
-        if moved > s.list_ref().displacement_limit2() {
+        let list = s.list_ref();
+        // Every member checks (reading alike, so deciding alike); the positions
+        // of the current copy are only read until the build.
+        if moved > list.displacement_limit2()
+            && !list.holds_every_contact(unsafe { s.views.x[cur].whole() }, moved)
+        {
+            // No member may still be checking the list when the leader rebuilds it.
+            m.sync();
             // The build puts the particles in space order: positions, velocities
             // and ids of the current copy. The forces need not follow: this step
             // writes them all before anything reads them again.
