@@ -206,12 +206,14 @@ impl NeighbourList {
         if x.len() != self.halves[1].particles.end {
             return true;
         }
-        let moved = self
+        let moved: Vec<(usize, f64)> = self
             .halves
             .iter()
-            .flat_map(|h| h.particles.clone().map(|i| (x[i] - h.reference(i)).norm_squared()))
-            .fold(0.0, f64::max);
-        moved > limit && !self.holds_every_contact(x, moved)
+            .flat_map(|h| h.particles.clone().map(|i| (i, (x[i] - h.reference(i)).norm_squared())))
+            .collect();
+        let fast: Vec<u32> = moved.iter().filter(|m| m.1 > limit).map(|m| m.0 as u32).collect();
+        let farthest = moved.iter().map(|m| m.1).fold(0.0, f64::max);
+        !fast.is_empty() && !self.holds_every_contact(x, farthest, &[&fast])
     }
 
     /// Largest squared displacement below which no check is needed.
@@ -221,7 +223,8 @@ impl NeighbourList {
 
     /// Whether the list still holds every pair closer than the cutoff at `x`,
     /// where some particles have moved more than skin/2 since the build (the
-    /// largest squared displacement is `moved2`). A pair the build left out was
+    /// largest squared displacement is `moved2`, and `fast` holds every particle
+    /// that moved more than skin/2, the halves' lists of them). A pair the build left out was
     /// at least cutoff + skin apart, so it can have closed in only if one of its
     /// two particles moved more than skin/2: each such fast particle's
     /// surroundings are searched at its present position for a particle closer
@@ -230,37 +233,27 @@ impl NeighbourList {
     /// cutoff + skin, a cell, of it at the build, so the build's grid finds it
     /// in the nine cells around the fast particle's. The gas of fast discs
     /// thrown above a vibrated bed alone then no longer forces a build.
-    pub fn holds_every_contact(&self, x: &[Vec2], moved2: f64) -> bool {
-        if moved2 > self.skin * self.skin {
+    pub fn holds_every_contact(&self, x: &[Vec2], moved2: f64, fast: &[&[u32]]) -> bool {
+        if moved2 > self.skin * self.skin
+            || fast.iter().map(|f| f.len()).sum::<usize>() > x.len() / MAX_FAST_SHARE
+        {
             return false;
         }
-        let (limit, cutoff2) = (self.displacement_limit2(), self.cutoff * self.cutoff);
+        let cutoff2 = self.cutoff * self.cutoff;
         let g = &self.grid;
         let items = |cell: usize| &g.cell_items[g.cell_start[cell] as usize..g.cell_start[cell + 1] as usize];
-        let mut fast = 0;
-        for h in &self.halves {
-            for i in h.particles.clone() {
-                if (x[i] - h.reference(i)).norm_squared() <= limit {
-                    continue;
-                }
-                fast += 1;
-                if fast > x.len() / MAX_FAST_SHARE {
-                    return false;
-                }
-                let (cx, cy) = g.cell_xy(&x[i]);
-                for c in cx.saturating_sub(1)..(cx + 2).min(g.cols) {
-                    for cell in c * g.rows + cy.saturating_sub(1)..c * g.rows + (cy + 2).min(g.rows) {
-                        for &j in items(cell) {
-                            let j = j as usize;
-                            if j != i && (x[i] - x[j]).norm_squared() < cutoff2 && !self.lists(i, j) {
-                                return false;
-                            }
-                        }
-                    }
-                }
-            }
-        }
-        true
+        fast.iter().flat_map(|f| f.iter()).all(|&i| {
+            let i = i as usize;
+            let (cx, cy) = g.cell_xy(&x[i]);
+            (cx.saturating_sub(1)..(cx + 2).min(g.cols)).all(|c| {
+                (c * g.rows + cy.saturating_sub(1)..c * g.rows + (cy + 2).min(g.rows)).all(|cell| {
+                    items(cell).iter().all(|&j| {
+                        let j = j as usize;
+                        j == i || (x[i] - x[j]).norm_squared() >= cutoff2 || self.lists(i, j)
+                    })
+                })
+            })
+        })
     }
 
     /// Whether the pair (i, j) is listed (in the list of the lower of the two).
