@@ -503,6 +503,7 @@ impl StepViews<'_> {
     ///
     /// # Safety
     /// The caller is the member doing half h, drifting into copy `copy`.
+    #[allow(clippy::mut_from_ref)]
     pub unsafe fn fast_of(&self, copy: usize, h: usize) -> &mut Vec<u32> {
         let s = slot(copy, h);
         unsafe { &mut self.fast.part(s..s + 1)[0] }
