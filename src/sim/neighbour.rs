@@ -466,9 +466,9 @@ impl Grid {
             } else {
                 // The nine cells around i's in index order, keeping only particles
                 // above i: each pair is met once, in the list of its lower particle
-                // (which the force pass relies on). In space
-                // order the cells before i's hold none above it and are skipped whole,
-                // leaving i's own cell, N, SE, E and NE: the classic half stencil.
+                // (which the force pass relies on). In space order the cells before
+                // i's hold none above it and are skipped whole, leaving i's own cell,
+                // N, SE, E and NE: the classic half stencil.
                 let (mut cells, mut found, mut candidates) = ([0usize; 9], 0, 0);
                 for c in cx.saturating_sub(1)..(cx + 2).min(cols) {
                     for cell in c * rows + cy.saturating_sub(1)..c * rows + (cy + 2).min(rows) {
