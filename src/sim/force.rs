@@ -120,11 +120,13 @@ impl<L: ContactLaw> ForceField<L> {
         work: &mut ContactWork,
         next: [&mut [Vec2]; 2],
         out: &mut [ParticleForce],
+        fast: &mut Vec<u32>,
         step: &HalfStep,
     ) -> Result<HalfSums, Fault> {
         let own = half.particles.clone();
         // The live sums span a stretch and the reach beyond it, or the whole half.
         let (contacts, mut ring) = work.parts((STRETCH + reach).min(own.len()));
+        fast.clear();
         let end = self.touching(x, crossing.iter().copied(), contacts);
         ring.clear_to(end.saturating_sub(own.start));
         self.each_contact(x, v, contacts, |_, j, c| ring.at(j - own.start).sub(c));
@@ -152,6 +154,9 @@ impl<L: ContactLaw> ForceField<L> {
                     let moved =
                         d.kick_and_drift(i, &f, &mut vi, &mut xi, half.reference(i), &mut sums.next)?;
                     sums.moved = sums.moved.max(moved);
+                    if moved > d.fast_beyond {
+                        fast.push(i as u32);
+                    }
                 }
                 (x_next[k], v_next[k]) = (xi, vi);
                 // A fused step has used its forces already; only the last step of a
@@ -313,9 +318,22 @@ impl<L: ContactLaw> ForceField<L> {
                 )
             };
             let work = unsafe { &mut views.work.part(h..h + 1)[0] };
+            // SAFETY: as above; the drift takes the state to the other copy and notes
+            // its fast particles there, which no member reads until the next step.
+            let fast = unsafe { views.fast_of(1 - cur, h) };
             let step = HalfStep { walls, ledger, kick, drift };
-            let sums =
-                self.half_step(x, v, half, nl.crossing(h), nl.reach(), work, [x_next, v_next], out, &step);
+            let sums = self.half_step(
+                x,
+                v,
+                half,
+                nl.crossing(h),
+                nl.reach(),
+                work,
+                [x_next, v_next],
+                out,
+                fast,
+                &step,
+            );
             unsafe { views.sums.set(slot(cur, h), sums) };
         }
         m.sync();
@@ -396,6 +414,9 @@ pub struct Scratch {
     sums: Vec<Result<HalfSums, Fault>>,
     /// Per half: its contacts and pair sums.
     work: Vec<ContactWork>,
+    /// Per state copy and half: the particles its last drift took beyond
+    /// [`Drift::fast_beyond`] from their list positions, in order.
+    fast: Vec<Vec<u32>>,
 }
 
 /// Particles a half's step takes at a time (see [`ForceField::half_step`]): with
@@ -474,9 +495,30 @@ pub struct StepViews<'a> {
     pub out: Disjoint<'a, ParticleForce>,
     pub sums: Disjoint<'a, Result<HalfSums, Fault>>,
     work: Disjoint<'a, ContactWork>,
+    fast: Disjoint<'a, Vec<u32>>,
 }
 
 impl StepViews<'_> {
+    /// Half h's fast particles in state copy `copy`, for its drift to note.
+    ///
+    /// # Safety
+    /// The caller is the member doing half h, drifting into copy `copy`.
+    #[allow(clippy::mut_from_ref)]
+    pub unsafe fn fast_of(&self, copy: usize, h: usize) -> &mut Vec<u32> {
+        let s = slot(copy, h);
+        unsafe { &mut self.fast.part(s..s + 1)[0] }
+    }
+
+    /// Both halves' fast particles in state copy `copy` (see [`Scratch`]).
+    ///
+    /// # Safety
+    /// Call after a barrier that follows the drift into `copy`, until the next
+    /// drift into it (a step later: the drift between writes the other copy's).
+    pub unsafe fn fast(&self, copy: usize) -> [&[u32]; HALVES] {
+        let fast = unsafe { self.fast.whole() };
+        std::array::from_fn(|h| fast[slot(copy, h)].as_slice())
+    }
+
     /// The halves' sums added in order (so the same for any team), or the first
     /// half's fault. Call after a barrier that follows their writing.
     pub fn reduce(&self, cur: usize) -> Result<HalfSums, Fault> {
@@ -522,6 +564,9 @@ pub struct Drift {
     pub half: f64,
     pub dt: f64,
     pub booked_at: LedgerVelocities,
+    /// The squared displacement from the list's positions beyond which a
+    /// particle is noted as fast (see [`NeighbourList::holds_every_contact`]).
+    pub fast_beyond: f64,
 }
 
 impl Drift {
@@ -561,12 +606,14 @@ impl Scratch {
         self.v.resize(n, Vec2::zeros());
         self.sums.resize(2 * HALVES, Ok(HalfSums::default()));
         self.work.resize_with(HALVES, ContactWork::default);
+        self.fast.resize_with(2 * HALVES, Vec::new);
         StepViews {
             x: [Disjoint::new(x), Disjoint::new(&mut self.x)],
             v: [Disjoint::new(v), Disjoint::new(&mut self.v)],
             out: Disjoint::new(out),
             sums: Disjoint::new(&mut self.sums),
             work: Disjoint::new(&mut self.work),
+            fast: Disjoint::new(&mut self.fast),
         }
     }
 
@@ -574,6 +621,7 @@ impl Scratch {
         use std::mem::size_of;
         (self.x.capacity() + self.v.capacity()) * size_of::<Vec2>()
             + self.work.iter().map(ContactWork::memory_bytes).sum::<usize>()
+            + self.fast.iter().map(|f| f.capacity() * size_of::<u32>()).sum::<usize>()
     }
 }
 

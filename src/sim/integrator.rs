@@ -494,16 +494,28 @@ impl Stepper {
         let dt = self.setup.dt;
         let half = 0.5 * dt;
         let booked_at = self.booked_at(end.step);
+        let fast_beyond = s.list_ref().displacement_limit2();
         let clock = self.timed.then(std::time::Instant::now);
 
         let (first_half, moved) = match pending {
             Some(done) => done,
-            None => kick_and_drift(&s.views, cur, s.list_ref(), Drift { half, dt, booked_at }, m)?,
+            None => {
+                kick_and_drift(&s.views, cur, s.list_ref(), Drift { half, dt, booked_at, fast_beyond }, m)?
+            }
         };
         end.step += 1;
         let t1 = self.timed.then(std::time::Instant::now);
 
-        if moved > s.list_ref().displacement_limit2() {
+        let list = s.list_ref();
+        // Every member checks all fast particles (reading alike, so deciding
+        // alike); the positions of the current copy and the fast particles are
+        // only read until the build.
+        if moved > fast_beyond
+            && !list
+                .holds_every_contact(unsafe { s.views.x[cur].whole() }, moved, &unsafe { s.views.fast(cur) })
+        {
+            // No member may still be checking the list when the leader rebuilds it.
+            m.sync();
             // The build puts the particles in space order: positions, velocities
             // and ids of the current copy. The forces need not follow: this step
             // writes them all before anything reads them again.
@@ -519,7 +531,7 @@ impl Stepper {
         let t2 = self.timed.then(std::time::Instant::now);
         // f = F(x, v_{n+1/2}, t), booked with v_{n+1/2}, then v += dt/2 f/m.
         let walls = self.setup.walls_at(end.step as f64 * dt);
-        let next = fuse.then(|| Drift { half, dt, booked_at: self.booked_at(end.step) });
+        let next = fuse.then(|| Drift { half, dt, booked_at: self.booked_at(end.step), fast_beyond });
         let dissipation = self.setup.dissipation;
         let (second_half, next) = with_law!(self.setup.law, law => ForceField { law, dissipation }
             .compute_shared(&s.views, cur, s.list_ref(), &walls, booked_at, Some(half), next, m))?;
@@ -558,20 +570,25 @@ fn kick_and_drift(
         let own = half.particles.clone();
         // SAFETY: a half's particles are its member's; the forces are only read,
         // and the sums slot of the other copy is free until the next step's barrier.
-        let (x, v, f) = unsafe {
-            (views.x[cur].part(own.clone()), views.v[cur].part(own.clone()), &views.out.whole()[own.clone()])
+        let (x, v, f, fast) = unsafe {
+            (
+                views.x[cur].part(own.clone()),
+                views.v[cur].part(own.clone()),
+                &views.out.whole()[own.clone()],
+                views.fast_of(cur, h),
+            )
         };
+        fast.clear();
         let mut half_kick = || -> Result<HalfSums, Fault> {
             let mut sums = HalfSums::default();
             for k in 0..x.len() {
-                sums.moved = sums.moved.max(d.kick_and_drift(
-                    own.start + k,
-                    &f[k],
-                    &mut v[k],
-                    &mut x[k],
-                    half.reference(own.start + k),
-                    &mut sums.next,
-                )?);
+                let i = own.start + k;
+                let moved =
+                    d.kick_and_drift(i, &f[k], &mut v[k], &mut x[k], half.reference(i), &mut sums.next)?;
+                sums.moved = sums.moved.max(moved);
+                if moved > d.fast_beyond {
+                    fast.push(i as u32);
+                }
             }
             Ok(sums)
         };

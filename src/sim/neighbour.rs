@@ -55,6 +55,14 @@ pub fn permute<T: Copy>(a: &mut [T], order: &[u32]) {
     }
 }
 
+/// Beyond one particle in this many moved more than skin/2, the list is built
+/// again rather than searched around each of them at every step: this bounds
+/// the search's cost per step at a few percent of a build's. On the Fig. 1
+/// hooke bed 8, 16 and 32 gave 1212, 1237 and 1353 builds in 10 cycles (2265
+/// without the search; most builds come when a disc has moved a whole skin),
+/// and speeds within the machine's noise.
+const MAX_FAST_SHARE: usize = 16;
+
 /// The cost of finishing one particle, in particles of a cell walked by the pair
 /// loop (measured on the Fig. 1 bed; it only sets where the halves split).
 const PARTICLE_WORK: usize = 3;
@@ -190,20 +198,69 @@ impl NeighbourList {
         self.halves[usize::from(i >= self.halves[1].particles.start)].of(i)
     }
 
-    /// True once some particle has moved more than skin/2 since the last build.
+    /// Whether the list may miss a pair closer than the cutoff at `x`: once some
+    /// particle has moved more than skin/2 since the last build and
+    /// [`NeighbourList::holds_every_contact`] cannot show that none is missed.
     pub fn needs_rebuild(&self, x: &[Vec2]) -> bool {
         let limit = self.displacement_limit2();
-        x.len() != self.halves[1].particles.end
-            || self
-                .halves
-                .iter()
-                .any(|h| h.particles.clone().any(|i| (x[i] - h.reference(i)).norm_squared() > limit))
+        if x.len() != self.halves[1].particles.end {
+            return true;
+        }
+        let moved: Vec<(usize, f64)> = self
+            .halves
+            .iter()
+            .flat_map(|h| h.particles.clone().map(|i| (i, (x[i] - h.reference(i)).norm_squared())))
+            .collect();
+        let fast: Vec<u32> = moved.iter().filter(|m| m.1 > limit).map(|m| m.0 as u32).collect();
+        let farthest = moved.iter().map(|m| m.1).fold(0.0, f64::max);
+        !fast.is_empty() && !self.holds_every_contact(x, farthest, &[&fast])
     }
 
-    /// Largest squared displacement allowed before a rebuild.
+    /// Largest squared displacement below which no check is needed.
     pub fn displacement_limit2(&self) -> f64 {
         0.25 * self.skin * self.skin
     }
+
+    /// Whether the list still holds every pair closer than the cutoff at `x`,
+    /// where some particles have moved more than skin/2 since the build (the
+    /// largest squared displacement is `moved2`, and `fast` holds every particle
+    /// that moved more than skin/2, the halves' lists of them). A pair the build left out was
+    /// at least cutoff + skin apart, so it can have closed in only if one of its
+    /// two particles moved more than skin/2: each such fast particle's
+    /// surroundings are searched at its present position for a particle closer
+    /// than the cutoff that the list lacks. While no particle has moved more
+    /// than the skin, every particle within the cutoff of a fast one was within
+    /// cutoff + skin, a cell, of it at the build, so the build's grid finds it
+    /// in the nine cells around the fast particle's. The gas of fast discs
+    /// thrown above a vibrated bed alone then no longer forces a build.
+    pub fn holds_every_contact(&self, x: &[Vec2], moved2: f64, fast: &[&[u32]]) -> bool {
+        if moved2 > self.skin * self.skin
+            || fast.iter().map(|f| f.len()).sum::<usize>() > x.len() / MAX_FAST_SHARE
+        {
+            return false;
+        }
+        let cutoff2 = self.cutoff * self.cutoff;
+        let g = &self.grid;
+        let items = |cell: usize| &g.cell_items[g.cell_start[cell] as usize..g.cell_start[cell + 1] as usize];
+        fast.iter().flat_map(|f| f.iter()).all(|&i| {
+            let i = i as usize;
+            let (cx, cy) = g.cell_xy(&x[i]);
+            (cx.saturating_sub(1)..(cx + 2).min(g.cols)).all(|c| {
+                (c * g.rows + cy.saturating_sub(1)..c * g.rows + (cy + 2).min(g.rows)).all(|cell| {
+                    items(cell).iter().all(|&j| {
+                        let j = j as usize;
+                        j == i || (x[i] - x[j]).norm_squared() >= cutoff2 || self.lists(i, j)
+                    })
+                })
+            })
+        })
+    }
+
+    /// Whether the pair (i, j) is listed (in the list of the lower of the two).
+    fn lists(&self, i: usize, j: usize) -> bool {
+        self.of(i.min(j)).contains(&(i.max(j) as u32))
+    }
+
     /// The positions at the last build.
     pub fn reference_positions(&self) -> Vec<Vec2> {
         self.halves.iter().flat_map(|h| h.x_ref.iter().copied()).collect()
@@ -675,6 +732,60 @@ mod tests {
         assert!(six > 600, "{six}");
     }
 
+    /// Particles moved by more than skin/2 (so the skin alone would call for a
+    /// build): the list is built again exactly when it misses a pair, by brute
+    /// force, and a pair that two moves close from beyond cutoff + skin is caught.
+    #[test]
+    fn fast_particles_are_searched_around_and_a_missed_pair_forces_a_build() {
+        let (cutoff, skin) = (1.0, 0.4);
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut kept = 0;
+        for seed in 0..100 {
+            let x0 = random_state(400, 20.0, 20.0, seed);
+            let mut nl = NeighbourList::new(cutoff, skin);
+            nl.build(&x0).unwrap();
+            // Every particle moves up to skin/2, three of them up to a whole skin.
+            let mut x1: Vec<Vec2> = x0
+                .iter()
+                .map(|p| {
+                    let a = rng.random::<f64>() * std::f64::consts::TAU;
+                    p + 0.5 * skin * rng.random::<f64>() * Vec2::new(a.cos(), a.sin())
+                })
+                .collect();
+            for _ in 0..3 {
+                let (k, a) = (rng.random_range(0..x1.len()), rng.random::<f64>() * std::f64::consts::TAU);
+                x1[k] = x0[k] + skin * (0.5 + 0.5 * rng.random::<f64>()) * Vec2::new(a.cos(), a.sin());
+            }
+            let moved = (0..x1.len()).map(|k| (x1[k] - x0[k]).norm_squared()).fold(0.0, f64::max);
+            assert!(moved > nl.displacement_limit2());
+            assert_eq!(nl.needs_rebuild(&x1), nl.missing_pair(&x1).is_some(), "seed {seed}");
+            kept += usize::from(!nl.needs_rebuild(&x1));
+        }
+        assert!(kept > 50, "only {kept} of 100 lists kept");
+
+        // Two discs just beyond cutoff + skin, one moving 0.9 skin towards the
+        // other and that one 0.45 skin back: they touch, unlisted, and must build.
+        let mut x0 = random_state(400, 20.0, 20.0, 1);
+        let (a, b) = (Vec2::new(8.0, 10.0), Vec2::new(8.0 + cutoff + skin + 0.01, 10.0));
+        x0.retain(|p| (p - a).norm() > 2.0 && (p - b).norm() > 2.0);
+        x0.extend([a, b]);
+        let n = x0.len();
+        let mut nl = NeighbourList::new(cutoff, skin);
+        nl.build(&x0).unwrap();
+        let mut x1 = x0.clone();
+        x1[n - 2].x += 0.9 * skin;
+        x1[n - 1].x -= 0.45 * skin;
+        assert_eq!(nl.missing_pair(&x1), Some((n - 2, n - 1)));
+        assert!(nl.needs_rebuild(&x1));
+        // A disc moved a whole skin, or too many discs moved more than skin/2, always build.
+        let mut far = x0.clone();
+        far[0].x += 1.01 * skin;
+        assert!(nl.needs_rebuild(&far));
+        let step = |k: usize| if k % 8 == 0 { 0.51 * skin } else { 0.0 };
+        let many: Vec<Vec2> = x0.iter().enumerate().map(|(k, p)| p + Vec2::new(0.0, step(k))).collect();
+        assert!(nl.needs_rebuild(&many));
+    }
+
     #[test]
     fn moving_less_than_half_skin_keeps_the_list_valid() {
         let x0 = random_state(500, 25.0, 25.0, 3);
@@ -691,10 +802,11 @@ mod tests {
             .collect();
         assert!(!nl.needs_rebuild(&x1));
         assert_eq!(nl.missing_pair(&x1), None);
-        // One particle moved a little more than skin/2 triggers a rebuild.
+        // One particle moved a little more than skin/2 is searched around: it
+        // forces a build only where it closed in on a pair the list lacks.
         let mut x2 = x1.clone();
         x2[17] = x0[17] + Vec2::new(0.201, 0.0);
-        assert!(nl.needs_rebuild(&x2));
+        assert_eq!(nl.needs_rebuild(&x2), nl.missing_pair(&x2).is_some());
     }
 
     #[test]
