@@ -15,6 +15,7 @@ use crate::physics::dissipation::Dissipation;
 use crate::physics::law::{Contact, ContactLaw};
 use crate::sim::neighbour::{HalfList, NeighbourList};
 use crate::sim::team::{Disjoint, HALVES, Member, Team};
+use crate::sim::touching::{self, Pair};
 
 /// The force on one particle, and its parts by cause.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -127,14 +128,14 @@ impl<L: ContactLaw> ForceField<L> {
         // The live sums span a stretch and the reach beyond it, or the whole half.
         let (contacts, mut ring) = work.parts((STRETCH + reach).min(own.len()));
         fast.clear();
-        let end = self.touching(x, crossing.iter().copied(), contacts);
+        let end = self.touching(x, Listed::Pairs(crossing), contacts);
         ring.clear_to(end.saturating_sub(own.start));
         self.each_contact(x, v, contacts, |_, j, c| ring.at(j - own.start).sub(c));
         let [x_next, v_next] = next;
         let mut sums = HalfSums::default();
         for first in own.clone().step_by(STRETCH) {
             let stretch = first..(first + STRETCH).min(own.end);
-            let end = self.touching(x, half.pairs_of(stretch.clone()), contacts);
+            let end = self.touching(x, Listed::Rows(half, stretch.clone()), contacts);
             ring.clear_to(end.clamp(stretch.end, own.end) - own.start);
             self.each_contact(x, v, contacts, |i, j, c| {
                 ring.at(i - own.start).add(c);
@@ -169,30 +170,29 @@ impl<L: ContactLaw> ForceField<L> {
         Ok(sums)
     }
 
-    /// The listed `pairs` that touch, into `work`, gathered in a loop that never
-    /// branches on whether a pair touches (a coin toss the predictor loses, at a
-    /// contact's cost a miss). Returns one past the highest particle listed as a
-    /// j (0 for none): how far the contacts may reach, into the other half too.
+    /// The listed pairs that touch, into `work` (see [`touching`]). Returns one
+    /// past the highest particle listed as a j (0 for none): how far the
+    /// contacts may reach, into the other half too.
     #[inline(always)]
-    fn touching(
-        &self,
-        x: &[Vec2],
-        pairs: impl ExactSizeIterator<Item = (u32, u32)>,
-        work: &mut Contacts,
-    ) -> usize {
+    fn touching(&self, x: &[Vec2], listed: Listed, work: &mut Contacts) -> usize {
         let range2 = self.law.range() * self.law.range();
+        let count = match listed {
+            Listed::Rows(half, ref rows) => half.entries_of(rows.clone()).0.len(),
+            Listed::Pairs(pairs) => pairs.len(),
+        };
         // Grown, never cleared: every slot read was written in this call.
-        if work.pairs.len() < pairs.len() {
-            work.pairs.resize(pairs.len(), (0, 0));
+        if work.pairs.len() < count + touching::SLACK {
+            work.pairs.resize(count + touching::SLACK, [0, 0]);
         }
-        let (mut len, mut end) = (0, 0);
-        for (i, j) in pairs {
-            work.pairs[len] = (i, j);
-            end = end.max(j + 1);
-            len += usize::from((x[i as usize] - x[j as usize]).norm_squared() < range2);
-        }
+        let (len, end) = match listed {
+            Listed::Rows(half, rows) => {
+                let (i, j) = half.entries_of(rows);
+                touching::touching(x, i, j, range2, &mut work.pairs)
+            }
+            Listed::Pairs(pairs) => touching::plain(x, pairs.iter().copied(), range2, &mut work.pairs),
+        };
         work.len = len;
-        end as usize
+        end
     }
 
     /// Each gathered contact's force on its i, handed to `add` with i and j as
@@ -205,7 +205,7 @@ impl<L: ContactLaw> ForceField<L> {
         work: &Contacts,
         mut add: impl FnMut(usize, usize, &Contact),
     ) {
-        for &(i, j) in &work.pairs[..work.len] {
+        for &[i, j] in &work.pairs[..work.len] {
             let (i, j) = (i as usize, j as usize);
             let r = x[i] - x[j];
             add(i, j, &self.law.contact(r, r.norm_squared(), v[i] - v[j], &self.dissipation));
@@ -445,7 +445,7 @@ impl ContactWork {
 
     fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
-        self.contacts.pairs.capacity() * size_of::<(u32, u32)>() + self.ring.capacity() * size_of::<PairSum>()
+        self.contacts.pairs.capacity() * size_of::<Pair>() + self.ring.capacity() * size_of::<PairSum>()
     }
 }
 
@@ -473,11 +473,19 @@ impl Ring<'_> {
     }
 }
 
+/// What a touching pass goes through: the list entries of some of a half's
+/// particles, or pairs given as such (those that cross from the other half).
+#[derive(Clone)]
+enum Listed<'a> {
+    Rows(&'a HalfList, std::ops::Range<usize>),
+    Pairs(&'a [(u32, u32)]),
+}
+
 /// The touching pairs of a stretch of a half (see [`ForceField::touching`]):
 /// the first `len`.
 #[derive(Default)]
 pub struct Contacts {
-    pairs: Vec<(u32, u32)>,
+    pairs: Vec<Pair>,
     len: usize,
 }
 

@@ -7,3 +7,4 @@ pub mod integrator;
 pub mod ledger;
 pub mod neighbour;
 pub mod team;
+pub mod touching;

@@ -95,13 +95,13 @@ impl HalfList {
         let k = i - self.particles.start;
         &self.neighbours[self.start[k] as usize..self.start[k + 1] as usize]
     }
-    /// The pairs (i, j) listed by the particles i in `rows` (a part of the
-    /// half's), i's list after i - 1's, each j above its i (ascending in cell order).
+    /// The entries listed by the particles i in `rows` (a part of the half's):
+    /// each entry's i and its j, i's list after i - 1's, each j above its i.
     #[inline(always)]
-    pub fn pairs_of(&self, rows: std::ops::Range<usize>) -> impl ExactSizeIterator<Item = (u32, u32)> + '_ {
+    pub fn entries_of(&self, rows: std::ops::Range<usize>) -> (&[u32], &[u32]) {
         let entry = |i: usize| self.start[i - self.particles.start] as usize;
         let entries = entry(rows.start)..entry(rows.end);
-        self.owner[entries.clone()].iter().copied().zip(self.neighbours[entries].iter().copied())
+        (&self.owner[entries.clone()], &self.neighbours[entries])
     }
     /// Particle i's position at the last build.
     #[inline(always)]
@@ -459,7 +459,8 @@ impl NeighbourList {
 /// The pairs (i, j) of `other`'s lists with j among `mine`, in list order.
 fn find_crossing(other: &HalfList, mine: &std::ops::Range<usize>, crossing: &mut Vec<(u32, u32)>) {
     crossing.clear();
-    crossing.extend(other.pairs_of(other.particles.clone()).filter(|&(_, j)| mine.contains(&(j as usize))));
+    let (i, j) = other.entries_of(other.particles.clone());
+    crossing.extend(i.iter().copied().zip(j.iter().copied()).filter(|&(_, j)| mine.contains(&(j as usize))));
 }
 
 impl Grid {
