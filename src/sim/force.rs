@@ -17,6 +17,9 @@ use crate::sim::neighbour::{HalfList, NeighbourList};
 use crate::sim::team::{Disjoint, HALVES, Member, Team};
 use crate::sim::touching::{self, Pair};
 
+#[cfg(target_arch = "x86_64")]
+mod lanes;
+
 /// The force on one particle, and its parts by cause.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ParticleForce {
@@ -132,10 +135,12 @@ impl<L: ContactLaw> ForceField<L> {
         ring.clear_to(end.saturating_sub(own.start));
         self.each_contact(x, v, contacts, |_, j, c| ring.at(j - own.start).sub(c));
         let [x_next, v_next] = next;
-        let mut sums = HalfSums::default();
+        let mut fin = Finishing { x, v, half, ring, x_next, v_next, out, fast, sums: HalfSums::default() };
+        let fused = self.fused(step);
         for first in own.clone().step_by(STRETCH) {
             let stretch = first..(first + STRETCH).min(own.end);
             let end = self.touching(x, Listed::Rows(half, stretch.clone()), contacts);
+            let ring = &mut fin.ring;
             ring.clear_to(end.clamp(stretch.end, own.end) - own.start);
             self.each_contact(x, v, contacts, |i, j, c| {
                 ring.at(i - own.start).add(c);
@@ -143,31 +148,119 @@ impl<L: ContactLaw> ForceField<L> {
                     ring.at(j - own.start).sub(c);
                 }
             });
-            for i in stretch {
-                let k = i - own.start;
-                let (mut xi, mut vi) = (x[i], v[i]);
-                let f = self.finish(i, ring.at(k), xi, vi, step.walls)?;
-                sums.powers.add(&Powers::of(&f, vi, step.ledger.wall, step.ledger.container));
-                if let Some(h) = step.kick {
-                    vi += (h / M) * f.total;
-                }
-                if let Some(d) = &step.drift {
-                    let moved =
-                        d.kick_and_drift(i, &f, &mut vi, &mut xi, half.reference(i), &mut sums.next)?;
-                    sums.moved = sums.moved.max(moved);
-                    if moved > d.fast_beyond {
-                        fast.push(i as u32);
-                    }
-                }
-                (x_next[k], v_next[k]) = (xi, vi);
-                // A fused step has used its forces already; only the last step of a
-                // block leaves them, for the next block's first half kick.
-                if step.drift.is_none() {
-                    out[k] = f;
+            for group in stretch.clone().step_by(LANES) {
+                let group = group..(group + LANES).min(stretch.end);
+                match &fused {
+                    #[cfg(target_arch = "x86_64")]
+                    Some(c) if group.len() == LANES => self.finish_lanes(&mut fin, group, c, step)?,
+                    _ => self.finish_each(&mut fin, group, step)?,
                 }
             }
         }
-        Ok(sums)
+        Ok(fin.sums)
+    }
+
+    /// Finish a group of [`LANES`] particles: those with no wall in range in
+    /// vector lanes ([`lanes::finish`]), the rest one at a time, each booked into
+    /// its own part, so the sums are the same as [`ForceField::finish_each`]'s.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn finish_lanes(
+        &self,
+        fin: &mut Finishing,
+        group: std::ops::Range<usize>,
+        c: &lanes::Fused,
+        step: &HalfStep,
+    ) -> Result<(), Fault> {
+        let k = group.start - fin.half.particles.start;
+        let Some(sums) = fin.ring.group(k) else { return self.finish_each(fin, group, step) };
+        let g = lanes::Group {
+            sums,
+            x: &fin.x[group.clone()],
+            v: &fin.v[group.clone()],
+            x_ref: fin.half.references(group.clone()),
+            x_next: &mut fin.x_next[k..k + LANES],
+            v_next: &mut fin.v_next[k..k + LANES],
+        };
+        // SAFETY: `fused` makes its constants only where the processor has AVX-512F.
+        let Some(done) = (unsafe { lanes::finish(c, g, [&mut fin.sums.powers, &mut fin.sums.next]) }) else {
+            // Something is not finite: the scalar path finds the fault.
+            return self.finish_each(fin, group, step);
+        };
+        fin.sums.moved = fin.sums.moved.max(done.moved);
+        // In order, so that the fast particles are noted in order.
+        for (l, i) in group.enumerate() {
+            if done.finished >> l & 1 == 0 {
+                self.finish_each(fin, i..i + 1, step)?;
+            } else if done.fast >> l & 1 == 1 {
+                fin.fast.push(i as u32);
+            }
+        }
+        Ok(())
+    }
+
+    /// Finish the particles of `group` one at a time (see [`ForceField::half_step`]).
+    #[inline(always)]
+    fn finish_each(
+        &self,
+        fin: &mut Finishing,
+        group: std::ops::Range<usize>,
+        step: &HalfStep,
+    ) -> Result<(), Fault> {
+        let own = fin.half.particles.clone();
+        for i in group {
+            let k = i - own.start;
+            let (mut xi, mut vi) = (fin.x[i], fin.v[i]);
+            let f = self.finish(i, fin.ring.at(k), xi, vi, step.walls)?;
+            fin.sums.powers.add(k, &Powers::of(&f, vi, step.ledger.wall, step.ledger.container));
+            if let Some(h) = step.kick {
+                vi += (h / M) * f.total;
+            }
+            if let Some(d) = &step.drift {
+                let (moved, p) = d.kick_and_drift(i, &f, &mut vi, &mut xi, fin.half.reference(i))?;
+                fin.sums.next.add(k, &p);
+                fin.sums.moved = fin.sums.moved.max(moved);
+                if moved > d.fast_beyond {
+                    fin.fast.push(i as u32);
+                }
+            }
+            (fin.x_next[k], fin.v_next[k]) = (xi, vi);
+            // A fused step has used its forces already; only the last step of a
+            // block leaves them, for the next block's first half kick.
+            if step.drift.is_none() {
+                fin.out[k] = f;
+            }
+        }
+        Ok(())
+    }
+
+    /// A fused step's constants for [`lanes::finish`], where the processor has
+    /// AVX-512F; None for a step that is not fused, or another processor.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn fused(&self, step: &HalfStep) -> Option<lanes::Fused> {
+        let (Some(h), Some(d)) = (step.kick, step.drift) else { return None };
+        #[cfg(test)]
+        if tests::SCALAR_ONLY.load(std::sync::atomic::Ordering::Relaxed) {
+            return None;
+        }
+        std::arch::is_x86_feature_detected!("avx512f").then(|| lanes::Fused {
+            kick: h / M,
+            next_kick: d.half / M,
+            dt: d.dt,
+            body: M * step.walls.body_accel,
+            ledger: [step.ledger.wall, step.ledger.container],
+            booked: [d.booked_at.wall, d.booked_at.container],
+            range: self.law.range(),
+            bottom: step.walls.bottom,
+            width: step.walls.width,
+            fast_beyond: d.fast_beyond,
+        })
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    #[inline(always)]
+    fn fused(&self, _step: &HalfStep) -> Option<()> {
+        None
     }
 
     /// The listed pairs that touch, into `work` (see [`touching`]). Returns one
@@ -361,8 +454,10 @@ impl<L: ContactLaw> ForceField<L> {
     }
 }
 
-/// The pair forces on one particle, summed.
+/// The pair forces on one particle, summed (six f64 in this order, which the
+/// vector finish reads).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C)]
 pub struct PairSum {
     pub total: Vec2,
     pub normal: Vec2,
@@ -393,14 +488,78 @@ struct HalfStep<'w> {
     drift: Option<Drift>,
 }
 
+/// A half's particles are booked in this many interleaved parts, particle k of
+/// the half in part k mod [`LANES`], which are added up in order at the end: the
+/// vector finish (see [`lanes`]) books eight particles at once into their own
+/// parts, and every other path books each particle into the same part, so the
+/// sums do not depend on which path finished a particle.
+pub const LANES: usize = 8;
+
+/// The powers of a half's particles in [`LANES`] interleaved parts.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PowerParts {
+    pub pair_normal: [f64; LANES],
+    pub pair_shear: [f64; LANES],
+    pub wall_dissipation: [f64; LANES],
+    pub container: [f64; LANES],
+}
+
+impl PowerParts {
+    /// Book the powers of the half's particle k.
+    #[inline(always)]
+    pub fn add(&mut self, k: usize, p: &Powers) {
+        let l = k % LANES;
+        self.pair_normal[l] += p.pair_normal;
+        self.pair_shear[l] += p.pair_shear;
+        self.wall_dissipation[l] += p.wall_dissipation;
+        self.container[l] += p.container;
+    }
+    /// The parts added up in order.
+    pub fn total(&self) -> Powers {
+        let mut t = Powers::default();
+        for l in 0..LANES {
+            t.add(&Powers {
+                pair_normal: self.pair_normal[l],
+                pair_shear: self.pair_shear[l],
+                wall_dissipation: self.wall_dissipation[l],
+                container: self.container[l],
+            });
+        }
+        t
+    }
+}
+
+/// What finishing a half's particles reads and writes (see [`ForceField::half_step`]):
+/// the state, the half's pair sums, its part of the next state and of the
+/// forces, its fast particles and its sums.
+struct Finishing<'a, 'r> {
+    x: &'a [Vec2],
+    v: &'a [Vec2],
+    half: &'a HalfList,
+    ring: Ring<'r>,
+    x_next: &'a mut [Vec2],
+    v_next: &'a mut [Vec2],
+    out: &'a mut [ParticleForce],
+    fast: &'a mut Vec<u32>,
+    sums: HalfSums,
+}
+
 /// What one half of the particles adds to the step's totals.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct HalfSums {
     /// The powers of the forces just computed (the second half kick).
-    pub powers: Powers,
+    pub powers: PowerParts,
     /// The powers of the next first half kick, when it rode along.
-    pub next: Powers,
+    pub next: PowerParts,
     /// The largest squared displacement from the neighbour list's reference.
+    pub moved: f64,
+}
+
+/// The halves' sums of a step added up (see [`StepViews::reduce`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StepSums {
+    pub powers: Powers,
+    pub next: Powers,
     pub moved: f64,
 }
 
@@ -461,6 +620,13 @@ impl Ring<'_> {
     #[inline(always)]
     fn at(&mut self, k: usize) -> &mut PairSum {
         &mut self.sums[k & self.mask]
+    }
+    /// The sums of the half's particles k..k + LANES, where k is a multiple of
+    /// LANES and the ring holds them in one piece.
+    #[inline(always)]
+    fn group(&self, k: usize) -> Option<&[PairSum]> {
+        let at = k & self.mask;
+        self.sums.get(at..at + LANES)
     }
     /// Clear the sums of the particles up to `end` (exclusive) not cleared yet:
     /// their slots held particles whose sums have been used.
@@ -529,13 +695,13 @@ impl StepViews<'_> {
 
     /// The halves' sums added in order (so the same for any team), or the first
     /// half's fault. Call after a barrier that follows their writing.
-    pub fn reduce(&self, cur: usize) -> Result<HalfSums, Fault> {
-        let mut total = HalfSums::default();
+    pub fn reduce(&self, cur: usize) -> Result<StepSums, Fault> {
+        let mut total = StepSums::default();
         for h in 0..HALVES {
             // SAFETY: the slots of `cur` are only read until a later step writes them.
             let s = unsafe { self.sums.whole() }[slot(cur, h)].as_ref().map_err(|f| *f)?;
-            total.powers.add(&s.powers);
-            total.next.add(&s.next);
+            total.powers.add(&s.powers.total());
+            total.next.add(&s.next.total());
             total.moved = total.moved.max(s.moved);
         }
         Ok(total)
@@ -579,7 +745,7 @@ pub struct Drift {
 
 impl Drift {
     /// Kick and drift particle i; its squared displacement from `x_ref`, its
-    /// position at the last list build.
+    /// position at the last list build, and its powers.
     #[inline(always)]
     pub fn kick_and_drift(
         &self,
@@ -588,15 +754,13 @@ impl Drift {
         v: &mut Vec2,
         x: &mut Vec2,
         x_ref: Vec2,
-        p: &mut Powers,
-    ) -> Result<f64, Fault> {
+    ) -> Result<(f64, Powers), Fault> {
         *v += (self.half / M) * f.total;
         *x += self.dt * *v;
         if !(x.x.is_finite() && x.y.is_finite()) {
             return Err(Fault::NotFinite { index: i });
         }
-        p.add(&Powers::of(f, *v, self.booked_at.wall, self.booked_at.container));
-        Ok((*x - x_ref).norm_squared())
+        Ok(((*x - x_ref).norm_squared(), Powers::of(f, *v, self.booked_at.wall, self.booked_at.container)))
     }
 }
 
@@ -638,6 +802,90 @@ mod tests {
     use super::*;
     use crate::physics::law::{Hertz, Hooke, Wca};
     use approx::assert_relative_eq;
+
+    /// Makes every fused step finish its particles one at a time (see
+    /// `ForceField::fused`); tests that do not set it get the same bits either way.
+    pub static SCALAR_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+    /// A fused step (force, both half kicks and the drift) of a bed of random
+    /// discs, some in contact, some near each wall, and the state it leaves.
+    fn fused_step<L: ContactLaw>(
+        field: &ForceField<L>,
+        x: &[Vec2],
+        v: &[Vec2],
+        w: &WallsAt,
+    ) -> (Result<(Powers, Option<(Powers, f64)>), Fault>, Vec<Vec2>, Vec<Vec2>) {
+        let mut nl = NeighbourList::new(field.law.range(), 0.3);
+        nl.build(x).unwrap();
+        let (mut x, mut v) = (x.to_vec(), v.to_vec());
+        let ledger = LedgerVelocities { wall: 0.3, container: -0.7 };
+        let booked_at = LedgerVelocities { wall: 0.4, container: -0.6 };
+        let drift = Drift { half: 2e-4, dt: 4e-4, booked_at, fast_beyond: 1e-6 };
+        let mut out = vec![ParticleForce::default(); x.len()];
+        let team = Team::new(1);
+        // Unequal kicks, so that a kick taken for the other shows.
+        let r = field.compute(
+            &team,
+            &mut x,
+            &mut v,
+            &nl,
+            w,
+            ledger,
+            Some(1.5e-4),
+            Some(drift),
+            &mut out,
+            &mut Scratch::default(),
+        );
+        (r, x, v)
+    }
+
+    /// The vector finish (src/sim/force/lanes.rs) gives the scalar finish's bits:
+    /// positions, velocities, the ledger's powers, the largest displacement, and the
+    /// same fault where a velocity is not finite. Under `CI=true` the processor must
+    /// have AVX-512F, or the lanes would go untested.
+    #[test]
+    fn the_vector_finish_gives_the_scalar_finishs_bits() {
+        use rand::{RngExt, SeedableRng};
+        #[cfg(target_arch = "x86_64")]
+        if std::env::var("CI").as_deref() == Ok("true") {
+            assert!(
+                std::arch::is_x86_feature_detected!("avx512f"),
+                "no AVX-512F: the vector finish is untested"
+            );
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let w = walls(0.4, 0.3, 30.0);
+        // A jittered lattice at spacing 0.95 (every disc in contact) over the whole
+        // container, so that the walls' neighbours are mixed into most groups of eight.
+        let mut x = Vec::new();
+        for i in 0..30 {
+            for j in 0..20 {
+                let jitter = Vec2::new(rng.random_range(-0.05..0.05), rng.random_range(-0.05..0.05));
+                x.push(Vec2::new(0.6 + 0.95 * i as f64, 0.4 + 0.6 + 0.95 * j as f64) + jitter);
+            }
+        }
+        let v: Vec<Vec2> =
+            x.iter().map(|_| Vec2::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0))).collect();
+        let field = ForceField { law: Hooke { k: 2e4 }, dissipation: Dissipation::new(2.0, 1.0) };
+        let wca = ForceField { law: Wca, dissipation: Dissipation::new(2.0, 1.0) };
+        let mut bad = v.clone();
+        bad[x.len() / 2 + 3] = Vec2::new(f64::NAN, 0.0);
+        let run = |scalar: bool| {
+            SCALAR_ONLY.store(scalar, std::sync::atomic::Ordering::Relaxed);
+            let r = [fused_step(&field, &x, &v, &w), fused_step(&wca, &x, &v, &w)];
+            let fault = fused_step(&field, &x, &bad, &w).0;
+            SCALAR_ONLY.store(false, std::sync::atomic::Ordering::Relaxed);
+            (r, fault)
+        };
+        let ((lanes, lanes_fault), (scalar, scalar_fault)) = (run(false), run(true));
+        for (a, b) in lanes.iter().zip(&scalar) {
+            assert!(a.0.is_ok());
+            assert_eq!(format!("{:?}", a.0), format!("{:?}", b.0));
+            assert_eq!((&a.1, &a.2), (&b.1, &b.2));
+        }
+        assert!(matches!(scalar_fault, Err(Fault::NotFinite { .. })), "{scalar_fault:?}");
+        assert_eq!(lanes_fault, scalar_fault);
+    }
 
     fn walls(bottom: f64, velocity: f64, width: f64) -> WallsAt {
         WallsAt { bottom, width, velocity, body_accel: -3.0 }

@@ -583,8 +583,8 @@ fn kick_and_drift(
             let mut sums = HalfSums::default();
             for k in 0..x.len() {
                 let i = own.start + k;
-                let moved =
-                    d.kick_and_drift(i, &f[k], &mut v[k], &mut x[k], half.reference(i), &mut sums.next)?;
+                let (moved, p) = d.kick_and_drift(i, &f[k], &mut v[k], &mut x[k], half.reference(i))?;
+                sums.next.add(k, &p);
                 sums.moved = sums.moved.max(moved);
                 if moved > d.fast_beyond {
                     fast.push(i as u32);

@@ -103,6 +103,11 @@ impl HalfList {
         let entries = entry(rows.start)..entry(rows.end);
         (&self.owner[entries.clone()], &self.neighbours[entries])
     }
+    /// The positions at the last build of the particles in `rows`.
+    #[inline(always)]
+    pub fn references(&self, rows: std::ops::Range<usize>) -> &[Vec2] {
+        &self.x_ref[rows.start - self.particles.start..rows.end - self.particles.start]
+    }
     /// Particle i's position at the last build.
     #[inline(always)]
     pub fn reference(&self, i: usize) -> Vec2 {
