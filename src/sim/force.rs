@@ -131,17 +131,15 @@ impl<L: ContactLaw> ForceField<L> {
         // The live sums span a stretch and the reach beyond it, or the whole half.
         let (contacts, mut ring) = work.parts((STRETCH + reach).min(own.len()));
         fast.clear();
-        let end = self.touching(x, Listed::Pairs(crossing), contacts);
-        ring.clear_to(end.saturating_sub(own.start));
+        self.touching(x, Listed::Pairs(crossing), contacts);
         self.each_contact(x, v, contacts, |_, j, c| ring.at(j - own.start).sub(c));
         let [x_next, v_next] = next;
         let mut fin = Finishing { x, v, half, ring, x_next, v_next, out, fast, sums: HalfSums::default() };
         let fused = self.fused(step);
         for first in own.clone().step_by(STRETCH) {
             let stretch = first..(first + STRETCH).min(own.end);
-            let end = self.touching(x, Listed::Rows(half, stretch.clone()), contacts);
+            self.touching(x, Listed::Rows(half, stretch.clone()), contacts);
             let ring = &mut fin.ring;
-            ring.clear_to(end.clamp(stretch.end, own.end) - own.start);
             self.each_contact(x, v, contacts, |i, j, c| {
                 ring.at(i - own.start).add(c);
                 if j < own.end {
@@ -157,7 +155,10 @@ impl<L: ContactLaw> ForceField<L> {
                 }
             }
         }
-        Ok(fin.sums)
+        let sums = fin.sums;
+        // Every particle's sum was taken as it was finished.
+        work.clean = true;
+        Ok(sums)
     }
 
     /// Finish a group of [`LANES`] particles: those with no wall in range in
@@ -196,6 +197,7 @@ impl<L: ContactLaw> ForceField<L> {
                 fin.fast.push(i as u32);
             }
         }
+        fin.ring.clear_group(k);
         Ok(())
     }
 
@@ -211,7 +213,7 @@ impl<L: ContactLaw> ForceField<L> {
         for i in group {
             let k = i - own.start;
             let (mut xi, mut vi) = (fin.x[i], fin.v[i]);
-            let f = self.finish(i, fin.ring.at(k), xi, vi, step.walls)?;
+            let f = self.finish(i, &fin.ring.take(k), xi, vi, step.walls)?;
             fin.sums.powers.add(k, &Powers::of(&f, vi, step.ledger.wall, step.ledger.container));
             if let Some(h) = step.kick {
                 vi += (h / M) * f.total;
@@ -263,11 +265,9 @@ impl<L: ContactLaw> ForceField<L> {
         None
     }
 
-    /// The listed pairs that touch, into `work` (see [`touching`]). Returns one
-    /// past the highest particle listed as a j (0 for none): how far the
-    /// contacts may reach, into the other half too.
+    /// The listed pairs that touch, into `work` (see [`touching`]).
     #[inline(always)]
-    fn touching(&self, x: &[Vec2], listed: Listed, work: &mut Contacts) -> usize {
+    fn touching(&self, x: &[Vec2], listed: Listed, work: &mut Contacts) {
         let range2 = self.law.range() * self.law.range();
         let count = match listed {
             Listed::Rows(half, ref rows) => half.entries_of(rows.clone()).0.len(),
@@ -277,15 +277,13 @@ impl<L: ContactLaw> ForceField<L> {
         if work.pairs.len() < count + touching::SLACK {
             work.pairs.resize(count + touching::SLACK, [0, 0]);
         }
-        let (len, end) = match listed {
+        work.len = match listed {
             Listed::Rows(half, rows) => {
                 let (i, j) = half.entries_of(rows);
                 touching::touching(x, i, j, range2, &mut work.pairs)
             }
             Listed::Pairs(pairs) => touching::plain(x, pairs.iter().copied(), range2, &mut work.pairs),
         };
-        work.len = len;
-        end
     }
 
     /// Each gathered contact's force on its i, handed to `add` with i and j as
@@ -589,6 +587,9 @@ pub struct ContactWork {
     /// The pair sums of the particles from the current stretch's first to as far
     /// as its lists reach, particle k of the half at k mod the ring's length.
     ring: Vec<PairSum>,
+    /// Whether every sum in the ring is zero: a step takes each particle's sum
+    /// as it finishes it, so that is so after every step but one that failed.
+    clean: bool,
 }
 
 impl ContactWork {
@@ -596,10 +597,14 @@ impl ContactWork {
     /// two at least that).
     fn parts(&mut self, span: usize) -> (&mut Contacts, Ring<'_>) {
         let len = span.next_power_of_two();
+        if !self.clean {
+            self.ring.fill(PairSum::default());
+        }
         if self.ring.len() < len {
             self.ring.resize(len, PairSum::default());
         }
-        (&mut self.contacts, Ring { sums: &mut self.ring[..len], mask: len - 1, cleared: 0 })
+        self.clean = false;
+        (&mut self.contacts, Ring { sums: &mut self.ring[..len], mask: len - 1 })
     }
 
     fn memory_bytes(&self) -> usize {
@@ -608,12 +613,11 @@ impl ContactWork {
     }
 }
 
-/// The pair sums of a half's particles in a ring (see [`ContactWork`]).
+/// The pair sums of a half's particles in a ring (see [`ContactWork`]), zero
+/// but where a contact has added to them.
 struct Ring<'a> {
     sums: &'a mut [PairSum],
     mask: usize,
-    /// Particles below this have been cleared this step.
-    cleared: usize,
 }
 
 impl Ring<'_> {
@@ -628,14 +632,17 @@ impl Ring<'_> {
         let at = k & self.mask;
         self.sums.get(at..at + LANES)
     }
-    /// Clear the sums of the particles up to `end` (exclusive) not cleared yet:
-    /// their slots held particles whose sums have been used.
+    /// Particle k's sum, leaving zero in its slot for the particle that comes
+    /// to it next.
     #[inline(always)]
-    fn clear_to(&mut self, end: usize) {
-        for k in self.cleared..end {
-            *self.at(k) = PairSum::default();
-        }
-        self.cleared = self.cleared.max(end);
+    fn take(&mut self, k: usize) -> PairSum {
+        std::mem::take(self.at(k))
+    }
+    /// [`Ring::take`] for the group of [`Ring::group`], whose sums have been read.
+    #[inline(always)]
+    fn clear_group(&mut self, k: usize) {
+        let at = k & self.mask;
+        self.sums[at..at + LANES].fill(PairSum::default());
     }
 }
 
@@ -814,6 +821,7 @@ mod tests {
         x: &[Vec2],
         v: &[Vec2],
         w: &WallsAt,
+        scratch: &mut Scratch,
     ) -> (Result<(Powers, Option<(Powers, f64)>), Fault>, Vec<Vec2>, Vec<Vec2>) {
         let mut nl = NeighbourList::new(field.law.range(), 0.3);
         nl.build(x).unwrap();
@@ -834,7 +842,7 @@ mod tests {
             Some(1.5e-4),
             Some(drift),
             &mut out,
-            &mut Scratch::default(),
+            scratch,
         );
         (r, x, v)
     }
@@ -845,7 +853,6 @@ mod tests {
     /// have AVX-512F, or the lanes would go untested.
     #[test]
     fn the_vector_finish_gives_the_scalar_finishs_bits() {
-        use rand::{RngExt, SeedableRng};
         #[cfg(target_arch = "x86_64")]
         if std::env::var("CI").as_deref() == Ok("true") {
             assert!(
@@ -853,27 +860,18 @@ mod tests {
                 "no AVX-512F: the vector finish is untested"
             );
         }
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let w = walls(0.4, 0.3, 30.0);
-        // A jittered lattice at spacing 0.95 (every disc in contact) over the whole
-        // container, so that the walls' neighbours are mixed into most groups of eight.
-        let mut x = Vec::new();
-        for i in 0..30 {
-            for j in 0..20 {
-                let jitter = Vec2::new(rng.random_range(-0.05..0.05), rng.random_range(-0.05..0.05));
-                x.push(Vec2::new(0.6 + 0.95 * i as f64, 0.4 + 0.6 + 0.95 * j as f64) + jitter);
-            }
-        }
-        let v: Vec<Vec2> =
-            x.iter().map(|_| Vec2::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0))).collect();
+        let (x, v, w) = lattice();
         let field = ForceField { law: Hooke { k: 2e4 }, dissipation: Dissipation::new(2.0, 1.0) };
         let wca = ForceField { law: Wca, dissipation: Dissipation::new(2.0, 1.0) };
         let mut bad = v.clone();
         bad[x.len() / 2 + 3] = Vec2::new(f64::NAN, 0.0);
         let run = |scalar: bool| {
             SCALAR_ONLY.store(scalar, std::sync::atomic::Ordering::Relaxed);
-            let r = [fused_step(&field, &x, &v, &w), fused_step(&wca, &x, &v, &w)];
-            let fault = fused_step(&field, &x, &bad, &w).0;
+            let r = [
+                fused_step(&field, &x, &v, &w, &mut Scratch::default()),
+                fused_step(&wca, &x, &v, &w, &mut Scratch::default()),
+            ];
+            let fault = fused_step(&field, &x, &bad, &w, &mut Scratch::default()).0;
             SCALAR_ONLY.store(false, std::sync::atomic::Ordering::Relaxed);
             (r, fault)
         };
@@ -885,6 +883,40 @@ mod tests {
         }
         assert!(matches!(scalar_fault, Err(Fault::NotFinite { .. })), "{scalar_fault:?}");
         assert_eq!(lanes_fault, scalar_fault);
+    }
+
+    /// A step that fails midway leaves pair sums in the ring, which must not leak
+    /// into the next step's (the ring is otherwise left zero by each step).
+    #[test]
+    fn a_failed_step_leaves_no_pair_sum_to_the_next() {
+        let (x, v, w) = lattice();
+        let field = ForceField { law: Hooke { k: 2e4 }, dissipation: Dissipation::new(2.0, 1.0) };
+        let mut bad = v.clone();
+        bad[x.len() / 2 + 3] = Vec2::new(f64::NAN, 0.0);
+        let mut scratch = Scratch::default();
+        assert!(fused_step(&field, &x, &bad, &w, &mut scratch).0.is_err());
+        let after = fused_step(&field, &x, &v, &w, &mut scratch);
+        let fresh = fused_step(&field, &x, &v, &w, &mut Scratch::default());
+        assert_eq!((&after.1, &after.2), (&fresh.1, &fresh.2));
+    }
+
+    /// A jittered lattice at spacing 0.95 (every disc in contact) over the whole
+    /// container, so that the walls' neighbours are mixed into most groups of
+    /// eight, with random velocities.
+    fn lattice() -> (Vec<Vec2>, Vec<Vec2>, WallsAt) {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let w = walls(0.4, 0.3, 30.0);
+        let mut x = Vec::new();
+        for i in 0..30 {
+            for j in 0..20 {
+                let jitter = Vec2::new(rng.random_range(-0.05..0.05), rng.random_range(-0.05..0.05));
+                x.push(Vec2::new(0.6 + 0.95 * i as f64, 0.4 + 0.6 + 0.95 * j as f64) + jitter);
+            }
+        }
+        let v =
+            x.iter().map(|_| Vec2::new(rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0))).collect();
+        (x, v, w)
     }
 
     fn walls(bottom: f64, velocity: f64, width: f64) -> WallsAt {

@@ -16,13 +16,12 @@ pub type Pair = [u32; 2];
 pub const SLACK: usize = 8;
 
 /// The pairs `(i[k], j[k])` with |x_i - x_j|^2 < `range2` into `out` from its
-/// start, in order; returns how many, and one past the largest j listed (touching
-/// or not; 0 for none). `out` must hold `i.len() + SLACK` pairs.
+/// start, in order; returns how many. `out` must hold `i.len() + SLACK` pairs.
 ///
 /// # Panics
 /// If `i` and `j` differ in length, `out` is too short, or an index is out of `x`.
 #[inline(always)]
-pub fn touching(x: &[Vec2], i: &[u32], j: &[u32], range2: f64, out: &mut [Pair]) -> (usize, usize) {
+pub fn touching(x: &[Vec2], i: &[u32], j: &[u32], range2: f64, out: &mut [Pair]) -> usize {
     assert!(i.len() == j.len() && out.len() >= i.len() + SLACK);
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl") {
@@ -35,21 +34,15 @@ pub fn touching(x: &[Vec2], i: &[u32], j: &[u32], range2: f64, out: &mut [Pair])
 /// [`touching`] one pair at a time, for any iterator of pairs; `out` must hold
 /// as many as it yields.
 #[inline(always)]
-pub fn plain(
-    x: &[Vec2],
-    pairs: impl Iterator<Item = (u32, u32)>,
-    range2: f64,
-    out: &mut [Pair],
-) -> (usize, usize) {
-    let (mut len, mut end) = (0, 0);
+pub fn plain(x: &[Vec2], pairs: impl Iterator<Item = (u32, u32)>, range2: f64, out: &mut [Pair]) -> usize {
+    let mut len = 0;
     for (i, j) in pairs {
         // Written whether or not it touches (a branch here is a coin toss the
         // predictor loses); a pair that does not is overwritten by the next.
         out[len] = [i, j];
-        end = end.max(j + 1);
         len += usize::from(r2(x[i as usize], x[j as usize]) < range2);
     }
-    (len, end as usize)
+    len
 }
 
 /// |a - b|^2 as both kernels round it.
@@ -71,13 +64,7 @@ mod lanes {
     /// # Safety
     /// The processor has AVX-512F and VL; the lengths are as `super::touching` asserts.
     #[target_feature(enable = "avx512f,avx512vl")]
-    pub unsafe fn touching(
-        x: &[Vec2],
-        i: &[u32],
-        j: &[u32],
-        range2: f64,
-        out: &mut [Pair],
-    ) -> (usize, usize) {
+    pub unsafe fn touching(x: &[Vec2], i: &[u32], j: &[u32], range2: f64, out: &mut [Pair]) -> usize {
         let n = i.len();
         let full = n - n % LANES;
         // Each index is checked against x before it is gathered: a list is built
@@ -86,7 +73,7 @@ mod lanes {
         let bound = _mm256_set1_epi32(i32::try_from(x.len()).expect("at most 2^31 particles"));
         let base = x.as_ptr().cast::<f64>();
         let limit = _mm512_set1_pd(range2);
-        let (mut len, mut top) = (0, _mm256_setzero_si256());
+        let mut len = 0;
         for k in (0..full).step_by(LANES) {
             // SAFETY: k + 8 <= n entries of i and j.
             let (vi, vj) = unsafe {
@@ -94,7 +81,6 @@ mod lanes {
             };
             let inside = _mm256_cmplt_epu32_mask(vi, bound) & _mm256_cmplt_epu32_mask(vj, bound);
             assert!(inside == 0xff, "a listed particle is beyond the state's {}", x.len());
-            top = _mm256_max_epu32(top, vj);
             // Positions are (x, y) pairs of f64: particle p's x is f64 2p, its y 2p + 1.
             let (xi, xj) = (_mm256_slli_epi32::<1>(vi), _mm256_slli_epi32::<1>(vj));
             // SAFETY: every index is below x.len(), checked above.
@@ -124,13 +110,8 @@ mod lanes {
             };
             len += touch.count_ones() as usize;
         }
-        let mut lanes = [0u32; LANES];
-        // SAFETY: eight u32 into eight u32.
-        unsafe { _mm256_storeu_si256(lanes.as_mut_ptr().cast(), top) };
-        let end = lanes.iter().map(|&t| t as usize + 1).max().filter(|_| full > 0).unwrap_or(0);
         let pairs = i[full..].iter().copied().zip(j[full..].iter().copied());
-        let (more, rest_end) = super::plain(x, pairs, range2, &mut out[len..]);
-        (len + more, end.max(rest_end))
+        len + super::plain(x, pairs, range2, &mut out[len..])
     }
 }
 
@@ -156,17 +137,15 @@ mod tests {
             .collect()
     }
 
-    fn run(
-        kernel: impl Fn(&[Vec2], &[u32], &[u32], f64, &mut [Pair]) -> (usize, usize),
-    ) -> Vec<(Vec<Pair>, usize)> {
+    fn run(kernel: impl Fn(&[Vec2], &[u32], &[u32], f64, &mut [Pair]) -> usize) -> Vec<Vec<Pair>> {
         let mut seen = Vec::new();
         for (x, i, j) in cases() {
             // The range: 1, and exactly the r^2 of one listed pair.
             let edge = i.first().map_or(1.0, |&a| r2(x[a as usize], x[j[0] as usize]));
             for range2 in [1.0, edge] {
                 let mut out = vec![[0, 0]; i.len() + SLACK];
-                let (len, end) = kernel(&x, &i, &j, range2, &mut out);
-                seen.push((out[..len].to_vec(), end));
+                let len = kernel(&x, &i, &j, range2, &mut out);
+                seen.push(out[..len].to_vec());
             }
         }
         seen
@@ -176,7 +155,7 @@ mod tests {
     fn plain_keeps_exactly_the_pairs_closer_than_the_range_in_order() {
         for ((x, i, j), range2) in cases().into_iter().flat_map(|c| [(c.clone(), 1.0), (c, 4.0)]) {
             let mut out = vec![[0, 0]; i.len() + SLACK];
-            let (len, end) = plain(&x, i.iter().copied().zip(j.iter().copied()), range2, &mut out);
+            let len = plain(&x, i.iter().copied().zip(j.iter().copied()), range2, &mut out);
             let want: Vec<Pair> = i
                 .iter()
                 .zip(&j)
@@ -184,7 +163,6 @@ mod tests {
                 .map(|(a, b)| [*a, *b])
                 .collect();
             assert_eq!(out[..len], want[..]);
-            assert_eq!(end, j.iter().map(|&b| b as usize + 1).max().unwrap_or(0));
         }
     }
 
@@ -193,7 +171,7 @@ mod tests {
     #[test]
     fn the_vector_kernel_gives_the_plain_kernels_pairs() {
         let plain_seen = run(|x, i, j, r, out| plain(x, i.iter().copied().zip(j.iter().copied()), r, out));
-        assert!(plain_seen.iter().any(|(p, _)| p.len() > 20), "the cases have pairs to keep");
+        assert!(plain_seen.iter().any(|p| p.len() > 20), "the cases have pairs to keep");
         #[cfg(target_arch = "x86_64")]
         {
             let has = std::arch::is_x86_feature_detected!("avx512f")
