@@ -246,19 +246,22 @@ impl NeighbourList {
         }
         let cutoff2 = self.cutoff * self.cutoff;
         let g = &self.grid;
-        let items = |cell: usize| &g.cell_items[g.cell_start[cell] as usize..g.cell_start[cell + 1] as usize];
-        fast.iter().flat_map(|f| f.iter()).all(|&i| {
+        let start = |cell: usize| g.cell_start[cell] as usize;
+        let missed =
+            |i: usize, j: usize| j != i && (x[i] - x[j]).norm_squared() < cutoff2 && !self.lists(i, j);
+        for &i in fast.iter().flat_map(|f| f.iter()) {
             let i = i as usize;
             let (cx, cy) = g.cell_xy(&x[i]);
-            (cx.saturating_sub(1)..(cx + 2).min(g.cols)).all(|c| {
-                (c * g.rows + cy.saturating_sub(1)..c * g.rows + (cy + 2).min(g.rows)).all(|cell| {
-                    items(cell).iter().all(|&j| {
-                        let j = j as usize;
-                        j == i || (x[i] - x[j]).norm_squared() >= cutoff2 || self.lists(i, j)
-                    })
-                })
-            })
-        })
+            let rows = cy.saturating_sub(1)..(cy + 2).min(g.rows);
+            for c in cx.saturating_sub(1)..(cx + 2).min(g.cols) {
+                // A column's three cells are one run of the grid's items.
+                let (first, end) = (c * g.rows + rows.start, c * g.rows + rows.end);
+                if g.cell_items[start(first)..start(end)].iter().any(|&j| missed(i, j as usize)) {
+                    return false;
+                }
+            }
+        }
+        true
     }
 
     /// Whether the pair (i, j) is listed (in the list of the lower of the two).
