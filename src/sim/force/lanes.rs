@@ -61,6 +61,23 @@ unsafe fn split(p: &[Vec2]) -> (__m512d, __m512d) {
     (_mm512_permutex2var_pd(a, even, b), _mm512_permutex2var_pd(a, odd, b))
 }
 
+/// Each mask of eight particles as the mask of their sixteen f64 (x, y pairs).
+const PAIRS: [u16; 256] = {
+    let mut pairs = [0u16; 256];
+    let mut mask = 0;
+    while mask < 256 {
+        let mut l = 0;
+        while l < LANES {
+            if mask >> l & 1 == 1 {
+                pairs[mask] |= 3 << (2 * l);
+            }
+            l += 1;
+        }
+        mask += 1;
+    }
+    pairs
+};
+
 /// The inverse of [`split`], for the particles in `mask` only.
 #[target_feature(enable = "avx512f")]
 #[inline]
@@ -69,7 +86,7 @@ unsafe fn join(p: &mut [Vec2], x: __m512d, y: __m512d, mask: __mmask8) {
     let low = _mm512_set_epi64(11, 3, 10, 2, 9, 1, 8, 0);
     let high = _mm512_set_epi64(15, 7, 14, 6, 13, 5, 12, 4);
     // Particle l's x and y are f64 2l and 2l + 1.
-    let pairs = (0..LANES).filter(|l| mask >> l & 1 == 1).fold(0u16, |m, l| m | 3 << (2 * l));
+    let pairs = PAIRS[mask as usize];
     // SAFETY: eight Vec2 are sixteen f64.
     unsafe {
         _mm512_mask_storeu_pd(base, pairs as u8, _mm512_permutex2var_pd(x, low, y));
