@@ -17,6 +17,10 @@
 //! - [`study`]: sweeps, convergence and the benchmark.
 //! - [`report`]: the paper's reproduction report.
 
+// `!(x > 0.0)` is how this code says "not a positive number", NaN included:
+// the clippy lint that would have it spelled with partial_cmp is off.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod engine;
 pub mod io;
 pub mod observe;

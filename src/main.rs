@@ -223,11 +223,11 @@ macro_rules! say_raw {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    if let Some(t) = cli.threads {
-        if let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(t as usize).build_global() {
-            eprintln!("error: cannot start {t} threads: {e}");
-            return ExitCode::FAILURE;
-        }
+    if let Some(t) = cli.threads
+        && let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(t as usize).build_global()
+    {
+        eprintln!("error: cannot start {t} threads: {e}");
+        return ExitCode::FAILURE;
     }
     match execute(cli.command) {
         Ok(()) => ExitCode::SUCCESS,

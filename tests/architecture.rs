@@ -59,10 +59,10 @@ fn imports(me: &str, code: &str, known: &BTreeSet<String>) -> BTreeSet<String> {
             let parts: Vec<&str> = full.split("::").filter(|p| !p.is_empty()).collect();
             if let Some(m) =
                 (1..=parts.len()).rev().map(|k| parts[..k].join("::")).find(|m| known.contains(m))
+                && m != me
+                && !me.starts_with(&format!("{m}::"))
             {
-                if m != me && !me.starts_with(&format!("{m}::")) {
-                    found.insert(m);
-                }
+                found.insert(m);
             }
         }
     }

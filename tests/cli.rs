@@ -390,7 +390,7 @@ fn an_onset_search_writes_its_brackets_and_resumes_without_running_again() {
         assert!(line.contains("0.8:") && line.contains("1.6:") && line.matches("/3").count() >= 2, "{line}");
     }
     let rows = std::fs::read_to_string(dir.path().join("out/results.csv")).unwrap().lines().count();
-    assert!(rows >= 1 + 2 * 2 * 3, "{rows} lines");
+    assert!(rows > 2 * 2 * 3, "{rows} lines");
     let again = vibrobed(&["onset", "o.toml", "--out", "out"], dir.path());
     assert!(again.status.success() && text(&again).contains("0 probes run now"), "{}", text(&again));
     // An onset file is not a sweep, nor the reverse; a bad [onset] names its key.

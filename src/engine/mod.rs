@@ -352,10 +352,10 @@ pub fn run_engine(
     run_deck(engine, &deck)?;
     let run = read_run(dir)?;
     let setup = scene.setup();
-    if let Some(depth) = engine.law(&setup).map_err(anyhow::Error::msg)?.walls_hold_to {
-        if let Some(e) = walls_left_behind(engine, &setup, depth, &run) {
-            return Err(e.into());
-        }
+    if let Some(depth) = engine.law(&setup).map_err(anyhow::Error::msg)?.walls_hold_to
+        && let Some(e) = walls_left_behind(engine, &setup, depth, &run)
+    {
+        return Err(e.into());
     }
     Ok(run)
 }

@@ -36,7 +36,7 @@ impl Sampling {
         self.steps_per_cycle / self.phases
     }
     pub fn due(&self, step: u64) -> bool {
-        step > self.after && step % self.every() == 0
+        step > self.after && step.is_multiple_of(self.every())
     }
     /// Which of the phases `step` falls on (0: phase 0, the cycle's end).
     pub fn phase_of(&self, step: u64) -> usize {

@@ -497,11 +497,12 @@ pub fn lammps_section(out: &Path) -> anyhow::Result<String> {
             num(&el).0,
             num(&el).1
         );
-        if let (Some(x), Some(y)) = (en, el) {
-            if x.n > 1 && y.n > 1 {
-                a.push(x);
-                b.push(y);
-            }
+        if let (Some(x), Some(y)) = (en, el)
+            && x.n > 1
+            && y.n > 1
+        {
+            a.push(x);
+            b.push(y);
         }
     }
     write_csv(out, "fig2_lammps.csv", &csv)?;

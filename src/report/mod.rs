@@ -189,9 +189,9 @@ fn by_point(rows: &[SweepResult]) -> BTreeMap<(i64, i64), Vec<&SweepResult>> {
 
 fn case_name(gamma: f64) -> &'static str {
     match gamma {
-        g if g == 2.0 => "I",
-        g if g == 4.0 => "II",
-        g if g == 6.0 => "III",
+        2.0 => "I",
+        4.0 => "II",
+        6.0 => "III",
         _ => "-",
     }
 }

@@ -222,7 +222,9 @@ fn drive(
         p.obs.write(&sim);
         p.obs.flush_if_large(work)?;
         let interrupted = interrupt::requested();
-        if step < scene.steps && ((checkpoint_every > 0 && step % checkpoint_every == 0) || interrupted) {
+        if step < scene.steps
+            && ((checkpoint_every > 0 && step.is_multiple_of(checkpoint_every)) || interrupted)
+        {
             p.save(work, &sim, before + started.elapsed().as_secs_f64())?;
         }
         if interrupted && step < scene.steps {

@@ -42,7 +42,7 @@ impl Every {
     fn due(&self, step: u64) -> bool {
         self.every > 0
             && step >= self.from
-            && (step - self.from) % self.every == 0
+            && (step - self.from).is_multiple_of(self.every)
             && self.after.is_none_or(|a| step > a)
     }
 }
@@ -216,7 +216,7 @@ impl Thermo {
 
 impl Observer for Thermo {
     fn due(&self, step: u64) -> bool {
-        step % self.spc == 0 || step == self.last_step
+        step.is_multiple_of(self.spc) || step == self.last_step
     }
     fn write(&mut self, sim: &Simulation) {
         let e = sim.energies();

@@ -308,11 +308,11 @@ pub struct Scene {
 
 /// The largest divisor of `steps` that is at most `at_most` (>= 1).
 fn largest_divisor(steps: u64, at_most: u64) -> u64 {
-    (1..=at_most).rev().find(|p| steps % p == 0).unwrap_or(1)
+    (1..=at_most).rev().find(|p| steps.is_multiple_of(*p)).unwrap_or(1)
 }
 
 /// The last layer that sets a field, with that layer's name.
-fn pick<'a, T: Clone>(layers: &'a [Layer], get: impl Fn(&RawScene) -> Option<T>) -> Option<(T, &'a str)> {
+fn pick<T: Clone>(layers: &[Layer], get: impl Fn(&RawScene) -> Option<T>) -> Option<(T, &str)> {
     layers.iter().rev().find_map(|l| get(&l.raw).map(|v| (v, l.source_name.as_str())))
 }
 
@@ -723,7 +723,7 @@ impl Scene {
             Drive::Amplitude(a) => (Some(a), None),
             Drive::Accel(g) => (None, Some(g)),
         };
-        let steps_whole = self.steps % self.steps_per_cycle == 0;
+        let steps_whole = self.steps.is_multiple_of(self.steps_per_cycle);
         let raw = RawScene {
             name: Some(self.name.clone()),
             model: Some(self.model),

@@ -27,6 +27,7 @@
 //!   (the column above a bottom disc at the container's peak acceleration). A lone
 //!   pair's bound would be sqrt(6) times larger, and Hertz beds driven near it explode.
 //! - Shear: the shear dissipation (Eq. 4) has no stiffness: gamma = 13 gamma_s.
+//!
 //! The deepest contact of the initial state (a data file may start overlapped)
 //! deepens the impact depth when it is deeper.
 //!
@@ -250,7 +251,7 @@ mod tests {
             x += dt * u;
             u += dt * (-omega2 * x - gamma * u);
             let at = usize::from(i >= 18_000);
-            if i < 2000 || i >= 18_000 {
+            if !(2000..18_000).contains(&i) {
                 peaks[at] = peaks[at].max(x.abs());
             }
         }

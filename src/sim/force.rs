@@ -814,6 +814,9 @@ mod tests {
     /// `ForceField::fused`); tests that do not set it get the same bits either way.
     pub static SCALAR_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
+    /// What a step returned, and the state it left.
+    type Stepped = (Result<(Powers, Option<(Powers, f64)>), Fault>, Vec<Vec2>, Vec<Vec2>);
+
     /// A fused step (force, both half kicks and the drift) of a bed of random
     /// discs, some in contact, some near each wall, and the state it leaves.
     fn fused_step<L: ContactLaw>(
@@ -822,7 +825,7 @@ mod tests {
         v: &[Vec2],
         w: &WallsAt,
         scratch: &mut Scratch,
-    ) -> (Result<(Powers, Option<(Powers, f64)>), Fault>, Vec<Vec2>, Vec<Vec2>) {
+    ) -> Stepped {
         let mut nl = NeighbourList::new(field.law.range(), 0.3);
         nl.build(x).unwrap();
         let (mut x, mut v) = (x.to_vec(), v.to_vec());

@@ -790,7 +790,7 @@ mod tests {
         let mut far = x0.clone();
         far[0].x += 1.01 * skin;
         assert!(nl.needs_rebuild(&far));
-        let step = |k: usize| if k % 8 == 0 { 0.51 * skin } else { 0.0 };
+        let step = |k: usize| if k.is_multiple_of(8) { 0.51 * skin } else { 0.0 };
         let many: Vec<Vec2> = x0.iter().enumerate().map(|(k, p)| p + Vec2::new(0.0, step(k))).collect();
         assert!(nl.needs_rebuild(&many));
     }

@@ -11,6 +11,7 @@
 //!   seeds at the finest dt (the statistical floor: below it, dt is not what limits);
 //! - the largest dt that runs 2 cycles without blowing up (bisection on
 //!   steps_per_cycle), beside the bound the simulator refuses beyond.
+//!
 //! The wall time per cycle of the Fig. 1 bed at each dt is the measured throughput
 //! of each code at dt = 1/2500 scaled by the step count; LAMMPS's error is that of
 //! its own run of the same horizon from the same state.
@@ -33,6 +34,10 @@ use serde_json::json;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
+
+/// One dt of the study: dt, native and LAMMPS position errors, budget error,
+/// native and LAMMPS seconds per cycle.
+type Row = (f64, f64, Option<f64>, f64, f64, Option<f64>);
 
 /// Steps per cycle compared (dt = 1/500 ... 1/20000).
 pub const STEPS_PER_CYCLE: &[u64] = &[500, 1000, 2500, 5000, 10000, 20000];
@@ -67,7 +72,7 @@ fn with_dt(s: &Scene, spc: u64) -> Scene {
 }
 
 fn simulate(s: &Scene, lab: &State, steps: u64) -> anyhow::Result<Simulation> {
-    let mut sim = Simulation::new(s.setup(), &lab)?;
+    let mut sim = Simulation::new(s.setup(), lab)?;
     sim.advance(steps)?;
     Ok(sim)
 }
@@ -261,8 +266,7 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
         // For a target error: the cheapest dt of each code that reaches it.
         let mut targets = Vec::new();
         for target in [1e-2, 1e-3, 1e-4, 1e-5] {
-            let need = |err: &dyn Fn(&(f64, f64, Option<f64>, f64, f64, Option<f64>)) -> Option<f64>,
-                        time: &dyn Fn(&(f64, f64, Option<f64>, f64, f64, Option<f64>)) -> Option<f64>| {
+            let need = |err: &dyn Fn(&Row) -> Option<f64>, time: &dyn Fn(&Row) -> Option<f64>| {
                 let reached = rows.iter().filter(|r| err(r).is_some_and(|e| e <= target));
                 reached.filter_map(time).fold(f64::INFINITY, f64::min)
             };
@@ -299,7 +303,7 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
             "bound_mode": bound.mode.describe(),
             "margin": format!("{:.1}", (1.0 / hi as f64) / bound.dt_max), "hi": hi,
         }));
-        let pick = |f: &dyn Fn(&(f64, f64, Option<f64>, f64, f64, Option<f64>)) -> Option<(f64, f64)>| {
+        let pick = |f: &dyn Fn(&Row) -> Option<(f64, f64)>| {
             rows.iter().filter_map(f).map(|(x, y)| (x.log10(), y.log10(), 0.0)).collect()
         };
         pareto.push(Series {

@@ -290,12 +290,12 @@ fn engine_named(name: &str) -> Result<Engine, String> {
         .ok_or_else(|| format!("must name engines among lammps, liggghts, yade (got {name:?})"))
 }
 
+/// The engines that run a scene, and those that cannot with why.
+type Chosen = (Vec<Engine>, Vec<(Engine, String)>);
+
 /// The engines asked for (None: all) that can run `scene`, and those that
 /// cannot, with why; an engine asked for by name that cannot is an error.
-fn choose_engines(
-    scene: &Scene,
-    asked: Option<&[Engine]>,
-) -> Result<(Vec<Engine>, Vec<(Engine, String)>), String> {
+fn choose_engines(scene: &Scene, asked: Option<&[Engine]>) -> Result<Chosen, String> {
     let (mut can, mut cannot) = (Vec::new(), Vec::new());
     for engine in asked.map_or(Engine::ALL.to_vec(), <[Engine]>::to_vec) {
         match engine.can_run(scene) {
