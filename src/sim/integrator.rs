@@ -510,10 +510,7 @@ impl Stepper {
         // Every member checks all fast particles (reading alike, so deciding
         // alike); the positions of the current copy and the fast particles are
         // only read until the build.
-        if moved > fast_beyond
-            && !list
-                .holds_every_contact(unsafe { s.views.x[cur].whole() }, moved, &unsafe { s.views.fast(cur) })
-        {
+        if !list.still_holds(unsafe { s.views.x[cur].whole() }, moved, &unsafe { s.views.fast(cur) }) {
             // No member may still be checking the list when the leader rebuilds it.
             m.sync();
             // The build puts the particles in space order: positions, velocities

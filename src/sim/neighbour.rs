@@ -59,8 +59,10 @@ pub fn permute<T: Copy>(a: &mut [T], order: &[u32]) {
 /// again rather than searched around each of them at every step: this bounds
 /// the search's cost per step at a few percent of a build's. On the Fig. 1
 /// hooke bed 8, 16 and 32 gave 1212, 1237 and 1353 builds in 10 cycles (2265
-/// without the search; most builds come when a disc has moved a whole skin),
-/// and speeds within the machine's noise.
+/// without the search), and speeds within the machine's noise. Most of these
+/// builds come when more than this share is fast, as the bed moves together:
+/// allowed a whole skin and more, the bed still built 1164 times, 1118 of them
+/// for this share.
 const MAX_FAST_SHARE: usize = 16;
 
 /// The cost of finishing one particle, in particles of a cell walked by the pair
@@ -218,7 +220,16 @@ impl NeighbourList {
             .collect();
         let fast: Vec<u32> = moved.iter().filter(|m| m.1 > limit).map(|m| m.0 as u32).collect();
         let farthest = moved.iter().map(|m| m.1).fold(0.0, f64::max);
-        !fast.is_empty() && !self.holds_every_contact(x, farthest, &[&fast])
+        !self.still_holds(x, farthest, &[&fast])
+    }
+
+    /// Whether the list still holds every pair closer than the cutoff at `x`, as
+    /// far as the cheap tests can tell: no particle has moved more than skin/2
+    /// (`moved2` is the largest squared displacement since the build), or
+    /// [`NeighbourList::holds_every_contact`] shows that none is missed. `fast`
+    /// holds every particle that moved more than skin/2 (the halves' lists of them).
+    pub fn still_holds(&self, x: &[Vec2], moved2: f64, fast: &[&[u32]]) -> bool {
+        moved2 <= self.displacement_limit2() || self.holds_every_contact(x, moved2, fast)
     }
 
     /// Largest squared displacement below which no check is needed.
@@ -238,7 +249,7 @@ impl NeighbourList {
     /// cutoff + skin, a cell, of it at the build, so the build's grid finds it
     /// in the nine cells around the fast particle's. The gas of fast discs
     /// thrown above a vibrated bed alone then no longer forces a build.
-    pub fn holds_every_contact(&self, x: &[Vec2], moved2: f64, fast: &[&[u32]]) -> bool {
+    fn holds_every_contact(&self, x: &[Vec2], moved2: f64, fast: &[&[u32]]) -> bool {
         if moved2 > self.skin * self.skin
             || fast.iter().map(|f| f.len()).sum::<usize>() > x.len() / MAX_FAST_SHARE
         {
