@@ -131,14 +131,16 @@ impl<L: ContactLaw> ForceField<L> {
         // The live sums span a stretch and the reach beyond it, or the whole half.
         let (contacts, mut ring) = work.parts((STRETCH + reach).min(own.len()));
         fast.clear();
-        self.touching(x, Listed::Pairs(crossing), contacts);
+        let range2 = self.law.range() * self.law.range();
+        contacts.keep_touching(x, crossing, range2);
         self.each_contact(x, v, contacts, |_, j, c| ring.at(j - own.start).sub(c));
         let [x_next, v_next] = next;
         let mut fin = Finishing { x, v, half, ring, x_next, v_next, out, fast, sums: HalfSums::default() };
         let fused = self.fused(step);
         for first in own.clone().step_by(STRETCH) {
             let stretch = first..(first + STRETCH).min(own.end);
-            self.touching(x, Listed::Rows(half, stretch.clone()), contacts);
+            let (i, j) = half.entries_of(stretch.clone());
+            contacts.keep_touching_listed(x, i, j, range2);
             let ring = &mut fin.ring;
             self.each_contact(x, v, contacts, |i, j, c| {
                 ring.at(i - own.start).add(c);
@@ -263,27 +265,6 @@ impl<L: ContactLaw> ForceField<L> {
     #[inline(always)]
     fn fused(&self, _step: &HalfStep) -> Option<()> {
         None
-    }
-
-    /// The listed pairs that touch, into `work` (see [`touching`]).
-    #[inline(always)]
-    fn touching(&self, x: &[Vec2], listed: Listed, work: &mut Contacts) {
-        let range2 = self.law.range() * self.law.range();
-        let count = match listed {
-            Listed::Rows(half, ref rows) => half.entries_of(rows.clone()).0.len(),
-            Listed::Pairs(pairs) => pairs.len(),
-        };
-        // Grown, never cleared: every slot read was written in this call.
-        if work.pairs.len() < count + touching::SLACK {
-            work.pairs.resize(count + touching::SLACK, [0, 0]);
-        }
-        work.len = match listed {
-            Listed::Rows(half, rows) => {
-                let (i, j) = half.entries_of(rows);
-                touching::touching(x, i, j, range2, &mut work.pairs)
-            }
-            Listed::Pairs(pairs) => touching::plain(x, pairs.iter().copied(), range2, &mut work.pairs),
-        };
     }
 
     /// Each gathered contact's force on its i, handed to `add` with i and j as
@@ -646,20 +627,35 @@ impl Ring<'_> {
     }
 }
 
-/// What a touching pass goes through: the list entries of some of a half's
-/// particles, or pairs given as such (those that cross from the other half).
-#[derive(Clone)]
-enum Listed<'a> {
-    Rows(&'a HalfList, std::ops::Range<usize>),
-    Pairs(&'a [(u32, u32)]),
-}
-
-/// The touching pairs of a stretch of a half (see [`ForceField::touching`]):
+/// The touching pairs of a stretch of a half (see [`touching`]):
 /// the first `len`.
 #[derive(Default)]
 pub struct Contacts {
     pairs: Vec<Pair>,
     len: usize,
+}
+
+impl Contacts {
+    /// The list entries (i[k], j[k]) that touch (see [`touching`]).
+    #[inline(always)]
+    fn keep_touching_listed(&mut self, x: &[Vec2], i: &[u32], j: &[u32], range2: f64) {
+        self.room(i.len());
+        self.len = touching::touching(x, i, j, range2, &mut self.pairs);
+    }
+    /// The given pairs that touch (those that cross from the other half).
+    #[inline(always)]
+    fn keep_touching(&mut self, x: &[Vec2], pairs: &[(u32, u32)], range2: f64) {
+        self.room(pairs.len());
+        self.len = touching::plain(x, pairs.iter().copied(), range2, &mut self.pairs);
+    }
+    /// Room for `count` candidates and the vector kernel's slack: grown, never
+    /// cleared, since every slot read was written by the pass that reads it.
+    #[inline(always)]
+    fn room(&mut self, count: usize) {
+        if self.pairs.len() < count + touching::SLACK {
+            self.pairs.resize(count + touching::SLACK, [0, 0]);
+        }
+    }
 }
 
 /// Where half h's sums go when the state is read from copy `cur`.
@@ -746,7 +742,7 @@ pub struct Drift {
     pub dt: f64,
     pub booked_at: LedgerVelocities,
     /// The squared displacement from the list's positions beyond which a
-    /// particle is noted as fast (see [`NeighbourList::holds_every_contact`]).
+    /// particle is noted as fast (see [`NeighbourList::still_holds`]).
     pub fast_beyond: f64,
 }
 
