@@ -1,6 +1,7 @@
 //! Normal and shear dissipation, Eqs. (3) and (4).
 
 use super::M;
+use super::real::Real;
 use crate::Vec2;
 use serde::{Deserialize, Serialize};
 
@@ -44,12 +45,15 @@ impl Dissipation {
     /// part, and the factor its shear takes (1, or 0 where the whole contact is
     /// cut); a NaN stays a NaN.
     #[inline(always)]
-    pub fn normal_force(&self, repulsion: f64, damp: f64) -> (f64, f64, f64) {
+    pub fn normal_force<T: Real>(&self, repulsion: T, damp: T) -> (T, T, T) {
         let total = repulsion + damp;
+        let (zero, one) = (T::splat(0.0), T::splat(1.0));
+        let cut = total.lt(zero);
+        let limited = (T::select(cut, zero, total), T::select(cut, -repulsion, damp));
         match self.limit_damping {
-            LimitDamping::Contact if total < 0.0 => (0.0, -repulsion, 0.0),
-            LimitDamping::Normal if total < 0.0 => (0.0, -repulsion, 1.0),
-            _ => (total, damp, 1.0),
+            LimitDamping::Off => (total, damp, one),
+            LimitDamping::Contact => (limited.0, limited.1, T::select(cut, zero, one)),
+            LimitDamping::Normal => (limited.0, limited.1, one),
         }
     }
 

@@ -8,6 +8,7 @@
 pub mod container;
 pub mod dissipation;
 pub mod law;
+pub mod real;
 pub mod setup;
 pub mod state;
 

@@ -13,6 +13,7 @@ use crate::physics::M;
 use crate::physics::container::{Wall, WallsAt};
 use crate::physics::dissipation::Dissipation;
 use crate::physics::law::{Contact, ContactLaw};
+use crate::physics::real::V2;
 use crate::sim::neighbour::{HalfList, NeighbourList};
 use crate::sim::team::{Disjoint, HALVES, Member, Team};
 use crate::sim::touching::{self, Pair};
@@ -133,7 +134,9 @@ impl<L: ContactLaw> ForceField<L> {
         fast.clear();
         let range2 = self.law.range() * self.law.range();
         contacts.keep_touching(x, crossing, range2);
-        self.each_contact(x, v, contacts, |_, j, c| ring.at(j - own.start).sub(c));
+        self.each_contact(v, contacts);
+        // Their i are the other half's.
+        ring.apply(contacts, &own, false);
         let [x_next, v_next] = next;
         let mut fin = Finishing { x, v, half, ring, x_next, v_next, out, fast, sums: HalfSums::default() };
         let fused = self.fused(step);
@@ -141,13 +144,8 @@ impl<L: ContactLaw> ForceField<L> {
             let stretch = first..(first + STRETCH).min(own.end);
             let (i, j) = half.entries_of(stretch.clone());
             contacts.keep_touching_listed(x, i, j, range2);
-            let ring = &mut fin.ring;
-            self.each_contact(x, v, contacts, |i, j, c| {
-                ring.at(i - own.start).add(c);
-                if j < own.end {
-                    ring.at(j - own.start).sub(c);
-                }
-            });
+            self.each_contact(v, contacts);
+            fin.ring.apply(contacts, &own, true);
             for group in stretch.clone().step_by(LANES) {
                 let group = group..(group + LANES).min(stretch.end);
                 match &fused {
@@ -244,11 +242,7 @@ impl<L: ContactLaw> ForceField<L> {
     #[inline(always)]
     fn fused(&self, step: &HalfStep) -> Option<lanes::Fused> {
         let (Some(h), Some(d)) = (step.kick, step.drift) else { return None };
-        #[cfg(test)]
-        if tests::SCALAR_ONLY.load(std::sync::atomic::Ordering::Relaxed) {
-            return None;
-        }
-        std::arch::is_x86_feature_detected!("avx512f").then(|| lanes::Fused {
+        vector_lanes().then(|| lanes::Fused {
             kick: h / M,
             next_kick: d.half / M,
             dt: d.dt,
@@ -267,20 +261,35 @@ impl<L: ContactLaw> ForceField<L> {
         None
     }
 
-    /// Each gathered contact's force on its i, handed to `add` with i and j as
-    /// soon as it is computed.
+    /// Each gathered contact's force on its i, eight at a time in vector lanes
+    /// where the processor has AVX-512F (the law's formula, its operations lane
+    /// by lane, so the same bits).
     #[inline(always)]
-    fn each_contact(
-        &self,
-        x: &[Vec2],
-        v: &[Vec2],
-        work: &Contacts,
-        mut add: impl FnMut(usize, usize, &Contact),
-    ) {
-        for &[i, j] in &work.pairs[..work.len] {
-            let (i, j) = (i as usize, j as usize);
-            let r = x[i] - x[j];
-            add(i, j, &self.law.contact(r, r.norm_squared(), v[i] - v[j], &self.dissipation));
+    fn each_contact(&self, v: &[Vec2], work: &mut Contacts) {
+        #[cfg(target_arch = "x86_64")]
+        if vector_lanes() {
+            let g = lanes::Geometry {
+                pairs: &work.pairs,
+                dx: &work.dx,
+                dy: &work.dy,
+                r2: &work.r2,
+                len: work.len,
+            };
+            // SAFETY: `vector_lanes` found AVX-512F; `room` made every part hold
+            // len + SLACK, a whole number of LANES beyond len.
+            return unsafe { lanes::contacts(&self.law, &self.dissipation, v, g, &mut work.forces) };
+        }
+        self.contacts_one_at_a_time(v, work);
+    }
+
+    /// [`ForceField::each_contact`]'s forces, one contact at a time.
+    #[inline(always)]
+    fn contacts_one_at_a_time(&self, v: &[Vec2], work: &mut Contacts) {
+        for k in 0..work.len {
+            let [i, j] = work.pairs[k];
+            let r = V2::new(work.dx[k], work.dy[k]);
+            let dv = V2::from(v[i as usize] - v[j as usize]);
+            work.forces[k] = PairSum::of(&self.law.contact(r, work.r2[k], dv, &self.dissipation));
         }
     }
 
@@ -298,8 +307,11 @@ impl<L: ContactLaw> ForceField<L> {
     ) -> Result<ParticleForce, Fault> {
         let range = self.law.range();
         let diss = self.dissipation;
-        let mut f =
-            ParticleForce { pair_normal: pair.normal, pair_shear: pair.shear, ..ParticleForce::default() };
+        let mut f = ParticleForce {
+            pair_normal: pair.normal(),
+            pair_shear: pair.shear(),
+            ..ParticleForce::default()
+        };
 
         // Walls: the same law at the centre-to-wall distance, with the velocity
         // relative to the walls (which all move with the bottom).
@@ -318,7 +330,7 @@ impl<L: ContactLaw> ForceField<L> {
                 f.wall_dissipation += w.dissipation;
             }
         }
-        f.total = pair.total + f.wall_total + Vec2::new(0.0, M * walls.body_accel);
+        f.total = pair.total() + f.wall_total + Vec2::new(0.0, M * walls.body_accel);
         if !(f.total.x.is_finite() && f.total.y.is_finite()) {
             return Err(Fault::NotFinite { index: i });
         }
@@ -433,29 +445,47 @@ impl<L: ContactLaw> ForceField<L> {
     }
 }
 
-/// The pair forces on one particle, summed (six f64 in this order, which the
-/// vector finish reads).
+/// The pair forces on one particle summed, or one contact's force on its i:
+/// total, normal (Eq. 3) and shear (Eq. 4), x then y, and two zeros that make
+/// it one 64-byte line, which a vector adds at once and the vector lanes read.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-#[repr(C)]
-pub struct PairSum {
-    pub total: Vec2,
-    pub normal: Vec2,
-    pub shear: Vec2,
-}
+#[repr(C, align(64))]
+pub struct PairSum(pub [f64; 8]);
 
 impl PairSum {
     #[inline(always)]
-    fn add(&mut self, c: &Contact) {
-        self.total += c.total;
-        self.normal += c.normal;
-        self.shear += c.shear;
+    fn of(c: &Contact) -> PairSum {
+        let [t, n, s] = [c.total, c.normal, c.shear];
+        PairSum([t.x, t.y, n.x, n.y, s.x, s.y, 0.0, 0.0])
+    }
+    #[inline(always)]
+    fn part(&self, f: usize) -> Vec2 {
+        Vec2::new(self.0[2 * f], self.0[2 * f + 1])
+    }
+    #[inline(always)]
+    pub fn total(&self) -> Vec2 {
+        self.part(0)
+    }
+    #[inline(always)]
+    pub fn normal(&self) -> Vec2 {
+        self.part(1)
+    }
+    #[inline(always)]
+    pub fn shear(&self) -> Vec2 {
+        self.part(2)
+    }
+    #[inline(always)]
+    fn add(&mut self, c: &PairSum) {
+        for (a, b) in self.0.iter_mut().zip(&c.0) {
+            *a += b;
+        }
     }
     /// The reaction (Newton's third law): the same bits as adding -c.
     #[inline(always)]
-    fn sub(&mut self, c: &Contact) {
-        self.total -= c.total;
-        self.normal -= c.normal;
-        self.shear -= c.shear;
+    fn sub(&mut self, c: &PairSum) {
+        for (a, b) in self.0.iter_mut().zip(&c.0) {
+            *a -= b;
+        }
     }
 }
 
@@ -590,7 +620,11 @@ impl ContactWork {
 
     fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
-        self.contacts.pairs.capacity() * size_of::<Pair>() + self.ring.capacity() * size_of::<PairSum>()
+        let c = &self.contacts;
+        c.pairs.capacity() * size_of::<Pair>()
+            + (c.dx.capacity() + c.dy.capacity() + c.r2.capacity()) * size_of::<f64>()
+            + c.forces.capacity() * size_of::<PairSum>()
+            + self.ring.capacity() * size_of::<PairSum>()
     }
 }
 
@@ -619,6 +653,37 @@ impl Ring<'_> {
     fn take(&mut self, k: usize) -> PairSum {
         std::mem::take(self.at(k))
     }
+    /// Each contact of `c` added to its i's sum (where `to_i`) and taken from
+    /// its j's (where j is the half's `own`), in order: one vector a sum in lanes
+    /// where the processor has AVX-512F, the same bits as one f64 at a time.
+    #[inline(always)]
+    fn apply(&mut self, c: &Contacts, own: &std::ops::Range<usize>, to_i: bool) {
+        #[cfg(target_arch = "x86_64")]
+        if vector_lanes() {
+            // SAFETY: `vector_lanes` found AVX-512F.
+            return unsafe { lanes::apply(self, c, own, to_i) };
+        }
+        self.each(c, own, to_i, PairSum::add, PairSum::sub);
+    }
+    /// [`Ring::apply`] with the given ways to add and to subtract.
+    #[inline(always)]
+    fn each(
+        &mut self,
+        c: &Contacts,
+        own: &std::ops::Range<usize>,
+        to_i: bool,
+        add: impl Fn(&mut PairSum, &PairSum),
+        sub: impl Fn(&mut PairSum, &PairSum),
+    ) {
+        for (&[i, j], f) in c.pairs[..c.len].iter().zip(&c.forces) {
+            if to_i {
+                add(self.at(i as usize - own.start), f);
+            }
+            if (j as usize) < own.end {
+                sub(self.at(j as usize - own.start), f);
+            }
+        }
+    }
     /// [`Ring::take`] for the group of [`Ring::group`], whose sums have been read.
     #[inline(always)]
     fn clear_group(&mut self, k: usize) {
@@ -627,12 +692,18 @@ impl Ring<'_> {
     }
 }
 
-/// The touching pairs of a stretch of a half (see [`touching`]):
-/// the first `len`.
+/// The touching pairs of a stretch of a half (see [`touching`]): the first
+/// `len` of each part.
 #[derive(Default)]
 pub struct Contacts {
     pairs: Vec<Pair>,
+    /// Each pair's separation x_i - x_j and its square.
+    dx: Vec<f64>,
+    dy: Vec<f64>,
+    r2: Vec<f64>,
     len: usize,
+    /// Each pair's force on its i.
+    forces: Vec<PairSum>,
 }
 
 impl Contacts {
@@ -640,22 +711,45 @@ impl Contacts {
     #[inline(always)]
     fn keep_touching_listed(&mut self, x: &[Vec2], i: &[u32], j: &[u32], range2: f64) {
         self.room(i.len());
-        self.len = touching::touching(x, i, j, range2, &mut self.pairs);
+        self.len = touching::touching(x, i, j, range2, self.out());
     }
     /// The given pairs that touch (those that cross from the other half).
     #[inline(always)]
     fn keep_touching(&mut self, x: &[Vec2], pairs: &[(u32, u32)], range2: f64) {
         self.room(pairs.len());
-        self.len = touching::plain(x, pairs.iter().copied(), range2, &mut self.pairs);
+        self.len = touching::plain(x, pairs.iter().copied(), range2, self.out());
     }
-    /// Room for `count` candidates and the vector kernel's slack: grown, never
-    /// cleared, since every slot read was written by the pass that reads it.
+    #[inline(always)]
+    fn out(&mut self) -> touching::Out<'_> {
+        touching::Out { pairs: &mut self.pairs, dx: &mut self.dx, dy: &mut self.dy, r2: &mut self.r2 }
+    }
+    /// Room for `count` candidates and the vector kernels' slack: grown, never
+    /// cleared, since every slot read was written by the pass that reads it
+    /// (the vector kernels read past the last pair, into the slack, but use
+    /// nothing they read there).
     #[inline(always)]
     fn room(&mut self, count: usize) {
-        if self.pairs.len() < count + touching::SLACK {
-            self.pairs.resize(count + touching::SLACK, [0, 0]);
+        let len = (count + touching::SLACK).next_multiple_of(LANES);
+        if self.pairs.len() < len {
+            self.pairs.resize(len, [0, 0]);
+            for part in [&mut self.dx, &mut self.dy, &mut self.r2] {
+                part.resize(len, 0.0);
+            }
+            self.forces.resize(len, PairSum::default());
         }
     }
+}
+
+/// Whether the force pass runs its vector lanes: where the processor has
+/// AVX-512F, unless a test has asked for the scalar paths (`tests::SCALAR_ONLY`).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn vector_lanes() -> bool {
+    #[cfg(test)]
+    if tests::SCALAR_ONLY.load(std::sync::atomic::Ordering::Relaxed) {
+        return false;
+    }
+    std::arch::is_x86_feature_detected!("avx512f")
 }
 
 /// Where half h's sums go when the state is read from copy `cur`.
@@ -881,6 +975,53 @@ mod tests {
         assert_eq!(lanes_fault, scalar_fault);
     }
 
+    /// The contact forces in vector lanes are the scalar formula's bits, for
+    /// every law and every way of limiting the damping, in a stretch whose last
+    /// block is part full, with contacts whose damping the limit cuts.
+    #[test]
+    fn the_vector_contacts_give_the_scalar_contacts_bits() {
+        use crate::physics::dissipation::LimitDamping;
+        use rand::{RngExt, SeedableRng};
+        #[cfg(target_arch = "x86_64")]
+        if !std::arch::is_x86_feature_detected!("avx512f") {
+            eprintln!("this processor has no AVX-512F: the vector contacts are not tested here");
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let n = 61;
+        let x: Vec<Vec2> =
+            (0..n).map(|k| Vec2::new(0.9 * k as f64 + rng.random_range(-0.1..0.1), 0.0)).collect();
+        let v: Vec<Vec2> =
+            x.iter().map(|_| Vec2::new(rng.random_range(-9.0..9.0), rng.random_range(-9.0..9.0))).collect();
+        let pairs: Vec<(u32, u32)> = (0..n as u32 - 1).map(|i| (i, i + 1)).collect();
+        // `limits`: whether the law takes the limit (the granular laws do).
+        fn both<L: ContactLaw>(law: L, limits: bool, x: &[Vec2], v: &[Vec2], pairs: &[(u32, u32)]) {
+            for limit_damping in [LimitDamping::Off, LimitDamping::Contact, LimitDamping::Normal] {
+                let dissipation = Dissipation { limit_damping, ..Dissipation::new(400.0, 5.0) };
+                let field = ForceField { law, dissipation };
+                let mut work = Contacts::default();
+                work.keep_touching(x, pairs, law.range() * law.range());
+                assert!(work.len > 40 && work.len % LANES != 0, "{} touching", work.len);
+                let run = |scalar: bool, work: &mut Contacts| {
+                    SCALAR_ONLY.store(scalar, std::sync::atomic::Ordering::Relaxed);
+                    field.each_contact(v, work);
+                    SCALAR_ONLY.store(false, std::sync::atomic::Ordering::Relaxed);
+                    work.forces[..work.len].iter().map(|f| format!("{f:?}")).collect::<Vec<_>>()
+                };
+                let scalar = run(true, &mut work);
+                assert_eq!(scalar.len(), work.len);
+                assert_eq!(run(false, &mut work), scalar, "{limit_damping:?}");
+                // The limit cuts some contacts whole, and not all.
+                let mut cut = work.forces[..work.len].iter().map(|f| f.total() == Vec2::zeros());
+                if limits && limit_damping == LimitDamping::Contact {
+                    assert!(cut.clone().any(|c| c) && !cut.all(|c| c));
+                }
+            }
+        }
+        both(Hooke { k: 2e4 }, true, &x, &v, &pairs);
+        both(Hertz { k: 1.82e4 }, true, &x, &v, &pairs);
+        both(Wca, false, &x, &v, &pairs);
+    }
+
     /// A step that fails midway leaves pair sums in the ring, which must not leak
     /// into the next step's (the ring is otherwise left zero by each step).
     #[test]
@@ -1079,15 +1220,18 @@ mod tests {
                 for j in near.map(|s| disc[s]).filter(|&j| j != i) {
                     let r = x[i] - x[j];
                     if r.norm_squared() < range2 {
-                        let c = law.contact(r, r.norm_squared(), v[i] - v[j], &diss);
-                        sum.add(&c);
-                        scale += c.total.norm() + c.normal.norm() + c.shear.norm();
+                        let c = law.contact(V2::from(r), r.norm_squared(), V2::from(v[i] - v[j]), &diss);
+                        sum.add(&PairSum::of(&c));
+                        scale +=
+                            [c.total, c.normal, c.shear].map(|p| Vec2::from(p).norm()).iter().sum::<f64>();
                     }
                 }
                 let pair_total = f[i].total - f[i].wall_total - Vec2::new(0.0, M * w.body_accel);
-                for (got, want) in
-                    [(pair_total, sum.total), (f[i].pair_normal, sum.normal), (f[i].pair_shear, sum.shear)]
-                {
+                for (got, want) in [
+                    (pair_total, sum.total()),
+                    (f[i].pair_normal, sum.normal()),
+                    (f[i].pair_shear, sum.shear()),
+                ] {
                     assert!(
                         (got - want).norm() <= 1e-12 * scale,
                         "{law:?} (scrambled: {scrambled}): disc {i} has {got} instead of {want}"

@@ -4,7 +4,8 @@
 //! written twice: plainly, and with AVX-512 lanes (eight entries at a time,
 //! their positions gathered, the touching ones compressed into place), chosen at
 //! run time. Both compute r^2 as dx dx + dy dy with the same roundings and keep
-//! the same pairs in the same order.
+//! the same pairs in the same order, each with its separation x_i - x_j and r^2
+//! (which the contact law then takes as they are).
 
 use crate::Vec2;
 
@@ -15,13 +16,29 @@ pub type Pair = [u32; 2];
 /// vector of them), so a buffer for `n` entries holds `n + SLACK`.
 pub const SLACK: usize = 8;
 
+/// Where the touching pairs go: pair k, its separation (dx[k], dy[k]) = x_i -
+/// x_j and r2[k] = |x_i - x_j|^2.
+pub struct Out<'a> {
+    pub pairs: &'a mut [Pair],
+    pub dx: &'a mut [f64],
+    pub dy: &'a mut [f64],
+    pub r2: &'a mut [f64],
+}
+
+impl Out<'_> {
+    /// How many entries every part holds.
+    fn len(&self) -> usize {
+        self.pairs.len().min(self.dx.len()).min(self.dy.len()).min(self.r2.len())
+    }
+}
+
 /// The pairs `(i[k], j[k])` with |x_i - x_j|^2 < `range2` into `out` from its
-/// start, in order; returns how many. `out` must hold `i.len() + SLACK` pairs.
+/// start, in order; returns how many. `out` must hold `i.len() + SLACK` of each.
 ///
 /// # Panics
 /// If `i` and `j` differ in length, `out` is too short, or an index is out of `x`.
 #[inline(always)]
-pub fn touching(x: &[Vec2], i: &[u32], j: &[u32], range2: f64, out: &mut [Pair]) -> usize {
+pub fn touching(x: &[Vec2], i: &[u32], j: &[u32], range2: f64, out: Out) -> usize {
     assert!(i.len() == j.len() && out.len() >= i.len() + SLACK);
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl") {
@@ -34,27 +51,23 @@ pub fn touching(x: &[Vec2], i: &[u32], j: &[u32], range2: f64, out: &mut [Pair])
 /// [`touching`] one pair at a time, for any iterator of pairs; `out` must hold
 /// as many as it yields.
 #[inline(always)]
-pub fn plain(x: &[Vec2], pairs: impl Iterator<Item = (u32, u32)>, range2: f64, out: &mut [Pair]) -> usize {
+pub fn plain(x: &[Vec2], pairs: impl Iterator<Item = (u32, u32)>, range2: f64, out: Out) -> usize {
     let mut len = 0;
     for (i, j) in pairs {
+        let (a, b) = (x[i as usize], x[j as usize]);
+        let (dx, dy) = (a.x - b.x, a.y - b.y);
+        let r2 = dx * dx + dy * dy;
         // Written whether or not it touches (a branch here is a coin toss the
         // predictor loses); a pair that does not is overwritten by the next.
-        out[len] = [i, j];
-        len += usize::from(r2(x[i as usize], x[j as usize]) < range2);
+        (out.pairs[len], out.dx[len], out.dy[len], out.r2[len]) = ([i, j], dx, dy, r2);
+        len += usize::from(r2 < range2);
     }
     len
 }
 
-/// |a - b|^2 as both kernels round it.
-#[inline(always)]
-fn r2(a: Vec2, b: Vec2) -> f64 {
-    let (dx, dy) = (a.x - b.x, a.y - b.y);
-    dx * dx + dy * dy
-}
-
 #[cfg(target_arch = "x86_64")]
 mod lanes {
-    use super::{Pair, Vec2};
+    use super::{Out, Vec2};
     use std::arch::x86_64::*;
 
     const LANES: usize = 8;
@@ -64,7 +77,7 @@ mod lanes {
     /// # Safety
     /// The processor has AVX-512F and VL; the lengths are as `super::touching` asserts.
     #[target_feature(enable = "avx512f,avx512vl")]
-    pub unsafe fn touching(x: &[Vec2], i: &[u32], j: &[u32], range2: f64, out: &mut [Pair]) -> usize {
+    pub unsafe fn touching(x: &[Vec2], i: &[u32], j: &[u32], range2: f64, out: Out) -> usize {
         let n = i.len();
         let full = n - n % LANES;
         // Each index is checked against x before it is gathered: a list is built
@@ -84,34 +97,44 @@ mod lanes {
             // Positions are (x, y) pairs of f64: particle p's x is f64 2p, its y 2p + 1.
             let (xi, xj) = (_mm256_slli_epi32::<1>(vi), _mm256_slli_epi32::<1>(vj));
             // SAFETY: every index is below x.len(), checked above.
-            let r2 = unsafe {
-                let dx =
-                    _mm512_sub_pd(_mm512_i32gather_pd::<8>(xi, base), _mm512_i32gather_pd::<8>(xj, base));
-                let dy = _mm512_sub_pd(
-                    _mm512_i32gather_pd::<8>(xi, base.add(1)),
-                    _mm512_i32gather_pd::<8>(xj, base.add(1)),
-                );
-                _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy))
+            let (dx, dy) = unsafe {
+                (
+                    _mm512_sub_pd(_mm512_i32gather_pd::<8>(xi, base), _mm512_i32gather_pd::<8>(xj, base)),
+                    _mm512_sub_pd(
+                        _mm512_i32gather_pd::<8>(xi, base.add(1)),
+                        _mm512_i32gather_pd::<8>(xj, base.add(1)),
+                    ),
+                )
             };
+            let r2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
             let touch = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, limit);
             // (i, j) as one 64-bit lane, i in its low half as in a [u32; 2].
             let pairs = _mm512_or_si512(
                 _mm512_cvtepu32_epi64(vi),
                 _mm512_slli_epi64::<32>(_mm512_cvtepu32_epi64(vj)),
             );
-            // A whole vector is stored, the touching pairs first: len + 8 <= k + 8
-            // <= n + SLACK, inside out, and the rest is overwritten or past len.
+            // Whole vectors are stored, the touching entries first: len + 8 <= k
+            // + 8 <= n + SLACK, inside out, and the rest is overwritten or past len.
             assert!(len + LANES <= out.len());
             unsafe {
                 _mm512_storeu_si512(
-                    out.as_mut_ptr().add(len).cast(),
+                    out.pairs.as_mut_ptr().add(len).cast(),
                     _mm512_maskz_compress_epi64(touch, pairs),
-                )
-            };
+                );
+                for (to, a) in [(&mut *out.dx, dx), (&mut *out.dy, dy), (&mut *out.r2, r2)] {
+                    _mm512_storeu_pd(to.as_mut_ptr().add(len), _mm512_maskz_compress_pd(touch, a));
+                }
+            }
             len += touch.count_ones() as usize;
         }
         let pairs = i[full..].iter().copied().zip(j[full..].iter().copied());
-        len + super::plain(x, pairs, range2, &mut out[len..])
+        let rest = Out {
+            pairs: &mut out.pairs[len..],
+            dx: &mut out.dx[len..],
+            dy: &mut out.dy[len..],
+            r2: &mut out.r2[len..],
+        };
+        len + super::plain(x, pairs, range2, rest)
     }
 }
 
@@ -137,32 +160,63 @@ mod tests {
             .collect()
     }
 
-    fn run(kernel: impl Fn(&[Vec2], &[u32], &[u32], f64, &mut [Pair]) -> usize) -> Vec<Vec<Pair>> {
+    /// What a kernel kept: each pair with its dx, dy and r^2.
+    type Kept = Vec<(Pair, f64, f64, f64)>;
+
+    /// Room for `n` entries, and what a kernel put in the first `len`.
+    struct Buffers {
+        pairs: Vec<Pair>,
+        dx: Vec<f64>,
+        dy: Vec<f64>,
+        r2: Vec<f64>,
+    }
+
+    impl Buffers {
+        fn new(n: usize) -> Buffers {
+            let f = vec![0.0; n + SLACK];
+            Buffers { pairs: vec![[0, 0]; n + SLACK], dx: f.clone(), dy: f.clone(), r2: f }
+        }
+        fn out(&mut self) -> Out<'_> {
+            Out { pairs: &mut self.pairs, dx: &mut self.dx, dy: &mut self.dy, r2: &mut self.r2 }
+        }
+        fn kept(&self, len: usize) -> Kept {
+            (0..len).map(|k| (self.pairs[k], self.dx[k], self.dy[k], self.r2[k])).collect()
+        }
+    }
+
+    fn r2(a: Vec2, b: Vec2) -> f64 {
+        (a - b).norm_squared()
+    }
+
+    fn run(kernel: impl Fn(&[Vec2], &[u32], &[u32], f64, Out) -> usize) -> Vec<Kept> {
         let mut seen = Vec::new();
         for (x, i, j) in cases() {
             // The range: 1, and exactly the r^2 of one listed pair.
             let edge = i.first().map_or(1.0, |&a| r2(x[a as usize], x[j[0] as usize]));
             for range2 in [1.0, edge] {
-                let mut out = vec![[0, 0]; i.len() + SLACK];
-                let len = kernel(&x, &i, &j, range2, &mut out);
-                seen.push(out[..len].to_vec());
+                let mut out = Buffers::new(i.len());
+                let len = kernel(&x, &i, &j, range2, out.out());
+                seen.push(out.kept(len));
             }
         }
         seen
     }
 
+    /// The pairs closer than the range, in order, each with x_i - x_j and
+    /// |x_i - x_j|^2 as `Vec2` rounds them.
     #[test]
     fn plain_keeps_exactly_the_pairs_closer_than_the_range_in_order() {
         for ((x, i, j), range2) in cases().into_iter().flat_map(|c| [(c.clone(), 1.0), (c, 4.0)]) {
-            let mut out = vec![[0, 0]; i.len() + SLACK];
-            let len = plain(&x, i.iter().copied().zip(j.iter().copied()), range2, &mut out);
-            let want: Vec<Pair> = i
+            let mut out = Buffers::new(i.len());
+            let len = plain(&x, i.iter().copied().zip(j.iter().copied()), range2, out.out());
+            let want: Kept = i
                 .iter()
                 .zip(&j)
-                .filter(|(a, b)| (x[**a as usize] - x[**b as usize]).norm_squared() < range2)
-                .map(|(a, b)| [*a, *b])
+                .map(|(a, b)| ([*a, *b], x[*a as usize] - x[*b as usize]))
+                .filter(|(_, r)| r.norm_squared() < range2)
+                .map(|(p, r)| (p, r.x, r.y, r.norm_squared()))
                 .collect();
-            assert_eq!(out[..len], want[..]);
+            assert_eq!(out.kept(len), want);
         }
     }
 
@@ -192,7 +246,6 @@ mod tests {
     #[should_panic(expected = "beyond the state")]
     fn an_index_beyond_the_state_is_refused() {
         let x = vec![Vec2::zeros(); 4];
-        let mut out = vec![[0, 0]; 16 + SLACK];
-        touching(&x, &[0; 16], &[9; 16], 1.0, &mut out);
+        touching(&x, &[0; 16], &[9; 16], 1.0, Buffers::new(16).out());
     }
 }

@@ -5,6 +5,7 @@ use super::{Contact, ContactLaw, WallContact, granular_wall, projected_contact};
 use crate::Vec2;
 use crate::physics::D;
 use crate::physics::dissipation::Dissipation;
+use crate::physics::real::{Real, V2};
 
 /// Eq. (10): V = k (d - r)^(5/2) for r < d.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -61,16 +62,22 @@ impl ContactLaw for Hertz {
     }
     /// Eq. (10) written as k_N sqrt(R_eff delta) delta with R_eff = d/4, k_N = 5 k.
     #[inline(always)]
-    fn contact(&self, r: Vec2, r2: f64, dv: Vec2, d: &Dissipation) -> Contact {
+    fn contact<T: Real>(&self, r: V2<T>, r2: T, dv: V2<T>, d: &Dissipation) -> Contact<T> {
         let kn = self.k_n(R_PAIR);
-        projected_contact(|overlap| kn * (overlap * R_PAIR).sqrt() * overlap, r, r2, dv, d)
+        projected_contact(|overlap| push(kn, R_PAIR, overlap), r, r2, dv, d)
     }
     /// On a wall R_eff = d/2: k_N = (5/2) k / sqrt(d/2).
     #[inline(always)]
     fn wall(&self, distance: f64, e: Vec2, rel: Vec2, d: &Dissipation) -> WallContact {
         let kn = self.k_n(R_WALL);
-        granular_wall(|overlap| kn * (overlap * R_WALL).sqrt() * overlap, distance, e, rel.dot(&e), rel, d)
+        granular_wall(|overlap| push(kn, R_WALL, overlap), distance, e, rel.dot(&e), rel, d)
     }
+}
+
+/// LAMMPS's Hertz force k_N sqrt(R_eff delta) delta at overlap delta.
+#[inline(always)]
+fn push<T: Real>(k_n: f64, r_eff: f64, overlap: T) -> T {
+    (overlap * r_eff).sqrt() * k_n * overlap
 }
 
 #[cfg(test)]

@@ -4,6 +4,7 @@ use super::engine::{AtomStyle, EngineLaw, GRANULAR_PLANE, NEVER_BINDING_MU, engi
 use super::{Contact, ContactLaw, WallContact, granular_wall, projected_contact};
 use crate::Vec2;
 use crate::physics::dissipation::Dissipation;
+use crate::physics::real::{Real, V2};
 use crate::physics::{D, M};
 
 /// Linear spring: force k (d - r) for r < d, V = k (d - r)^2 / 2. With the same
@@ -77,8 +78,8 @@ impl ContactLaw for Hooke {
         }
     }
     #[inline(always)]
-    fn contact(&self, r: Vec2, r2: f64, dv: Vec2, d: &Dissipation) -> Contact {
-        projected_contact(|overlap| self.k * overlap, r, r2, dv, d)
+    fn contact<T: Real>(&self, r: V2<T>, r2: T, dv: V2<T>, d: &Dissipation) -> Contact<T> {
+        projected_contact(|overlap| overlap * self.k, r, r2, dv, d)
     }
     #[inline(always)]
     fn wall(&self, distance: f64, e: Vec2, rel: Vec2, d: &Dissipation) -> WallContact {

@@ -24,6 +24,7 @@ pub use hooke::Hooke;
 pub use wca::{WCA_R0, Wca};
 
 use super::dissipation::{Dissipation, LimitDamping};
+use super::real::{Real, V2};
 use super::{D, M};
 use crate::Vec2;
 use serde::{Deserialize, Serialize};
@@ -71,15 +72,9 @@ pub trait ContactLaw: Copy + Send + Sync + 'static {
     }
 
     /// Everything one contact exerts on i: separation `r` = x_i - x_j (|r|^2 = r2 <
-    /// range^2), relative velocity `dv` = v_i - v_j. By default Eqs. (3), (4) as the
-    /// paper writes them, with |r|^2 only (no square root).
-    #[inline(always)]
-    fn contact(&self, r: Vec2, r2: f64, dv: Vec2, d: &Dissipation) -> Contact {
-        let repulsion = self.force_over_r(r2) * r;
-        let normal = d.normal(r, r2, dv);
-        let shear = d.shear(r, r2, dv);
-        Contact { total: repulsion + normal + shear, normal, shear }
-    }
+    /// range^2), relative velocity `dv` = v_i - v_j; for one contact (`f64`) or
+    /// several in vector lanes, with the same bits (see [`Real`]).
+    fn contact<T: Real>(&self, r: V2<T>, r2: T, dv: V2<T>, d: &Dissipation) -> Contact<T>;
 }
 
 /// The force of a wall on a particle, and its dissipative part (Eqs. 3, 4).
@@ -89,14 +84,15 @@ pub struct WallContact {
     pub dissipation: Vec2,
 }
 
-/// The force of one contact on a particle, with its dissipative parts.
+/// The force of one contact on a particle (or of several, side by side), with
+/// its dissipative parts.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Contact {
-    pub total: Vec2,
+pub struct Contact<T = f64> {
+    pub total: V2<T>,
     /// Eq. (3)
-    pub normal: Vec2,
+    pub normal: V2<T>,
     /// Eq. (4)
-    pub shear: Vec2,
+    pub shear: V2<T>,
 }
 
 /// The paper's wall: the law at the centre-to-wall distance along the wall's
@@ -146,13 +142,19 @@ fn granular_wall(
 /// f = (F - gamma_n m v_n) n - gamma_s m v_t. The same formula, rounded the way the
 /// reference engine rounds it, so that the two trajectories drift apart more slowly.
 #[inline(always)]
-fn projected_contact(push: impl Fn(f64) -> f64, r: Vec2, r2: f64, dv: Vec2, d: &Dissipation) -> Contact {
+fn projected_contact<T: Real>(
+    push: impl Fn(T) -> T,
+    r: V2<T>,
+    r2: T,
+    dv: V2<T>,
+    d: &Dissipation,
+) -> Contact<T> {
     let dist = r2.sqrt();
-    let n = r * (1.0 / dist);
-    let vn = dv.dot(&n);
-    let (normal, damp, keep) = d.normal_force(push(D - dist), -d.gamma_n * M * vn);
-    let shear = -d.gamma_s * M * (dv - vn * n) * keep;
-    Contact { total: normal * n + shear, normal: damp * n, shear }
+    let n = r * (T::splat(1.0) / dist);
+    let vn = dv.dot(n);
+    let (normal, damp, keep) = d.normal_force(push(T::splat(D) - dist), vn * (-d.gamma_n * M));
+    let shear = (dv - n * vn) * T::splat(-d.gamma_s * M) * keep;
+    Contact { total: n * normal + shear, normal: n * damp, shear }
 }
 
 /// Why `engine` cannot run `model`: it runs exactly the laws marked in `laws`.

@@ -4,6 +4,7 @@ use super::engine::{AtomStyle, EngineLaw, engine_number};
 use super::{Contact, ContactLaw, WallContact, paper_wall};
 use crate::Vec2;
 use crate::physics::dissipation::Dissipation;
+use crate::physics::real::{Real, V2};
 use crate::physics::{D, EPS, M};
 
 /// Eq. (2): phi = eps[(d/r)^12 - (d/r)^6 + 1/4] for r < r0 = 2^(1/6) d.
@@ -74,13 +75,13 @@ impl ContactLaw for Wca {
     }
     /// Eqs. (2)-(4) with the one reciprocal 1/r^2 they all need.
     #[inline(always)]
-    fn contact(&self, r: Vec2, r2: f64, dv: Vec2, d: &Dissipation) -> Contact {
-        let s2 = 1.0 / r2;
+    fn contact<T: Real>(&self, r: V2<T>, r2: T, dv: V2<T>, d: &Dissipation) -> Contact<T> {
+        let s2 = T::splat(1.0) / r2;
         let s6 = s2 * s2 * s2;
-        let t = Vec2::new(-r.y, r.x);
-        let normal = (-d.gamma_n * M * dv.dot(&r) * s2) * r;
-        let shear = (-d.gamma_s * M * dv.dot(&t) * s2) * t;
-        Contact { total: (s6 * (12.0 * s6 - 6.0) * s2) * r + normal + shear, normal, shear }
+        let t = r.perp();
+        let normal = r * (dv.dot(r) * (-d.gamma_n * M) * s2);
+        let shear = t * (dv.dot(t) * (-d.gamma_s * M) * s2);
+        Contact { total: r * (s6 * (s6 * 12.0 - T::splat(6.0)) * s2) + normal + shear, normal, shear }
     }
 }
 

@@ -1,4 +1,6 @@
-//! Finishing eight particles at once in AVX-512 lanes, for the common case of a
+//! The force pass in AVX-512 lanes: each contact's force by the law's own
+//! formula, eight contacts at a time (see [`contacts`]), and finishing eight
+//! particles at once, for the common case of a
 //! fused step: no wall within range of any of them, so the force is the pair sum
 //! and the body force, then the second half kick, the next step's first half
 //! kick and drift, and the ledger's powers of both. Every operation is the
@@ -6,9 +8,14 @@
 //! the same order, so the bits are too; a group where any particle is near a
 //! wall or anything is not finite is left to the scalar path.
 
-use super::{LANES, PairSum, PowerParts};
+use super::{Contacts, LANES, PairSum, PowerParts, Ring};
 use crate::Vec2;
+use crate::physics::dissipation::Dissipation;
+use crate::physics::law::ContactLaw;
+use crate::physics::real::{Real, V2};
+use crate::sim::touching::Pair;
 use std::arch::x86_64::*;
+use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// What a fused step's finish needs besides the particles.
 #[derive(Clone, Copy, Debug)]
@@ -157,10 +164,10 @@ pub unsafe fn finish(c: &Fused, g: Group, parts: [&mut PowerParts; 2]) -> Option
     if plain == 0 {
         return Some(Finished { finished: 0, fast: 0, moved: 0.0 });
     }
-    // The pair sums: six f64 a particle (total, normal, shear; x then y).
+    // The pair sums: eight f64 a particle (total, normal, shear; x then y; two zeros).
     let base = g.sums.as_ptr().cast::<f64>();
-    let at = _mm512_set_epi64(42, 36, 30, 24, 18, 12, 6, 0);
-    // SAFETY: eight PairSum (repr(C), six f64 each) from `base`.
+    let at = _mm512_set_epi64(56, 48, 40, 32, 24, 16, 8, 0);
+    // SAFETY: eight PairSum (eight f64 each) from `base`.
     let pair: [__m512d; 6] =
         std::array::from_fn(|field| unsafe { _mm512_i64gather_pd::<8>(at, base.add(field)) });
     // f = pair.total + wall_total (zero) + (0, m g_body), as `finish` adds it.
@@ -194,4 +201,167 @@ pub unsafe fn finish(c: &Fused, g: Group, parts: [&mut PowerParts; 2]) -> Option
     }
     let moved = _mm512_mask_reduce_max_pd(plain, moved);
     Some(Finished { finished: plain, fast, moved })
+}
+
+/// Eight f64 in AVX-512 lanes, as a [`Real`]: made only by [`contacts`], which
+/// runs where the processor has AVX-512F, so its operations run only there.
+#[derive(Clone, Copy)]
+struct F8(__m512d);
+
+macro_rules! f8_op {
+    ($trait:ident, $method:ident, $intrinsic:ident) => {
+        impl $trait for F8 {
+            type Output = F8;
+            #[inline(always)]
+            fn $method(self, o: F8) -> F8 {
+                // SAFETY: an F8 exists only where the processor has AVX-512F.
+                F8(unsafe { $intrinsic(self.0, o.0) })
+            }
+        }
+    };
+}
+f8_op!(Add, add, _mm512_add_pd);
+f8_op!(Sub, sub, _mm512_sub_pd);
+f8_op!(Mul, mul, _mm512_mul_pd);
+f8_op!(Div, div, _mm512_div_pd);
+
+impl Mul<f64> for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn mul(self, o: f64) -> F8 {
+        self * F8::splat(o)
+    }
+}
+
+impl Neg for F8 {
+    type Output = F8;
+    #[inline(always)]
+    fn neg(self) -> F8 {
+        // SAFETY: as above. The sign bit flipped, as `-x` flips it (zero too).
+        F8(unsafe {
+            _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(self.0), _mm512_set1_epi64(i64::MIN)))
+        })
+    }
+}
+
+impl Real for F8 {
+    type Mask = __mmask8;
+    #[inline(always)]
+    fn splat(a: f64) -> F8 {
+        // SAFETY: as above.
+        F8(unsafe { _mm512_set1_pd(a) })
+    }
+    #[inline(always)]
+    fn sqrt(self) -> F8 {
+        // SAFETY: as above.
+        F8(unsafe { _mm512_sqrt_pd(self.0) })
+    }
+    #[inline(always)]
+    fn lt(self, o: F8) -> __mmask8 {
+        // SAFETY: as above. Ordered and quiet, false at a NaN as `<` is.
+        unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, o.0) }
+    }
+    #[inline(always)]
+    fn select(mask: __mmask8, a: F8, b: F8) -> F8 {
+        // SAFETY: as above. The blend takes its second operand where the mask is set.
+        F8(unsafe { _mm512_mask_blend_pd(mask, b.0, a.0) })
+    }
+}
+
+/// The touching pairs of a stretch and their separations, as
+/// `touching::touching` left them, the first `len` of each part.
+pub struct Geometry<'a> {
+    pub pairs: &'a [Pair],
+    pub dx: &'a [f64],
+    pub dy: &'a [f64],
+    pub r2: &'a [f64],
+    pub len: usize,
+}
+
+/// Each touching pair's force on its i by the law's formula in eight lanes,
+/// into `forces`; the lanes past `len` of a last vector leave whatever they
+/// computed from what lies there.
+///
+/// # Safety
+/// The processor has AVX-512F; every part of `g` and `forces` holds `len`
+/// rounded up to [`LANES`], and every index in the first `len` pairs is within
+/// `v` (as `touching` checked them against positions of the same length).
+#[target_feature(enable = "avx512f")]
+pub unsafe fn contacts<L: ContactLaw>(
+    law: &L,
+    d: &Dissipation,
+    v: &[Vec2],
+    g: Geometry,
+    forces: &mut [PairSum],
+) {
+    let whole = g.len.next_multiple_of(LANES);
+    debug_assert!(
+        forces.len() >= whole && g.pairs.len().min(g.dx.len()).min(g.dy.len()).min(g.r2.len()) >= whole
+    );
+    let base = v.as_ptr().cast::<f64>();
+    let zero = _mm512_setzero_pd();
+    for k in (0..g.len).step_by(LANES) {
+        // The lanes holding pairs; the others gather nothing.
+        let live = if g.len - k >= LANES { 0xff } else { (1u8 << (g.len - k)) - 1 };
+        // SAFETY: eight entries from k of every part, and gathers from v only at
+        // the indices of the first `len` pairs.
+        let (r, r2, dv) = unsafe {
+            let pairs = _mm512_loadu_si512(g.pairs.as_ptr().add(k).cast());
+            // Velocities are (x, y) pairs of f64: particle p's x is f64 2p, its y 2p + 1.
+            let i = _mm256_slli_epi32::<1>(_mm512_cvtepi64_epi32(pairs));
+            let j = _mm256_slli_epi32::<1>(_mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(pairs)));
+            let at = |p: __m256i, part: usize| _mm512_mask_i32gather_pd::<8>(zero, live, p, base.add(part));
+            let dv = V2::new(F8(_mm512_sub_pd(at(i, 0), at(j, 0))), F8(_mm512_sub_pd(at(i, 1), at(j, 1))));
+            let load = |part: &[f64]| F8(_mm512_loadu_pd(part.as_ptr().add(k)));
+            (V2::new(load(g.dx), load(g.dy)), load(g.r2), dv)
+        };
+        let c = law.contact(r, r2, dv, d);
+        let rows =
+            transpose([c.total.x, c.total.y, c.normal.x, c.normal.y, c.shear.x, c.shear.y].map(|p| p.0));
+        for (l, row) in rows.into_iter().enumerate() {
+            // SAFETY: a PairSum is 64-byte aligned, and k + 8 are within `forces`.
+            unsafe { _mm512_store_pd(forces.as_mut_ptr().add(k + l).cast(), row) };
+        }
+    }
+}
+
+/// Six vectors of eight as eight rows of [`PairSum`]: row l holds lane l of
+/// each, then two zeros.
+#[target_feature(enable = "avx512f")]
+#[inline]
+fn transpose(p: [__m512d; 6]) -> [__m512d; LANES] {
+    let zero = _mm512_setzero_pd();
+    // Each 128-bit chunk c of lo[f] holds lanes 2c of p[2f] and p[2f + 1]; of
+    // hi[f], lanes 2c + 1.
+    let lo: [__m512d; 3] = std::array::from_fn(|f| _mm512_unpacklo_pd(p[2 * f], p[2 * f + 1]));
+    let hi: [__m512d; 3] = std::array::from_fn(|f| _mm512_unpackhi_pd(p[2 * f], p[2 * f + 1]));
+    // Chunks 0, 1 (imm 0x44) or 2, 3 (0xee) of two vectors side by side, then
+    // chunk c of each of the three and a zero chunk (0x88 for c even, 0xdd odd).
+    let rows = |q: [__m512d; 3], m: usize| {
+        let (a, b) = if m < 2 {
+            (_mm512_shuffle_f64x2::<0x44>(q[0], q[1]), _mm512_shuffle_f64x2::<0x44>(q[2], zero))
+        } else {
+            (_mm512_shuffle_f64x2::<0xee>(q[0], q[1]), _mm512_shuffle_f64x2::<0xee>(q[2], zero))
+        };
+        if m & 1 == 0 { _mm512_shuffle_f64x2::<0x88>(a, b) } else { _mm512_shuffle_f64x2::<0xdd>(a, b) }
+    };
+    std::array::from_fn(|l| rows(if l & 1 == 0 { lo } else { hi }, l / 2))
+}
+
+/// [`Ring::apply`] with each sum's eight f64 added at once.
+///
+/// # Safety
+/// The processor has AVX-512F.
+#[target_feature(enable = "avx512f")]
+pub(super) unsafe fn apply(ring: &mut Ring, c: &Contacts, own: &std::ops::Range<usize>, to_i: bool) {
+    let with = |op: fn(__m512d, __m512d) -> __m512d| {
+        move |s: &mut PairSum, f: &PairSum| {
+            // SAFETY: a PairSum is eight f64, 64-byte aligned.
+            unsafe {
+                let to = s.0.as_mut_ptr();
+                _mm512_store_pd(to, op(_mm512_load_pd(to), _mm512_load_pd(f.0.as_ptr())));
+            }
+        }
+    };
+    ring.each(c, own, to_i, with(_mm512_add_pd), with(_mm512_sub_pd));
 }
