@@ -7,6 +7,7 @@
 //!   plus the pseudo-force -m y_b''(t). This is how LIGGGHTS is driven, since its
 //!   moving walls do not run in 2D.
 
+use super::real::{Real, V2};
 use super::state::State;
 use crate::Vec2;
 use serde::{Deserialize, Serialize};
@@ -71,13 +72,26 @@ impl WallsAt {
     /// wall's inward normal.
     #[inline(always)]
     pub fn distances(&self, x: Vec2) -> [(Wall, f64, Vec2); 3] {
-        [
-            (Wall::Bottom, x.y - self.bottom, Vec2::new(0.0, 1.0)),
-            (Wall::Left, x.x, Vec2::new(1.0, 0.0)),
-            (Wall::Right, self.width - x.x, Vec2::new(-1.0, 0.0)),
-        ]
+        let d = self.distances_of(V2::from(x));
+        std::array::from_fn(|w| (WALLS[w].0, d[w], WALLS[w].1))
     }
 
+    /// The centre-to-wall distances of [`WallsAt::distances`], for one particle
+    /// or several in vector lanes, in the order of [`WALLS`].
+    #[inline(always)]
+    pub fn distances_of<T: Real>(&self, x: V2<T>) -> [T; 3] {
+        [x.y - T::splat(self.bottom), x.x, T::splat(self.width) - x.x]
+    }
+}
+
+/// The walls in the order of [`WallsAt::distances`], with their inward normals.
+pub const WALLS: [(Wall, Vec2); 3] = [
+    (Wall::Bottom, Vec2::new(0.0, 1.0)),
+    (Wall::Left, Vec2::new(1.0, 0.0)),
+    (Wall::Right, Vec2::new(-1.0, 0.0)),
+];
+
+impl WallsAt {
     /// The closest wall to a particle at `x`, and its distance.
     pub fn closest(&self, x: Vec2) -> (Wall, f64) {
         let [a, b, c] = self.distances(x);

@@ -27,6 +27,8 @@ pub trait Real:
     fn lt(self, o: Self) -> Self::Mask;
     /// `a` where `mask` holds, else `b`.
     fn select(mask: Self::Mask, a: Self, b: Self) -> Self;
+    /// Whether `mask` holds anywhere.
+    fn any(mask: Self::Mask) -> bool;
 }
 
 impl Real for f64 {
@@ -47,6 +49,10 @@ impl Real for f64 {
     fn select(mask: bool, a: f64, b: f64) -> f64 {
         if mask { a } else { b }
     }
+    #[inline(always)]
+    fn any(mask: bool) -> bool {
+        mask
+    }
 }
 
 /// A vector in the plane over a [`Real`]: `Vec2`'s arithmetic, rounded as it rounds.
@@ -60,6 +66,15 @@ impl<T: Real> V2<T> {
     #[inline(always)]
     pub fn new(x: T, y: T) -> V2<T> {
         V2 { x, y }
+    }
+    #[inline(always)]
+    pub fn splat(v: Vec2) -> V2<T> {
+        V2::new(T::splat(v.x), T::splat(v.y))
+    }
+    /// `a` where `mask` holds, else `b`.
+    #[inline(always)]
+    pub fn select(mask: T::Mask, a: V2<T>, b: V2<T>) -> V2<T> {
+        V2::new(T::select(mask, a.x, b.x), T::select(mask, a.y, b.y))
     }
     /// x x' + y y', as `Vec2::dot`.
     #[inline(always)]

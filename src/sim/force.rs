@@ -161,9 +161,9 @@ impl<L: ContactLaw> ForceField<L> {
         Ok(sums)
     }
 
-    /// Finish a group of [`LANES`] particles: those with no wall in range in
-    /// vector lanes ([`lanes::finish`]), the rest one at a time, each booked into
-    /// its own part, so the sums are the same as [`ForceField::finish_each`]'s.
+    /// Finish a group of [`LANES`] particles in vector lanes ([`lanes::finish`]),
+    /// each booked into its own part, so the sums are the same as
+    /// [`ForceField::finish_each`]'s; a group with a fault is left to that.
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
     fn finish_lanes(
@@ -183,17 +183,15 @@ impl<L: ContactLaw> ForceField<L> {
             x_next: &mut fin.x_next[k..k + LANES],
             v_next: &mut fin.v_next[k..k + LANES],
         };
+        let parts = [&mut fin.sums.powers, &mut fin.sums.next];
         // SAFETY: `fused` makes its constants only where the processor has AVX-512F.
-        let Some(done) = (unsafe { lanes::finish(c, g, [&mut fin.sums.powers, &mut fin.sums.next]) }) else {
-            // Something is not finite: the scalar path finds the fault.
+        let Some(done) = (unsafe { lanes::finish(&self.law, &self.dissipation, c, g, parts) }) else {
+            // A fault: the scalar path finds it.
             return self.finish_each(fin, group, step);
         };
         fin.sums.moved = fin.sums.moved.max(done.moved);
-        // In order, so that the fast particles are noted in order.
         for (l, i) in group.enumerate() {
-            if done.finished >> l & 1 == 0 {
-                self.finish_each(fin, i..i + 1, step)?;
-            } else if done.fast >> l & 1 == 1 {
+            if done.fast >> l & 1 == 1 {
                 fin.fast.push(i as u32);
             }
         }
@@ -249,9 +247,7 @@ impl<L: ContactLaw> ForceField<L> {
             body: M * step.walls.body_accel,
             ledger: [step.ledger.wall, step.ledger.container],
             booked: [d.booked_at.wall, d.booked_at.container],
-            range: self.law.range(),
-            bottom: step.walls.bottom,
-            width: step.walls.width,
+            walls: *step.walls,
             fast_beyond: d.fast_beyond,
         })
     }
@@ -305,8 +301,6 @@ impl<L: ContactLaw> ForceField<L> {
         vi: Vec2,
         walls: &WallsAt,
     ) -> Result<ParticleForce, Fault> {
-        let range = self.law.range();
-        let diss = self.dissipation;
         let mut f = ParticleForce {
             pair_normal: pair.normal(),
             pair_shear: pair.shear(),
@@ -316,7 +310,8 @@ impl<L: ContactLaw> ForceField<L> {
         // Walls: the same law at the centre-to-wall distance, with the velocity
         // relative to the walls (which all move with the bottom).
         let rel = vi - Vec2::new(0.0, walls.velocity);
-        for (wall, distance, inward) in walls.distances(xi) {
+        let distances = walls.distances(xi);
+        for (wall, distance, _) in distances {
             if !(distance > 0.0) {
                 return Err(if distance.is_finite() {
                     Fault::ThroughWall { index: i, wall, distance }
@@ -324,12 +319,9 @@ impl<L: ContactLaw> ForceField<L> {
                     Fault::NotFinite { index: i }
                 });
             }
-            if distance < range {
-                let w = self.law.wall(distance, inward, rel, &diss);
-                f.wall_total += w.total;
-                f.wall_dissipation += w.dissipation;
-            }
         }
+        let w = self.law.walls(distances.map(|(_, d, e)| (d, e)), V2::from(rel), &self.dissipation);
+        (f.wall_total, f.wall_dissipation) = (w.total.into(), w.dissipation.into());
         f.total = pair.total() + f.wall_total + Vec2::new(0.0, M * walls.body_accel);
         if !(f.total.x.is_finite() && f.total.y.is_finite()) {
             return Err(Fault::NotFinite { index: i });
@@ -941,9 +933,10 @@ mod tests {
     }
 
     /// The vector finish (src/sim/force/lanes.rs) gives the scalar finish's bits:
-    /// positions, velocities, the ledger's powers, the largest displacement, and the
-    /// same fault where a velocity is not finite. A processor without AVX-512F never
-    /// runs the lanes, and cannot test them: it says so.
+    /// positions, velocities, the ledger's powers, the largest displacement, and
+    /// the same fault where a velocity is not finite or a disc is past the
+    /// bottom. A processor without AVX-512F never runs the lanes, and cannot test
+    /// them: it says so.
     #[test]
     fn the_vector_finish_gives_the_scalar_finishs_bits() {
         #[cfg(target_arch = "x86_64")]
@@ -955,13 +948,19 @@ mod tests {
         let wca = ForceField { law: Wca, dissipation: Dissipation::new(2.0, 1.0) };
         let mut bad = v.clone();
         bad[x.len() / 2 + 3] = Vec2::new(f64::NAN, 0.0);
+        // A disc of the bottom row a little below the bottom.
+        let mut through = x.clone();
+        through[40].y = w.bottom - 0.01;
         let run = |scalar: bool| {
             SCALAR_ONLY.store(scalar, std::sync::atomic::Ordering::Relaxed);
             let r = [
                 fused_step(&field, &x, &v, &w, &mut Scratch::default()),
                 fused_step(&wca, &x, &v, &w, &mut Scratch::default()),
             ];
-            let fault = fused_step(&field, &x, &bad, &w, &mut Scratch::default()).0;
+            let fault = [
+                fused_step(&field, &x, &bad, &w, &mut Scratch::default()).0,
+                fused_step(&field, &through, &v, &w, &mut Scratch::default()).0,
+            ];
             SCALAR_ONLY.store(false, std::sync::atomic::Ordering::Relaxed);
             (r, fault)
         };
@@ -971,7 +970,8 @@ mod tests {
             assert_eq!(format!("{:?}", a.0), format!("{:?}", b.0));
             assert_eq!((&a.1, &a.2), (&b.1, &b.2));
         }
-        assert!(matches!(scalar_fault, Err(Fault::NotFinite { .. })), "{scalar_fault:?}");
+        assert!(matches!(scalar_fault[0], Err(Fault::NotFinite { .. })), "{scalar_fault:?}");
+        assert!(matches!(scalar_fault[1], Err(Fault::ThroughWall { index: 40, .. })), "{scalar_fault:?}");
         assert_eq!(lanes_fault, scalar_fault);
     }
 

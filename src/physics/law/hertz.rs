@@ -2,7 +2,6 @@
 
 use super::engine::{EngineLaw, granular};
 use super::{Contact, ContactLaw, WallContact, granular_wall, projected_contact};
-use crate::Vec2;
 use crate::physics::D;
 use crate::physics::dissipation::Dissipation;
 use crate::physics::real::{Real, V2};
@@ -68,9 +67,9 @@ impl ContactLaw for Hertz {
     }
     /// On a wall R_eff = d/2: k_N = (5/2) k / sqrt(d/2).
     #[inline(always)]
-    fn wall(&self, distance: f64, e: Vec2, rel: Vec2, d: &Dissipation) -> WallContact {
+    fn wall<T: Real>(&self, distance: T, e: V2<T>, rel: V2<T>, d: &Dissipation) -> WallContact<T> {
         let kn = self.k_n(R_WALL);
-        granular_wall(|overlap| push(kn, R_WALL, overlap), distance, e, rel.dot(&e), rel, d)
+        granular_wall(|overlap| push(kn, R_WALL, overlap), distance, e, rel, d)
     }
 }
 

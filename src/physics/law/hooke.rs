@@ -2,7 +2,6 @@
 
 use super::engine::{AtomStyle, EngineLaw, GRANULAR_PLANE, NEVER_BINDING_MU, engine_number, granular};
 use super::{Contact, ContactLaw, WallContact, granular_wall, projected_contact};
-use crate::Vec2;
 use crate::physics::dissipation::Dissipation;
 use crate::physics::real::{Real, V2};
 use crate::physics::{D, M};
@@ -82,8 +81,8 @@ impl ContactLaw for Hooke {
         projected_contact(|overlap| overlap * self.k, r, r2, dv, d)
     }
     #[inline(always)]
-    fn wall(&self, distance: f64, e: Vec2, rel: Vec2, d: &Dissipation) -> WallContact {
-        granular_wall(|overlap| self.k * overlap, distance, e, rel.dot(&e), rel, d)
+    fn wall<T: Real>(&self, distance: T, e: V2<T>, rel: V2<T>, d: &Dissipation) -> WallContact<T> {
+        granular_wall(|overlap| overlap * self.k, distance, e, rel, d)
     }
 }
 

@@ -65,10 +65,27 @@ pub trait ContactLaw: Copy + Send + Sync + 'static {
     }
 
     /// A wall at centre-to-wall `distance` (< range) with inward normal `e`, for a
-    /// particle moving at `rel` relative to it. By default the paper's form.
+    /// particle moving at `rel` relative to it; for one particle or several in
+    /// vector lanes, as [`ContactLaw::contact`].
+    fn wall<T: Real>(&self, distance: T, e: V2<T>, rel: V2<T>, d: &Dissipation) -> WallContact<T>;
+
+    /// The walls' force on a particle moving at `rel` relative to them, given
+    /// each wall's centre-to-wall distance and inward normal: the sum of
+    /// [`ContactLaw::wall`] over the walls in range, in their order (in lanes,
+    /// each lane's own walls; a wall no lane is near is not computed).
     #[inline(always)]
-    fn wall(&self, distance: f64, e: Vec2, rel: Vec2, d: &Dissipation) -> WallContact {
-        paper_wall(self.force(distance), e, rel.dot(&e), rel, d)
+    fn walls<T: Real>(&self, walls: [(T, Vec2); 3], rel: V2<T>, d: &Dissipation) -> WallContact<T> {
+        let zero = V2::new(T::splat(0.0), T::splat(0.0));
+        let mut sum = WallContact { total: zero, dissipation: zero };
+        for (distance, e) in walls {
+            let near = distance.lt(T::splat(self.range()));
+            if T::any(near) {
+                let w = self.wall(distance, V2::splat(e), rel, d);
+                sum.total = V2::select(near, sum.total + w.total, sum.total);
+                sum.dissipation = V2::select(near, sum.dissipation + w.dissipation, sum.dissipation);
+            }
+        }
+        sum
     }
 
     /// Everything one contact exerts on i: separation `r` = x_i - x_j (|r|^2 = r2 <
@@ -77,11 +94,12 @@ pub trait ContactLaw: Copy + Send + Sync + 'static {
     fn contact<T: Real>(&self, r: V2<T>, r2: T, dv: V2<T>, d: &Dissipation) -> Contact<T>;
 }
 
-/// The force of a wall on a particle, and its dissipative part (Eqs. 3, 4).
+/// The force of a wall on a particle (or on several, side by side), and its
+/// dissipative part (Eqs. 3, 4).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct WallContact {
-    pub total: Vec2,
-    pub dissipation: Vec2,
+pub struct WallContact<T = f64> {
+    pub total: V2<T>,
+    pub dissipation: V2<T>,
 }
 
 /// The force of one contact on a particle (or of several, side by side), with
@@ -99,9 +117,10 @@ pub struct Contact<T = f64> {
 /// inward normal `e` (an axis), and Eqs. (3), (4) with the velocity `rel`
 /// relative to the wall, whose normal part is `vn = rel.e`.
 #[inline(always)]
-fn paper_wall(push: f64, e: Vec2, vn: f64, rel: Vec2, d: &Dissipation) -> WallContact {
-    let dissipation = (-d.gamma_n * M * vn) * e - d.gamma_s * M * (rel - vn * e);
-    WallContact { total: push * e + dissipation, dissipation }
+fn paper_wall<T: Real>(push: T, e: V2<T>, rel: V2<T>, d: &Dissipation) -> WallContact<T> {
+    let vn = rel.dot(e);
+    let dissipation = e * (vn * (-d.gamma_n * M)) - (rel - e * vn) * T::splat(d.gamma_s * M);
+    WallContact { total: e * push + dissipation, dissipation }
 }
 
 /// A wall in the arithmetic of LAMMPS's and LIGGGHTS's granular walls: a plane
@@ -115,26 +134,23 @@ fn paper_wall(push: f64, e: Vec2, vn: f64, rel: Vec2, d: &Dissipation) -> WallCo
 /// the normal stays the wall's and the overlap d - distance keeps growing, so the
 /// force is monotone in the overlap; before the plane the arithmetic is the engines'.
 #[inline(always)]
-fn granular_wall(
-    push: impl Fn(f64) -> f64,
-    distance: f64,
-    e: Vec2,
-    vn: f64,
-    rel: Vec2,
+fn granular_wall<T: Real>(
+    push: impl Fn(T) -> T,
+    distance: T,
+    e: V2<T>,
+    rel: V2<T>,
     d: &Dissipation,
-) -> WallContact {
-    let radius = 0.5 * D;
-    let dy = distance - radius;
-    let (r, n) = if dy > 0.0 {
-        let r = (dy * dy).sqrt();
-        (r, dy * (1.0 / r))
-    } else {
-        (dy, 1.0)
-    };
-    let v_n = vn * n;
-    let (normal, damp, keep) = d.normal_force(push(radius - r), -d.gamma_n * M * v_n);
-    let shear = -d.gamma_s * M * (rel - (v_n * n) * e) * keep;
-    WallContact { total: (normal * n) * e + shear, dissipation: (damp * n) * e + shear }
+) -> WallContact<T> {
+    let (zero, one) = (T::splat(0.0), T::splat(1.0));
+    let dy = distance - T::splat(0.5 * D);
+    // Both sides of the plane are computed; each lane keeps its own.
+    let before = zero.lt(dy);
+    let r = T::select(before, (dy * dy).sqrt(), dy);
+    let n = T::select(before, dy * (one / r), one);
+    let v_n = rel.dot(e) * n;
+    let (normal, damp, keep) = d.normal_force(push(T::splat(0.5 * D) - r), v_n * (-d.gamma_n * M));
+    let shear = (rel - e * (v_n * n)) * T::splat(-d.gamma_s * M) * keep;
+    WallContact { total: e * (normal * n) + shear, dissipation: e * (damp * n) + shear }
 }
 
 /// Eqs. (3), (4) for laws that need |r| anyway, in the arithmetic LAMMPS's pair

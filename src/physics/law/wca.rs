@@ -2,7 +2,6 @@
 
 use super::engine::{AtomStyle, EngineLaw, engine_number};
 use super::{Contact, ContactLaw, WallContact, paper_wall};
-use crate::Vec2;
 use crate::physics::dissipation::Dissipation;
 use crate::physics::real::{Real, V2};
 use crate::physics::{D, EPS, M};
@@ -67,11 +66,11 @@ impl ContactLaw for Wca {
     /// Eq. (2) at the wall distance as LAMMPS's wall/lj126 computes it, Eqs. (3), (4)
     /// as the paper writes them (as the deck's addforce does).
     #[inline(always)]
-    fn wall(&self, distance: f64, e: Vec2, rel: Vec2, d: &Dissipation) -> WallContact {
-        let rinv = 1.0 / distance;
+    fn wall<T: Real>(&self, distance: T, e: V2<T>, rel: V2<T>, d: &Dissipation) -> WallContact<T> {
+        let rinv = T::splat(1.0) / distance;
         let r2inv = rinv * rinv;
         let r6inv = r2inv * r2inv * r2inv;
-        paper_wall(r6inv * (12.0 * r6inv - 6.0) * rinv, e, rel.dot(&e), rel, d)
+        paper_wall(r6inv * (r6inv * 12.0 - T::splat(6.0)) * rinv, e, rel, d)
     }
     /// Eqs. (2)-(4) with the one reciprocal 1/r^2 they all need.
     #[inline(always)]
