@@ -13,7 +13,6 @@
 //! barriers, each datum is either only read, by anyone, or written by exactly
 //! one member (its owner in that phase) and read by no other.
 
-use crossbeam_utils::Backoff;
 use std::cell::UnsafeCell;
 use std::marker::PhantomData;
 use std::ops::Range;
@@ -244,6 +243,9 @@ struct Barrier {
 }
 
 impl Barrier {
+    /// Pauses before a waiting member yields: ~1 ms.
+    const SPINS: u32 = 20_000;
+
     fn new(size: usize) -> Barrier {
         Barrier {
             size,
@@ -262,11 +264,19 @@ impl Barrier {
             self.generation.store(generation.wrapping_add(1), Ordering::Release);
             return;
         }
-        let backoff = Backoff::new();
+        // Checked at every pause (~0.05 µs) for the first SPINS, since a step's
+        // wait is a few µs at most and a growing backoff would oversleep it;
+        // then the core is offered to others between checks.
+        let mut spins = 0u32;
         while self.generation.load(Ordering::Acquire) == generation {
             // A member that panicked will never arrive: fail instead of hanging.
             assert!(!self.poisoned.load(Ordering::Relaxed), "another member of the thread team panicked");
-            backoff.snooze();
+            if spins < Self::SPINS {
+                spins += 1;
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
         }
     }
 }
