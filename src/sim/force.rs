@@ -580,7 +580,8 @@ pub struct Scratch {
 }
 
 /// Particles a half's step takes at a time (see [`ForceField::half_step`]): with
-/// their lists, contacts and pair sums, ~0.6 MB, well inside the L2 cache.
+/// their lists, contacts and pair sums, ~1 MB, inside a 2 MB L2 cache (512 and
+/// 1024 ran at the same speed on a bed of 10^5).
 const STRETCH: usize = 2048;
 
 /// A half's working memory in a step (see [`ForceField::half_step`]).
