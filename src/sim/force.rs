@@ -129,6 +129,8 @@ impl<L: ContactLaw> ForceField<L> {
         step: &HalfStep,
     ) -> Result<HalfSums, Fault> {
         let own = half.particles.clone();
+        // The contact kernels gather velocities at the indices `touching` checked against x.
+        assert_eq!(x.len(), v.len());
         // The live sums span a stretch and the reach beyond it, or the whole half.
         let (contacts, mut ring) = work.parts((STRETCH + reach).min(own.len()));
         fast.clear();

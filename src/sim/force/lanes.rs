@@ -187,8 +187,9 @@ pub unsafe fn finish<L: ContactLaw>(
     Some(Finished { fast, moved: _mm512_reduce_max_pd(moved) })
 }
 
-/// Eight f64 in AVX-512 lanes, as a [`Real`]: made only by [`contacts`], which
-/// runs where the processor has AVX-512F, so its operations run only there.
+/// Eight f64 in AVX-512 lanes, as a [`Real`]: made only inside this module's
+/// kernels, which run where the processor has AVX-512F, so its operations run
+/// only there.
 #[derive(Clone, Copy)]
 struct F8(__m512d);
 
@@ -283,9 +284,7 @@ pub unsafe fn contacts<L: ContactLaw>(
     forces: &mut [PairSum],
 ) {
     let whole = g.len.next_multiple_of(LANES);
-    debug_assert!(
-        forces.len() >= whole && g.pairs.len().min(g.dx.len()).min(g.dy.len()).min(g.r2.len()) >= whole
-    );
+    assert!(forces.len() >= whole && g.pairs.len().min(g.dx.len()).min(g.dy.len()).min(g.r2.len()) >= whole);
     let base = v.as_ptr().cast::<f64>();
     let zero = _mm512_setzero_pd();
     for k in (0..g.len).step_by(LANES) {
