@@ -1,8 +1,7 @@
 //! Normal and shear dissipation, Eqs. (3) and (4).
 
 use super::M;
-use super::real::Real;
-use crate::Vec2;
+use super::real::{Real, V2};
 use serde::{Deserialize, Serialize};
 
 /// Where a granular contact's damping would make its normal force attract.
@@ -57,23 +56,25 @@ impl Dissipation {
         }
     }
 
-    /// Eq. (3): normal dissipation force on i, for separation `r` (x_i - x_j) and
-    /// relative velocity `v` (v_i - v_j). Uses |r|^2 only, as the paper writes it.
+    /// Eq. (3): normal dissipation force on i, for separation `r` (x_i - x_j),
+    /// `s2` = 1/|r|^2 and relative velocity `v` (v_i - v_j). Uses |r|^2 only, as
+    /// the paper writes it; for one contact or several in vector lanes.
     #[inline(always)]
-    pub fn normal(&self, r: Vec2, r2: f64, v: Vec2) -> Vec2 {
-        (-self.gamma_n * M * v.dot(&r) / r2) * r
+    pub fn normal<T: Real>(&self, r: V2<T>, s2: T, v: V2<T>) -> V2<T> {
+        r * (v.dot(r) * (-self.gamma_n * M) * s2)
     }
     /// Eq. (4): shear dissipation force on i, with t = (-r_y, r_x).
     #[inline(always)]
-    pub fn shear(&self, r: Vec2, r2: f64, v: Vec2) -> Vec2 {
-        let t = Vec2::new(-r.y, r.x);
-        (-self.gamma_s * M * v.dot(&t) / r2) * t
+    pub fn shear<T: Real>(&self, r: V2<T>, s2: T, v: V2<T>) -> V2<T> {
+        let t = r.perp();
+        t * (v.dot(t) * (-self.gamma_s * M) * s2)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Vec2;
     use approx::assert_relative_eq;
 
     #[test]
@@ -95,13 +96,18 @@ mod tests {
         let diss = Dissipation::new(2.0, 3.0);
         let r = Vec2::new(0.6, 0.8);
         let v = Vec2::new(1.0, -2.0);
+        let (rr, vv) = (V2::from(r), V2::from(v));
         // rhat = (0.6, 0.8): v.rhat = -1.0; that = (-0.8, 0.6): v.that = -2.0.
-        let fnorm = diss.normal(r, 1.0, v);
+        let fnorm = Vec2::from(diss.normal(rr, 1.0, vv));
         assert_relative_eq!(fnorm, Vec2::new(2.0 * 0.6, 2.0 * 0.8), max_relative = 1e-15);
-        let fs = diss.shear(r, 1.0, v);
+        let fs = Vec2::from(diss.shear(rr, 1.0, vv));
         assert_relative_eq!(fs, Vec2::new(3.0 * 2.0 * -0.8, 3.0 * 2.0 * 0.6), max_relative = 1e-15);
         // Scaling r must not change the forces: they depend on the direction only.
-        assert_relative_eq!(diss.normal(2.0 * r, 4.0, v), fnorm, max_relative = 1e-15);
+        assert_relative_eq!(
+            Vec2::from(diss.normal(V2::from(2.0 * r), 0.25, vv)),
+            fnorm,
+            max_relative = 1e-15
+        );
         // Dissipation never adds energy: f . v <= 0.
         assert!((fnorm + fs).dot(&v) < 0.0);
     }

@@ -77,9 +77,7 @@ impl ContactLaw for Wca {
     fn contact<T: Real>(&self, r: V2<T>, r2: T, dv: V2<T>, d: &Dissipation) -> Contact<T> {
         let s2 = T::splat(1.0) / r2;
         let s6 = s2 * s2 * s2;
-        let t = r.perp();
-        let normal = r * (dv.dot(r) * (-d.gamma_n * M) * s2);
-        let shear = t * (dv.dot(t) * (-d.gamma_s * M) * s2);
+        let (normal, shear) = (d.normal(r, s2, dv), d.shear(r, s2, dv));
         Contact { total: r * (s6 * (s6 * 12.0 - T::splat(6.0)) * s2) + normal + shear, normal, shear }
     }
 }
