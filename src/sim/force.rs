@@ -266,16 +266,9 @@ impl<L: ContactLaw> ForceField<L> {
     fn each_contact(&self, v: &[Vec2], work: &mut Contacts) {
         #[cfg(target_arch = "x86_64")]
         if vector_lanes() {
-            let g = lanes::Geometry {
-                pairs: &work.pairs,
-                dx: &work.dx,
-                dy: &work.dy,
-                r2: &work.r2,
-                len: work.len,
-            };
-            // SAFETY: `vector_lanes` found AVX-512F; `room` made every part hold
-            // len + SLACK, a whole number of LANES beyond len.
-            return unsafe { lanes::contacts(&self.law, &self.dissipation, v, g, &mut work.forces) };
+            // SAFETY: `vector_lanes` found AVX-512F; `touching` checked the pairs'
+            // indices against x, which `half_step` asserts is as long as v.
+            return unsafe { lanes::contacts(&self.law, &self.dissipation, v, work) };
         }
         self.contacts_one_at_a_time(v, work);
     }
@@ -895,8 +888,8 @@ mod tests {
     use crate::physics::law::{Hertz, Hooke, Wca};
     use approx::assert_relative_eq;
 
-    /// Makes every fused step finish its particles one at a time (see
-    /// `ForceField::fused`); tests that do not set it get the same bits either way.
+    /// Makes the force pass take its scalar paths (see `vector_lanes`); tests
+    /// that do not set it get the same bits either way.
     pub static SCALAR_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
     /// What a step returned, and the state it left.

@@ -14,7 +14,6 @@ use crate::physics::container::{WALLS, WallsAt};
 use crate::physics::dissipation::Dissipation;
 use crate::physics::law::{ContactLaw, WallContact};
 use crate::physics::real::{Real, V2};
-use crate::sim::touching::Pair;
 use std::arch::x86_64::*;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -257,34 +256,18 @@ impl Real for F8 {
     }
 }
 
-/// The touching pairs of a stretch and their separations, as
-/// `touching::touching` left them, the first `len` of each part.
-pub struct Geometry<'a> {
-    pub pairs: &'a [Pair],
-    pub dx: &'a [f64],
-    pub dy: &'a [f64],
-    pub r2: &'a [f64],
-    pub len: usize,
-}
-
-/// Each touching pair's force on its i by the law's formula in eight lanes,
-/// into `forces`; the lanes past `len` of a last vector leave whatever they
-/// computed from what lies there.
+/// The force of each touching pair of `g` (as `touching::touching` left them)
+/// on its i, by the law's formula in eight lanes, into `g.forces`; the lanes
+/// past `len` of a last vector leave whatever they computed from what lies there.
 ///
 /// # Safety
-/// The processor has AVX-512F; every part of `g` and `forces` holds `len`
-/// rounded up to [`LANES`], and every index in the first `len` pairs is within
-/// `v` (as `touching` checked them against positions of the same length).
+/// The processor has AVX-512F, and every index in the first `len` pairs is
+/// within `v` (as `touching` checked them against positions of the same length).
 #[target_feature(enable = "avx512f")]
-pub unsafe fn contacts<L: ContactLaw>(
-    law: &L,
-    d: &Dissipation,
-    v: &[Vec2],
-    g: Geometry,
-    forces: &mut [PairSum],
-) {
+pub(super) unsafe fn contacts<L: ContactLaw>(law: &L, d: &Dissipation, v: &[Vec2], g: &mut Contacts) {
     let whole = g.len.next_multiple_of(LANES);
-    assert!(forces.len() >= whole && g.pairs.len().min(g.dx.len()).min(g.dy.len()).min(g.r2.len()) >= whole);
+    assert!(g.forces.len().min(g.pairs.len()).min(g.dx.len()).min(g.dy.len()).min(g.r2.len()) >= whole);
+    let forces = &mut g.forces;
     let base = v.as_ptr().cast::<f64>();
     let zero = _mm512_setzero_pd();
     for k in (0..g.len).step_by(LANES) {
@@ -300,7 +283,7 @@ pub unsafe fn contacts<L: ContactLaw>(
             let at = |p: __m256i, part: usize| _mm512_mask_i32gather_pd::<8>(zero, live, p, base.add(part));
             let dv = V2::new(F8(_mm512_sub_pd(at(i, 0), at(j, 0))), F8(_mm512_sub_pd(at(i, 1), at(j, 1))));
             let load = |part: &[f64]| F8(_mm512_loadu_pd(part.as_ptr().add(k)));
-            (V2::new(load(g.dx), load(g.dy)), load(g.r2), dv)
+            (V2::new(load(&g.dx), load(&g.dy)), load(&g.r2), dv)
         };
         let c = law.contact(r, r2, dv, d);
         let rows =
