@@ -82,6 +82,12 @@ impl WallsAt {
     pub fn distances_of<T: Real>(&self, x: V2<T>) -> [T; 3] {
         [x.y - T::splat(self.bottom), x.x, T::splat(self.width) - x.x]
     }
+
+    /// The closest wall to a particle at `x`, and its distance.
+    pub fn closest(&self, x: Vec2) -> (Wall, f64) {
+        let [a, b, c] = self.distances(x);
+        [b, c].into_iter().fold((a.0, a.1), |best, w| if w.1 < best.1 { (w.0, w.1) } else { best })
+    }
 }
 
 /// The walls in the order of [`WallsAt::distances`], with their inward normals.
@@ -90,14 +96,6 @@ pub const WALLS: [(Wall, Vec2); 3] = [
     (Wall::Left, Vec2::new(1.0, 0.0)),
     (Wall::Right, Vec2::new(-1.0, 0.0)),
 ];
-
-impl WallsAt {
-    /// The closest wall to a particle at `x`, and its distance.
-    pub fn closest(&self, x: Vec2) -> (Wall, f64) {
-        let [a, b, c] = self.distances(x);
-        [b, c].into_iter().fold((a.0, a.1), |best, w| if w.1 < best.1 { (w.0, w.1) } else { best })
-    }
-}
 
 impl Container {
     /// y_b(t) = A sin(2 pi t), the lab-frame bottom height.

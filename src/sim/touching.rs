@@ -86,6 +86,7 @@ mod lanes {
         let bound = _mm256_set1_epi32(i32::try_from(x.len()).expect("at most 2^31 particles"));
         let base = x.as_ptr().cast::<f64>();
         let limit = _mm512_set1_pd(range2);
+        let room = out.len();
         let mut len = 0;
         for k in (0..full).step_by(LANES) {
             // SAFETY: k + 8 <= n entries of i and j.
@@ -115,7 +116,7 @@ mod lanes {
             );
             // Whole vectors are stored, the touching entries first: len + 8 <= k
             // + 8 <= n + SLACK, inside out, and the rest is overwritten or past len.
-            assert!(len + LANES <= out.len());
+            assert!(len + LANES <= room);
             unsafe {
                 _mm512_storeu_si512(
                     out.pairs.as_mut_ptr().add(len).cast(),
