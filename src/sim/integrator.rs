@@ -128,7 +128,14 @@ impl Simulation {
             ledger: Ledger::default(),
         };
         let mut sim = Simulation::assemble(setup, start);
-        sim.nl.build(&sim.x).map_err(|e| sim.grid_error(e))?;
+        let (v, id) = (Disjoint::new(&mut sim.v), Disjoint::new(&mut sim.id));
+        // SAFETY: the build calls this on this thread alone, and nothing else holds v or id.
+        let others = |order: &[u32]| unsafe {
+            permute(v.part(0..order.len()), order);
+            permute(id.part(0..order.len()), order);
+        };
+        let built = sim.nl.build_sorted(&mut sim.x, &others);
+        built.map_err(|e| sim.grid_error(e))?;
         // LAMMPS's setup: forces at t = 0 from the initial velocities; nothing booked.
         sim.compute_forces(0.0, LedgerVelocities { wall: 0.0, container: 0.0 })?;
         Ok(sim)

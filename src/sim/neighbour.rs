@@ -287,9 +287,24 @@ impl NeighbourList {
 
     /// Build the list at positions x, on this thread: the team build with a team of one.
     pub fn build(&mut self, x: &[Vec2]) -> Result<(), GridTooLarge> {
+        self.build_alone(&Positions::Fixed(x))
+    }
+
+    /// Build the list at positions x after putting the particles in cell order
+    /// (see [`Positions::Sorted`]), `others` putting their other arrays in the same
+    /// order: a run's first steps are then as fast as those after its first build.
+    pub fn build_sorted(
+        &mut self,
+        x: &mut [Vec2],
+        others: &(dyn Fn(&[u32]) + Sync),
+    ) -> Result<(), GridTooLarge> {
+        self.build_alone(&Positions::Sorted { x: &Disjoint::new(x), others })
+    }
+
+    fn build_alone(&mut self, x: &Positions) -> Result<(), GridTooLarge> {
         let mut binned = Ok(());
         let (list, slot) = (Phased::new(self), Phased::new(&mut binned));
-        Team::new(1).run(|m| NeighbourList::build_shared(&list, &slot, &Positions::Fixed(x), m))
+        Team::new(1).run(|m| NeighbourList::build_shared(&list, &slot, x, m))
     }
 
     /// The same build shared by a team: the leader bins (and reorders, when the
