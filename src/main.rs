@@ -125,12 +125,12 @@ enum Command {
         /// Cycles timed per configuration.
         #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=1000))]
         cycles: u64,
-        /// Particle counts for the scaling table.
+        /// Particle counts for the scaling table (each timed over one whole cycle, ten times).
         #[arg(
             long,
             value_delimiter = ',',
             default_value = "300,1470,10000,100000",
-            value_parser = clap::value_parser!(u64).range(1..=10_000_000)
+            value_parser = clap::value_parser!(u64).range(1..=1_000_000)
         )]
         scaling: Vec<u64>,
         #[arg(long, default_value = "reference/bench.csv")]

@@ -355,7 +355,8 @@ fn every_cli_error_path_says_what_is_wrong_without_panicking() {
         (&["sweep", "s.toml", "--jobs", "0"], 2, "0 is not in 1..=1024"),
         (&["sweep", "s.toml", "--out", "other-sweep"], 1, "choose another --out"),
         (&["paper", "--sweeps", "nowhere", "--out", "p"], 1, "cannot read the sweep file"),
-        (&["bench", "--scaling", "0"], 2, "0 is not in 1..=10000000"),
+        (&["bench", "--scaling", "0"], 2, "0 is not in 1..=1000000"),
+        (&["bench", "--scaling", "2000000"], 2, "2000000 is not in 1..=1000000"),
         (&["bench", "--cycles", "0"], 2, "0 is not in 1..=1000"),
     ];
     for (args, code, says) in cases {

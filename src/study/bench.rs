@@ -18,6 +18,11 @@ use std::time::Instant;
 /// Repeats of each timed configuration.
 const REPEATS: usize = 5;
 
+/// Cycles every bed is run before it is timed, the scaling table's too: after
+/// one, the bed of 10^5 was still settling from its lattice, and its list was
+/// built 7 times in its first 200 steps against 4 after 800 more.
+const SETTLE_CYCLES: u64 = 5;
+
 #[derive(Debug, Clone)]
 pub struct Measurement {
     pub code: String,
@@ -260,7 +265,7 @@ pub fn bench(
          (rounds) |\n|---|---|---|---|---|---|---|---|\n",
     );
     for scene in scenes {
-        let lab = equilibrated(scene, 5)?;
+        let lab = equilibrated(scene, SETTLE_CYCLES)?;
         let steps = cycles * scene.steps_per_cycle;
         let side = SideBySide::measure(scene, &lab, cycles, REPEATS, work)?;
         let _ = writeln!(
@@ -346,8 +351,11 @@ pub fn bench(
         let mut s = scene.clone();
         s.n = m;
         s.width = (m as f64 / 9.8).max(10.0);
-        let lab = equilibrated(&s, 1)?;
-        let steps = (3_000_000 / m as u64).clamp(200, 5000);
+        let lab = equilibrated(&s, SETTLE_CYCLES)?;
+        // A whole cycle at every N: the impact at a cycle's start builds the list
+        // most, and the first 200 steps of the bed of 10^5 ran at 3.6 x 10^7 against
+        // 4.3-4.6 x 10^7 over the whole cycle.
+        let steps = scene.steps_per_cycle;
         let bytes = time_native(&s, &lab, steps, 1, run_block)?.2;
         let a = best_of(&mut || Ok(time_native(&s, &lab, steps, 1, run_block)?.0))?;
         let b = best_of(&mut || Ok(time_native(&s, &lab, steps, 2, run_block)?.0))?;
