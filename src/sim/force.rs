@@ -136,9 +136,8 @@ impl<L: ContactLaw> ForceField<L> {
         fast.clear();
         let range2 = self.law.range() * self.law.range();
         contacts.keep_touching(x, crossing, range2);
-        self.each_contact(v, contacts);
         // Their i are the other half's.
-        ring.apply(contacts, &own, false);
+        self.add_contacts(v, contacts, &mut ring, &own, false);
         let [x_next, v_next] = next;
         let mut fin = Finishing { x, v, half, ring, x_next, v_next, out, fast, sums: HalfSums::default() };
         let fused = self.fused(step);
@@ -146,8 +145,7 @@ impl<L: ContactLaw> ForceField<L> {
             let stretch = first..(first + STRETCH).min(own.end);
             let (i, j) = half.entries_of(stretch.clone());
             contacts.keep_touching_listed(x, i, j, range2);
-            self.each_contact(v, contacts);
-            fin.ring.apply(contacts, &own, true);
+            self.add_contacts(v, contacts, &mut fin.ring, &own, true);
             for group in stretch.clone().step_by(LANES) {
                 let group = group..(group + LANES).min(stretch.end);
                 match &fused {
@@ -259,23 +257,37 @@ impl<L: ContactLaw> ForceField<L> {
         None
     }
 
-    /// Each gathered contact's force on its i, eight at a time in vector lanes
-    /// where the processor has AVX-512F (the law's formula, its operations lane
-    /// by lane, so the same bits).
+    /// Each gathered contact's force on its i, added to its i's sum (where
+    /// `to_i`) and taken from its j's (where j is the half's `own`), in order. In
+    /// vector lanes where the processor has AVX-512F: the law's formula eight
+    /// contacts at a time, its operations lane by lane, and each sum's eight f64
+    /// added at once, so the same bits as one contact and one f64 at a time.
     #[inline(always)]
-    fn each_contact(&self, v: &[Vec2], work: &mut Contacts) {
+    fn add_contacts(
+        &self,
+        v: &[Vec2],
+        work: &mut Contacts,
+        ring: &mut Ring,
+        own: &std::ops::Range<usize>,
+        to_i: bool,
+    ) {
         #[cfg(target_arch = "x86_64")]
         if vector_lanes() {
             // SAFETY: `vector_lanes` found AVX-512F; `touching` checked the pairs'
             // indices against x, which `half_step` asserts is as long as v.
-            return unsafe { lanes::contacts(&self.law, &self.dissipation, v, work) };
+            return unsafe { lanes::contacts(&self.law, &self.dissipation, v, work, ring, own, to_i) };
         }
         self.contacts_one_at_a_time(v, work);
+        ring.each(work, own, to_i);
     }
 
-    /// [`ForceField::each_contact`]'s forces, one contact at a time.
+    /// Each gathered contact's force on its i, one contact at a time.
     #[inline(always)]
     fn contacts_one_at_a_time(&self, v: &[Vec2], work: &mut Contacts) {
+        // Only this path keeps each contact's force.
+        if work.forces.len() < work.len {
+            work.forces.resize(work.len, PairSum::default());
+        }
         for k in 0..work.len {
             let [i, j] = work.pairs[k];
             let r = V2::new(work.dx[k], work.dy[k]);
@@ -492,6 +504,7 @@ struct HalfStep<'w> {
 pub const LANES: usize = 8;
 
 /// The powers of a half's particles in [`LANES`] interleaved parts.
+#[repr(C, align(64))]
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PowerParts {
     pub pair_normal: [f64; LANES],
@@ -641,35 +654,33 @@ impl Ring<'_> {
     fn take(&mut self, k: usize) -> PairSum {
         std::mem::take(self.at(k))
     }
-    /// Each contact of `c` added to its i's sum (where `to_i`) and taken from
-    /// its j's (where j is the half's `own`), in order: one vector a sum in lanes
-    /// where the processor has AVX-512F, the same bits as one f64 at a time.
+    /// Each contact of `c` (its force in `c.forces`) added to its i's sum (where
+    /// `to_i`) and taken from its j's (where j is the half's `own`), in order.
     #[inline(always)]
-    fn apply(&mut self, c: &Contacts, own: &std::ops::Range<usize>, to_i: bool) {
-        #[cfg(target_arch = "x86_64")]
-        if vector_lanes() {
-            // SAFETY: `vector_lanes` found AVX-512F.
-            return unsafe { lanes::apply(self, c, own, to_i) };
+    fn each(&mut self, c: &Contacts, own: &std::ops::Range<usize>, to_i: bool) {
+        for (&pair, f) in c.pairs[..c.len].iter().zip(&c.forces) {
+            self.add(pair, f, own, to_i, PairSum::add, PairSum::sub);
         }
-        self.each(c, own, to_i, PairSum::add, PairSum::sub);
     }
-    /// [`Ring::apply`] with the given ways to add and to subtract.
+    /// One contact's force `f` added as [`Ring::each`] adds it, with the given
+    /// ways to add and to subtract.
     #[inline(always)]
-    fn each(
+    fn add<F>(
         &mut self,
-        c: &Contacts,
+        [i, j]: Pair,
+        f: F,
         own: &std::ops::Range<usize>,
         to_i: bool,
-        add: impl Fn(&mut PairSum, &PairSum),
-        sub: impl Fn(&mut PairSum, &PairSum),
-    ) {
-        for (&[i, j], f) in c.pairs[..c.len].iter().zip(&c.forces) {
-            if to_i {
-                add(self.at(i as usize - own.start), f);
-            }
-            if (j as usize) < own.end {
-                sub(self.at(j as usize - own.start), f);
-            }
+        add: impl Fn(&mut PairSum, F),
+        sub: impl Fn(&mut PairSum, F),
+    ) where
+        F: Copy,
+    {
+        if to_i {
+            add(self.at(i as usize - own.start), f);
+        }
+        if (j as usize) < own.end {
+            sub(self.at(j as usize - own.start), f);
         }
     }
     /// [`Ring::take`] for the group of [`Ring::group`], whose sums have been read.
@@ -690,7 +701,7 @@ pub struct Contacts {
     dy: Vec<f64>,
     r2: Vec<f64>,
     len: usize,
-    /// Each pair's force on its i.
+    /// Each pair's force on its i, where the contacts are done one at a time.
     forces: Vec<PairSum>,
 }
 
@@ -723,7 +734,6 @@ impl Contacts {
             for part in [&mut self.dx, &mut self.dy, &mut self.r2] {
                 part.resize(len, 0.0);
             }
-            self.forces.resize(len, PairSum::default());
         }
     }
 }
@@ -971,9 +981,10 @@ mod tests {
         assert_eq!(lanes_fault, scalar_fault);
     }
 
-    /// The contact forces in vector lanes are the scalar formula's bits, for
-    /// every law and every way of limiting the damping, in a stretch whose last
-    /// block is part full, with contacts whose damping the limit cuts.
+    /// The contact forces in vector lanes, added into the pair sums, are the
+    /// scalar formula's and the scalar sums' bits, for every law and every way
+    /// of limiting the damping, in a stretch whose last block is part full, with
+    /// contacts whose damping the limit cuts.
     #[test]
     fn the_vector_contacts_give_the_scalar_contacts_bits() {
         use crate::physics::dissipation::LimitDamping;
@@ -997,16 +1008,23 @@ mod tests {
                 let mut work = Contacts::default();
                 work.keep_touching(x, pairs, law.range() * law.range());
                 assert!(work.len > 40 && work.len % LANES != 0, "{} touching", work.len);
+                // The sums of a half holding the first 40 discs: the contacts added
+                // to their i and taken from their j, then taken from their j alone.
                 let run = |scalar: bool, work: &mut Contacts| {
                     SCALAR_ONLY.store(scalar, std::sync::atomic::Ordering::Relaxed);
-                    field.each_contact(v, work);
+                    let mut sums = vec![PairSum::default(); 64];
+                    let mut ring = Ring { sums: &mut sums, mask: 63 };
+                    for to_i in [true, false] {
+                        field.add_contacts(v, work, &mut ring, &(0..40), to_i);
+                    }
                     SCALAR_ONLY.store(false, std::sync::atomic::Ordering::Relaxed);
-                    work.forces[..work.len].iter().map(|f| format!("{f:?}")).collect::<Vec<_>>()
+                    sums.iter().map(|f| format!("{f:?}")).collect::<Vec<_>>()
                 };
                 let scalar = run(true, &mut work);
-                assert_eq!(scalar.len(), work.len);
+                assert!(scalar.iter().filter(|s| **s != format!("{:?}", PairSum::default())).count() >= 40);
                 assert_eq!(run(false, &mut work), scalar, "{limit_damping:?}");
-                // The limit cuts some contacts whole, and not all.
+                // The limit cuts some contacts whole, and not all (the scalar
+                // path's forces are in `work`).
                 let mut cut = work.forces[..work.len].iter().map(|f| f.total() == Vec2::zeros());
                 if limits && limit_damping == LimitDamping::Contact {
                     assert!(cut.clone().any(|c| c) && !cut.all(|c| c));

@@ -1,6 +1,6 @@
 //! The force pass in AVX-512 lanes: each contact's force by the law's own
-//! formula, eight contacts at a time (see [`contacts`]), their sums added one
-//! vector at a time ([`apply`]), and a fused step's finish of eight particles
+//! formula, eight contacts at a time, added to the pair sums one vector a sum
+//! as they come (see [`contacts`]), and a fused step's finish of eight particles
 //! at once ([`finish`]): the walls by the law's own formula, the force, the
 //! second half kick, the next step's first half kick and drift, and the
 //! ledger's powers of both. Every operation is the scalar path's
@@ -257,17 +257,31 @@ impl Real for F8 {
 }
 
 /// The force of each touching pair of `g` (as `touching::touching` left them)
-/// on its i, by the law's formula in eight lanes, into `g.forces`; the lanes
-/// past `len` of a last vector leave whatever they computed from what lies there.
+/// on its i, by the law's formula in eight lanes, added into the ring as
+/// [`Ring::each`] adds it, one vector a sum; the lanes past `len` of a last
+/// vector compute from whatever lies there and are not added.
 ///
 /// # Safety
 /// The processor has AVX-512F, and every index in the first `len` pairs is
 /// within `v` (as `touching` checked them against positions of the same length).
 #[target_feature(enable = "avx512f")]
-pub(super) unsafe fn contacts<L: ContactLaw>(law: &L, d: &Dissipation, v: &[Vec2], g: &mut Contacts) {
+pub(super) unsafe fn contacts<L: ContactLaw>(
+    law: &L,
+    d: &Dissipation,
+    v: &[Vec2],
+    g: &Contacts,
+    ring: &mut Ring,
+    own: &std::ops::Range<usize>,
+    to_i: bool,
+) {
     let whole = g.len.next_multiple_of(LANES);
-    assert!(g.forces.len().min(g.pairs.len()).min(g.dx.len()).min(g.dy.len()).min(g.r2.len()) >= whole);
-    let forces = &mut g.forces;
+    assert!(g.pairs.len().min(g.dx.len()).min(g.dy.len()).min(g.r2.len()) >= whole);
+    let with = |op: fn(__m512d, __m512d) -> __m512d| {
+        move |s: &mut PairSum, f: __m512d| {
+            // SAFETY: a PairSum is eight f64, 64-byte aligned.
+            unsafe { _mm512_store_pd(s.0.as_mut_ptr(), op(_mm512_load_pd(s.0.as_ptr()), f)) }
+        }
+    };
     let base = v.as_ptr().cast::<f64>();
     let zero = _mm512_setzero_pd();
     for k in (0..g.len).step_by(LANES) {
@@ -288,9 +302,8 @@ pub(super) unsafe fn contacts<L: ContactLaw>(law: &L, d: &Dissipation, v: &[Vec2
         let c = law.contact(r, r2, dv, d);
         let rows =
             transpose([c.total.x, c.total.y, c.normal.x, c.normal.y, c.shear.x, c.shear.y].map(|p| p.0));
-        for (l, row) in rows.into_iter().enumerate() {
-            // SAFETY: a PairSum is 64-byte aligned, and k + 8 are within `forces`.
-            unsafe { _mm512_store_pd(forces.as_mut_ptr().add(k + l).cast(), row) };
+        for (&pair, row) in g.pairs[k..g.len.min(k + LANES)].iter().zip(rows) {
+            ring.add(pair, row, own, to_i, with(_mm512_add_pd), with(_mm512_sub_pd));
         }
     }
 }
@@ -316,22 +329,4 @@ fn transpose(p: [__m512d; 6]) -> [__m512d; LANES] {
         if m & 1 == 0 { _mm512_shuffle_f64x2::<0x88>(a, b) } else { _mm512_shuffle_f64x2::<0xdd>(a, b) }
     };
     std::array::from_fn(|l| rows(if l & 1 == 0 { lo } else { hi }, l / 2))
-}
-
-/// [`Ring::apply`] with each sum's eight f64 added at once.
-///
-/// # Safety
-/// The processor has AVX-512F.
-#[target_feature(enable = "avx512f")]
-pub(super) unsafe fn apply(ring: &mut Ring, c: &Contacts, own: &std::ops::Range<usize>, to_i: bool) {
-    let with = |op: fn(__m512d, __m512d) -> __m512d| {
-        move |s: &mut PairSum, f: &PairSum| {
-            // SAFETY: a PairSum is eight f64, 64-byte aligned.
-            unsafe {
-                let to = s.0.as_mut_ptr();
-                _mm512_store_pd(to, op(_mm512_load_pd(to), _mm512_load_pd(f.0.as_ptr())));
-            }
-        }
-    };
-    ring.each(c, own, to_i, with(_mm512_add_pd), with(_mm512_sub_pd));
 }
