@@ -305,6 +305,30 @@ fn lab_and_container_frames_integrate_the_same_motion() {
     }
 }
 
+/// A run puts its discs in space order before its first step, so a bed given
+/// row by row (as the lattice lays it) is not walked in that order until the
+/// first rebuild; the discs keep their ids, positions and velocities.
+#[test]
+fn a_run_starts_with_its_discs_in_space_order() {
+    let (width, n) = (120.0, 1200);
+    let lattice = Lattice::new(vibrobed::physics::law::ModelKind::Wca, width).unwrap().generate(n, 3);
+    let container = Container { width, amplitude: 1.2, g_s: TAU * TAU };
+    let setup = Setup {
+        law: Model::Wca(Wca),
+        dissipation: Dissipation::new(2.0, 2.0),
+        container,
+        frame: Frame::Lab,
+        dt: 4e-4,
+    };
+    let sim = Simulation::new(setup, &lattice).unwrap();
+    // Row by row, a disc's neighbour in the row above is a row of discs away;
+    // column by column, a few columns' worth of discs.
+    let per_row = lattice.x.iter().filter(|p| p.y < lattice.x[0].y + 0.5).count();
+    assert!(per_row > 50, "{per_row} discs a row");
+    assert!(sim.neighbours().reach() < per_row / 2, "the list reaches {} discs on", sim.neighbours().reach());
+    assert_eq!(sim.lab_state(), lattice);
+}
+
 #[test]
 fn results_are_bit_identical_for_one_and_two_threads() {
     let run = |threads: usize| {
