@@ -317,8 +317,13 @@ fn execute(command: Command) -> anyhow::Result<()> {
             } else {
                 String::new()
             };
-            let threads = if s.threads == 1 { "1 thread".to_string() } else { format!("{} threads", s.threads) };
-            say!("speed: {:.3e} atom-steps/s on {threads}{both} ({:.1} s)", s.atom_steps_per_second, s.wall_seconds);
+            let threads =
+                if s.threads == 1 { "1 thread".to_string() } else { format!("{} threads", s.threads) };
+            say!(
+                "speed: {:.3e} atom-steps/s on {threads}{both} ({:.1} s)",
+                s.atom_steps_per_second,
+                s.wall_seconds
+            );
             say!("files: {}", out.display());
             Ok(())
         }
