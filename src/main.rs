@@ -125,7 +125,8 @@ enum Command {
         /// Cycles timed per configuration.
         #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=1000))]
         cycles: u64,
-        /// Particle counts for the scaling table (each timed over one whole cycle, ten times).
+        /// Particle counts for the scaling table (each timed over one whole cycle, best of five
+        /// on one and on two threads).
         #[arg(
             long,
             value_delimiter = ',',

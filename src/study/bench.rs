@@ -18,9 +18,8 @@ use std::time::Instant;
 /// Repeats of each timed configuration.
 const REPEATS: usize = 5;
 
-/// Cycles every bed is run before it is timed, the scaling table's too: after
-/// one, the bed of 10^5 was still settling from its lattice, and its list was
-/// built 7 times in its first 200 steps against 4 after 800 more.
+/// Cycles every bed is run from its lattice before it is timed, the scaling
+/// table's too, so that beds of every N are timed alike.
 const SETTLE_CYCLES: u64 = 5;
 
 #[derive(Debug, Clone)]
