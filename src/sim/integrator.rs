@@ -129,12 +129,8 @@ impl Simulation {
         };
         let mut sim = Simulation::assemble(setup, start);
         let (v, id) = (Disjoint::new(&mut sim.v), Disjoint::new(&mut sim.id));
-        // SAFETY: the build calls this on this thread alone, and nothing else holds v or id.
-        let others = |order: &[u32]| unsafe {
-            permute(v.part(0..order.len()), order);
-            permute(id.part(0..order.len()), order);
-        };
-        let built = sim.nl.build_sorted(&mut sim.x, &others);
+        // SAFETY: the build runs on this thread alone, and nothing else holds v or id.
+        let built = sim.nl.build_sorted(&mut sim.x, &unsafe { put_in_order(&v, &id) });
         built.map_err(|e| sim.grid_error(e))?;
         // LAMMPS's setup: forces at t = 0 from the initial velocities; nothing booked.
         sim.compute_forces(0.0, LedgerVelocities { wall: 0.0, container: 0.0 })?;
@@ -523,12 +519,8 @@ impl Stepper {
             // The build puts the particles in space order: positions, velocities
             // and ids of the current copy. The forces need not follow: this step
             // writes them all before anything reads them again.
-            let (v, id) = (&s.views.v[cur], &s.id);
-            // SAFETY: called by the leader alone, in the build's phase of its own.
-            let others = |order: &[u32]| unsafe {
-                permute(v.part(0..order.len()), order);
-                permute(id.part(0..order.len()), order);
-            };
+            // SAFETY: the leader alone reorders them, in the build's phase of its own.
+            let others = unsafe { put_in_order(&s.views.v[cur], &s.id) };
             let x = Positions::Sorted { x: &s.views.x[cur], others: &others };
             NeighbourList::build_shared(&s.list, &s.binned, &x, m)?;
         }
@@ -555,6 +547,19 @@ impl Shared<'_> {
     fn list_ref(&self) -> &NeighbourList {
         // SAFETY: only `build_shared` writes the list, between its own barriers.
         unsafe { self.list.get() }
+    }
+}
+
+/// What puts the particles' velocities and ids in a list build's order (see
+/// [`Positions::Sorted`]).
+///
+/// # Safety
+/// The closure is called only in a phase where v and id are its caller's alone.
+unsafe fn put_in_order<'s>(v: &'s Disjoint<Vec2>, id: &'s Disjoint<u64>) -> impl Fn(&[u32]) + Sync + 's {
+    // SAFETY: as the caller promises.
+    move |order| unsafe {
+        permute(v.part(0..order.len()), order);
+        permute(id.part(0..order.len()), order);
     }
 }
 
