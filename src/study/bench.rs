@@ -355,8 +355,14 @@ pub fn bench(
         // most, and the first 200 steps of the bed of 10^5 ran at 3.6 x 10^7 against
         // 4.3-4.6 x 10^7 over the whole cycle.
         let steps = scene.steps_per_cycle;
-        let bytes = time_native(&s, &lab, steps, 1, run_block)?.2;
-        let a = best_of(&mut || Ok(time_native(&s, &lab, steps, 1, run_block)?.0))?;
+        // The memory a run holds is the same in every round; it is taken from the
+        // rounds rather than from a run of a cycle more.
+        let mut bytes = 0;
+        let a = best_of(&mut || {
+            let (seconds, _, held) = time_native(&s, &lab, steps, 1, run_block)?;
+            bytes = held;
+            Ok(seconds)
+        })?;
         let b = best_of(&mut || Ok(time_native(&s, &lab, steps, 2, run_block)?.0))?;
         let _ = writeln!(
             out,
