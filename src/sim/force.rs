@@ -184,7 +184,7 @@ impl<L: ContactLaw> ForceField<L> {
             v_next: &mut fin.v_next[k..k + LANES],
         };
         let parts = [&mut fin.sums.powers, &mut fin.sums.next];
-        // SAFETY: `fused` makes its constants only where the processor has AVX-512F.
+        // SAFETY: `fused` makes its constants only where the processor has their width's units.
         let Some(done) = (unsafe { lanes::finish(&self.law, &self.dissipation, c, g, parts) }) else {
             // A fault: the scalar path finds it.
             return self.finish_each(fin, group, step);
@@ -235,12 +235,13 @@ impl<L: ContactLaw> ForceField<L> {
     }
 
     /// A fused step's constants for [`lanes::finish`], where the processor has
-    /// AVX-512F; None for a step that is not fused, or another processor.
+    /// vector units for it; None for a step that is not fused, or another processor.
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
     fn fused(&self, step: &HalfStep) -> Option<lanes::Fused> {
         let (Some(h), Some(d)) = (step.kick, step.drift) else { return None };
-        vector_lanes().then(|| lanes::Fused {
+        vector_lanes().map(|width| lanes::Fused {
+            width,
             kick: h / M,
             next_kick: d.half / M,
             dt: d.dt,
@@ -272,10 +273,10 @@ impl<L: ContactLaw> ForceField<L> {
         to_i: bool,
     ) {
         #[cfg(target_arch = "x86_64")]
-        if vector_lanes() {
-            // SAFETY: `vector_lanes` found AVX-512F; `touching` checked the pairs'
+        if let Some(width) = vector_lanes() {
+            // SAFETY: `vector_lanes` found the units; `touching` checked the pairs'
             // indices against x, which `half_step` asserts is as long as v.
-            return unsafe { lanes::contacts(&self.law, &self.dissipation, v, work, ring, own, to_i) };
+            return unsafe { lanes::contacts(width, &self.law, &self.dissipation, v, work, ring, own, to_i) };
         }
         self.contacts_one_at_a_time(v, work);
         ring.each(work, own, to_i);
@@ -738,16 +739,16 @@ impl Contacts {
     }
 }
 
-/// Whether the force pass runs its vector lanes: where the processor has
-/// AVX-512F, unless a test has asked for the scalar paths (`tests::SCALAR_ONLY`).
+/// The vector lanes the force pass runs: the widest the processor has, unless a
+/// test has chosen the path on its thread (`tests::PATH`).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn vector_lanes() -> bool {
+fn vector_lanes() -> Option<lanes::Width> {
     #[cfg(test)]
-    if tests::SCALAR_ONLY.load(std::sync::atomic::Ordering::Relaxed) {
-        return false;
+    if let Some(path) = tests::PATH.get() {
+        return path;
     }
-    std::arch::is_x86_feature_detected!("avx512f")
+    lanes::Width::widest()
 }
 
 /// Where half h's sums go when the state is read from copy `cur`.
@@ -898,9 +899,37 @@ mod tests {
     use crate::physics::law::{Hertz, Hooke, Wca};
     use approx::assert_relative_eq;
 
-    /// Makes the force pass take its scalar paths (see `vector_lanes`); tests
-    /// that do not set it get the same bits either way.
-    pub static SCALAR_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+    #[cfg(target_arch = "x86_64")]
+    thread_local! {
+        /// The path the force pass takes on this thread (see `vector_lanes`):
+        /// the scalar one (`Some(None)`) or lanes of one width; by default the
+        /// widest, which gives the same bits.
+        pub static PATH: std::cell::Cell<Option<Option<lanes::Width>>> = const { std::cell::Cell::new(None) };
+    }
+
+    /// Every path this processor can take: the scalar one first, then each width
+    /// of lanes it has. It says which widths it cannot test.
+    #[cfg(target_arch = "x86_64")]
+    fn paths() -> Vec<Option<lanes::Width>> {
+        let mut paths = vec![None];
+        for width in [lanes::Width::Avx512, lanes::Width::Avx2] {
+            if width.here() {
+                paths.push(Some(width));
+            } else {
+                eprintln!("this processor has no {width:?}: its vector lanes are not tested here");
+            }
+        }
+        paths
+    }
+
+    /// `f` on path `path` (on this thread, which a team of one runs on).
+    #[cfg(target_arch = "x86_64")]
+    fn on<R>(path: Option<lanes::Width>, f: impl FnOnce() -> R) -> R {
+        PATH.set(Some(path));
+        let r = f();
+        PATH.set(None);
+        r
+    }
 
     /// What a step returned, and the state it left.
     type Stepped = (Result<(Powers, Option<(Powers, f64)>), Fault>, Vec<Vec2>, Vec<Vec2>);
@@ -941,14 +970,10 @@ mod tests {
     /// The vector finish (src/sim/force/lanes.rs) gives the scalar finish's bits:
     /// positions, velocities, the ledger's powers, the largest displacement, and
     /// the same fault where a velocity is not finite or a disc is past the
-    /// bottom. A processor without AVX-512F never runs the lanes, and cannot test
-    /// them: it says so.
+    /// bottom, at every width of lanes the processor has.
+    #[cfg(target_arch = "x86_64")]
     #[test]
     fn the_vector_finish_gives_the_scalar_finishs_bits() {
-        #[cfg(target_arch = "x86_64")]
-        if !std::arch::is_x86_feature_detected!("avx512f") {
-            eprintln!("this processor has no AVX-512F: the vector finish is not tested here");
-        }
         let (x, v, w) = lattice();
         let field = ForceField { law: Hooke { k: 2e4 }, dissipation: Dissipation::new(2.0, 1.0) };
         let wca = ForceField { law: Wca, dissipation: Dissipation::new(2.0, 1.0) };
@@ -957,42 +982,44 @@ mod tests {
         // A disc of the bottom row a little below the bottom.
         let mut through = x.clone();
         through[40].y = w.bottom - 0.01;
-        let run = |scalar: bool| {
-            SCALAR_ONLY.store(scalar, std::sync::atomic::Ordering::Relaxed);
-            let r = [
-                fused_step(&field, &x, &v, &w, &mut Scratch::default()),
-                fused_step(&wca, &x, &v, &w, &mut Scratch::default()),
-            ];
-            let fault = [
-                fused_step(&field, &x, &bad, &w, &mut Scratch::default()).0,
-                fused_step(&field, &through, &v, &w, &mut Scratch::default()).0,
-            ];
-            SCALAR_ONLY.store(false, std::sync::atomic::Ordering::Relaxed);
-            (r, fault)
+        let run = |path| {
+            on(path, || {
+                let r = [
+                    fused_step(&field, &x, &v, &w, &mut Scratch::default()),
+                    fused_step(&wca, &x, &v, &w, &mut Scratch::default()),
+                ];
+                let fault = [
+                    fused_step(&field, &x, &bad, &w, &mut Scratch::default()).0,
+                    fused_step(&field, &through, &v, &w, &mut Scratch::default()).0,
+                ];
+                (r, fault)
+            })
         };
-        let ((lanes, lanes_fault), (scalar, scalar_fault)) = (run(false), run(true));
-        for (a, b) in lanes.iter().zip(&scalar) {
-            assert!(a.0.is_ok());
-            assert_eq!(format!("{:?}", a.0), format!("{:?}", b.0));
-            assert_eq!((&a.1, &a.2), (&b.1, &b.2));
-        }
+        let paths = paths();
+        let (scalar, scalar_fault) = run(paths[0]);
         assert!(matches!(scalar_fault[0], Err(Fault::NotFinite { .. })), "{scalar_fault:?}");
         assert!(matches!(scalar_fault[1], Err(Fault::ThroughWall { index: 40, .. })), "{scalar_fault:?}");
-        assert_eq!(lanes_fault, scalar_fault);
+        for &path in &paths[1..] {
+            let (lanes, lanes_fault) = run(path);
+            for (a, b) in lanes.iter().zip(&scalar) {
+                assert!(a.0.is_ok());
+                assert_eq!(format!("{:?}", a.0), format!("{:?}", b.0), "{path:?}");
+                assert_eq!((&a.1, &a.2), (&b.1, &b.2), "{path:?}");
+            }
+            assert_eq!(lanes_fault, scalar_fault, "{path:?}");
+        }
     }
 
     /// The contact forces in vector lanes, added into the pair sums, are the
     /// scalar formula's and the scalar sums' bits, for every law and every way
     /// of limiting the damping, in a stretch whose last block is part full, with
-    /// contacts whose damping the limit cuts.
+    /// contacts whose damping the limit cuts, at every width of lanes the
+    /// processor has.
+    #[cfg(target_arch = "x86_64")]
     #[test]
     fn the_vector_contacts_give_the_scalar_contacts_bits() {
         use crate::physics::dissipation::LimitDamping;
         use rand::{RngExt, SeedableRng};
-        #[cfg(target_arch = "x86_64")]
-        if !std::arch::is_x86_feature_detected!("avx512f") {
-            eprintln!("this processor has no AVX-512F: the vector contacts are not tested here");
-        }
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         let n = 61;
         let x: Vec<Vec2> =
@@ -1010,19 +1037,24 @@ mod tests {
                 assert!(work.len > 40 && work.len % LANES != 0, "{} touching", work.len);
                 // The sums of a half holding the first 40 discs: the contacts added
                 // to their i and taken from their j, then taken from their j alone.
-                let run = |scalar: bool, work: &mut Contacts| {
-                    SCALAR_ONLY.store(scalar, std::sync::atomic::Ordering::Relaxed);
-                    let mut sums = vec![PairSum::default(); 64];
-                    let mut ring = Ring { sums: &mut sums, mask: 63 };
-                    for to_i in [true, false] {
-                        field.add_contacts(v, work, &mut ring, &(0..40), to_i);
-                    }
-                    SCALAR_ONLY.store(false, std::sync::atomic::Ordering::Relaxed);
-                    sums.iter().map(|f| format!("{f:?}")).collect::<Vec<_>>()
+                let run = |path, work: &mut Contacts| {
+                    on(path, || {
+                        let mut sums = vec![PairSum::default(); 64];
+                        let mut ring = Ring { sums: &mut sums, mask: 63 };
+                        for to_i in [true, false] {
+                            field.add_contacts(v, work, &mut ring, &(0..40), to_i);
+                        }
+                        sums.iter().map(|f| format!("{f:?}")).collect::<Vec<_>>()
+                    })
                 };
-                let scalar = run(true, &mut work);
+                let paths = paths();
+                let scalar = run(paths[0], &mut work);
                 assert!(scalar.iter().filter(|s| **s != format!("{:?}", PairSum::default())).count() >= 40);
-                assert_eq!(run(false, &mut work), scalar, "{limit_damping:?}");
+                for &path in &paths[1..] {
+                    assert_eq!(run(path, &mut work), scalar, "{limit_damping:?} {path:?}");
+                }
+                // The scalar path's forces, which the check below reads.
+                run(paths[0], &mut work);
                 // The limit cuts some contacts whole, and not all (the scalar
                 // path's forces are in `work`).
                 let mut cut = work.forces[..work.len].iter().map(|f| f.total() == Vec2::zeros());

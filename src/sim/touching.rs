@@ -1,9 +1,9 @@
 //! Which listed pairs touch: the pairs (i, j) of a neighbour list with
 //! |x_i - x_j|^2 < range^2, packed in list order. The force pass calls this for
 //! every list entry of every step, and most entries do not touch, so it is
-//! written twice: plainly, and with AVX-512 lanes (eight entries at a time,
-//! their positions gathered, the touching ones compressed into place), chosen at
-//! run time. Both compute r^2 as dx dx + dy dy with the same roundings and keep
+//! written three times: plainly, with AVX-512 lanes (eight entries at a time,
+//! their positions gathered, the touching ones compressed into place) and with
+//! AVX2's (four at a time, compressed by a permutation), chosen at run time. Both compute r^2 as dx dx + dy dy with the same roundings and keep
 //! the same pairs in the same order, each with its separation x_i - x_j and r^2
 //! (which the contact law then takes as they are).
 
@@ -44,6 +44,11 @@ pub fn touching(x: &[Vec2], i: &[u32], j: &[u32], range2: f64, out: Out) -> usiz
     if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl") {
         // SAFETY: the processor has AVX-512F and VL, checked just now.
         return unsafe { lanes::touching(x, i, j, range2, out) };
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor has AVX2, checked just now.
+        return unsafe { lanes::touching_avx2(x, i, j, range2, out) };
     }
     plain(x, i.iter().copied().zip(j.iter().copied()), range2, out)
 }
@@ -128,14 +133,104 @@ mod lanes {
             }
             len += touch.count_ones() as usize;
         }
-        let pairs = i[full..].iter().copied().zip(j[full..].iter().copied());
+        len + rest(x, &i[full..], &j[full..], range2, out, len)
+    }
+
+    /// The entries past the last whole vector, plainly, after the `len` kept.
+    #[inline(always)]
+    fn rest(x: &[Vec2], i: &[u32], j: &[u32], range2: f64, out: Out, len: usize) -> usize {
+        let pairs = i.iter().copied().zip(j.iter().copied());
         let rest = Out {
             pairs: &mut out.pairs[len..],
             dx: &mut out.dx[len..],
             dy: &mut out.dy[len..],
             r2: &mut out.r2[len..],
         };
-        len + super::plain(x, pairs, range2, rest)
+        super::plain(x, pairs, range2, rest)
+    }
+
+    /// For each mask of four lanes, the 32-bit lanes that put its 64-bit lanes
+    /// first, in order: AVX2's compress, by a permutation.
+    const COMPRESS: [[i32; 8]; 16] = {
+        let mut table = [[0; 8]; 16];
+        let mut mask = 0;
+        while mask < 16 {
+            let (mut to, mut lane) = (0, 0usize);
+            while lane < 4 {
+                if mask >> lane & 1 == 1 {
+                    table[mask][2 * to] = 2 * lane as i32;
+                    table[mask][2 * to + 1] = 2 * lane as i32 + 1;
+                    to += 1;
+                }
+                lane += 1;
+            }
+            mask += 1;
+        }
+        table
+    };
+
+    /// [`super::touching`] four entries at a time in AVX2: the positions loaded
+    /// one particle at a time (AVX2's gathers are slow on some processors), the
+    /// touching entries compressed into place by a permutation.
+    ///
+    /// # Safety
+    /// The processor has AVX2; the lengths are as `super::touching` asserts.
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn touching_avx2(x: &[Vec2], i: &[u32], j: &[u32], range2: f64, out: Out) -> usize {
+        const FOUR: usize = 4;
+        let n = i.len();
+        let full = n - n % FOUR;
+        // Each index is checked against x before it is loaded, as the AVX-512
+        // kernel checks: all four of i and j at most the last particle's.
+        let last = _mm_set1_epi32(i32::try_from(x.len()).expect("at most 2^31 particles").wrapping_sub(1));
+        let base = x.as_ptr();
+        let limit = _mm256_set1_pd(range2);
+        let room = out.len();
+        let mut len = 0;
+        for k in (0..full).step_by(FOUR) {
+            // SAFETY: k + 4 <= n entries of i and j.
+            let (vi, vj) = unsafe {
+                (_mm_loadu_si128(i.as_ptr().add(k).cast()), _mm_loadu_si128(j.as_ptr().add(k).cast()))
+            };
+            let highest = _mm_max_epu32(vi, vj);
+            let inside = _mm_movemask_epi8(_mm_cmpeq_epi32(_mm_max_epu32(highest, last), last));
+            assert!(!x.is_empty() && inside == 0xffff, "a listed particle is beyond the state's {}", x.len());
+            let (ii, jj) = (&i[k..k + FOUR], &j[k..k + FOUR]);
+            // SAFETY: every index is below x.len(), checked above.
+            let at = |p: u32| unsafe { _mm_loadu_pd(base.add(p as usize).cast()) };
+            // x_i - x_j of entries l and l + 1, as (dx, dy, dx, dy).
+            let two = |l: usize| {
+                _mm256_sub_pd(
+                    _mm256_set_m128d(at(ii[l + 1]), at(ii[l])),
+                    _mm256_set_m128d(at(jj[l + 1]), at(jj[l])),
+                )
+            };
+            let (d01, d23) = (two(0), two(2));
+            // (dx0 dy0 dx2 dy2) and (dx1 dy1 dx3 dy3), then dx and dy.
+            let (a, b) = (_mm256_permute2f128_pd::<0x20>(d01, d23), _mm256_permute2f128_pd::<0x31>(d01, d23));
+            let (dx, dy) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+            let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+            let touch = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, limit)) as usize;
+            // (i, j) as one 64-bit lane, i in its low half as in a [u32; 2].
+            let pairs = _mm256_set_m128i(_mm_unpackhi_epi32(vi, vj), _mm_unpacklo_epi32(vi, vj));
+            // SAFETY: the table is 16 rows of eight i32.
+            let order = unsafe { _mm256_loadu_si256(COMPRESS[touch].as_ptr().cast()) };
+            let packed = |a: __m256i| _mm256_permutevar8x32_epi32(a, order);
+            // Whole vectors are stored, the touching entries first: len + 4 <= k
+            // + 4 <= n + SLACK, inside out, and the rest is overwritten or past len.
+            assert!(len + FOUR <= room);
+            unsafe {
+                _mm256_storeu_si256(out.pairs.as_mut_ptr().add(len).cast(), packed(pairs));
+                for (to, a) in [(&mut *out.dx, dx), (&mut *out.dy, dy), (&mut *out.r2, r2)] {
+                    _mm256_storeu_pd(
+                        to.as_mut_ptr().add(len),
+                        _mm256_castsi256_pd(packed(_mm256_castpd_si256(a))),
+                    );
+                }
+            }
+            len += touch.count_ones() as usize;
+        }
+        len + rest(x, &i[full..], &j[full..], range2, out, len)
     }
 }
 
@@ -221,8 +316,9 @@ mod tests {
         }
     }
 
-    /// The kernel [`touching`] runs here gives what [`plain`] gives. A processor
-    /// without AVX-512F and VL never runs the lanes, and cannot test them: it says so.
+    /// Each vector kernel, and the one [`touching`] runs here, gives what
+    /// [`plain`] gives. A kernel whose units this processor lacks cannot be
+    /// tested here: the test says so.
     #[test]
     fn the_vector_kernel_gives_the_plain_kernels_pairs() {
         let plain_seen = run(|x, i, j, r, out| plain(x, i.iter().copied().zip(j.iter().copied()), r, out));
@@ -232,11 +328,18 @@ mod tests {
             let has = std::arch::is_x86_feature_detected!("avx512f")
                 && std::arch::is_x86_feature_detected!("avx512vl");
             if !has {
-                eprintln!("this processor has no AVX-512F and VL: the vector kernel is not tested here");
+                eprintln!("this processor has no AVX-512F and VL: the AVX-512 kernel is not tested here");
             }
             if has {
                 // SAFETY: checked just now.
                 let lanes_seen = run(|x, i, j, r, out| unsafe { lanes::touching(x, i, j, r, out) });
+                assert_eq!(lanes_seen, plain_seen);
+            }
+            if !std::arch::is_x86_feature_detected!("avx2") {
+                eprintln!("this processor has no AVX2: the AVX2 kernel is not tested here");
+            } else {
+                // SAFETY: checked just now.
+                let lanes_seen = run(|x, i, j, r, out| unsafe { lanes::touching_avx2(x, i, j, r, out) });
                 assert_eq!(lanes_seen, plain_seen);
             }
         }

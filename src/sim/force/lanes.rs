@@ -1,4 +1,4 @@
-//! The force pass in AVX-512 lanes: each contact's force by the law's own
+//! The force pass in vector lanes: each contact's force by the law's own
 //! formula, eight contacts at a time, added to the pair sums one vector a sum
 //! as they come (see [`contacts`]), and a fused step's finish of eight particles
 //! at once ([`finish`]): the walls by the law's own formula, the force, the
@@ -7,6 +7,11 @@
 //! (`ForceField::finish`, `Powers::of`, `Drift::kick_and_drift`) in the same
 //! order, so the bits are too; a group where anything is at fault is left to
 //! the scalar path, which finds the fault.
+//!
+//! The kernels are written once over [`Wide`], eight f64 side by side, and
+//! compiled for each [`Width`] a processor may have: AVX-512 holds the eight in
+//! one register ([`avx512`]), AVX2 in two ([`avx2`]). Lane by lane the
+//! operations are the same IEEE ones, so every width gives the same bits.
 
 use super::{Contacts, LANES, PairSum, PowerParts, Ring};
 use crate::Vec2;
@@ -14,12 +19,79 @@ use crate::physics::container::{WALLS, WallsAt};
 use crate::physics::dissipation::Dissipation;
 use crate::physics::law::{ContactLaw, WallContact};
 use crate::physics::real::{Real, V2};
-use std::arch::x86_64::*;
-use std::ops::{Add, Div, Mul, Neg, Sub};
+use crate::sim::touching::Pair;
+
+mod avx2;
+mod avx512;
+
+/// The vector units the kernels run on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Width {
+    /// AVX-512F: the eight f64 in one register.
+    Avx512,
+    /// AVX2: the eight f64 in two registers of four.
+    Avx2,
+}
+
+impl Width {
+    /// The widest units this processor has, if it has either.
+    pub fn widest() -> Option<Width> {
+        [Width::Avx512, Width::Avx2].into_iter().find(|w| w.here())
+    }
+    /// Whether this processor has these units.
+    pub fn here(self) -> bool {
+        match self {
+            Width::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
+            Width::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+        }
+    }
+}
+
+/// Eight f64 side by side in a processor's vector registers, as a [`Real`]
+/// whose lane l is f64 l in memory, with the loads and stores the kernels need.
+/// A value is made only inside the kernels of its [`Width`], which run where the
+/// processor has its units, so its operations run only there.
+trait Wide: Real {
+    /// Eight f64 from the first eight of `p`.
+    ///
+    /// # Safety
+    /// The processor has the units, and `p` holds eight.
+    unsafe fn load(p: &[f64]) -> Self;
+    /// The eight lanes into the first eight of `p` (which holds eight).
+    fn store(self, p: &mut [f64]);
+    /// Eight (x, y) pairs as their x and their y.
+    ///
+    /// # Safety
+    /// As [`Wide::load`], for eight `Vec2`.
+    unsafe fn split(p: &[Vec2]) -> V2<Self>;
+    /// The inverse of [`Wide::split`], into eight `Vec2`.
+    fn join(p: &mut [Vec2], v: V2<Self>);
+    /// The fields of eight pair sums: total, normal and shear, x then y, lane l
+    /// from sum l.
+    ///
+    /// # Safety
+    /// As [`Wide::load`], for eight `PairSum`.
+    unsafe fn sums(s: &[PairSum]) -> [Self; 6];
+    /// Six fields of eight as eight rows of a [`PairSum`]: row l holds lane l of
+    /// each, then two zeros.
+    fn rows(p: [Self; 6]) -> [Self; LANES];
+    /// v_i - v_j of the first `live` of eight pairs; the other lanes hold
+    /// anything.
+    ///
+    /// # Safety
+    /// As [`Wide::load`], for eight pairs, the first `live` within `v`.
+    unsafe fn relative(v: &[Vec2], pairs: &[Pair], live: usize) -> V2<Self>;
+    /// Where `mask` holds, lane l as bit l.
+    fn bits(mask: Self::Mask) -> u8;
+    /// The largest lane, where none is NaN.
+    fn max_lane(self) -> f64;
+}
 
 /// What a fused step's finish needs besides the particles.
 #[derive(Clone, Copy, Debug)]
 pub struct Fused {
+    /// The units it runs on.
+    pub width: Width,
     /// h / m of the second half kick, and of the next step's first.
     pub kick: f64,
     pub next_kick: f64,
@@ -51,75 +123,30 @@ pub struct Finished {
     pub moved: f64,
 }
 
-/// Eight (x, y) pairs as their x and their y.
-#[target_feature(enable = "avx512f")]
-#[inline]
-unsafe fn split(p: &[Vec2]) -> (__m512d, __m512d) {
-    let base = p.as_ptr().cast::<f64>();
-    // SAFETY: eight Vec2 are sixteen f64.
-    let (a, b) = unsafe { (_mm512_loadu_pd(base), _mm512_loadu_pd(base.add(8))) };
-    let even = _mm512_set_epi64(14, 12, 10, 8, 6, 4, 2, 0);
-    let odd = _mm512_set_epi64(15, 13, 11, 9, 7, 5, 3, 1);
-    (_mm512_permutex2var_pd(a, even, b), _mm512_permutex2var_pd(a, odd, b))
-}
-
-/// The inverse of [`split`].
-#[target_feature(enable = "avx512f")]
-#[inline]
-unsafe fn join(p: &mut [Vec2], x: __m512d, y: __m512d) {
-    let base = p.as_mut_ptr().cast::<f64>();
-    let low = _mm512_set_epi64(11, 3, 10, 2, 9, 1, 8, 0);
-    let high = _mm512_set_epi64(15, 7, 14, 6, 13, 5, 12, 4);
-    // SAFETY: eight Vec2 are sixteen f64; particle l's x and y are f64 2l and 2l + 1.
-    unsafe {
-        _mm512_storeu_pd(base, _mm512_permutex2var_pd(x, low, y));
-        _mm512_storeu_pd(base.add(8), _mm512_permutex2var_pd(x, high, y));
-    }
-}
-
 /// Eight lanes added into `parts`' eight.
-#[target_feature(enable = "avx512f")]
-#[inline]
-unsafe fn book(parts: &mut [f64; LANES], p: __m512d) {
-    // SAFETY: eight f64.
-    unsafe {
-        let old = _mm512_loadu_pd(parts.as_ptr());
-        _mm512_storeu_pd(parts.as_mut_ptr(), _mm512_add_pd(old, p));
-    }
+#[inline(always)]
+fn book<W: Wide>(parts: &mut [f64; LANES], p: W) {
+    // SAFETY: a `W` exists, so the processor has its units; eight f64.
+    (unsafe { W::load(parts) } + p).store(parts);
 }
 
-#[target_feature(enable = "avx512f")]
-#[inline]
-fn finite(a: __m512d) -> __mmask8 {
-    // a - a is 0 for a finite a and NaN otherwise.
-    _mm512_cmp_pd_mask::<_CMP_EQ_OQ>(_mm512_sub_pd(a, a), _mm512_setzero_pd())
-}
-
-/// x . (vx, vy) as `Vec2::dot` rounds it.
-#[target_feature(enable = "avx512f")]
-#[inline]
-fn dot(ax: __m512d, ay: __m512d, bx: __m512d, by: __m512d) -> __m512d {
-    _mm512_add_pd(_mm512_mul_pd(ax, bx), _mm512_mul_pd(ay, by))
+/// The lanes where `a` is finite: a - a is 0 there and NaN elsewhere.
+#[allow(clippy::eq_op)]
+#[inline(always)]
+fn finite<W: Wide>(a: W) -> u8 {
+    W::bits((a - a).lt(W::splat(1.0)))
 }
 
 /// The ledger's powers of a particle (`Powers::of`): pair normal, pair shear,
 /// wall dissipation, container.
-#[target_feature(enable = "avx512f")]
-#[inline]
-fn powers(
-    pair: [__m512d; 4],
-    wall: &WallContact<F8>,
-    vx: __m512d,
-    vy: __m512d,
-    at: [f64; 2],
-) -> [__m512d; 4] {
-    let (rx, ry) = (_mm512_sub_pd(vx, _mm512_setzero_pd()), _mm512_sub_pd(vy, _mm512_set1_pd(at[0])));
-    let (t, d) = (wall.total, wall.dissipation);
+#[inline(always)]
+fn powers<W: Wide>(pair: [W; 4], wall: &WallContact<W>, v: V2<W>, at: [f64; 2]) -> [W; 4] {
+    let rel = V2::new(v.x - W::splat(0.0), v.y - W::splat(at[0]));
     [
-        dot(pair[0], pair[1], vx, vy),
-        dot(pair[2], pair[3], vx, vy),
-        dot(d.x.0, d.y.0, rx, ry),
-        _mm512_mul_pd(t.y.0, _mm512_set1_pd(at[1])),
+        V2::new(pair[0], pair[1]).dot(v),
+        V2::new(pair[2], pair[3]).dot(v),
+        wall.dissipation.dot(rel),
+        wall.total.y * W::splat(at[1]),
     ]
 }
 
@@ -129,8 +156,7 @@ fn powers(
 /// returned: the scalar path then does the group and finds the fault.
 ///
 /// # Safety
-/// The processor has AVX-512F, and every slice of `g` holds eight.
-#[target_feature(enable = "avx512f")]
+/// The processor has `c.width`'s units, and every slice of `g` holds eight.
 pub unsafe fn finish<L: ContactLaw>(
     law: &L,
     d: &Dissipation,
@@ -138,122 +164,82 @@ pub unsafe fn finish<L: ContactLaw>(
     g: Group,
     parts: [&mut PowerParts; 2],
 ) -> Option<Finished> {
-    let (x, y) = unsafe { split(g.x) };
-    let (vx, vy) = unsafe { split(g.v) };
-    let zero = _mm512_setzero_pd();
-    let distances = c.walls.distances_of(V2::new(F8(x), F8(y)));
-    // `ForceField::finish` faults where a distance is not > 0.
-    if distances.iter().fold(0xff, |m, d| m & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(d.0, zero)) != 0xff {
-        return None;
-    }
-    let rel = V2::new(F8(_mm512_sub_pd(vx, zero)), F8(_mm512_sub_pd(vy, _mm512_set1_pd(c.walls.velocity))));
-    let wall = law.walls(std::array::from_fn(|w| (distances[w], WALLS[w].1)), rel, d);
-    // The pair sums: eight f64 a particle (total, normal, shear; x then y; two zeros).
-    let base = g.sums.as_ptr().cast::<f64>();
-    let at = _mm512_set_epi64(56, 48, 40, 32, 24, 16, 8, 0);
-    // SAFETY: eight PairSum (eight f64 each) from `base`.
-    let pair: [__m512d; 6] =
-        std::array::from_fn(|field| unsafe { _mm512_i64gather_pd::<8>(at, base.add(field)) });
-    // f = pair.total + wall_total + (0, m g_body), as `finish` adds it.
-    let fx = _mm512_add_pd(_mm512_add_pd(pair[0], wall.total.x.0), zero);
-    let fy = _mm512_add_pd(_mm512_add_pd(pair[1], wall.total.y.0), _mm512_set1_pd(c.body));
-    let split_parts = [pair[2], pair[3], pair[4], pair[5]];
-    let now = powers(split_parts, &wall, vx, vy, c.ledger);
-    let kick = |v: __m512d, f: __m512d, h: f64| _mm512_add_pd(v, _mm512_mul_pd(_mm512_set1_pd(h), f));
-    let (vx, vy) = (kick(vx, fx, c.kick), kick(vy, fy, c.kick));
-    let (vx, vy) = (kick(vx, fx, c.next_kick), kick(vy, fy, c.next_kick));
-    let dt = _mm512_set1_pd(c.dt);
-    let (x, y) = (_mm512_add_pd(x, _mm512_mul_pd(dt, vx)), _mm512_add_pd(y, _mm512_mul_pd(dt, vy)));
-    if finite(fx) & finite(fy) & finite(x) & finite(y) != 0xff {
-        return None;
-    }
-    let next = powers(split_parts, &wall, vx, vy, c.booked);
-    let (rx, ry) = unsafe { split(g.x_ref) };
-    let (dx, dy) = (_mm512_sub_pd(x, rx), _mm512_sub_pd(y, ry));
-    let moved = dot(dx, dy, dx, dy);
-    let fast = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(moved, _mm512_set1_pd(c.fast_beyond));
-    let [this, after] = parts;
+    // SAFETY: as the caller promises.
     unsafe {
-        join(g.x_next, x, y);
-        join(g.v_next, vx, vy);
-        for (p, q) in [(this, now), (after, next)] {
-            book(&mut p.pair_normal, q[0]);
-            book(&mut p.pair_shear, q[1]);
-            book(&mut p.wall_dissipation, q[2]);
-            book(&mut p.container, q[3]);
+        match c.width {
+            Width::Avx512 => finish_avx512(law, d, c, g, parts),
+            Width::Avx2 => finish_avx2(law, d, c, g, parts),
         }
     }
-    Some(Finished { fast, moved: _mm512_reduce_max_pd(moved) })
 }
 
-/// Eight f64 in AVX-512 lanes, as a [`Real`]: made only inside this module's
-/// kernels, which run where the processor has AVX-512F, so its operations run
-/// only there.
-#[derive(Clone, Copy)]
-struct F8(__m512d);
-
-macro_rules! f8_op {
-    ($trait:ident, $method:ident, $intrinsic:ident) => {
-        impl $trait for F8 {
-            type Output = F8;
-            #[inline(always)]
-            fn $method(self, o: F8) -> F8 {
-                // SAFETY: an F8 exists only where the processor has AVX-512F.
-                F8(unsafe { $intrinsic(self.0, o.0) })
-            }
-        }
-    };
-}
-f8_op!(Add, add, _mm512_add_pd);
-f8_op!(Sub, sub, _mm512_sub_pd);
-f8_op!(Mul, mul, _mm512_mul_pd);
-f8_op!(Div, div, _mm512_div_pd);
-
-impl Mul<f64> for F8 {
-    type Output = F8;
-    #[inline(always)]
-    fn mul(self, o: f64) -> F8 {
-        self * F8::splat(o)
-    }
+#[target_feature(enable = "avx512f")]
+unsafe fn finish_avx512<L: ContactLaw>(
+    law: &L,
+    d: &Dissipation,
+    c: &Fused,
+    g: Group,
+    parts: [&mut PowerParts; 2],
+) -> Option<Finished> {
+    // SAFETY: as `finish`'s caller promises.
+    unsafe { finish_in::<avx512::F8, L>(law, d, c, g, parts) }
 }
 
-impl Neg for F8 {
-    type Output = F8;
-    #[inline(always)]
-    fn neg(self) -> F8 {
-        // SAFETY: as above. The sign bit flipped, as `-x` flips it (zero too).
-        F8(unsafe {
-            _mm512_castsi512_pd(_mm512_xor_si512(_mm512_castpd_si512(self.0), _mm512_set1_epi64(i64::MIN)))
-        })
-    }
+#[target_feature(enable = "avx2")]
+unsafe fn finish_avx2<L: ContactLaw>(
+    law: &L,
+    d: &Dissipation,
+    c: &Fused,
+    g: Group,
+    parts: [&mut PowerParts; 2],
+) -> Option<Finished> {
+    // SAFETY: as `finish`'s caller promises.
+    unsafe { finish_in::<avx2::F4x2, L>(law, d, c, g, parts) }
 }
 
-impl Real for F8 {
-    type Mask = __mmask8;
-    #[inline(always)]
-    fn splat(a: f64) -> F8 {
-        // SAFETY: as above.
-        F8(unsafe { _mm512_set1_pd(a) })
+/// [`finish`] in `W`'s lanes, inlined into each width's kernel.
+#[inline(always)]
+unsafe fn finish_in<W: Wide, L: ContactLaw>(
+    law: &L,
+    d: &Dissipation,
+    c: &Fused,
+    g: Group,
+    parts: [&mut PowerParts; 2],
+) -> Option<Finished> {
+    // SAFETY: as `finish`'s caller promises.
+    let (x, v, pair, x_ref) = unsafe { (W::split(g.x), W::split(g.v), W::sums(g.sums), W::split(g.x_ref)) };
+    let zero = W::splat(0.0);
+    let distances = c.walls.distances_of(x);
+    // `ForceField::finish` faults where a distance is not > 0.
+    if distances.iter().fold(0xff, |m, d| m & W::bits(zero.lt(*d))) != 0xff {
+        return None;
     }
-    #[inline(always)]
-    fn sqrt(self) -> F8 {
-        // SAFETY: as above.
-        F8(unsafe { _mm512_sqrt_pd(self.0) })
+    let rel = V2::new(v.x - zero, v.y - W::splat(c.walls.velocity));
+    let wall = law.walls(std::array::from_fn(|w| (distances[w], WALLS[w].1)), rel, d);
+    // f = pair.total + wall_total + (0, m g_body), as `finish` adds it.
+    let f = V2::new(pair[0] + wall.total.x + zero, pair[1] + wall.total.y + W::splat(c.body));
+    let split_parts = [pair[2], pair[3], pair[4], pair[5]];
+    let now = powers(split_parts, &wall, v, c.ledger);
+    let kick = |v: V2<W>, h: f64| V2::new(v.x + W::splat(h) * f.x, v.y + W::splat(h) * f.y);
+    let v = kick(kick(v, c.kick), c.next_kick);
+    let dt = W::splat(c.dt);
+    let x = V2::new(x.x + dt * v.x, x.y + dt * v.y);
+    if finite(f.x) & finite(f.y) & finite(x.x) & finite(x.y) != 0xff {
+        return None;
     }
-    #[inline(always)]
-    fn lt(self, o: F8) -> __mmask8 {
-        // SAFETY: as above. Ordered and quiet, false at a NaN as `<` is.
-        unsafe { _mm512_cmp_pd_mask::<_CMP_LT_OQ>(self.0, o.0) }
+    let next = powers(split_parts, &wall, v, c.booked);
+    let moved = (x - x_ref).dot(x - x_ref);
+    let fast = W::bits(W::splat(c.fast_beyond).lt(moved));
+    W::join(g.x_next, x);
+    W::join(g.v_next, v);
+    let [this, after] = parts;
+    for (p, q) in [(this, now), (after, next)] {
+        book(&mut p.pair_normal, q[0]);
+        book(&mut p.pair_shear, q[1]);
+        book(&mut p.wall_dissipation, q[2]);
+        book(&mut p.container, q[3]);
     }
-    #[inline(always)]
-    fn select(mask: __mmask8, a: F8, b: F8) -> F8 {
-        // SAFETY: as above. The blend takes its second operand where the mask is set.
-        F8(unsafe { _mm512_mask_blend_pd(mask, b.0, a.0) })
-    }
-    #[inline(always)]
-    fn any(mask: __mmask8) -> bool {
-        mask != 0
-    }
+    Some(Finished { fast, moved: moved.max_lane() })
 }
 
 /// The force of each touching pair of `g` (as `touching::touching` left them)
@@ -262,10 +248,59 @@ impl Real for F8 {
 /// vector compute from whatever lies there and are not added.
 ///
 /// # Safety
-/// The processor has AVX-512F, and every index in the first `len` pairs is
-/// within `v` (as `touching` checked them against positions of the same length).
-#[target_feature(enable = "avx512f")]
+/// The processor has `width`'s units, and every index in the first `len` pairs
+/// is within `v` (as `touching` checked them against positions of the same length).
+#[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn contacts<L: ContactLaw>(
+    width: Width,
+    law: &L,
+    d: &Dissipation,
+    v: &[Vec2],
+    g: &Contacts,
+    ring: &mut Ring,
+    own: &std::ops::Range<usize>,
+    to_i: bool,
+) {
+    // SAFETY: as the caller promises.
+    unsafe {
+        match width {
+            Width::Avx512 => contacts_avx512(law, d, v, g, ring, own, to_i),
+            Width::Avx2 => contacts_avx2(law, d, v, g, ring, own, to_i),
+        }
+    }
+}
+
+#[target_feature(enable = "avx512f")]
+unsafe fn contacts_avx512<L: ContactLaw>(
+    law: &L,
+    d: &Dissipation,
+    v: &[Vec2],
+    g: &Contacts,
+    ring: &mut Ring,
+    own: &std::ops::Range<usize>,
+    to_i: bool,
+) {
+    // SAFETY: as `contacts`' caller promises.
+    unsafe { contacts_in::<avx512::F8, L>(law, d, v, g, ring, own, to_i) }
+}
+
+#[target_feature(enable = "avx2")]
+unsafe fn contacts_avx2<L: ContactLaw>(
+    law: &L,
+    d: &Dissipation,
+    v: &[Vec2],
+    g: &Contacts,
+    ring: &mut Ring,
+    own: &std::ops::Range<usize>,
+    to_i: bool,
+) {
+    // SAFETY: as `contacts`' caller promises.
+    unsafe { contacts_in::<avx2::F4x2, L>(law, d, v, g, ring, own, to_i) }
+}
+
+/// [`contacts`] in `W`'s lanes, inlined into each width's kernel.
+#[inline(always)]
+unsafe fn contacts_in<W: Wide, L: ContactLaw>(
     law: &L,
     d: &Dissipation,
     v: &[Vec2],
@@ -276,57 +311,23 @@ pub(super) unsafe fn contacts<L: ContactLaw>(
 ) {
     let whole = g.len.next_multiple_of(LANES);
     assert!(g.pairs.len().min(g.dx.len()).min(g.dy.len()).min(g.r2.len()) >= whole);
-    let with = |op: fn(__m512d, __m512d) -> __m512d| {
-        move |s: &mut PairSum, f: __m512d| {
-            // SAFETY: a PairSum is eight f64, 64-byte aligned.
-            unsafe { _mm512_store_pd(s.0.as_mut_ptr(), op(_mm512_load_pd(s.0.as_ptr()), f)) }
-        }
-    };
-    let base = v.as_ptr().cast::<f64>();
-    let zero = _mm512_setzero_pd();
+    // SAFETY (of every sum's load): a `W` exists, so the processor has its units.
+    let add = |s: &mut PairSum, f: W| (unsafe { W::load(&s.0) } + f).store(&mut s.0);
+    let sub = |s: &mut PairSum, f: W| (unsafe { W::load(&s.0) } - f).store(&mut s.0);
     for k in (0..g.len).step_by(LANES) {
-        // The lanes holding pairs; the others gather nothing.
-        let live = if g.len - k >= LANES { 0xff } else { (1u8 << (g.len - k)) - 1 };
-        // SAFETY: eight entries from k of every part, and gathers from v only at
-        // the indices of the first `len` pairs.
+        let live = (g.len - k).min(LANES);
+        let at = k..k + LANES;
+        // SAFETY: eight entries from k of every part (asserted above), the first
+        // `live` pairs within v, as the caller promises.
         let (r, r2, dv) = unsafe {
-            let pairs = _mm512_loadu_si512(g.pairs.as_ptr().add(k).cast());
-            // Velocities are (x, y) pairs of f64: particle p's x is f64 2p, its y 2p + 1.
-            let i = _mm256_slli_epi32::<1>(_mm512_cvtepi64_epi32(pairs));
-            let j = _mm256_slli_epi32::<1>(_mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(pairs)));
-            let at = |p: __m256i, part: usize| _mm512_mask_i32gather_pd::<8>(zero, live, p, base.add(part));
-            let dv = V2::new(F8(_mm512_sub_pd(at(i, 0), at(j, 0))), F8(_mm512_sub_pd(at(i, 1), at(j, 1))));
-            let load = |part: &[f64]| F8(_mm512_loadu_pd(part.as_ptr().add(k)));
+            let load = |part: &[f64]| W::load(part.get_unchecked(at.clone()));
+            let dv = W::relative(v, g.pairs.get_unchecked(at.clone()), live);
             (V2::new(load(&g.dx), load(&g.dy)), load(&g.r2), dv)
         };
         let c = law.contact(r, r2, dv, d);
-        let rows =
-            transpose([c.total.x, c.total.y, c.normal.x, c.normal.y, c.shear.x, c.shear.y].map(|p| p.0));
-        for (&pair, row) in g.pairs[k..g.len.min(k + LANES)].iter().zip(rows) {
-            ring.add(pair, row, own, to_i, with(_mm512_add_pd), with(_mm512_sub_pd));
+        let rows = W::rows([c.total.x, c.total.y, c.normal.x, c.normal.y, c.shear.x, c.shear.y]);
+        for (&pair, row) in g.pairs[k..k + live].iter().zip(rows) {
+            ring.add(pair, row, own, to_i, add, sub);
         }
     }
-}
-
-/// Six vectors of eight as eight rows of [`PairSum`]: row l holds lane l of
-/// each, then two zeros.
-#[target_feature(enable = "avx512f")]
-#[inline]
-fn transpose(p: [__m512d; 6]) -> [__m512d; LANES] {
-    let zero = _mm512_setzero_pd();
-    // Each 128-bit chunk c of lo[f] holds lanes 2c of p[2f] and p[2f + 1]; of
-    // hi[f], lanes 2c + 1.
-    let lo: [__m512d; 3] = std::array::from_fn(|f| _mm512_unpacklo_pd(p[2 * f], p[2 * f + 1]));
-    let hi: [__m512d; 3] = std::array::from_fn(|f| _mm512_unpackhi_pd(p[2 * f], p[2 * f + 1]));
-    // Chunks 0, 1 (imm 0x44) or 2, 3 (0xee) of two vectors side by side, then
-    // chunk c of each of the three and a zero chunk (0x88 for c even, 0xdd odd).
-    let rows = |q: [__m512d; 3], m: usize| {
-        let (a, b) = if m < 2 {
-            (_mm512_shuffle_f64x2::<0x44>(q[0], q[1]), _mm512_shuffle_f64x2::<0x44>(q[2], zero))
-        } else {
-            (_mm512_shuffle_f64x2::<0xee>(q[0], q[1]), _mm512_shuffle_f64x2::<0xee>(q[2], zero))
-        };
-        if m & 1 == 0 { _mm512_shuffle_f64x2::<0x88>(a, b) } else { _mm512_shuffle_f64x2::<0xdd>(a, b) }
-    };
-    std::array::from_fn(|l| rows(if l & 1 == 0 { lo } else { hi }, l / 2))
 }
