@@ -150,16 +150,36 @@ unsafe fn join(p: &mut [Vec2], v: V2<F4x2>) {
 #[target_feature(enable = "avx2")]
 #[inline]
 unsafe fn sums(s: &[PairSum]) -> [F4x2; 6] {
-    let half = |h: usize| {
-        // SAFETY: as the caller promises: eight PairSum of eight f64.
-        let line =
-            |l: usize, q: usize| unsafe { _mm256_loadu_pd(s.as_ptr().add(4 * h + l).cast::<f64>().add(q)) };
-        let first = transpose([line(0, 0), line(1, 0), line(2, 0), line(3, 0)]);
-        let last = transpose([line(0, 4), line(1, 4), line(2, 4), line(3, 4)]);
-        [first[0], first[1], first[2], first[3], last[0], last[1]]
+    // SAFETY: as the caller promises: eight PairSum of eight f64.
+    let [lo, hi] = unsafe { [sums_of_four(s.as_ptr().cast()), sums_of_four(s.as_ptr().add(4).cast())] };
+    [
+        F4x2([lo[0], hi[0]]),
+        F4x2([lo[1], hi[1]]),
+        F4x2([lo[2], hi[2]]),
+        F4x2([lo[3], hi[3]]),
+        F4x2([lo[4], hi[4]]),
+        F4x2([lo[5], hi[5]]),
+    ]
+}
+
+/// The six fields of the four pair sums from `p`, in one register each (no
+/// closure: one was not taken inline).
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn sums_of_four(p: *const f64) -> [__m256d; 6] {
+    // SAFETY: as the caller promises: four PairSum of eight f64 from p.
+    let (first, last) = unsafe {
+        (
+            transpose([_mm256_loadu_pd(p), _mm256_loadu_pd(p.add(8)), _mm256_loadu_pd(p.add(16)), _mm256_loadu_pd(p.add(24))]),
+            transpose([
+                _mm256_loadu_pd(p.add(4)),
+                _mm256_loadu_pd(p.add(12)),
+                _mm256_loadu_pd(p.add(20)),
+                _mm256_loadu_pd(p.add(28)),
+            ]),
+        )
     };
-    let (lo, hi) = (half(0), half(1));
-    [0, 1, 2, 3, 4, 5].map(|f| F4x2([lo[f], hi[f]]))
+    [first[0], first[1], first[2], first[3], last[0], last[1]]
 }
 
 /// [`Wide::rows`].
