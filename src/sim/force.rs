@@ -751,6 +751,17 @@ fn vector_lanes() -> Option<lanes::Width> {
     lanes::Width::widest()
 }
 
+/// The vector units the force pass runs its lanes on here, by name.
+pub fn vector_units() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    match vector_lanes() {
+        Some(lanes::Width::Avx512) => return "AVX-512",
+        Some(lanes::Width::Avx2) => return "AVX2",
+        None => {}
+    }
+    "none (scalar)"
+}
+
 /// Where half h's sums go when the state is read from copy `cur`.
 #[inline]
 pub fn slot(cur: usize, h: usize) -> usize {

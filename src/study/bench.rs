@@ -186,10 +186,11 @@ impl SideBySide {
 }
 
 /// The history's columns; a file with others is not appended to.
-const HISTORY_HEADER: [&str; 12] = [
+const HISTORY_HEADER: [&str; 13] = [
     "date",
     "git",
     "machine_cores",
+    "processor",
     "lammps",
     "model",
     "frame",
@@ -208,7 +209,7 @@ fn append_history(history_csv: &Path, scene: &Scene, rows: &[Measurement]) -> an
         anyhow::ensure!(
             text.is_empty() || header == HISTORY_HEADER.join(","),
             "{}: its header is `{header}`, not `{}`; give another --history file (this one is \
-             left as it is)",
+             left as it is; histories from before 2026-12-18 lack the processor column)",
             history_csv.display(),
             HISTORY_HEADER.join(",")
         );
@@ -225,11 +226,13 @@ fn append_history(history_csv: &Path, scene: &Scene, rows: &[Measurement]) -> an
     }
     let date = chrono::Local::now().format("%Y-%m-%d %H:%M").to_string();
     let lammps = lammps_version().to_string();
+    let processor = processor();
     for r in rows {
         w.write_record([
             date.clone(),
             env!("VIBROBED_GIT_COMMIT").to_string(),
             cores().to_string(),
+            processor.clone(),
             lammps.clone(),
             scene.model.name().to_string(),
             scene.frame.name().to_string(),
@@ -243,6 +246,22 @@ fn append_history(history_csv: &Path, scene: &Scene, rows: &[Measurement]) -> an
     }
     w.flush()?;
     Ok(())
+}
+
+/// The processor, where the system names it (Linux), and the vector units the
+/// force pass uses on it: rows from different machines differ by both.
+fn processor() -> String {
+    let name = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|info| {
+            info.lines().find_map(|l| {
+                l.strip_prefix("model name")
+                    .and_then(|r| r.split_once(':'))
+                    .map(|(_, m)| m.trim().to_string())
+            })
+        })
+        .unwrap_or_else(|| "processor not named".to_string());
+    format!("{name}, lanes {}", crate::sim::force::vector_units())
 }
 
 fn cores() -> usize {
@@ -374,21 +393,11 @@ pub fn bench(
         );
     }
 
-    // The processor, where the system names it (Linux).
-    let cpu = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|info| {
-            info.lines().find_map(|l| {
-                l.strip_prefix("model name")
-                    .and_then(|r| r.split_once(':'))
-                    .map(|(_, m)| m.trim().to_string())
-            })
-        })
-        .unwrap_or_else(|| "processor not named".to_string());
     let _ = writeln!(
         out,
-        "\nMachine: {} cores ({cpu}); {}; vibrobed git {}. History: {}",
+        "\nMachine: {} cores ({}); {}; vibrobed git {}. History: {}",
         cores(),
+        processor(),
         lammps_version(),
         env!("VIBROBED_GIT_COMMIT"),
         history_csv.display()

@@ -170,7 +170,12 @@ unsafe fn sums_of_four(p: *const f64) -> [__m256d; 6] {
     // SAFETY: as the caller promises: four PairSum of eight f64 from p.
     let (first, last) = unsafe {
         (
-            transpose([_mm256_loadu_pd(p), _mm256_loadu_pd(p.add(8)), _mm256_loadu_pd(p.add(16)), _mm256_loadu_pd(p.add(24))]),
+            transpose([
+                _mm256_loadu_pd(p),
+                _mm256_loadu_pd(p.add(8)),
+                _mm256_loadu_pd(p.add(16)),
+                _mm256_loadu_pd(p.add(24)),
+            ]),
             transpose([
                 _mm256_loadu_pd(p.add(4)),
                 _mm256_loadu_pd(p.add(12)),
