@@ -182,10 +182,10 @@ impl<L: ContactLaw> ForceField<L> {
             x_ref: fin.half.references(group.clone()),
             x_next: &mut fin.x_next[k..k + LANES],
             v_next: &mut fin.v_next[k..k + LANES],
+            parts: [&mut fin.sums.powers, &mut fin.sums.next],
         };
-        let parts = [&mut fin.sums.powers, &mut fin.sums.next];
         // SAFETY: `fused` makes its constants only where the processor has their width's units.
-        let Some(done) = (unsafe { lanes::finish(&self.law, &self.dissipation, c, g, parts) }) else {
+        let Some(done) = (unsafe { lanes::finish(&self.law, &self.dissipation, c, g) }) else {
             // A fault: the scalar path finds it.
             return self.finish_each(fin, group, step);
         };
@@ -276,7 +276,8 @@ impl<L: ContactLaw> ForceField<L> {
         if let Some(width) = vector_lanes() {
             // SAFETY: `vector_lanes` found the units; `touching` checked the pairs'
             // indices against x, which `half_step` asserts is as long as v.
-            return unsafe { lanes::contacts(width, &self.law, &self.dissipation, v, work, ring, own, to_i) };
+            let adding = lanes::Adding { v, g: work, ring, own, to_i };
+            return unsafe { lanes::contacts(width, &self.law, &self.dissipation, adding) };
         }
         self.contacts_one_at_a_time(v, work);
         ring.each(work, own, to_i);

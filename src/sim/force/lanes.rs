@@ -114,6 +114,8 @@ pub struct Group<'a> {
     pub x_ref: &'a [Vec2],
     pub x_next: &'a mut [Vec2],
     pub v_next: &'a mut [Vec2],
+    /// Where they are booked: this step's powers, then the next's.
+    pub parts: [&'a mut PowerParts; 2],
 }
 
 /// What the lanes did of a group: which particles moved beyond `fast_beyond`
@@ -151,50 +153,20 @@ fn powers<W: Wide>(pair: [W; 4], wall: &WallContact<W>, v: V2<W>, at: [f64; 2]) 
 }
 
 /// Finish the particles of group `g` as a fused step does, and book them into
-/// `parts` (this step's, then the next's). Where anything is at fault (a centre
+/// its `parts`. Where anything is at fault (a centre
 /// on or past a wall, or anything not finite), nothing is touched and None
 /// returned: the scalar path then does the group and finds the fault.
 ///
 /// # Safety
 /// The processor has `c.width`'s units, and every slice of `g` holds eight.
-pub unsafe fn finish<L: ContactLaw>(
-    law: &L,
-    d: &Dissipation,
-    c: &Fused,
-    g: Group,
-    parts: [&mut PowerParts; 2],
-) -> Option<Finished> {
+pub unsafe fn finish<L: ContactLaw>(law: &L, d: &Dissipation, c: &Fused, g: Group) -> Option<Finished> {
     // SAFETY: as the caller promises.
     unsafe {
         match c.width {
-            Width::Avx512 => finish_avx512(law, d, c, g, parts),
-            Width::Avx2 => finish_avx2(law, d, c, g, parts),
+            Width::Avx512 => finish_avx512(law, d, c, g),
+            Width::Avx2 => finish_avx2(law, d, c, g),
         }
     }
-}
-
-#[target_feature(enable = "avx512f")]
-unsafe fn finish_avx512<L: ContactLaw>(
-    law: &L,
-    d: &Dissipation,
-    c: &Fused,
-    g: Group,
-    parts: [&mut PowerParts; 2],
-) -> Option<Finished> {
-    // SAFETY: as `finish`'s caller promises.
-    unsafe { finish_in::<avx512::F8, L>(law, d, c, g, parts) }
-}
-
-#[target_feature(enable = "avx2")]
-unsafe fn finish_avx2<L: ContactLaw>(
-    law: &L,
-    d: &Dissipation,
-    c: &Fused,
-    g: Group,
-    parts: [&mut PowerParts; 2],
-) -> Option<Finished> {
-    // SAFETY: as `finish`'s caller promises.
-    unsafe { finish_in::<avx2::F4x2, L>(law, d, c, g, parts) }
 }
 
 /// [`finish`] in `W`'s lanes, inlined into each width's kernel.
@@ -204,7 +176,6 @@ unsafe fn finish_in<W: Wide, L: ContactLaw>(
     d: &Dissipation,
     c: &Fused,
     g: Group,
-    parts: [&mut PowerParts; 2],
 ) -> Option<Finished> {
     // SAFETY: as `finish`'s caller promises.
     let (x, v, pair, x_ref) = unsafe { (W::split(g.x), W::split(g.v), W::sums(g.sums), W::split(g.x_ref)) };
@@ -232,7 +203,7 @@ unsafe fn finish_in<W: Wide, L: ContactLaw>(
     let fast = W::bits(W::splat(c.fast_beyond).lt(moved));
     W::join(g.x_next, x);
     W::join(g.v_next, v);
-    let [this, after] = parts;
+    let [this, after] = g.parts;
     for (p, q) in [(this, now), (after, next)] {
         book(&mut p.pair_normal, q[0]);
         book(&mut p.pair_shear, q[1]);
@@ -250,65 +221,31 @@ unsafe fn finish_in<W: Wide, L: ContactLaw>(
 /// # Safety
 /// The processor has `width`'s units, and every index in the first `len` pairs
 /// is within `v` (as `touching` checked them against positions of the same length).
-#[allow(clippy::too_many_arguments)]
-pub(super) unsafe fn contacts<L: ContactLaw>(
-    width: Width,
-    law: &L,
-    d: &Dissipation,
-    v: &[Vec2],
-    g: &Contacts,
-    ring: &mut Ring,
-    own: &std::ops::Range<usize>,
-    to_i: bool,
-) {
+pub(super) unsafe fn contacts<L: ContactLaw>(width: Width, law: &L, d: &Dissipation, a: Adding) {
     // SAFETY: as the caller promises.
     unsafe {
         match width {
-            Width::Avx512 => contacts_avx512(law, d, v, g, ring, own, to_i),
-            Width::Avx2 => contacts_avx2(law, d, v, g, ring, own, to_i),
+            Width::Avx512 => contacts_avx512(law, d, a),
+            Width::Avx2 => contacts_avx2(law, d, a),
         }
     }
 }
 
-#[target_feature(enable = "avx512f")]
-unsafe fn contacts_avx512<L: ContactLaw>(
-    law: &L,
-    d: &Dissipation,
-    v: &[Vec2],
-    g: &Contacts,
-    ring: &mut Ring,
-    own: &std::ops::Range<usize>,
-    to_i: bool,
-) {
-    // SAFETY: as `contacts`' caller promises.
-    unsafe { contacts_in::<avx512::F8, L>(law, d, v, g, ring, own, to_i) }
-}
-
-#[target_feature(enable = "avx2")]
-unsafe fn contacts_avx2<L: ContactLaw>(
-    law: &L,
-    d: &Dissipation,
-    v: &[Vec2],
-    g: &Contacts,
-    ring: &mut Ring,
-    own: &std::ops::Range<usize>,
-    to_i: bool,
-) {
-    // SAFETY: as `contacts`' caller promises.
-    unsafe { contacts_in::<avx2::F4x2, L>(law, d, v, g, ring, own, to_i) }
+/// What [`contacts`] reads and adds into: the velocities, the touching pairs,
+/// the ring of pair sums, the half's own particles, and whether each force is
+/// added to its i (see `ForceField::add_contacts`).
+pub(super) struct Adding<'a, 'r> {
+    pub v: &'a [Vec2],
+    pub g: &'a Contacts,
+    pub ring: &'a mut Ring<'r>,
+    pub own: &'a std::ops::Range<usize>,
+    pub to_i: bool,
 }
 
 /// [`contacts`] in `W`'s lanes, inlined into each width's kernel.
 #[inline(always)]
-unsafe fn contacts_in<W: Wide, L: ContactLaw>(
-    law: &L,
-    d: &Dissipation,
-    v: &[Vec2],
-    g: &Contacts,
-    ring: &mut Ring,
-    own: &std::ops::Range<usize>,
-    to_i: bool,
-) {
+unsafe fn contacts_in<W: Wide, L: ContactLaw>(law: &L, d: &Dissipation, a: Adding) {
+    let Adding { v, g, ring, own, to_i } = a;
     let whole = g.len.next_multiple_of(LANES);
     assert!(g.pairs.len().min(g.dx.len()).min(g.dy.len()).min(g.r2.len()) >= whole);
     // SAFETY (of every sum's load): a `W` exists, so the processor has its units.
@@ -331,3 +268,24 @@ unsafe fn contacts_in<W: Wide, L: ContactLaw>(
         }
     }
 }
+
+/// The kernels compiled for one width's units: `$finish` runs [`finish_in`]
+/// and `$contacts` runs [`contacts_in`] in `$wide`'s lanes, each with its
+/// callers' safety contract ([`finish`], [`contacts`]).
+macro_rules! kernels {
+    ($units:literal, $wide:ty, $finish:ident, $contacts:ident) => {
+        #[target_feature(enable = $units)]
+        unsafe fn $finish<L: ContactLaw>(law: &L, d: &Dissipation, c: &Fused, g: Group) -> Option<Finished> {
+            // SAFETY: as `finish`'s caller promises.
+            unsafe { finish_in::<$wide, L>(law, d, c, g) }
+        }
+
+        #[target_feature(enable = $units)]
+        unsafe fn $contacts<L: ContactLaw>(law: &L, d: &Dissipation, a: Adding) {
+            // SAFETY: as `contacts`' caller promises.
+            unsafe { contacts_in::<$wide, L>(law, d, a) }
+        }
+    };
+}
+kernels!("avx512f", avx512::F8, finish_avx512, contacts_avx512);
+kernels!("avx2", avx2::F4x2, finish_avx2, contacts_avx2);
