@@ -302,6 +302,26 @@ fn a_sweep_file_with_a_bad_value_is_refused_before_anything_runs() {
     assert!(!dir.path().join("s").exists(), "nothing ran");
 }
 
+/// A bench whose history file has another layout is refused before it times
+/// anything, so with no LAMMPS to be found it still names the history, and the
+/// file is left as it was.
+#[test]
+fn a_bench_refuses_a_foreign_history_before_timing_anything() {
+    let dir = tempfile::tempdir().unwrap();
+    let history = dir.path().join("old.csv");
+    std::fs::write(&history, "date,git\n1,2\n").unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_vibrobed"))
+        .args(["bench", "--history", "old.csv", "--scaling", "300"])
+        .env("VIBROBED_LMP", dir.path().join("no-lammps-here"))
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let msg = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{msg}");
+    assert!(msg.contains("old.csv: its header is `date,git`"), "{msg}");
+    assert_eq!(std::fs::read_to_string(&history).unwrap(), "date,git\n1,2\n");
+}
+
 /// Every way the command line refuses: the exit code, the words, no panic, and
 /// nothing written where nothing should be.
 #[test]

@@ -202,8 +202,8 @@ const HISTORY_HEADER: [&str; 13] = [
     "atom_steps_per_second",
 ];
 
-/// Append the rows of one law to the history, after checking that its header is ours.
-fn append_history(history_csv: &Path, scene: &Scene, rows: &[Measurement]) -> anyhow::Result<()> {
+/// Whether the history is ours to append to: absent, empty, or with our header.
+fn check_history(history_csv: &Path) -> anyhow::Result<()> {
     if let Ok(text) = std::fs::read_to_string(history_csv) {
         let header = text.lines().next().unwrap_or("");
         anyhow::ensure!(
@@ -214,6 +214,12 @@ fn append_history(history_csv: &Path, scene: &Scene, rows: &[Measurement]) -> an
             HISTORY_HEADER.join(",")
         );
     }
+    Ok(())
+}
+
+/// Append the rows of one law to the history, after checking that its header is ours.
+fn append_history(history_csv: &Path, scene: &Scene, rows: &[Measurement]) -> anyhow::Result<()> {
+    check_history(history_csv)?;
     let new = std::fs::metadata(history_csv).map(|m| m.len() == 0).unwrap_or(true);
     let file = std::fs::OpenOptions::new()
         .create(true)
@@ -277,6 +283,8 @@ pub fn bench(
     history_csv: &Path,
     work: &Path,
 ) -> anyhow::Result<String> {
+    // Refused before any is timed, not after minutes of it.
+    check_history(history_csv)?;
     let mut out = String::new();
     let mut summary = String::from(
         "| law | frame | native 1 | best LAMMPS 1 | ratio 1 (rounds) | native 2 | best LAMMPS 2 | ratio 2 \
