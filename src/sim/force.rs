@@ -1065,10 +1065,8 @@ mod tests {
                 for &path in &paths[1..] {
                     assert_eq!(run(path, &mut work), scalar, "{limit_damping:?} {path:?}");
                 }
-                // The scalar path's forces, which the check below reads.
-                run(paths[0], &mut work);
                 // The limit cuts some contacts whole, and not all (the scalar
-                // path's forces are in `work`).
+                // path's forces are in `work`: the lanes write none).
                 let mut cut = work.forces[..work.len].iter().map(|f| f.total() == Vec2::zeros());
                 if limits && limit_damping == LimitDamping::Contact {
                     assert!(cut.clone().any(|c| c) && !cut.all(|c| c));

@@ -3,9 +3,10 @@
 //! every list entry of every step, and most entries do not touch, so it is
 //! written three times: plainly, with AVX-512 lanes (eight entries at a time,
 //! their positions gathered, the touching ones compressed into place) and with
-//! AVX2's (four at a time, compressed by a permutation), chosen at run time. Both compute r^2 as dx dx + dy dy with the same roundings and keep
-//! the same pairs in the same order, each with its separation x_i - x_j and r^2
-//! (which the contact law then takes as they are).
+//! AVX2's (four at a time, compressed by a permutation), chosen at run time.
+//! All compute r^2 as dx dx + dy dy with the same roundings and keep the same
+//! pairs in the same order, each with its separation x_i - x_j and r^2 (which
+//! the contact law then takes as they are).
 
 use crate::Vec2;
 

@@ -125,11 +125,11 @@ pub struct Finished {
     pub moved: f64,
 }
 
-/// Eight lanes added into `parts`' eight.
+/// Eight lanes added into `sums`' eight (a ledger part, or a pair sum).
 #[inline(always)]
-fn book<W: Wide>(parts: &mut [f64; LANES], p: W) {
+fn add_into<W: Wide>(sums: &mut [f64; LANES], p: W) {
     // SAFETY: a `W` exists, so the processor has its units; eight f64.
-    (unsafe { W::load(parts) } + p).store(parts);
+    (unsafe { W::load(sums) } + p).store(sums);
 }
 
 /// The lanes where `a` is finite: a - a is 0 there and NaN elsewhere.
@@ -205,10 +205,10 @@ unsafe fn finish_in<W: Wide, L: ContactLaw>(
     W::join(g.v_next, v);
     let [this, after] = g.parts;
     for (p, q) in [(this, now), (after, next)] {
-        book(&mut p.pair_normal, q[0]);
-        book(&mut p.pair_shear, q[1]);
-        book(&mut p.wall_dissipation, q[2]);
-        book(&mut p.container, q[3]);
+        add_into(&mut p.pair_normal, q[0]);
+        add_into(&mut p.pair_shear, q[1]);
+        add_into(&mut p.wall_dissipation, q[2]);
+        add_into(&mut p.container, q[3]);
     }
     Some(Finished { fast, moved: moved.max_lane() })
 }
@@ -248,8 +248,8 @@ unsafe fn contacts_in<W: Wide, L: ContactLaw>(law: &L, d: &Dissipation, a: Addin
     let Adding { v, g, ring, own, to_i } = a;
     let whole = g.len.next_multiple_of(LANES);
     assert!(g.pairs.len().min(g.dx.len()).min(g.dy.len()).min(g.r2.len()) >= whole);
-    // SAFETY (of every sum's load): a `W` exists, so the processor has its units.
-    let add = |s: &mut PairSum, f: W| (unsafe { W::load(&s.0) } + f).store(&mut s.0);
+    let add = |s: &mut PairSum, f: W| add_into(&mut s.0, f);
+    // SAFETY: a `W` exists, so the processor has its units.
     let sub = |s: &mut PairSum, f: W| (unsafe { W::load(&s.0) } - f).store(&mut s.0);
     for k in (0..g.len).step_by(LANES) {
         let live = (g.len - k).min(LANES);
