@@ -163,7 +163,8 @@ impl<L: ContactLaw> ForceField<L> {
 
     /// Finish a group of [`LANES`] particles in vector lanes ([`lanes::finish`]),
     /// each booked into its own part, so the sums are the same as
-    /// [`ForceField::finish_each`]'s; a group with a fault is left to that.
+    /// [`ForceField::finish_each`]'s; the rest of a group from a vector with a
+    /// fault on is left to that.
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
     fn finish_lanes(
@@ -185,18 +186,16 @@ impl<L: ContactLaw> ForceField<L> {
             parts: [&mut fin.sums.powers, &mut fin.sums.next],
         };
         // SAFETY: `fused` makes its constants only where the processor has their width's units.
-        let Some(done) = (unsafe { lanes::finish(&self.law, &self.dissipation, c, g) }) else {
-            // A fault: the scalar path finds it.
-            return self.finish_each(fin, group, step);
-        };
+        let done = unsafe { lanes::finish(&self.law, &self.dissipation, c, g) };
         fin.sums.moved = fin.sums.moved.max(done.moved);
-        for (l, i) in group.enumerate() {
+        for (l, i) in group.clone().take(done.done).enumerate() {
             if done.fast >> l & 1 == 1 {
                 fin.fast.push(i as u32);
             }
         }
-        fin.ring.clear_group(k);
-        Ok(())
+        fin.ring.clear_group(k, done.done);
+        // From a fault on, the scalar path finds it.
+        self.finish_each(fin, group.start + done.done..group.end, step)
     }
 
     /// Finish the particles of `group` one at a time (see [`ForceField::half_step`]).
@@ -260,9 +259,10 @@ impl<L: ContactLaw> ForceField<L> {
 
     /// Each gathered contact's force on its i, added to its i's sum (where
     /// `to_i`) and taken from its j's (where j is the half's `own`), in order. In
-    /// vector lanes where the processor has AVX-512F: the law's formula eight
-    /// contacts at a time, its operations lane by lane, and each sum's eight f64
-    /// added at once, so the same bits as one contact and one f64 at a time.
+    /// vector lanes where the processor has them (see [`lanes`]): the law's
+    /// formula a vector of contacts at a time, its operations lane by lane, and
+    /// each sum's eight f64 added at once, so the same bits as one contact and
+    /// one f64 at a time.
     #[inline(always)]
     fn add_contacts(
         &self,
@@ -685,11 +685,12 @@ impl Ring<'_> {
             sub(self.at(j as usize - own.start), f);
         }
     }
-    /// [`Ring::take`] for the group of [`Ring::group`], whose sums have been read.
+    /// [`Ring::take`] for the first `done` of the group of [`Ring::group`],
+    /// whose sums have been read.
     #[inline(always)]
-    fn clear_group(&mut self, k: usize) {
+    fn clear_group(&mut self, k: usize, done: usize) {
         let at = k & self.mask;
-        self.sums[at..at + LANES].fill(PairSum::default());
+        self.sums[at..at + done].fill(PairSum::default());
     }
 }
 
@@ -989,11 +990,20 @@ mod tests {
         let (x, v, w) = lattice();
         let field = ForceField { law: Hooke { k: 2e4 }, dissipation: Dissipation::new(2.0, 1.0) };
         let wca = ForceField { law: Wca, dissipation: Dissipation::new(2.0, 1.0) };
-        let mut bad = v.clone();
-        bad[x.len() / 2 + 3] = Vec2::new(f64::NAN, 0.0);
-        // A disc of the bottom row a little below the bottom.
-        let mut through = x.clone();
-        through[40].y = w.bottom - 0.01;
+        // Faults in the first and in the last four of a group of eight (half 0
+        // starts at particle 0), so also in a piece of four lanes after one that
+        // is done.
+        let bad = |i: usize| {
+            let mut bad = v.clone();
+            bad[i] = Vec2::new(f64::NAN, 0.0);
+            bad
+        };
+        // A disc of the bottom row (every 20th) a little below the bottom.
+        let through = |i: usize| {
+            let mut through = x.clone();
+            through[i].y = w.bottom - 0.01;
+            through
+        };
         let run = |path| {
             on(path, || {
                 let r = [
@@ -1001,16 +1011,23 @@ mod tests {
                     fused_step(&wca, &x, &v, &w, &mut Scratch::default()),
                 ];
                 let fault = [
-                    fused_step(&field, &x, &bad, &w, &mut Scratch::default()).0,
-                    fused_step(&field, &through, &v, &w, &mut Scratch::default()).0,
+                    fused_step(&field, &x, &bad(83), &w, &mut Scratch::default()).0,
+                    fused_step(&field, &x, &bad(86), &w, &mut Scratch::default()).0,
+                    fused_step(&field, &through(40), &v, &w, &mut Scratch::default()).0,
+                    fused_step(&field, &through(100), &v, &w, &mut Scratch::default()).0,
                 ];
                 (r, fault)
             })
         };
         let paths = paths();
         let (scalar, scalar_fault) = run(paths[0]);
-        assert!(matches!(scalar_fault[0], Err(Fault::NotFinite { .. })), "{scalar_fault:?}");
-        assert!(matches!(scalar_fault[1], Err(Fault::ThroughWall { index: 40, .. })), "{scalar_fault:?}");
+        // A velocity's NaN makes its neighbours' forces NaN: the first in order is
+        // its neighbour in the column before (20 before), the last of a group of
+        // eight for 83, the third for 86.
+        assert!(matches!(scalar_fault[0], Err(Fault::NotFinite { index: 63 })), "{scalar_fault:?}");
+        assert!(matches!(scalar_fault[1], Err(Fault::NotFinite { index: 66 })), "{scalar_fault:?}");
+        assert!(matches!(scalar_fault[2], Err(Fault::ThroughWall { index: 40, .. })), "{scalar_fault:?}");
+        assert!(matches!(scalar_fault[3], Err(Fault::ThroughWall { index: 100, .. })), "{scalar_fault:?}");
         for &path in &paths[1..] {
             let (lanes, lanes_fault) = run(path);
             for (a, b) in lanes.iter().zip(&scalar) {

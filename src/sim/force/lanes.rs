@@ -1,17 +1,17 @@
 //! The force pass in vector lanes: each contact's force by the law's own
-//! formula, eight contacts at a time, added to the pair sums one vector a sum
-//! as they come (see [`contacts`]), and a fused step's finish of eight particles
-//! at once ([`finish`]): the walls by the law's own formula, the force, the
-//! second half kick, the next step's first half kick and drift, and the
+//! formula, a vector of contacts at a time, added to the pair sums one vector a
+//! sum as they come (see [`contacts`]), and a fused step's finish of a group of
+//! eight particles ([`finish`]): the walls by the law's own formula, the force,
+//! the second half kick, the next step's first half kick and drift, and the
 //! ledger's powers of both. Every operation is the scalar path's
 //! (`ForceField::finish`, `Powers::of`, `Drift::kick_and_drift`) in the same
-//! order, so the bits are too; a group where anything is at fault is left to
-//! the scalar path, which finds the fault.
+//! order, so the bits are too; from a vector where anything is at fault on, a
+//! group is left to the scalar path, which finds the fault.
 //!
-//! The kernels are written once over [`Wide`], eight f64 side by side, and
-//! compiled for each [`Width`] a processor may have: AVX-512 holds the eight in
-//! one register ([`avx512`]), AVX2 in two ([`avx2`]). Lane by lane the
-//! operations are the same IEEE ones, so every width gives the same bits.
+//! The kernels are written once over [`Wide`], f64 side by side, and compiled
+//! for each [`Width`] a processor may have: AVX-512 holds eight in a register
+//! ([`avx512`]), AVX2 four ([`avx2`]). Lane by lane the operations are the
+//! same IEEE ones, so every width gives the same bits.
 
 use super::{Contacts, LANES, PairSum, PowerParts, Ring};
 use crate::Vec2;
@@ -27,9 +27,9 @@ mod avx512;
 /// The vector units the kernels run on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Width {
-    /// AVX-512F: the eight f64 in one register.
+    /// AVX-512F: eight f64 in a register.
     Avx512,
-    /// AVX2: the eight f64 in two registers of four.
+    /// AVX2: four f64 in a register.
     Avx2,
 }
 
@@ -47,39 +47,47 @@ impl Width {
     }
 }
 
-/// Eight f64 side by side in a processor's vector registers, as a [`Real`]
-/// whose lane l is f64 l in memory, with the loads and stores the kernels need.
-/// A value is made only inside the kernels of its [`Width`], which run where the
-/// processor has its units, so its operations run only there.
+/// f64 side by side in a processor's vector registers, [`Wide::N`] of them, as
+/// a [`Real`] whose lane l is f64 l in memory, with the loads and stores the
+/// kernels need. A value is made only inside the kernels of its [`Width`], which
+/// run where the processor has its units, so its operations run only there.
 trait Wide: Real {
-    /// Eight f64 from the first eight of `p`.
+    /// The lanes: a divisor of [`LANES`].
+    const N: usize;
+    /// The eight f64 of one [`PairSum`], in registers.
+    type Row: Copy;
+    /// A row for each lane.
+    type Rows: IntoIterator<Item = Self::Row>;
+    /// N f64 from the first N of `p`.
     ///
     /// # Safety
-    /// The processor has the units, and `p` holds eight.
+    /// The processor has the units, and `p` holds N.
     unsafe fn load(p: &[f64]) -> Self;
-    /// The eight lanes into the first eight of `p` (which holds eight).
+    /// The lanes into the first N of `p` (which holds N).
     fn store(self, p: &mut [f64]);
-    /// Eight (x, y) pairs as their x and their y.
+    /// N (x, y) pairs as their x and their y.
     ///
     /// # Safety
-    /// As [`Wide::load`], for eight `Vec2`.
+    /// As [`Wide::load`], for N `Vec2`.
     unsafe fn split(p: &[Vec2]) -> V2<Self>;
-    /// The inverse of [`Wide::split`], into eight `Vec2`.
+    /// The inverse of [`Wide::split`], into N `Vec2`.
     fn join(p: &mut [Vec2], v: V2<Self>);
-    /// The fields of eight pair sums: total, normal and shear, x then y, lane l
+    /// The fields of N pair sums: total, normal and shear, x then y, lane l
     /// from sum l.
     ///
     /// # Safety
-    /// As [`Wide::load`], for eight `PairSum`.
+    /// As [`Wide::load`], for N `PairSum`.
     unsafe fn sums(s: &[PairSum]) -> [Self; 6];
-    /// Six fields of eight as eight rows of a [`PairSum`]: row l holds lane l of
-    /// each, then two zeros.
-    fn rows(p: [Self; 6]) -> [Self; LANES];
-    /// v_i - v_j of the first `live` of eight pairs; the other lanes hold
-    /// anything.
+    /// Six fields as N rows of a [`PairSum`]: row l holds lane l of each, then
+    /// two zeros.
+    fn rows(p: [Self; 6]) -> Self::Rows;
+    /// A row added to a pair sum, and taken from one.
+    fn add_row(s: &mut PairSum, r: Self::Row);
+    fn sub_row(s: &mut PairSum, r: Self::Row);
+    /// v_i - v_j of the first `live` of N pairs; the other lanes hold anything.
     ///
     /// # Safety
-    /// As [`Wide::load`], for eight pairs, the first `live` within `v`.
+    /// As [`Wide::load`], for N pairs, the first `live` within `v`.
     unsafe fn relative(v: &[Vec2], pairs: &[Pair], live: usize) -> V2<Self>;
     /// Where `mask` holds, lane l as bit l.
     fn bits(mask: Self::Mask) -> u8;
@@ -118,18 +126,28 @@ pub struct Group<'a> {
     pub parts: [&'a mut PowerParts; 2],
 }
 
-/// What the lanes did of a group: which particles moved beyond `fast_beyond`
-/// (bit l for particle l), and the largest squared displacement among them.
+/// What the lanes did of a group: how many particles they finished (the first
+/// of them; the rest, from a piece at fault, are left), which of those moved
+/// beyond `fast_beyond` (bit l for particle l), and the largest squared
+/// displacement among them.
 pub struct Finished {
+    pub done: usize,
     pub fast: u8,
     pub moved: f64,
 }
 
-/// Eight lanes added into `sums`' eight (a ledger part, or a pair sum).
+/// N lanes added into the first N of `sums` (a ledger part's).
 #[inline(always)]
-fn add_into<W: Wide>(sums: &mut [f64; LANES], p: W) {
-    // SAFETY: a `W` exists, so the processor has its units; eight f64.
+fn add_into<W: Wide>(sums: &mut [f64], p: W) {
+    assert!(sums.len() >= W::N);
+    // SAFETY: a `W` exists, so the processor has its units; N f64.
     (unsafe { W::load(sums) } + p).store(sums);
+}
+
+/// Every lane of `W` as a bit.
+#[inline(always)]
+fn all<W: Wide>() -> u8 {
+    u8::MAX >> (LANES - W::N)
 }
 
 /// The lanes where `a` is finite: a - a is 0 there and NaN elsewhere.
@@ -153,13 +171,14 @@ fn powers<W: Wide>(pair: [W; 4], wall: &WallContact<W>, v: V2<W>, at: [f64; 2]) 
 }
 
 /// Finish the particles of group `g` as a fused step does, and book them into
-/// its `parts`. Where anything is at fault (a centre
-/// on or past a wall, or anything not finite), nothing is touched and None
-/// returned: the scalar path then does the group and finds the fault.
+/// its `parts`, [`Wide::N`] at a time. From a piece where anything is at fault
+/// (a centre on or past a wall, or anything not finite) on, nothing is touched:
+/// the scalar path then does the rest of the group and finds the fault. Each
+/// particle has its own part, so the sums are the same either way.
 ///
 /// # Safety
 /// The processor has `c.width`'s units, and every slice of `g` holds eight.
-pub unsafe fn finish<L: ContactLaw>(law: &L, d: &Dissipation, c: &Fused, g: Group) -> Option<Finished> {
+pub unsafe fn finish<L: ContactLaw>(law: &L, d: &Dissipation, c: &Fused, g: Group) -> Finished {
     // SAFETY: as the caller promises.
     unsafe {
         match c.width {
@@ -169,20 +188,64 @@ pub unsafe fn finish<L: ContactLaw>(law: &L, d: &Dissipation, c: &Fused, g: Grou
     }
 }
 
-/// [`finish`] in `W`'s lanes, inlined into each width's kernel.
+/// [`finish`] in `W`'s lanes, inlined into each width's kernel: the group
+/// [`W::N`](Wide::N) particles at a time, up to the first piece at fault.
 #[inline(always)]
-unsafe fn finish_in<W: Wide, L: ContactLaw>(
+unsafe fn finish_in<W: Wide, L: ContactLaw>(law: &L, d: &Dissipation, c: &Fused, g: Group) -> Finished {
+    let mut done = Finished { done: 0, fast: 0, moved: 0.0 };
+    let [this, after] = g.parts;
+    for p in (0..LANES).step_by(W::N) {
+        let at = p..p + W::N;
+        let (x, v, x_ref) = (&g.x[at.clone()], &g.v[at.clone()], &g.x_ref[at.clone()]);
+        let [x_next, v_next] = [&mut g.x_next[at.clone()], &mut g.v_next[at.clone()]];
+        // SAFETY: as `finish`'s caller promises, for this piece's N.
+        let Some(piece) = (unsafe { piece::<W, L>(law, d, c, &g.sums[at.clone()], [x, v, x_ref]) }) else {
+            break;
+        };
+        W::join(x_next, piece.x);
+        W::join(v_next, piece.v);
+        for (part, q) in [(&mut *this, piece.now), (&mut *after, piece.next)] {
+            add_into(&mut part.pair_normal[at.clone()], q[0]);
+            add_into(&mut part.pair_shear[at.clone()], q[1]);
+            add_into(&mut part.wall_dissipation[at.clone()], q[2]);
+            add_into(&mut part.container[at.clone()], q[3]);
+        }
+        done =
+            Finished { done: at.end, fast: done.fast | piece.fast << p, moved: done.moved.max(piece.moved) };
+    }
+    done
+}
+
+/// What [`piece`] made of its particles: their next state, their powers (this
+/// step's and the next's), which moved beyond `fast_beyond`, and the largest
+/// squared displacement.
+struct Piece<W> {
+    x: V2<W>,
+    v: V2<W>,
+    now: [W; 4],
+    next: [W; 4],
+    fast: u8,
+    moved: f64,
+}
+
+/// N particles of a group finished; None at a fault.
+///
+/// # Safety
+/// The processor has `W`'s units, and every slice holds N.
+#[inline(always)]
+unsafe fn piece<W: Wide, L: ContactLaw>(
     law: &L,
     d: &Dissipation,
     c: &Fused,
-    g: Group,
-) -> Option<Finished> {
-    // SAFETY: as `finish`'s caller promises.
-    let (x, v, pair, x_ref) = unsafe { (W::split(g.x), W::split(g.v), W::sums(g.sums), W::split(g.x_ref)) };
+    sums: &[PairSum],
+    [x, v, x_ref]: [&[Vec2]; 3],
+) -> Option<Piece<W>> {
+    // SAFETY: as the caller promises.
+    let (x, v, pair, x_ref) = unsafe { (W::split(x), W::split(v), W::sums(sums), W::split(x_ref)) };
     let zero = W::splat(0.0);
     let distances = c.walls.distances_of(x);
     // `ForceField::finish` faults where a distance is not > 0.
-    if distances.iter().fold(0xff, |m, d| m & W::bits(zero.lt(*d))) != 0xff {
+    if distances.iter().fold(all::<W>(), |m, d| m & W::bits(zero.lt(*d))) != all::<W>() {
         return None;
     }
     let rel = V2::new(v.x - zero, v.y - W::splat(c.walls.velocity));
@@ -195,26 +258,17 @@ unsafe fn finish_in<W: Wide, L: ContactLaw>(
     let v = kick(kick(v, c.kick), c.next_kick);
     let dt = W::splat(c.dt);
     let x = V2::new(x.x + dt * v.x, x.y + dt * v.y);
-    if finite(f.x) & finite(f.y) & finite(x.x) & finite(x.y) != 0xff {
+    if finite(f.x) & finite(f.y) & finite(x.x) & finite(x.y) != all::<W>() {
         return None;
     }
     let next = powers(split_parts, &wall, v, c.booked);
     let moved = (x - x_ref).dot(x - x_ref);
     let fast = W::bits(W::splat(c.fast_beyond).lt(moved));
-    W::join(g.x_next, x);
-    W::join(g.v_next, v);
-    let [this, after] = g.parts;
-    for (p, q) in [(this, now), (after, next)] {
-        add_into(&mut p.pair_normal, q[0]);
-        add_into(&mut p.pair_shear, q[1]);
-        add_into(&mut p.wall_dissipation, q[2]);
-        add_into(&mut p.container, q[3]);
-    }
-    Some(Finished { fast, moved: moved.max_lane() })
+    Some(Piece { x, v, now, next, fast, moved: moved.max_lane() })
 }
 
 /// The force of each touching pair of `g` (as `touching::touching` left them)
-/// on its i, by the law's formula in eight lanes, added into the ring as
+/// on its i, by the law's formula in vector lanes, added into the ring as
 /// [`Ring::each`] adds it, one vector a sum; the lanes past `len` of a last
 /// vector compute from whatever lies there and are not added.
 ///
@@ -248,13 +302,10 @@ unsafe fn contacts_in<W: Wide, L: ContactLaw>(law: &L, d: &Dissipation, a: Addin
     let Adding { v, g, ring, own, to_i } = a;
     let whole = g.len.next_multiple_of(LANES);
     assert!(g.pairs.len().min(g.dx.len()).min(g.dy.len()).min(g.r2.len()) >= whole);
-    let add = |s: &mut PairSum, f: W| add_into(&mut s.0, f);
-    // SAFETY: a `W` exists, so the processor has its units.
-    let sub = |s: &mut PairSum, f: W| (unsafe { W::load(&s.0) } - f).store(&mut s.0);
-    for k in (0..g.len).step_by(LANES) {
-        let live = (g.len - k).min(LANES);
-        let at = k..k + LANES;
-        // SAFETY: eight entries from k of every part (asserted above), the first
+    for k in (0..g.len).step_by(W::N) {
+        let live = (g.len - k).min(W::N);
+        let at = k..k + W::N;
+        // SAFETY: N entries from k of every part (asserted above), the first
         // `live` pairs within v, as the caller promises.
         let (r, r2, dv) = unsafe {
             let load = |part: &[f64]| W::load(part.get_unchecked(at.clone()));
@@ -264,7 +315,7 @@ unsafe fn contacts_in<W: Wide, L: ContactLaw>(law: &L, d: &Dissipation, a: Addin
         let c = law.contact(r, r2, dv, d);
         let rows = W::rows([c.total.x, c.total.y, c.normal.x, c.normal.y, c.shear.x, c.shear.y]);
         for (&pair, row) in g.pairs[k..k + live].iter().zip(rows) {
-            ring.add(pair, row, own, to_i, add, sub);
+            ring.add(pair, row, own, to_i, W::add_row, W::sub_row);
         }
     }
 }
@@ -275,7 +326,7 @@ unsafe fn contacts_in<W: Wide, L: ContactLaw>(law: &L, d: &Dissipation, a: Addin
 macro_rules! kernels {
     ($units:literal, $wide:ty, $finish:ident, $contacts:ident) => {
         #[target_feature(enable = $units)]
-        unsafe fn $finish<L: ContactLaw>(law: &L, d: &Dissipation, c: &Fused, g: Group) -> Option<Finished> {
+        unsafe fn $finish<L: ContactLaw>(law: &L, d: &Dissipation, c: &Fused, g: Group) -> Finished {
             // SAFETY: as `finish`'s caller promises.
             unsafe { finish_in::<$wide, L>(law, d, c, g) }
         }
@@ -288,4 +339,4 @@ macro_rules! kernels {
     };
 }
 kernels!("avx512f", avx512::F8, finish_avx512, contacts_avx512);
-kernels!("avx2", avx2::F4x2, finish_avx2, contacts_avx2);
+kernels!("avx2", avx2::F4, finish_avx2, contacts_avx2);

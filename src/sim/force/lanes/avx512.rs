@@ -156,6 +156,9 @@ unsafe fn relative(v: &[Vec2], pairs: &[Pair], live: usize) -> V2<F8> {
 }
 
 impl Wide for F8 {
+    const N: usize = LANES;
+    type Row = F8;
+    type Rows = [F8; LANES];
     #[inline(always)]
     unsafe fn load(p: &[f64]) -> F8 {
         // SAFETY: as the caller promises.
@@ -187,6 +190,15 @@ impl Wide for F8 {
     fn rows(p: [F8; 6]) -> [F8; LANES] {
         // SAFETY: as above.
         unsafe { rows(p) }
+    }
+    #[inline(always)]
+    fn add_row(s: &mut PairSum, r: F8) {
+        super::add_into(&mut s.0, r);
+    }
+    #[inline(always)]
+    fn sub_row(s: &mut PairSum, r: F8) {
+        // SAFETY: as above; a pair sum is eight f64.
+        (unsafe { F8::load(&s.0) } - r).store(&mut s.0);
     }
     #[inline(always)]
     unsafe fn relative(v: &[Vec2], pairs: &[Pair], live: usize) -> V2<F8> {
