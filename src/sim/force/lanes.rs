@@ -8,10 +8,17 @@
 //! order, so the bits are too; from a vector where anything is at fault on, a
 //! group is left to the scalar path, which finds the fault.
 //!
-//! The kernels are written once over [`Wide`], f64 side by side, and compiled
-//! for each [`Width`] a processor may have: AVX-512 holds eight in a register
+//! The kernels are written once over [`Wide`], f64 side by side, for each
+//! [`Width`] a processor may have: AVX-512 holds eight in a register
 //! ([`avx512`]), AVX2 four ([`avx2`]). Lane by lane the operations are the
 //! same IEEE ones, so every width gives the same bits.
+//!
+//! They are inlined, as the whole force pass is, into the step loop, which is
+//! compiled for each processor's units (`integrator::Stepper::run`). As calls
+//! into functions compiled for their units they cost a hooke step ~9 % more: a
+//! call a group, each setting up its constants again. Inlined anywhere else (a
+//! test's step, say) they give the same bits, their intrinsics called rather
+//! than inlined.
 
 use super::{Contacts, LANES, PairSum, PowerParts, Ring};
 use crate::Vec2;
@@ -178,12 +185,13 @@ fn powers<W: Wide>(pair: [W; 4], wall: &WallContact<W>, v: V2<W>, at: [f64; 2]) 
 ///
 /// # Safety
 /// The processor has `c.width`'s units, and every slice of `g` holds eight.
+#[inline(always)]
 pub unsafe fn finish<L: ContactLaw>(law: &L, d: &Dissipation, c: &Fused, g: Group) -> Finished {
     // SAFETY: as the caller promises.
     unsafe {
         match c.width {
-            Width::Avx512 => finish_avx512(law, d, c, g),
-            Width::Avx2 => finish_avx2(law, d, c, g),
+            Width::Avx512 => finish_in::<avx512::F8, L>(law, d, c, g),
+            Width::Avx2 => finish_in::<avx2::F4, L>(law, d, c, g),
         }
     }
 }
@@ -275,12 +283,13 @@ unsafe fn piece<W: Wide, L: ContactLaw>(
 /// # Safety
 /// The processor has `width`'s units, and every index in the first `len` pairs
 /// is within `v` (as `touching` checked them against positions of the same length).
+#[inline(always)]
 pub(super) unsafe fn contacts<L: ContactLaw>(width: Width, law: &L, d: &Dissipation, a: Adding) {
     // SAFETY: as the caller promises.
     unsafe {
         match width {
-            Width::Avx512 => contacts_avx512(law, d, a),
-            Width::Avx2 => contacts_avx2(law, d, a),
+            Width::Avx512 => contacts_in::<avx512::F8, L>(law, d, a),
+            Width::Avx2 => contacts_in::<avx2::F4, L>(law, d, a),
         }
     }
 }
@@ -319,24 +328,3 @@ unsafe fn contacts_in<W: Wide, L: ContactLaw>(law: &L, d: &Dissipation, a: Addin
         }
     }
 }
-
-/// The kernels compiled for one width's units: `$finish` runs [`finish_in`]
-/// and `$contacts` runs [`contacts_in`] in `$wide`'s lanes, each with its
-/// callers' safety contract ([`finish`], [`contacts`]).
-macro_rules! kernels {
-    ($units:literal, $wide:ty, $finish:ident, $contacts:ident) => {
-        #[target_feature(enable = $units)]
-        unsafe fn $finish<L: ContactLaw>(law: &L, d: &Dissipation, c: &Fused, g: Group) -> Finished {
-            // SAFETY: as `finish`'s caller promises.
-            unsafe { finish_in::<$wide, L>(law, d, c, g) }
-        }
-
-        #[target_feature(enable = $units)]
-        unsafe fn $contacts<L: ContactLaw>(law: &L, d: &Dissipation, a: Adding) {
-            // SAFETY: as `contacts`' caller promises.
-            unsafe { contacts_in::<$wide, L>(law, d, a) }
-        }
-    };
-}
-kernels!("avx512f", avx512::F8, finish_avx512, contacts_avx512);
-kernels!("avx2", avx2::F4, finish_avx2, contacts_avx2);
