@@ -188,9 +188,12 @@ impl<L: ContactLaw> ForceField<L> {
         // SAFETY: `fused` makes its constants only where the processor has their width's units.
         let done = unsafe { lanes::finish(&self.law, &self.dissipation, c, g) };
         fin.sums.moved = fin.sums.moved.max(done.moved);
-        for (l, i) in group.clone().take(done.done).enumerate() {
-            if done.fast >> l & 1 == 1 {
-                fin.fast.push(i as u32);
+        // Few particles are fast: most groups have none.
+        if done.fast != 0 {
+            for (l, i) in group.clone().take(done.done).enumerate() {
+                if done.fast >> l & 1 == 1 {
+                    fin.fast.push(i as u32);
+                }
             }
         }
         fin.ring.clear_group(k, done.done);
