@@ -72,7 +72,7 @@ pub fn plain(x: &[Vec2], pairs: impl Iterator<Item = (u32, u32)>, range2: f64, o
 }
 
 #[cfg(target_arch = "x86_64")]
-mod lanes {
+pub(crate) mod lanes {
     use super::{Out, Vec2};
     use std::arch::x86_64::*;
 
@@ -150,6 +150,29 @@ mod lanes {
         super::plain(x, pairs, range2, rest)
     }
 
+    /// p_i - p_j of four pairs, as their x and their y: each `Vec2` loaded as
+    /// it lies (AVX2's gathers are slow on some processors), two pairs
+    /// subtracted in one register, then split. The touching kernel's positions
+    /// and the AVX2 contact lanes' velocities.
+    ///
+    /// # Safety
+    /// The processor has AVX2, and every index is within `p`.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub unsafe fn differences(p: &[Vec2], i: [usize; 4], j: [usize; 4]) -> (__m256d, __m256d) {
+        let base = p.as_ptr();
+        // SAFETY: as the caller promises.
+        let at = |q: usize| unsafe { _mm_loadu_pd(base.add(q).cast()) };
+        // p_i - p_j of pairs l and l + 1, as (dx, dy, dx, dy).
+        let two = |l: usize| {
+            _mm256_sub_pd(_mm256_set_m128d(at(i[l + 1]), at(i[l])), _mm256_set_m128d(at(j[l + 1]), at(j[l])))
+        };
+        let (d01, d23) = (two(0), two(2));
+        // (dx0 dy0 dx2 dy2) and (dx1 dy1 dx3 dy3), then dx and dy.
+        let (a, b) = (_mm256_permute2f128_pd::<0x20>(d01, d23), _mm256_permute2f128_pd::<0x31>(d01, d23));
+        (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b))
+    }
+
     /// For each mask of four lanes, the 32-bit lanes that put its 64-bit lanes
     /// first, in order: AVX2's compress, by a permutation.
     const COMPRESS: [[i32; 8]; 16] = {
@@ -184,7 +207,6 @@ mod lanes {
         // Each index is checked against x before it is loaded, as the AVX-512
         // kernel checks: all four of i and j at most the last particle's.
         let last = _mm_set1_epi32(i32::try_from(x.len()).expect("at most 2^31 particles").wrapping_sub(1));
-        let base = x.as_ptr();
         let limit = _mm256_set1_pd(range2);
         let room = out.len();
         let mut len = 0;
@@ -196,20 +218,12 @@ mod lanes {
             let highest = _mm_max_epu32(vi, vj);
             let inside = _mm_movemask_epi8(_mm_cmpeq_epi32(_mm_max_epu32(highest, last), last));
             assert!(!x.is_empty() && inside == 0xffff, "a listed particle is beyond the state's {}", x.len());
-            let (ii, jj) = (&i[k..k + FOUR], &j[k..k + FOUR]);
-            // SAFETY: every index is below x.len(), checked above.
-            let at = |p: u32| unsafe { _mm_loadu_pd(base.add(p as usize).cast()) };
-            // x_i - x_j of entries l and l + 1, as (dx, dy, dx, dy).
-            let two = |l: usize| {
-                _mm256_sub_pd(
-                    _mm256_set_m128d(at(ii[l + 1]), at(ii[l])),
-                    _mm256_set_m128d(at(jj[l + 1]), at(jj[l])),
-                )
+            let four = |at: &[u32]| {
+                let at = &at[k..k + FOUR];
+                std::array::from_fn(|l| at[l] as usize)
             };
-            let (d01, d23) = (two(0), two(2));
-            // (dx0 dy0 dx2 dy2) and (dx1 dy1 dx3 dy3), then dx and dy.
-            let (a, b) = (_mm256_permute2f128_pd::<0x20>(d01, d23), _mm256_permute2f128_pd::<0x31>(d01, d23));
-            let (dx, dy) = (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b));
+            // SAFETY: every index is below x.len(), checked above.
+            let (dx, dy) = unsafe { differences(x, four(i), four(j)) };
             let r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
             let touch = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(r2, limit)) as usize;
             // (i, j) as one 64-bit lane, i in its low half as in a [u32; 2].

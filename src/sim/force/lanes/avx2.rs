@@ -2,10 +2,12 @@
 //! loops, but AVX2's sixteen registers do not hold the finish's eight-lane
 //! values, which spilled a quarter of its instructions to the stack. AVX2's
 //! gathers are slow on some processors, so the velocities of a pair are loaded
-//! one particle at a time and the sums' fields by transposing.
+//! one particle at a time (as the touching kernel loads positions) and the
+//! sums' fields by transposing.
 
 use super::{Pair, PairSum, Vec2, Wide};
 use crate::physics::real::{Real, V2};
+use crate::sim::touching::lanes::differences;
 use std::arch::x86_64::*;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -166,22 +168,18 @@ fn combine<const SUB: bool>(s: &mut PairSum, r: [__m256d; 2]) {
     }
 }
 
-/// [`Wide::relative`]: each pair's two velocities loaded as they lie, two (x,
-/// y) pairs subtracted at a time, then split.
+/// [`Wide::relative`], by the touching kernel's [`differences`].
 #[target_feature(enable = "avx2")]
 #[inline]
 unsafe fn relative(v: &[Vec2], pairs: &[Pair], live: usize) -> V2<F4> {
     // Particle 0's velocity stands in for the lanes past `live`.
-    let at = |l: usize, side: usize| {
-        // SAFETY: as the caller promises: four pairs, the first `live` within v.
-        unsafe {
-            let p = pairs.get_unchecked(l)[side] as usize * usize::from(l < live);
-            _mm_loadu_pd(v.as_ptr().add(p).cast())
-        }
+    // SAFETY: as the caller promises: four pairs, the first `live` within v.
+    let side = |s: usize| {
+        std::array::from_fn(|l| unsafe { pairs.get_unchecked(l) }[s] as usize * usize::from(l < live))
     };
-    let two = |l: usize, side: usize| _mm256_set_m128d(at(l + 1, side), at(l, side));
-    let four = |l: usize| _mm256_sub_pd(two(l, 0), two(l, 1));
-    unzip([four(0), four(2)])
+    // SAFETY: as above.
+    let (dx, dy) = unsafe { differences(v, side(0), side(1)) };
+    V2::new(F4(dx), F4(dy))
 }
 
 impl Wide for F4 {
