@@ -196,8 +196,8 @@ pub unsafe fn finish<L: ContactLaw>(law: &L, d: &Dissipation, c: &Fused, g: Grou
     }
 }
 
-/// [`finish`] in `W`'s lanes, inlined into each width's kernel: the group
-/// [`W::N`](Wide::N) particles at a time, up to the first piece at fault.
+/// [`finish`] in `W`'s lanes: the group [`W::N`](Wide::N) particles at a time,
+/// up to the first piece at fault.
 #[inline(always)]
 unsafe fn finish_in<W: Wide, L: ContactLaw>(law: &L, d: &Dissipation, c: &Fused, g: Group) -> Finished {
     let mut done = Finished { done: 0, fast: 0, moved: 0.0 };
@@ -305,7 +305,7 @@ pub(super) struct Adding<'a, 'r> {
     pub to_i: bool,
 }
 
-/// [`contacts`] in `W`'s lanes, inlined into each width's kernel.
+/// [`contacts`] in `W`'s lanes.
 #[inline(always)]
 unsafe fn contacts_in<W: Wide, L: ContactLaw>(law: &L, d: &Dissipation, a: Adding) {
     let Adding { v, g, ring, own, to_i } = a;
