@@ -115,17 +115,17 @@ impl Engine {
             if mpi_ranks > 1 {
                 bail!("Yade decks run in one process (MPI ranks were asked for)");
             }
-            let mut c = Command::new(yade_python()?.0);
+            let mut c = launcher(yade_python()?.0);
             c.arg(name);
             return Ok(c);
         }
         let bin = self.binary()?;
         let mut c = if mpi_ranks > 1 {
-            let mut c = Command::new(bin.with_file_name("mpirun"));
+            let mut c = launcher(bin.with_file_name("mpirun"));
             c.args(["-np", &mpi_ranks.to_string()]).arg(&bin);
             c
         } else {
-            Command::new(bin)
+            launcher(bin)
         };
         c.args(["-in", &name, "-log", "log.txt", "-screen", "none"]);
         Ok(c)
@@ -221,10 +221,12 @@ pub fn run_deck_with(engine: Engine, deck: &Path, launch: &Launch) -> anyhow::Re
     if !status.success() {
         let log = std::fs::read_to_string(dir.join("log.txt")).unwrap_or_default();
         let stderr = std::fs::read_to_string(&stderr_path).unwrap_or_default();
+        // Else stderr's last word: a launcher that could not start the engine says why there.
         let err = log
             .lines()
             .chain(stderr.lines())
             .find(|l| l.contains("ERROR"))
+            .or_else(|| stderr.lines().rev().find(|l| !l.trim().is_empty()))
             .unwrap_or("no ERROR line")
             .to_string();
         bail!("{} rejected {}: {err}", engine.name(), deck.display());
@@ -294,11 +296,31 @@ fn kill_group(child: &mut Child) {
     let _ = child.kill();
 }
 
+/// Run by [`launcher`]'s shell: the engine as its child, and a SIGTERM to the
+/// shell alone (all that dying parent's signal reaches) sent on to the whole
+/// process group, the shell's own trap reset first so that it ends too.
+#[cfg(target_os = "linux")]
+const PASS_ON_TERM: &str = "trap 'trap - TERM; kill 0' TERM; \"$@\" & wait $!";
+
+/// A command that runs `program` with the arguments given to it later. On Linux
+/// it runs under a shell that passes a SIGTERM on to every process in its group:
+/// the venv's `lmp` is a Python script that runs the real binary as its child and
+/// passes no signal on, so the signal a dying vibrobed leaves (see
+/// [`stop_with_parent`]) would otherwise stop the script and leave LAMMPS running.
+fn launcher(program: impl AsRef<std::ffi::OsStr>) -> Command {
+    #[cfg(target_os = "linux")]
+    {
+        let mut c = Command::new("/bin/sh");
+        c.args(["-c", PASS_ON_TERM, "sh"]).arg(program);
+        c
+    }
+    #[cfg(not(target_os = "linux"))]
+    Command::new(program)
+}
+
 /// The engine leads a process group of its own, so that a stop reaches what it
 /// starts (Unix); and it gets SIGTERM when vibrobed dies, however it dies
-/// (Linux). A launcher that runs the engine as its child passes that last signal
-/// on only if it forwards signals: the venv's `lmp` script does not, so a
-/// vibrobed killed outright (SIGKILL) can leave its LAMMPS runs behind.
+/// (Linux), through the shell of [`launcher`], which passes it on to the group.
 fn stop_with_parent(cmd: &mut Command) {
     #[cfg(unix)]
     {
@@ -413,6 +435,50 @@ pub fn walls_left_behind(
 mod tests {
     use super::*;
     use crate::Vec2;
+
+    /// What a dying vibrobed's SIGTERM reaches: the launcher alone. A stand-in for
+    /// the venv's `lmp` (a shell that runs `sleep` as its child and passes no
+    /// signal on) must end with its child. Run with `Command::new` for `launcher`,
+    /// the `sleep` outlives its parent and this fails.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_sigterm_to_the_launcher_alone_stops_what_the_engine_started() {
+        let dir = tempfile::tempdir().unwrap();
+        let pid_file = dir.path().join("child.pid");
+        let mut cmd = launcher("sh");
+        cmd.args(["-c", "sleep 60 & echo $! > \"$0\"; wait", pid_file.to_str().unwrap()]);
+        stop_with_parent(&mut cmd);
+        let mut launched = cmd.spawn().unwrap();
+        let started = Instant::now();
+        let grandchild = loop {
+            if let Some(pid) =
+                std::fs::read_to_string(&pid_file).ok().and_then(|t| t.trim().parse::<i32>().ok())
+            {
+                break pid;
+            }
+            assert!(started.elapsed() < Duration::from_secs(10), "the stand-in never started its child");
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        // SAFETY: kill(2) on our own child, not yet reaped.
+        unsafe { libc::kill(launched.id() as libc::pid_t, libc::SIGTERM) };
+        launched.wait().unwrap();
+        // Gone, or a zombie waiting for whoever adopted it to reap it.
+        let alive = || {
+            std::fs::read_to_string(format!("/proc/{grandchild}/stat")).is_ok_and(|stat| {
+                stat.rsplit(')').next().is_some_and(|rest| !rest.trim_start().starts_with('Z'))
+            })
+        };
+        let asked = Instant::now();
+        while alive() && asked.elapsed() < Duration::from_secs(5) {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let still = alive();
+        if still {
+            // SAFETY: kill(2) on the stray sleep this test started.
+            unsafe { libc::kill(grandchild, libc::SIGKILL) };
+        }
+        assert!(!still, "the engine's child {grandchild} outlived the SIGTERM to its launcher");
+    }
 
     #[test]
     fn a_disc_past_a_granular_plane_is_seen_in_the_frames_or_in_the_thermo() {
