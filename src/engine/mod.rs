@@ -214,7 +214,6 @@ pub fn run_deck_with(engine: Engine, deck: &Path, launch: &Launch) -> anyhow::Re
     let stderr = std::fs::File::create(&stderr_path)
         .with_context(|| format!("cannot create {}", stderr_path.display()))?;
     cmd.stdout(std::process::Stdio::null()).stderr(stderr);
-    stop_with_parent(&mut cmd);
     let mut child = cmd.spawn().with_context(|| format!("cannot start {}", engine.name()))?;
     let status = wait_unless_interrupted(&mut child, engine)?;
     drop(tmp);
@@ -278,7 +277,7 @@ fn terminate(child: &Child) {
 fn kill_group(child: &mut Child) {
     signal_group(child, libc::SIGKILL);
 }
-/// Signal the child's process group (the child leads it, see `stop_with_parent`).
+/// Signal the child's process group (the child leads it, see `launcher`).
 #[cfg(unix)]
 fn signal_group(child: &Child, signal: libc::c_int) {
     // SAFETY: kill(2) on the group of a child not yet reaped (so its pid, which
@@ -302,20 +301,24 @@ fn kill_group(child: &mut Child) {
 #[cfg(target_os = "linux")]
 const PASS_ON_TERM: &str = "trap 'trap - TERM; kill 0' TERM; \"$@\" & wait $!";
 
-/// A command that runs `program` with the arguments given to it later. On Linux
-/// it runs under a shell that passes a SIGTERM on to every process in its group:
-/// the venv's `lmp` is a Python script that runs the real binary as its child and
-/// passes no signal on, so the signal a dying vibrobed leaves (see
-/// [`stop_with_parent`]) would otherwise stop the script and leave LAMMPS running.
+/// A command that runs `program` with the arguments given to it later, as the
+/// leader of its own process group that stops with vibrobed (see
+/// [`stop_with_parent`]). On Linux it runs under a shell that passes a SIGTERM on
+/// to every process in that group: the venv's `lmp` is a Python script that runs
+/// the real binary as its child and passes no signal on, so the signal a dying
+/// vibrobed leaves would otherwise stop the script and leave LAMMPS running. The
+/// group is the shell's own, so its `kill 0` reaches the engine and never vibrobed.
 fn launcher(program: impl AsRef<std::ffi::OsStr>) -> Command {
     #[cfg(target_os = "linux")]
-    {
+    let mut c = {
         let mut c = Command::new("/bin/sh");
         c.args(["-c", PASS_ON_TERM, "sh"]).arg(program);
         c
-    }
+    };
     #[cfg(not(target_os = "linux"))]
-    Command::new(program)
+    let mut c = Command::new(program);
+    stop_with_parent(&mut c);
+    c
 }
 
 /// The engine leads a process group of its own, so that a stop reaches what it
@@ -447,7 +450,6 @@ mod tests {
         let pid_file = dir.path().join("child.pid");
         let mut cmd = launcher("sh");
         cmd.args(["-c", "sleep 60 & echo $! > \"$0\"; wait", pid_file.to_str().unwrap()]);
-        stop_with_parent(&mut cmd);
         let mut launched = cmd.spawn().unwrap();
         let started = Instant::now();
         let grandchild = loop {
