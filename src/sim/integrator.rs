@@ -19,7 +19,7 @@ use crate::sim::force::{
 };
 use crate::sim::ledger::{Energies, Ledger};
 use crate::sim::neighbour::{GridTooLarge, NeighbourList, Positions, permute};
-use crate::sim::team::{Disjoint, Member, Pace, Phased, Team};
+use crate::sim::team::{Disjoint, HALVES, Member, Pace, Phased, Team};
 
 /// Verlet skin, in d. Particles move ~0.01 d per step at the paper's speeds, so
 /// the list lasts tens of steps.
@@ -211,6 +211,7 @@ impl Simulation {
             timed: self.profile.is_some(),
         };
         let mut binned = Ok(());
+        let mut held = [true; HALVES];
         let clock = std::time::Instant::now();
         let end = {
             let shared = Shared {
@@ -218,6 +219,7 @@ impl Simulation {
                 id: Disjoint::new(&mut self.id),
                 list: Phased::new(&mut self.nl),
                 binned: Phased::new(&mut binned),
+                held: Disjoint::new(&mut held),
             };
             self.team.run_with(members, |m| stepper.run(&shared, steps, m))
         };
@@ -399,6 +401,8 @@ struct Shared<'a> {
     id: Disjoint<'a, u64>,
     list: Phased<'a, NeighbourList>,
     binned: Phased<'a, Result<(), GridTooLarge>>,
+    /// Per half: whether the list holds around its fast particles.
+    held: Disjoint<'a, bool>,
 }
 
 /// Everything a block of steps reads besides the arrays; each member keeps its
@@ -509,13 +513,7 @@ impl Stepper {
         end.step += 1;
         let t1 = self.timed.then(std::time::Instant::now);
 
-        let list = s.list_ref();
-        // Every member checks all fast particles (reading alike, so deciding
-        // alike); the positions of the current copy and the fast particles are
-        // only read until the build.
-        if !list.still_holds(unsafe { s.views.x[cur].whole() }, moved, &unsafe { s.views.fast(cur) }) {
-            // No member may still be checking the list when the leader rebuilds it.
-            m.sync();
+        if !s.list_still_holds(cur, moved, m) {
             // The build puts the particles in space order: positions, velocities
             // and ids of the current copy. The forces need not follow: this step
             // writes them all before anything reads them again.
@@ -547,6 +545,17 @@ impl Shared<'_> {
     fn list_ref(&self) -> &NeighbourList {
         // SAFETY: only `build_shared` writes the list, between its own barriers.
         unsafe { self.list.get() }
+    }
+
+    /// Whether the list holds every contact at the positions of copy `cur`,
+    /// where the farthest particle has moved sqrt(`moved2`) since the build.
+    fn list_still_holds(&self, cur: usize, moved2: f64, m: &Member) -> bool {
+        // SAFETY: the positions of the current copy and the fast particles are
+        // only read until a build, which no member starts before every member is
+        // done with them (`still_holds_shared`); the verdicts are written again
+        // only after the next step's force barrier.
+        let (x, fast) = unsafe { (self.views.x[cur].whole(), self.views.fast(cur)) };
+        self.list_ref().still_holds_shared(x, moved2, fast, &self.held, m)
     }
 }
 

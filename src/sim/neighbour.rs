@@ -6,7 +6,7 @@
 //! build: then no pair can have closed in by more than the skin.
 
 use crate::Vec2;
-use crate::sim::team::{Disjoint, Member, Phased, Team};
+use crate::sim::team::{Disjoint, HALVES, Member, Phased, Team};
 
 /// Largest grid a build may allocate, in cells per particle (plus a constant).
 /// A grid beyond this means a particle has flown far from the bed.
@@ -53,6 +53,17 @@ pub fn permute<T: Copy>(a: &mut [T], order: &[u32]) {
     for (slot, &from) in a.iter_mut().zip(order) {
         *slot = old[from as usize];
     }
+}
+
+/// What the displacements since a build say of the list (see [`NeighbourList::check`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Check {
+    /// No particle has moved more than skin/2: no pair can be missing.
+    Holds,
+    /// Too many or too far: build again.
+    Stale,
+    /// It holds if no fast particle has a contact the list lacks.
+    SearchAroundFast,
 }
 
 /// Beyond one particle in this many moved more than skin/2, the list is built
@@ -207,29 +218,92 @@ impl NeighbourList {
 
     /// Whether the list may miss a pair closer than the cutoff at `x`: once some
     /// particle has moved more than skin/2 since the last build and
-    /// [`NeighbourList::holds_every_contact`] cannot show that none is missed.
+    /// [`NeighbourList::none_missed_around`] cannot show that none is missed.
     pub fn needs_rebuild(&self, x: &[Vec2]) -> bool {
+        self.needs_rebuild_by(x, &Team::new(1))
+    }
+
+    /// The same decided by `team` (see [`NeighbourList::still_holds_shared`]),
+    /// whose members must all agree.
+    fn needs_rebuild_by(&self, x: &[Vec2], team: &Team) -> bool {
         let limit = self.displacement_limit2();
         if x.len() != self.halves[1].particles.end {
             return true;
         }
-        let moved: Vec<(usize, f64)> = self
+        let moved: [Vec<(usize, f64)>; HALVES] = self
             .halves
-            .iter()
-            .flat_map(|h| h.particles.clone().map(|i| (i, (x[i] - h.reference(i)).norm_squared())))
-            .collect();
-        let fast: Vec<u32> = moved.iter().filter(|m| m.1 > limit).map(|m| m.0 as u32).collect();
-        let farthest = moved.iter().map(|m| m.1).fold(0.0, f64::max);
-        !self.still_holds(x, farthest, &[&fast])
+            .each_ref()
+            .map(|h| h.particles.clone().map(|i| (i, (x[i] - h.reference(i)).norm_squared())).collect());
+        let fast = moved
+            .each_ref()
+            .map(|m| m.iter().filter(|m| m.1 > limit).map(|m| m.0 as u32).collect::<Vec<_>>());
+        let farthest = moved.iter().flatten().map(|m| m.1).fold(0.0, f64::max);
+        let mut held = [true; HALVES];
+        let held = Disjoint::new(&mut held);
+        let fast = fast.each_ref().map(Vec::as_slice);
+        let verdicts = team.run(|m| {
+            let holds = self.still_holds_shared(x, farthest, fast, &held, m);
+            // Every member's verdict, each in its own slot once all have read the halves'.
+            m.sync();
+            unsafe { held.set(m.rank, holds) };
+            m.sync();
+            (unsafe { held.whole() })[..m.size].to_vec()
+        });
+        assert!(verdicts.iter().all(|&v| v == verdicts[0]), "the members disagree: {verdicts:?}");
+        !verdicts[0]
     }
 
     /// Whether the list still holds every pair closer than the cutoff at `x`, as
-    /// far as the cheap tests can tell: no particle has moved more than skin/2
-    /// (`moved2` is the largest squared displacement since the build), or
-    /// [`NeighbourList::holds_every_contact`] shows that none is missed. `fast`
-    /// holds every particle that moved more than skin/2 (the halves' lists of them).
-    pub fn still_holds(&self, x: &[Vec2], moved2: f64, fast: &[&[u32]]) -> bool {
-        moved2 <= self.displacement_limit2() || self.holds_every_contact(x, moved2, fast)
+    /// far as the cheap tests can tell (see [`NeighbourList::check`]), decided
+    /// alike by every member of a team: each searches around its halves' `fast`
+    /// particles (those that moved more than skin/2), whose neighbours are mostly
+    /// its own, so the positions it reads stay in its core's cache; `held` takes
+    /// each half's verdict. When the list is stale, no member is still reading it
+    /// or the positions once this returns.
+    pub fn still_holds_shared(
+        &self,
+        x: &[Vec2],
+        moved2: f64,
+        fast: [&[u32]; HALVES],
+        held: &Disjoint<bool>,
+        m: &Member,
+    ) -> bool {
+        match self.check(x.len(), moved2, fast.iter().map(|f| f.len()).sum()) {
+            Check::Holds => true,
+            Check::Stale => {
+                m.sync();
+                false
+            }
+            Check::SearchAroundFast => {
+                for h in m.halves() {
+                    // SAFETY: each member writes its halves' verdicts, read by all
+                    // after the barrier.
+                    unsafe { held.set(h, self.none_missed_around(x, fast[h])) };
+                }
+                m.sync();
+                unsafe { held.whole() }.iter().all(|&held| held)
+            }
+        }
+    }
+
+    /// What the list's displacements since its build say of it, for `n`
+    /// particles of which `fast` moved more than skin/2 and the farthest moved
+    /// sqrt(`moved2`).
+    ///
+    /// A pair the build left out was at least cutoff + skin apart, so it can
+    /// have closed in only if one of its two particles moved more than skin/2:
+    /// with none, the list holds. Else each such fast particle's surroundings
+    /// can be searched (see [`NeighbourList::none_missed_around`]) while no
+    /// particle has moved more than the skin, and while few are fast: the gas of
+    /// fast discs thrown above a vibrated bed alone then no longer forces a build.
+    pub fn check(&self, n: usize, moved2: f64, fast: usize) -> Check {
+        if moved2 <= self.displacement_limit2() {
+            Check::Holds
+        } else if moved2 > self.skin * self.skin || fast > n / MAX_FAST_SHARE {
+            Check::Stale
+        } else {
+            Check::SearchAroundFast
+        }
     }
 
     /// Largest squared displacement below which no check is needed.
@@ -237,42 +311,28 @@ impl NeighbourList {
         0.25 * self.skin * self.skin
     }
 
-    /// Whether the list still holds every pair closer than the cutoff at `x`,
-    /// where some particles have moved more than skin/2 since the build (the
-    /// largest squared displacement is `moved2`, and `fast` holds every particle
-    /// that moved more than skin/2, the halves' lists of them). A pair the build left out was
-    /// at least cutoff + skin apart, so it can have closed in only if one of its
-    /// two particles moved more than skin/2: each such fast particle's
-    /// surroundings are searched at its present position for a particle closer
-    /// than the cutoff that the list lacks. While no particle has moved more
-    /// than the skin, every particle within the cutoff of a fast one was within
-    /// cutoff + skin, a cell, of it at the build, so the build's grid finds it
-    /// in the nine cells around the fast particle's. The gas of fast discs
-    /// thrown above a vibrated bed alone then no longer forces a build.
-    fn holds_every_contact(&self, x: &[Vec2], moved2: f64, fast: &[&[u32]]) -> bool {
-        if moved2 > self.skin * self.skin
-            || fast.iter().map(|f| f.len()).sum::<usize>() > x.len() / MAX_FAST_SHARE
-        {
-            return false;
-        }
+    /// Whether no particle of `fast` is closer than the cutoff at `x` to one the
+    /// list lacks, searching around its present position. While no particle has
+    /// moved more than the skin (see [`NeighbourList::check`]), every particle
+    /// within the cutoff of a fast one was within cutoff + skin, a cell, of it at
+    /// the build, so the build's grid finds it in the nine cells around the fast
+    /// particle's.
+    pub fn none_missed_around(&self, x: &[Vec2], fast: &[u32]) -> bool {
         let cutoff2 = self.cutoff * self.cutoff;
         let g = &self.grid;
         let start = |cell: usize| g.cell_start[cell] as usize;
         let missed =
             |i: usize, j: usize| j != i && (x[i] - x[j]).norm_squared() < cutoff2 && !self.lists(i, j);
-        for &i in fast.iter().flat_map(|f| f.iter()) {
+        fast.iter().all(|&i| {
             let i = i as usize;
             let (cx, cy) = g.cell_xy(&x[i]);
             let rows = cy.saturating_sub(1)..(cy + 2).min(g.rows);
-            for c in cx.saturating_sub(1)..(cx + 2).min(g.cols) {
-                // A column's three cells are one run of the grid's items.
+            // A column's three cells are one run of the grid's items.
+            (cx.saturating_sub(1)..(cx + 2).min(g.cols)).all(|c| {
                 let (first, end) = (c * g.rows + rows.start, c * g.rows + rows.end);
-                if g.cell_items[start(first)..start(end)].iter().any(|&j| missed(i, j as usize)) {
-                    return false;
-                }
-            }
-        }
-        true
+                !g.cell_items[start(first)..start(end)].iter().any(|&j| missed(i, j as usize))
+            })
+        })
     }
 
     /// Whether the pair (i, j) is listed (in the list of the lower of the two).
@@ -798,6 +858,11 @@ mod tests {
             let moved = (0..x1.len()).map(|k| (x1[k] - x0[k]).norm_squared()).fold(0.0, f64::max);
             assert!(moved > nl.displacement_limit2());
             assert_eq!(nl.needs_rebuild(&x1), nl.missing_pair(&x1).is_some(), "seed {seed}");
+            assert_eq!(
+                nl.needs_rebuild_by(&x1, &Team::new(2)),
+                nl.needs_rebuild(&x1),
+                "seed {seed}, two threads"
+            );
             kept += usize::from(!nl.needs_rebuild(&x1));
         }
         assert!(kept > 50, "only {kept} of 100 lists kept");
@@ -816,6 +881,9 @@ mod tests {
         x1[n - 1].x -= 0.45 * skin;
         assert_eq!(nl.missing_pair(&x1), Some((n - 2, n - 1)));
         assert!(nl.needs_rebuild(&x1));
+        // They are in the second half: a team of two finds them too.
+        assert!(nl.halves[1].particles.contains(&(n - 2)));
+        assert!(nl.needs_rebuild_by(&x1, &Team::new(2)));
         // A disc moved a whole skin, or too many discs moved more than skin/2, always build.
         let mut far = x0.clone();
         far[0].x += 1.01 * skin;
