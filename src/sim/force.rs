@@ -20,6 +20,8 @@ use crate::sim::touching::{self, Pair};
 
 #[cfg(target_arch = "x86_64")]
 mod lanes;
+#[cfg(target_arch = "x86_64")]
+pub use lanes::Width;
 
 /// The force on one particle, and its parts by cause.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -14,6 +14,8 @@ use crate::physics::dissipation::Dissipation;
 use crate::physics::law::with_law;
 use crate::physics::setup::Setup;
 use crate::physics::state::{Snapshot, State};
+#[cfg(target_arch = "x86_64")]
+use crate::sim::force::Width;
 use crate::sim::force::{
     Drift, Fault, ForceField, HalfSums, LedgerVelocities, ParticleForce, Powers, Scratch, StepViews, slot,
 };
@@ -429,16 +431,11 @@ impl Stepper {
     /// never fuses a multiply and an add on its own), so the bits are too.
     fn run(&self, shared: &Shared, steps: u64, m: &Member) -> BlockEnd {
         #[cfg(target_arch = "x86_64")]
-        {
-            use std::arch::is_x86_feature_detected as has;
-            if has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx2") && has!("fma") {
-                // SAFETY: the processor has these features, checked just now.
-                return unsafe { self.run_avx512(shared, steps, m) };
-            }
-            if has!("avx2") && has!("fma") {
-                // SAFETY: as above.
-                return unsafe { self.run_avx2(shared, steps, m) };
-            }
+        match Width::widest() {
+            // SAFETY: `Width::here` found every feature each of these is compiled for.
+            Some(Width::Avx512) => return unsafe { self.run_avx512(shared, steps, m) },
+            Some(Width::Avx2) => return unsafe { self.run_avx2(shared, steps, m) },
+            None => {}
         }
         self.run_any(shared, steps, m)
     }

@@ -45,11 +45,15 @@ impl Width {
     pub fn widest() -> Option<Width> {
         [Width::Avx512, Width::Avx2].into_iter().find(|w| w.here())
     }
-    /// Whether this processor has these units.
+    /// Whether this processor has these units, with every feature the steps
+    /// around the kernels are compiled for (`Stepper::run` dispatches on this).
     pub fn here(self) -> bool {
+        use std::arch::is_x86_feature_detected as has;
         match self {
-            Width::Avx512 => std::arch::is_x86_feature_detected!("avx512f"),
-            Width::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            Width::Avx512 => {
+                has!("avx512f") && has!("avx512vl") && has!("avx512dq") && has!("avx2") && has!("fma")
+            }
+            Width::Avx2 => has!("avx2") && has!("fma"),
         }
     }
 }
