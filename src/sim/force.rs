@@ -424,7 +424,7 @@ impl<L: ContactLaw> ForceField<L> {
                 fast,
                 &step,
             );
-            unsafe { views.sums.set(slot(cur, h), sums) };
+            unsafe { views.sums.set(slot(cur, h), sums.map(|s| s.totals())) };
         }
         m.sync();
         let sums = views.reduce(cur)?;
@@ -571,7 +571,15 @@ pub struct HalfSums {
     pub moved: f64,
 }
 
-/// The halves' sums of a step added up (see [`StepViews::reduce`]).
+impl HalfSums {
+    /// The parts added up, by the member that did the half: what crosses to
+    /// the other member's core is then two lines, not the parts' ten.
+    pub fn totals(&self) -> StepSums {
+        StepSums { powers: self.powers.total(), next: self.next.total(), moved: self.moved }
+    }
+}
+
+/// A half's sums added up, or the halves' (see [`StepViews::reduce`]).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StepSums {
     pub powers: Powers,
@@ -586,7 +594,7 @@ pub struct Scratch {
     x: Vec<Vec2>,
     v: Vec<Vec2>,
     /// Per state copy and half: its sums or its fault.
-    sums: Vec<Result<HalfSums, Fault>>,
+    sums: Vec<Result<StepSums, Fault>>,
     /// Per half: its contacts and pair sums.
     work: Vec<ContactWork>,
     /// Per state copy and half: the particles its last drift took beyond
@@ -781,7 +789,7 @@ pub struct StepViews<'a> {
     pub x: [Disjoint<'a, Vec2>; 2],
     pub v: [Disjoint<'a, Vec2>; 2],
     pub out: Disjoint<'a, ParticleForce>,
-    pub sums: Disjoint<'a, Result<HalfSums, Fault>>,
+    pub sums: Disjoint<'a, Result<StepSums, Fault>>,
     work: Disjoint<'a, ContactWork>,
     fast: Disjoint<'a, Vec<u32>>,
 }
@@ -814,8 +822,8 @@ impl StepViews<'_> {
         for h in 0..HALVES {
             // SAFETY: the slots of `cur` are only read until a later step writes them.
             let s = unsafe { self.sums.whole() }[slot(cur, h)].as_ref().map_err(|f| *f)?;
-            total.powers.add(&s.powers.total());
-            total.next.add(&s.next.total());
+            total.powers.add(&s.powers);
+            total.next.add(&s.next);
             total.moved = total.moved.max(s.moved);
         }
         Ok(total)
@@ -890,7 +898,7 @@ impl Scratch {
         let n = x.len();
         self.x.resize(n, Vec2::zeros());
         self.v.resize(n, Vec2::zeros());
-        self.sums.resize(2 * HALVES, Ok(HalfSums::default()));
+        self.sums.resize(2 * HALVES, Ok(StepSums::default()));
         self.work.resize_with(HALVES, ContactWork::default);
         self.fast.resize_with(2 * HALVES, Vec::new);
         StepViews {

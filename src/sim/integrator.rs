@@ -607,7 +607,7 @@ fn kick_and_drift(
             }
             Ok(sums)
         };
-        unsafe { views.sums.set(slot(1 - cur, h), half_kick()) };
+        unsafe { views.sums.set(slot(1 - cur, h), half_kick().map(|s| s.totals())) };
     }
     m.sync();
     let sums = views.reduce(1 - cur)?;
