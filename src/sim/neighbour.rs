@@ -557,7 +557,15 @@ impl NeighbourList {
 /// The pairs (i, j) of `other`'s lists with j among `mine`, in list order.
 fn find_crossing(other: &HalfList, mine: &std::ops::Range<usize>, crossing: &mut Vec<(u32, u32)>) {
     crossing.clear();
-    let (i, j) = other.entries_of(other.particles.clone());
+    // A listed j is above its i by at most the reach, so only these rows can
+    // reach into `mine`: the last few columns of the half below it, no row of
+    // the half above.
+    let first = other.particles.start.max(mine.start.saturating_sub(other.reach));
+    let rows = first..other.particles.end.min(mine.end);
+    if rows.is_empty() {
+        return;
+    }
+    let (i, j) = other.entries_of(rows);
     crossing.extend(i.iter().copied().zip(j.iter().copied()).filter(|&(_, j)| mine.contains(&(j as usize))));
 }
 
