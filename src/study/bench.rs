@@ -357,13 +357,6 @@ pub fn bench(
     }
     out = format!("# Speed, native against LAMMPS\n\n{summary}\n{out}");
 
-    let best_of = |f: &mut dyn FnMut() -> anyhow::Result<f64>| -> anyhow::Result<f64> {
-        let mut best = f64::INFINITY;
-        for _ in 0..REPEATS {
-            best = best.min(f()?);
-        }
-        Ok(best)
-    };
     // Cost against N: widen the first bed at the Fig. 1 depth (N / W = 9.8).
     let scene = &scenes[0];
     let run_block = scene.output.density_every;
@@ -373,31 +366,45 @@ pub fn bench(
          bytes per disc |\n|---|---|---|---|---|",
         scene.model.name()
     );
-    for &m in scaling {
-        let mut s = scene.clone();
-        s.n = m;
-        s.width = (m as f64 / 9.8).max(10.0);
-        let lab = equilibrated(&s, SETTLE_CYCLES)?;
-        // A whole cycle at every N: the impact at a cycle's start builds the list
-        // most, and the first 200 steps of the bed of 10^5 ran at 3.6 x 10^7 against
-        // 4.3-4.6 x 10^7 over the whole cycle.
-        let steps = scene.steps_per_cycle;
-        // The memory a run holds is the same in every round; it is taken from the
-        // rounds rather than from a run of a cycle more.
-        let mut bytes = 0;
-        let a = best_of(&mut || {
-            let (seconds, _, held) = time_native(&s, &lab, steps, 1, run_block)?;
-            bytes = held;
-            Ok(seconds)
-        })?;
-        let b = best_of(&mut || Ok(time_native(&s, &lab, steps, 2, run_block)?.0))?;
+    let beds = scaling
+        .iter()
+        .map(|&m| {
+            let mut s = scene.clone();
+            s.n = m;
+            s.width = (m as f64 / 9.8).max(10.0);
+            let lab = equilibrated(&s, SETTLE_CYCLES)?;
+            Ok((s, lab))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    // A whole cycle at every N: the impact at a cycle's start builds the list
+    // most, and the first 200 steps of the bed of 10^5 ran at 3.6 x 10^7 against
+    // 4.3-4.6 x 10^7 over the whole cycle.
+    let steps = scene.steps_per_cycle;
+    // Each round times every bed in turn, as `SideBySide` does the codes: the
+    // machine's load drifts over minutes, and beds timed one after another
+    // would compare one minute's machine with another's. The memory a run
+    // holds is the same in every round.
+    let mut best = vec![[f64::INFINITY; 2]; beds.len()];
+    let mut bytes = vec![0; beds.len()];
+    for _ in 0..REPEATS {
+        for (k, (s, lab)) in beds.iter().enumerate() {
+            for threads in [1, 2] {
+                let (seconds, _, held) = time_native(s, lab, steps, threads, run_block)?;
+                best[k][threads - 1] = best[k][threads - 1].min(seconds);
+                bytes[k] = held;
+            }
+        }
+    }
+    for ((s, _), (seconds, held)) in beds.iter().zip(best.iter().zip(&bytes)) {
+        let rate = |seconds: f64| s.n as f64 * steps as f64 / seconds;
         let _ = writeln!(
             out,
-            "| {m} | {:.0} | {:.3e} | {:.3e} | {:.0} |",
+            "| {} | {:.0} | {:.3e} | {:.3e} | {:.0} |",
+            s.n,
             s.width,
-            m as f64 * steps as f64 / a,
-            m as f64 * steps as f64 / b,
-            bytes as f64 / m as f64
+            rate(seconds[0]),
+            rate(seconds[1]),
+            *held as f64 / s.n as f64
         );
     }
 
