@@ -125,8 +125,9 @@ enum Command {
         /// Cycles timed per configuration.
         #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=1000))]
         cycles: u64,
-        /// Particle counts for the scaling table (each timed over one whole cycle, best of five
-        /// on one and on two threads).
+        /// Particle counts for the scaling table (each timed in every round for about as many
+        /// atom-steps as the largest's one cycle, at most 100 cycles; best of five on one and on two
+        /// threads).
         #[arg(
             long,
             value_delimiter = ',',

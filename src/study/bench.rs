@@ -18,6 +18,10 @@ use std::time::Instant;
 /// Repeats of each timed configuration.
 const REPEATS: usize = 5;
 
+/// Most cycles a bed of the cost-against-N table is timed for in a round, which
+/// bounds what a round of a small bed costs.
+const MAX_SCALING_CYCLES: usize = 100;
+
 /// Cycles every bed is run from its lattice before it is timed, the scaling
 /// table's too, so that beds of every N are timed alike.
 const SETTLE_CYCLES: u64 = 5;
@@ -321,18 +325,19 @@ pub fn bench(
                 r.seconds
             );
         }
+        // Two decimals: a ratio of 5.96 must not read as a target of 6x met.
         let ((r1, lo1, hi1), (r2, lo2, hi2)) = (side.ratio(1), side.ratio(2));
         out.push('\n');
         for (on, (r, lo, hi)) in [("one thread", (r1, lo1, hi1)), ("two threads", (r2, lo2, hi2))] {
             let _ = writeln!(
                 out,
-                "Ratio, {on} (native / best LAMMPS on {on}): **{r:.1}x** (rounds {lo:.1}-{hi:.1})"
+                "Ratio, {on} (native / best LAMMPS on {on}): **{r:.2}x** (rounds {lo:.1}-{hi:.1})"
             );
         }
         out.push('\n');
         let _ = writeln!(
             summary,
-            "| {} | {} | {:.3e} | {:.3e} | **{r1:.1}x** ({lo1:.1}-{hi1:.1}) | {:.3e} | {:.3e} | **{r2:.1}x** \
+            "| {} | {} | {:.3e} | {:.3e} | **{r1:.2}x** ({lo1:.1}-{hi1:.1}) | {:.3e} | {:.3e} | **{r2:.2}x** \
              ({lo2:.1}-{hi2:.1}) |",
             scene.model.name(),
             scene.frame.name(),
@@ -362,8 +367,8 @@ pub fn bench(
     let run_block = scene.output.density_every;
     let _ = writeln!(
         out,
-        "## Cost against N ({})\n\n| N | W | atom-steps/s, 1 thread | atom-steps/s, 2 threads | \
-         bytes per disc |\n|---|---|---|---|---|",
+        "## Cost against N ({})\n\nEach round times every bed in turn, for about as many atom-steps as \
+         the largest bed's one cycle; best of {REPEATS} rounds.\n",
         scene.model.name()
     );
     let beds = scaling
@@ -376,10 +381,15 @@ pub fn bench(
             Ok((s, lab))
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
-    // A whole cycle at every N: the impact at a cycle's start builds the list
+    // Whole cycles at every N: the impact at a cycle's start builds the list
     // most, and the first 200 steps of the bed of 10^5 ran at 3.6 x 10^7 against
-    // 4.3-4.6 x 10^7 over the whole cycle.
-    let steps = scene.steps_per_cycle;
+    // 4.3-4.6 x 10^7 over the whole cycle. And about as many atom-steps for every
+    // bed as for the largest's one cycle, up to MAX_SCALING_CYCLES: the best of
+    // five short rounds finds a quieter moment of the machine than the best of
+    // five long ones (rounds of 0.15 s of the Fig. 1 bed ran 25-31 us a step
+    // within a minute), which would favour the small beds.
+    let largest = beds.iter().map(|(s, _)| s.n).max().unwrap_or(1);
+    let steps_of = |n: usize| scene.steps_per_cycle * largest.div_ceil(n).min(MAX_SCALING_CYCLES) as u64;
     // Each round times every bed in turn, as `SideBySide` does the codes: the
     // machine's load drifts over minutes, and beds timed one after another
     // would compare one minute's machine with another's. The memory a run
@@ -389,19 +399,26 @@ pub fn bench(
     for _ in 0..REPEATS {
         for (k, (s, lab)) in beds.iter().enumerate() {
             for threads in [1, 2] {
-                let (seconds, _, held) = time_native(s, lab, steps, threads, run_block)?;
+                let (seconds, _, held) = time_native(s, lab, steps_of(s.n), threads, run_block)?;
                 best[k][threads - 1] = best[k][threads - 1].min(seconds);
                 bytes[k] = held;
             }
         }
     }
+    let _ = writeln!(
+        out,
+        "| N | W | cycles a round | atom-steps/s, 1 thread | atom-steps/s, 2 threads | bytes per disc |\n\
+         |---|---|---|---|---|---|"
+    );
     for ((s, _), (seconds, held)) in beds.iter().zip(best.iter().zip(&bytes)) {
+        let steps = steps_of(s.n);
         let rate = |seconds: f64| s.n as f64 * steps as f64 / seconds;
         let _ = writeln!(
             out,
-            "| {} | {:.0} | {:.3e} | {:.3e} | {:.0} |",
+            "| {} | {:.0} | {} | {:.3e} | {:.3e} | {:.0} |",
             s.n,
             s.width,
+            steps / scene.steps_per_cycle,
             rate(seconds[0]),
             rate(seconds[1]),
             *held as f64 / s.n as f64
