@@ -276,9 +276,15 @@ impl NeighbourList {
             }
             Check::SearchAroundFast => {
                 for h in m.halves() {
+                    let holds = self.none_missed_around(x, fast[h]);
                     // SAFETY: each member writes its halves' verdicts, read by all
                     // after the barrier.
-                    unsafe { held.set(h, self.none_missed_around(x, fast[h])) };
+                    unsafe { held.set(h, holds) };
+                    // One miss decides: a member with halves left unsearched (and
+                    // their verdicts stale) has written a false.
+                    if !holds {
+                        break;
+                    }
                 }
                 m.sync();
                 unsafe { held.whole() }.iter().all(|&held| held)
