@@ -392,8 +392,8 @@ pub fn bench(
     let steps_of = |n: usize| scene.steps_per_cycle * largest.div_ceil(n).min(MAX_SCALING_CYCLES) as u64;
     // Each round times every bed in turn, as `SideBySide` does the codes: the
     // machine's load drifts over minutes, and beds timed one after another
-    // would compare one minute's machine with another's. The memory a run
-    // holds is the same in every round.
+    // would compare one minute's machine with another's. The memory is a
+    // one-thread run's, the same in every round.
     let mut best = vec![[f64::INFINITY; 2]; beds.len()];
     let mut bytes = vec![0; beds.len()];
     for _ in 0..REPEATS {
@@ -401,7 +401,9 @@ pub fn bench(
             for threads in [1, 2] {
                 let (seconds, _, held) = time_native(s, lab, steps_of(s.n), threads, run_block)?;
                 best[k][threads - 1] = best[k][threads - 1].min(seconds);
-                bytes[k] = held;
+                if threads == 1 {
+                    bytes[k] = held;
+                }
             }
         }
     }
