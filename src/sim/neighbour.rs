@@ -57,7 +57,7 @@ pub fn permute<T: Copy>(a: &mut [T], order: &[u32]) {
 
 /// What the displacements since a build say of the list (see [`NeighbourList::check`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Check {
+enum Check {
     /// No particle has moved more than skin/2: no pair can be missing.
     Holds,
     /// Too many or too far: build again.
@@ -241,14 +241,12 @@ impl NeighbourList {
         let mut held = [true; HALVES];
         let held = Disjoint::new(&mut held);
         let fast = fast.each_ref().map(Vec::as_slice);
-        let verdicts = team.run(|m| {
+        let verdicts = std::sync::Mutex::new(Vec::new());
+        team.run(|m| {
             let holds = self.still_holds_shared(x, farthest, fast, &held, m);
-            // Every member's verdict, each in its own slot once all have read the halves'.
-            m.sync();
-            unsafe { held.set(m.rank, holds) };
-            m.sync();
-            (unsafe { held.whole() })[..m.size].to_vec()
+            verdicts.lock().expect("no member panicked").push(holds);
         });
+        let verdicts = verdicts.into_inner().expect("no member panicked");
         assert!(verdicts.iter().all(|&v| v == verdicts[0]), "the members disagree: {verdicts:?}");
         !verdicts[0]
     }
@@ -302,7 +300,7 @@ impl NeighbourList {
     /// can be searched (see [`NeighbourList::none_missed_around`]) while no
     /// particle has moved more than the skin, and while few are fast: the gas of
     /// fast discs thrown above a vibrated bed alone then no longer forces a build.
-    pub fn check(&self, n: usize, moved2: f64, fast: usize) -> Check {
+    fn check(&self, n: usize, moved2: f64, fast: usize) -> Check {
         if moved2 <= self.displacement_limit2() {
             Check::Holds
         } else if moved2 > self.skin * self.skin || fast > n / MAX_FAST_SHARE {
@@ -323,7 +321,7 @@ impl NeighbourList {
     /// within the cutoff of a fast one was within cutoff + skin, a cell, of it at
     /// the build, so the build's grid finds it in the nine cells around the fast
     /// particle's.
-    pub fn none_missed_around(&self, x: &[Vec2], fast: &[u32]) -> bool {
+    fn none_missed_around(&self, x: &[Vec2], fast: &[u32]) -> bool {
         let cutoff2 = self.cutoff * self.cutoff;
         let g = &self.grid;
         let start = |cell: usize| g.cell_start[cell] as usize;
