@@ -1,6 +1,7 @@
 //! LAMMPS text dumps (`ITEM: ATOMS id x y vx vy`), the format OVITO opens. The
-//! writer gives 17 significant digits; the reader takes any column order, so it
-//! reads the reference engines' dumps as well as ours.
+//! writer gives each number's shortest digits that read back to the same bits;
+//! the reader takes any column order, so it reads the reference engines' dumps
+//! as well as ours.
 
 use crate::Vec2;
 use crate::io::MAX_N;
@@ -20,8 +21,16 @@ pub fn render(out: &mut String, frame: &Snapshot, width: f64, y_range: (f64, f64
         "0 {width:.16e}\n{:.16e} {:.16e}\n-0.5 0.5\nITEM: ATOMS id x y vx vy\n",
         y_range.0, y_range.1
     );
+    // Ryu, not `{:.16e}`: a run's snapshots are written while it steps, and
+    // formatting took ~230 ns a number, 1.4 ms a frame of the Fig. 1 bed.
+    let mut digits = ryu::Buffer::new();
     for ((id, x), v) in frame.id.iter().zip(&frame.x).zip(&frame.v) {
-        let _ = writeln!(out, "{id} {:.16e} {:.16e} {:.16e} {:.16e}", x.x, x.y, v.x, v.y);
+        let _ = write!(out, "{id}");
+        for value in [x.x, x.y, v.x, v.y] {
+            out.push(' ');
+            out.push_str(digits.format(value));
+        }
+        out.push('\n');
     }
 }
 
