@@ -267,6 +267,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
                         allow_unstable_dt,
                         checkpoint_cycles: checkpoint_every,
                         allow_long,
+                        quiet: false,
                     };
                     (vibrobed::run::resume(&dir, &opts)?, dir)
                 }
@@ -285,6 +286,7 @@ fn execute(command: Command) -> anyhow::Result<()> {
                         allow_unstable_dt,
                         checkpoint_cycles: checkpoint_every,
                         allow_long,
+                        quiet: false,
                     };
                     (run(&scene, &opts)?, out)
                 }

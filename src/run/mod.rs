@@ -51,6 +51,9 @@ pub struct RunOptions {
     pub checkpoint_cycles: u64,
     /// Run even when the estimated work or memory is beyond the stated limits.
     pub allow_long: bool,
+    /// No warning about the scene's accuracy (for a caller that runs the same
+    /// scene over and over, such as the benchmark).
+    pub quiet: bool,
 }
 
 impl RunOptions {
@@ -63,6 +66,7 @@ impl RunOptions {
             allow_unstable_dt: false,
             checkpoint_cycles: 0,
             allow_long: false,
+            quiet: false,
         }
     }
 }
@@ -142,8 +146,8 @@ pub struct Interrupted {
 pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
     // Everything that can refuse the scene comes before anything is written.
     let state = initial_state(scene)?;
-    let dt_bound =
-        check_time_step(scene, &state, opts.allow_unstable_dt).map_err(|e| Refused(format!("{e:#}")))?;
+    let dt_bound = check_time_step(scene, &state, opts.allow_unstable_dt, opts.quiet)
+        .map_err(|e| Refused(format!("{e:#}")))?;
     check_budget(scene, opts.allow_long)?;
     let claim = Claim::fresh(&opts.out, opts.force)?;
     write(claim.dir(), "scene.toml", &scene.to_toml())?;
@@ -312,7 +316,7 @@ pub fn check_budget(scene: &Scene, allow: bool) -> anyhow::Result<()> {
 
 /// Refuse a dt beyond the scene's stability bound unless allowed, and a start
 /// with a disc outside the container; the bound.
-fn check_time_step(scene: &Scene, state: &State, allow: bool) -> anyhow::Result<StepBound> {
+fn check_time_step(scene: &Scene, state: &State, allow: bool, quiet: bool) -> anyhow::Result<StepBound> {
     let walls = scene.container().walls_at(Frame::Lab, 0.0);
     let bottom = walls.bottom;
     let outside = |p: &&Vec2| !walls.distances(**p).iter().all(|w| w.1 > 0.0);
@@ -370,7 +374,7 @@ fn check_time_step(scene: &Scene, state: &State, allow: bool) -> anyhow::Result<
             steps_needed(b.dt_max)
         );
     }
-    if b.omega * scene.dt() > stability::ACCURATE_OMEGA_DT {
+    if b.omega * scene.dt() > stability::ACCURATE_OMEGA_DT && !quiet {
         eprintln!(
             "warning: omega dt = {:.2} for the {} ({}): stable, but the energy budget may close \
              only to ~{:.0e} of the dissipation; steps_per_cycle >= {} keeps omega dt <= {}",

@@ -6,14 +6,19 @@
 use crate::engine::deck::{DeckSettings, write_deck};
 use crate::engine::log::loop_time;
 use crate::engine::{Engine, Launch, run_deck_with};
+use crate::io::lammps_data;
 use crate::physics::state::State;
-use crate::scene::Scene;
+use crate::run::{RunOptions, run};
 use crate::scene::initial::equilibrated;
+use crate::scene::{Layer, Scene};
 use crate::sim::integrator::{SKIN, Simulation, Timings};
 use anyhow::Context;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
+
+/// Cycles between a timed run's checkpoints: `vibrobed run`'s default.
+const RUN_CHECKPOINT_CYCLES: u64 = 10;
 
 /// Repeats of each timed configuration.
 const REPEATS: usize = 5;
@@ -71,6 +76,43 @@ pub fn time_native(
     })
 }
 
+/// A run of the scene as `vibrobed run` goes, with its observers and
+/// checkpoints, from `lab` (written as its data file into `dir`) for `steps`, on
+/// a pool of `threads`: the seconds it reports for its steps.
+///
+/// Its transient is cut to none, so that every observer samples from the first
+/// step, as in every cycle of a run past its transient. Its snapshots are left
+/// out: a run takes them in its last cycles only (2 of the Fig. 1 scene's 50),
+/// where a timed run of a cycle would take them in every cycle.
+pub fn time_run(scene: &Scene, lab: &State, steps: u64, threads: usize, dir: &Path) -> anyhow::Result<f64> {
+    std::fs::create_dir_all(dir)?;
+    let data = dir.join("bed.data");
+    let (lo, hi) =
+        lab.x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    std::fs::write(&data, lammps_data::render(lab, (0.0, scene.width), (lo - 1.0, hi + 1.0), "bench bed"))?;
+    let cycles = steps / scene.steps_per_cycle;
+    let sets = [
+        format!("initial.lammps_data={}", data.display()),
+        format!("cycles={cycles}"),
+        "output.transient_cycles=0".to_string(),
+        "output.snapshot_cycles=0".to_string(),
+    ];
+    let layers = [
+        Layer::default_scene(),
+        Layer::parse("bench", dir, &scene.to_toml())?,
+        Layer::from_overrides(&sets)?,
+    ];
+    let timed = Scene::resolve(&layers)?;
+    let opts = RunOptions {
+        force: true,
+        checkpoint_cycles: RUN_CHECKPOINT_CYCLES,
+        quiet: true,
+        ..RunOptions::new(dir.join("run"))
+    };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    Ok(pool.install(|| run(&timed, &opts))?.wall_seconds)
+}
+
 /// LAMMPS's own loop time for the same deck under a launch configuration.
 pub fn time_lammps(
     scene: &Scene,
@@ -115,11 +157,14 @@ pub fn default_scenes(base: &Scene) -> anyhow::Result<Vec<Scene>> {
     Ok(scenes)
 }
 
+/// The code column of a timed `vibrobed run` (the core loop's is "vibrobed").
+const RUN: &str = "vibrobed run";
+
 /// One law timed side by side: every configuration of both codes, each round.
 struct SideBySide {
     rows: Vec<Measurement>,
-    /// Per round, native's rate over LAMMPS's best of that round, at 1 and 2 threads.
-    round_ratios: Vec<[f64; 2]>,
+    /// Per round, each row's rate.
+    rounds: Vec<Vec<f64>>,
 }
 
 impl SideBySide {
@@ -142,14 +187,16 @@ impl SideBySide {
         let mut rows: Vec<Measurement> = [1, 2]
             .into_iter()
             .map(|t| row("vibrobed", format!("native, {t} thread(s)"), t))
+            .chain([1, 2].map(|t| row(RUN, format!("run with its observers, {t} thread(s)"), t)))
             .chain(configs.iter().map(|(config, t, _)| row("LAMMPS", config.to_string(), *t)))
             .collect();
-        let mut round_ratios = Vec::new();
+        let mut timed = Vec::new();
         for _ in 0..rounds {
             let mut round = vec![0.0; rows.len()];
             for (k, r) in rows.iter_mut().enumerate() {
-                let seconds = match k.checked_sub(2) {
-                    None => time_native(scene, lab, steps, r.threads, run_block)?.0,
+                let seconds = match k.checked_sub(4) {
+                    None if k < 2 => time_native(scene, lab, steps, r.threads, run_block)?.0,
+                    None => time_run(scene, lab, steps, r.threads, &work.join("run"))?,
                     Some(i) => {
                         time_lammps(scene, lab, steps, &configs[i].2, &work.join(format!("lammps-{i}")))?
                     }
@@ -157,35 +204,45 @@ impl SideBySide {
                 r.seconds = r.seconds.min(seconds);
                 round[k] = r.n as f64 * steps as f64 / seconds;
             }
-            let ratio = |t: usize| {
-                let best = |code: &str| {
-                    rows.iter()
-                        .zip(&round)
-                        .filter(|(r, _)| r.code == code && r.threads == t)
-                        .map(|(_, rate)| *rate)
-                        .fold(0.0, f64::max)
-                };
-                best("vibrobed") / best("LAMMPS")
-            };
-            round_ratios.push([ratio(1), ratio(2)]);
+            timed.push(round);
         }
-        Ok(SideBySide { rows, round_ratios })
+        Ok(SideBySide { rows, rounds: timed })
     }
 
-    fn best(&self, code: &str, threads: usize) -> f64 {
+    /// The best rate of `code` at `threads`, over all rounds or in one.
+    fn best_of(&self, code: &str, threads: usize, round: Option<&[f64]>) -> f64 {
         self.rows
             .iter()
-            .filter(|r| r.code == code && r.threads == threads)
-            .map(Measurement::rate)
+            .enumerate()
+            .filter(|(_, r)| r.code == code && r.threads == threads)
+            .map(|(k, r)| round.map_or_else(|| r.rate(), |rates| rates[k]))
             .fold(0.0, f64::max)
     }
 
-    /// Native's best over LAMMPS's best at `threads`, and the range of the rounds' ratios.
-    fn ratio(&self, threads: usize) -> (f64, f64, f64) {
-        let per_round = self.round_ratios.iter().map(|r| r[threads - 1]);
+    fn best(&self, code: &str, threads: usize) -> f64 {
+        self.best_of(code, threads, None)
+    }
+
+    /// `code`'s best over `against`'s best at `threads`, and the range of the
+    /// same ratio within each round.
+    fn ratio_of(&self, code: &str, against: &str, threads: usize) -> (f64, f64, f64) {
+        let per_round = self
+            .rounds
+            .iter()
+            .map(|r| self.best_of(code, threads, Some(r)) / self.best_of(against, threads, Some(r)));
         let lo = per_round.clone().fold(f64::INFINITY, f64::min);
         let hi = per_round.fold(0.0, f64::max);
-        (self.best("vibrobed", threads) / self.best("LAMMPS", threads), lo, hi)
+        (self.best(code, threads) / self.best(against, threads), lo, hi)
+    }
+
+    /// Native's best over LAMMPS's best at `threads`, and the rounds' range.
+    fn ratio(&self, threads: usize) -> (f64, f64, f64) {
+        self.ratio_of("vibrobed", "LAMMPS", threads)
+    }
+
+    /// A timed run's best over the core loop's best at `threads`, and the rounds' range.
+    fn run_share(&self, threads: usize) -> (f64, f64, f64) {
+        self.ratio_of(RUN, "vibrobed", threads)
     }
 }
 
@@ -294,7 +351,13 @@ pub fn bench(
         "| law | frame | native 1 | best LAMMPS 1 | ratio 1 (rounds) | native 2 | best LAMMPS 2 | ratio 2 \
          (rounds) |\n|---|---|---|---|---|---|---|---|\n",
     );
+    let mut runs = String::from(
+        "A run with its observers (`vibrobed run`, from the same bed, with no transient), against the core \
+         loop in the same rounds:\n\n| law | frame | run 1 | % of native 1 (rounds) | run 2 | % of native 2 \
+         (rounds) |\n|---|---|---|---|---|---|\n",
+    );
     for scene in scenes {
+        let _ = write!(runs, "| {} | {} |", scene.model.name(), scene.frame.name());
         let lab = equilibrated(scene, SETTLE_CYCLES)?;
         let steps = cycles * scene.steps_per_cycle;
         let side = SideBySide::measure(scene, &lab, cycles, REPEATS, work)?;
@@ -334,6 +397,27 @@ pub fn bench(
                 "Ratio, {on} (native / best LAMMPS on {on}): **{r:.2}x** (rounds {lo:.1}-{hi:.1})"
             );
         }
+        for (t, on) in [(1, "one thread"), (2, "two threads")] {
+            let (share, lo, hi) = side.run_share(t);
+            let _ = writeln!(
+                out,
+                "A run with its observers on {on} (`vibrobed run` from the same bed, no transient): {:.3e}, \
+                 **{:.1} %** of the core loop's best (rounds {:.1}-{:.1} %)",
+                side.best(RUN, t),
+                100.0 * share,
+                100.0 * lo,
+                100.0 * hi
+            );
+            let _ = write!(
+                runs,
+                " {:.3e} | **{:.1} %** ({:.1}-{:.1}) |",
+                side.best(RUN, t),
+                100.0 * share,
+                100.0 * lo,
+                100.0 * hi
+            );
+        }
+        runs.push('\n');
         out.push('\n');
         let _ = writeln!(
             summary,
@@ -360,7 +444,7 @@ pub fn bench(
         );
         append_history(history_csv, scene, &side.rows)?;
     }
-    out = format!("# Speed, native against LAMMPS\n\n{summary}\n{out}");
+    out = format!("# Speed, native against LAMMPS\n\n{summary}\n{runs}\n{out}");
 
     // Cost against N: widen the first bed at the Fig. 1 depth (N / W = 9.8).
     let scene = &scenes[0];
@@ -443,4 +527,34 @@ pub fn bench(
 fn lammps_version() -> &'static str {
     static VERSION: std::sync::OnceLock<String> = std::sync::OnceLock::new();
     VERSION.get_or_init(|| Engine::Lammps.version().unwrap_or_default())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::HashMap;
+
+    /// The timed run steps the bench's own bed (not the scene's lattice) for the
+    /// same steps as the core loop: its final state is the core loop's, bit for bit.
+    #[test]
+    fn a_timed_run_steps_the_same_bed_as_the_core_loop() {
+        let scene = Scene::load(None, &["n=300".into(), "width=31".into()]).unwrap();
+        let lab = equilibrated(&scene, 1).unwrap();
+        let steps = 2 * scene.steps_per_cycle;
+        let dir = tempfile::tempdir().unwrap();
+        let seconds = time_run(&scene, &lab, steps, 1, dir.path()).unwrap();
+        assert!(seconds.is_finite() && seconds > 0.0, "{seconds}");
+
+        let mut sim = Simulation::new(scene.setup(), &lab).unwrap();
+        sim.advance(steps).unwrap();
+        let want = sim.lab_state();
+        let at: HashMap<u64, usize> = want.id.iter().enumerate().map(|(k, id)| (*id, k)).collect();
+        let got = crate::io::dump::read(&dir.path().join("run/final.lammpstrj")).unwrap();
+        let last = got.last().unwrap();
+        assert_eq!(last.step, steps);
+        assert_eq!(last.id.len(), want.id.len());
+        for (id, x) in last.id.iter().zip(&last.x) {
+            assert_eq!(*x, want.x[at[id]], "disc {id}");
+        }
+    }
 }
