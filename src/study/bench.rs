@@ -452,7 +452,8 @@ pub fn bench(
     let _ = writeln!(
         out,
         "## Cost against N ({})\n\nEach round times every bed in turn, for about as many atom-steps as \
-         the largest bed's one cycle; best of {REPEATS} rounds.\n",
+         the largest bed's one cycle; best of {REPEATS} rounds. The bytes are those the simulation \
+         holds at the end of a round: its arrays grow to the most the round has needed.\n",
         scene.model.name()
     );
     let beds = scaling
@@ -476,8 +477,8 @@ pub fn bench(
     let steps_of = |n: usize| scene.steps_per_cycle * largest.div_ceil(n).min(MAX_SCALING_CYCLES) as u64;
     // Each round times every bed in turn, as `SideBySide` does the codes: the
     // machine's load drifts over minutes, and beds timed one after another
-    // would compare one minute's machine with another's. The memory is a
-    // one-thread run's, the same in every round.
+    // would compare one minute's machine with another's. The memory is the
+    // same at one and two threads, and in every round of the same length.
     let mut best = vec![[f64::INFINITY; 2]; beds.len()];
     let mut bytes = vec![0; beds.len()];
     for _ in 0..REPEATS {
