@@ -89,7 +89,14 @@ impl Engine {
             let (_, py) = parse_yade_launcher(&text)?;
             return Ok(format!("Yade {} (its Python module {py})", yade_version(&text).unwrap_or("unknown")));
         }
-        let out = Command::new(self.binary()?).arg("-h").output()?;
+        self.version_in(tempfile::tempdir()?.path())
+    }
+
+    /// The version line of LAMMPS or LIGGGHTS, asked in `dir`. With `-log none`:
+    /// LIGGGHTS 3.8.0 writes `log.liggghts` into its folder even for `-h`, which
+    /// would replace a user's own log where vibrobed was started.
+    fn version_in(self, dir: &Path) -> anyhow::Result<String> {
+        let out = Command::new(self.binary()?).args(["-log", "none", "-h"]).current_dir(dir).output()?;
         let text = String::from_utf8_lossy(&out.stdout);
         let line = text
             .lines()
@@ -444,6 +451,18 @@ mod tests {
     /// signal on) must end with its child. Run with `Command::new` for `launcher`,
     /// the `sleep` outlives its parent and this fails.
     #[cfg(target_os = "linux")]
+    #[test]
+    fn asking_an_engine_its_version_writes_nothing() {
+        for (engine, says) in [(Engine::Lammps, "Large-scale"), (Engine::Liggghts, "LIGGGHTS (Version")] {
+            let dir = tempfile::tempdir().unwrap();
+            let version = engine.version_in(dir.path()).unwrap();
+            assert!(version.contains(says), "{}: {version}", engine.name());
+            let left: Vec<_> =
+                std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+            assert!(left.is_empty(), "{} left {left:?}", engine.name());
+        }
+    }
+
     #[test]
     fn a_sigterm_to_the_launcher_alone_stops_what_the_engine_started() {
         let dir = tempfile::tempdir().unwrap();
