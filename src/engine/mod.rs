@@ -446,11 +446,8 @@ mod tests {
     use super::*;
     use crate::Vec2;
 
-    /// What a dying vibrobed's SIGTERM reaches: the launcher alone. A stand-in for
-    /// the venv's `lmp` (a shell that runs `sleep` as its child and passes no
-    /// signal on) must end with its child. Run with `Command::new` for `launcher`,
-    /// the `sleep` outlives its parent and this fails.
-    #[cfg(target_os = "linux")]
+    /// Asked in an empty folder, LAMMPS and LIGGGHTS say their version and leave
+    /// the folder empty; without `-log none`, LIGGGHTS leaves `log.liggghts`.
     #[test]
     fn asking_an_engine_its_version_writes_nothing() {
         for (engine, says) in [(Engine::Lammps, "Large-scale"), (Engine::Liggghts, "LIGGGHTS (Version")] {
@@ -463,6 +460,11 @@ mod tests {
         }
     }
 
+    /// What a dying vibrobed's SIGTERM reaches: the launcher alone. A stand-in for
+    /// the venv's `lmp` (a shell that runs `sleep` as its child and passes no
+    /// signal on) must end with its child. Run with `Command::new` for `launcher`,
+    /// the `sleep` outlives its parent and this fails.
+    #[cfg(target_os = "linux")]
     #[test]
     fn a_sigterm_to_the_launcher_alone_stops_what_the_engine_started() {
         let dir = tempfile::tempdir().unwrap();
