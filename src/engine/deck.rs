@@ -91,8 +91,7 @@ pub fn write_deck(
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let n = engine_number;
     let state = scene.container().shift(lab, Frame::Lab, scene.frame, 0.0);
-    let (lo, hi) =
-        state.x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    let (lo, hi) = state.y_range();
     let y_box = ((lo - scene.amplitude() - 2.0).min(-scene.amplitude() - 2.0), hi + 2.0);
     if engine == Engine::Yade {
         // Yade's script reads a plain table, every number in shortest round-trip form.

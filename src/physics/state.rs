@@ -14,6 +14,14 @@ pub struct State {
     pub v: Vec<Vec2>,
 }
 
+impl State {
+    /// The lowest and highest y of the particles, a box's bounds to pad (an
+    /// empty state gives (inf, -inf)).
+    pub fn y_range(&self) -> (f64, f64) {
+        self.x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)))
+    }
+}
+
 /// A state at one step, as a dump holds it (atoms sorted by id).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Snapshot {

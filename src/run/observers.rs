@@ -333,8 +333,7 @@ impl Dump {
 /// Append the simulation's state, seen from `frame`, as one dump frame.
 pub fn dump_state(out: &mut String, sim: &Simulation, frame: Frame, width: f64) {
     let s = sim.state_in(frame);
-    let (lo, hi) =
-        s.x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    let (lo, hi) = s.y_range();
     let bottom = sim.setup.container.walls_at(frame, sim.time()).bottom;
     let snapshot = Snapshot { step: sim.step, time: Some(sim.time()), id: s.id, x: s.x, v: s.v };
     dump::render(out, &snapshot, width, (lo.min(bottom), hi + 0.5));
