@@ -76,19 +76,17 @@ pub fn time_native(
     })
 }
 
-/// A run of the scene as `vibrobed run` goes, with its observers and
-/// checkpoints, from `lab` (written as its data file into `dir`) for `steps`, on
-/// a pool of `threads`: the seconds it reports for its steps.
+/// The scene a run is timed with (see [`time_run`]): `scene` from `lab`, written
+/// as its data file into `dir`, for `steps`.
 ///
 /// Its transient is cut to none, so that every observer samples from the first
 /// step, as in every cycle of a run past its transient. Its snapshots are left
 /// out: a run takes them in its last cycles only (2 of the Fig. 1 scene's 50),
 /// where a timed run of a cycle would take them in every cycle.
-pub fn time_run(scene: &Scene, lab: &State, steps: u64, threads: usize, dir: &Path) -> anyhow::Result<f64> {
+pub fn run_scene(scene: &Scene, lab: &State, steps: u64, dir: &Path) -> anyhow::Result<Scene> {
     std::fs::create_dir_all(dir)?;
     let data = dir.join("bed.data");
-    let (lo, hi) =
-        lab.x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+    let (lo, hi) = lab.y_range();
     std::fs::write(&data, lammps_data::render(lab, (0.0, scene.width), (lo - 1.0, hi + 1.0), "bench bed"))?;
     let cycles = steps / scene.steps_per_cycle;
     let sets = [
@@ -102,7 +100,13 @@ pub fn time_run(scene: &Scene, lab: &State, steps: u64, threads: usize, dir: &Pa
         Layer::parse("bench", dir, &scene.to_toml())?,
         Layer::from_overrides(&sets)?,
     ];
-    let timed = Scene::resolve(&layers)?;
+    Ok(Scene::resolve(&layers)?)
+}
+
+/// A run of `timed` (from [`run_scene`]) as `vibrobed run` goes, with its
+/// observers and checkpoints, into `dir`, on a pool of `threads`: the seconds it
+/// reports for its steps.
+pub fn time_run(timed: &Scene, threads: usize, dir: &Path) -> anyhow::Result<f64> {
     let opts = RunOptions {
         force: true,
         checkpoint_cycles: RUN_CHECKPOINT_CYCLES,
@@ -110,7 +114,7 @@ pub fn time_run(scene: &Scene, lab: &State, steps: u64, threads: usize, dir: &Pa
         ..RunOptions::new(dir.join("run"))
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
-    Ok(pool.install(|| run(&timed, &opts))?.wall_seconds)
+    Ok(pool.install(|| run(timed, &opts))?.wall_seconds)
 }
 
 /// LAMMPS's own loop time for the same deck under a launch configuration.
@@ -190,13 +194,15 @@ impl SideBySide {
             .chain([1, 2].map(|t| row(RUN, format!("run with its observers, {t} thread(s)"), t)))
             .chain(configs.iter().map(|(config, t, _)| row("LAMMPS", config.to_string(), *t)))
             .collect();
+        let run_dir = work.join("run");
+        let timed_run = run_scene(scene, lab, steps, &run_dir)?;
         let mut timed = Vec::new();
         for _ in 0..rounds {
             let mut round = vec![0.0; rows.len()];
             for (k, r) in rows.iter_mut().enumerate() {
                 let seconds = match k.checked_sub(4) {
                     None if k < 2 => time_native(scene, lab, steps, r.threads, run_block)?.0,
-                    None => time_run(scene, lab, steps, r.threads, &work.join("run"))?,
+                    None => time_run(&timed_run, r.threads, &run_dir)?,
                     Some(i) => {
                         time_lammps(scene, lab, steps, &configs[i].2, &work.join(format!("lammps-{i}")))?
                     }
@@ -399,23 +405,13 @@ pub fn bench(
         }
         for (t, on) in [(1, "one thread"), (2, "two threads")] {
             let (share, lo, hi) = side.run_share(t);
+            let (rate, share, lo, hi) = (side.best(RUN, t), 100.0 * share, 100.0 * lo, 100.0 * hi);
             let _ = writeln!(
                 out,
-                "A run with its observers on {on} (`vibrobed run` from the same bed, no transient): {:.3e}, \
-                 **{:.1} %** of the core loop's best (rounds {:.1}-{:.1} %)",
-                side.best(RUN, t),
-                100.0 * share,
-                100.0 * lo,
-                100.0 * hi
+                "A run with its observers on {on} (`vibrobed run` from the same bed, no transient): {rate:.3e}, \
+                 **{share:.1} %** of the core loop's best (rounds {lo:.1}-{hi:.1} %)"
             );
-            let _ = write!(
-                runs,
-                " {:.3e} | **{:.1} %** ({:.1}-{:.1}) |",
-                side.best(RUN, t),
-                100.0 * share,
-                100.0 * lo,
-                100.0 * hi
-            );
+            let _ = write!(runs, " {rate:.3e} | **{share:.1} %** ({lo:.1}-{hi:.1}) |");
         }
         runs.push('\n');
         out.push('\n');
@@ -543,7 +539,8 @@ mod tests {
         let lab = equilibrated(&scene, 1).unwrap();
         let steps = 2 * scene.steps_per_cycle;
         let dir = tempfile::tempdir().unwrap();
-        let seconds = time_run(&scene, &lab, steps, 1, dir.path()).unwrap();
+        let timed = run_scene(&scene, &lab, steps, dir.path()).unwrap();
+        let seconds = time_run(&timed, 1, dir.path()).unwrap();
         assert!(seconds.is_finite() && seconds > 0.0, "{seconds}");
 
         let mut sim = Simulation::new(scene.setup(), &lab).unwrap();
