@@ -90,12 +90,19 @@ impl Team {
 /// faster, and tries the other for two blocks (timing the second) after `RETRY`
 /// blocks, then after twice as many each time the try changes nothing, up to
 /// `MAX_RETRY`: on a quiet machine the tries cost little, and a size that
-/// slows down is left at once (its own timing shows it). The halves are the
-/// same either way, and so are the bits.
+/// slows down is left once its last `RECENT` blocks all show it. The halves
+/// are the same either way, and so are the bits.
+///
+/// A size is judged by its best recent block, not by a mean: noise on a shared
+/// machine only ever slows a block, and it slows a block of two members more
+/// than one of one (either member's pause stalls both at the next barrier).
+/// With a mean, one slow block of 25 steps sent the team to one thread until
+/// the next try, up to `MAX_RETRY` blocks later, although two were 1.8 times
+/// faster.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Pace {
-    /// Nanoseconds per step, smoothed, alone and with the whole team (0: not yet timed).
-    ns_per_step: [f64; 2],
+    /// Nanoseconds per step of the last timed blocks, alone and with the whole team.
+    recent: [Recent; 2],
     blocks: u64,
     /// Members of the last block: the first block after a change of size is not
     /// timed, since it pays for moving the particles between the cores' caches.
@@ -115,6 +122,8 @@ pub struct Pace {
 
 impl Pace {
     const RETRY: u64 = 32;
+    /// Timed blocks a size is judged by.
+    const RECENT: usize = 4;
     const MAX_RETRY: u64 = 1024;
     /// Blocks shorter than this are run with the whole team and not timed.
     const TIMED: u64 = 8;
@@ -143,7 +152,7 @@ impl Pace {
         } else {
             self.alone_faster()
         };
-        let untimed = self.ns_per_step[usize::from(!alone)] == 0.0;
+        let untimed = self.recent[usize::from(!alone)].best().is_none();
         let members = if alone { 1 } else { size };
         (members, if trying || untimed { steps.min(Self::TRY_STEPS) } else { steps })
     }
@@ -151,8 +160,10 @@ impl Pace {
     /// Whether one thread's timed blocks are faster (timing both first: the
     /// whole team, then one).
     fn alone_faster(&self) -> bool {
-        let [alone, shared] = self.ns_per_step;
-        if alone == 0.0 || shared == 0.0 { shared != 0.0 } else { alone < shared }
+        match [self.recent[0].best(), self.recent[1].best()] {
+            [Some(alone), Some(shared)] => alone < shared,
+            [_, shared] => shared.is_some(),
+        }
     }
 
     /// Whether the next block belongs to a try of the other size.
@@ -175,15 +186,12 @@ impl Pace {
             // a thousand blocks ago, on a machine that has changed since.
             let alone = self.alone_faster();
             self.before_try = Some(alone);
-            self.ns_per_step[usize::from(alone)] = 0.0;
+            self.recent[usize::from(alone)] = Recent::default();
         }
         let switched = members != self.last;
         self.last = members;
         if !switched {
-            let k = usize::from(members > 1);
-            let ns = 1e9 * seconds / steps as f64;
-            self.ns_per_step[k] =
-                if self.ns_per_step[k] == 0.0 { ns } else { 0.5 * (self.ns_per_step[k] + ns) };
+            self.recent[usize::from(members > 1)].push(1e9 * seconds / steps as f64);
         }
         self.count_block();
     }
@@ -199,6 +207,27 @@ impl Pace {
             self.next_try = self.blocks + self.interval - 2;
             self.before_try = None;
         }
+    }
+}
+
+/// The last `Pace::RECENT` timings of one team size, oldest overwritten first.
+#[derive(Clone, Copy, Debug, Default)]
+struct Recent {
+    ns_per_step: [f64; Pace::RECENT],
+    len: usize,
+    next: usize,
+}
+
+impl Recent {
+    fn push(&mut self, ns: f64) {
+        self.ns_per_step[self.next] = ns;
+        self.next = (self.next + 1) % Pace::RECENT;
+        self.len = (self.len + 1).min(Pace::RECENT);
+    }
+
+    /// The fastest of them (None: not timed since the last reset).
+    fn best(&self) -> Option<f64> {
+        self.ns_per_step[..self.len].iter().copied().reduce(f64::min)
     }
 }
 
@@ -452,5 +481,31 @@ mod tests {
         assert_eq!(pace.plan(1, 25).0, 1);
         assert_eq!(pace.plan(2, 3).0, 2, "short blocks are not timed");
         assert!((0..100).all(|_| Pace::pinned().plan(2, 25).0 == 2));
+    }
+
+    #[test]
+    fn one_slow_block_does_not_send_the_team_to_one_thread() {
+        // Two threads at 30 µs a step, one at 50; one block between the first
+        // timings and the first try is slowed to 200 µs (a pause of either core).
+        let mut pace = Pace::default();
+        let mut sizes = Vec::new();
+        for block in 0..Pace::RETRY + 8 {
+            let m = pace.plan(2, 25).0;
+            sizes.push(m);
+            let us = match (m, block) {
+                (1, _) => 50e-6,
+                (_, b) if b == Pace::RETRY / 2 => 200e-6,
+                _ => 30e-6,
+            };
+            pace.book(m, 25, 25.0 * us);
+        }
+        let alone = sizes.iter().filter(|&&m| m == 1).count();
+        assert_eq!(alone, 4, "one thread only for its first timing and one try: {sizes:?}");
+        // A slowdown that lasts is left once the last RECENT blocks all show it.
+        for _ in 0..Pace::RECENT {
+            assert_eq!(pace.plan(2, 25).0, 2);
+            pace.book(2, 25, 25.0 * 100e-6);
+        }
+        assert_eq!(pace.plan(2, 25).0, 1);
     }
 }
