@@ -4,7 +4,7 @@
 //!
 //! Each particle's force is kept split by cause, because the energy ledger needs
 //! the work of each cause separately (see `observe::energy`). A step is split
-//! into two fixed halves of the particles (see `neighbour::HalfList`), each
+//! into two fixed pieces of the particles (see `neighbour::Piece`), each
 //! summed in list order whichever thread does it, so the result does not depend
 //! on the number of threads.
 
@@ -14,8 +14,8 @@ use crate::physics::container::{Wall, WallsAt};
 use crate::physics::dissipation::Dissipation;
 use crate::physics::law::{Contact, ContactLaw};
 use crate::physics::real::V2;
-use crate::sim::neighbour::{HalfList, NeighbourList};
-use crate::sim::team::{Disjoint, HALVES, Member, Team};
+use crate::sim::neighbour::{NeighbourList, Piece};
+use crate::sim::team::{Disjoint, Member, PIECES, Team};
 use crate::sim::touching::{self, Pair};
 
 #[cfg(target_arch = "x86_64")]
@@ -103,10 +103,10 @@ pub struct ForceField<L: ContactLaw> {
 }
 
 impl<L: ContactLaw> ForceField<L> {
-    /// One half's step: its pair sums, then each particle's force, its kicks and
+    /// One piece's step: its pair sums, then each particle's force, its kicks and
     /// drift into `next` (and its force into `out` at the end of a block), booked
-    /// into the half's sums. The contacts that cross from the other half (see
-    /// [`HalfList`]) come first, then the half's own, a stretch of [`STRETCH`]
+    /// into the piece's sums. The contacts that cross from the pieces before it
+    /// (see [`Piece`]) come first, then the piece's own, a stretch of [`STRETCH`]
     /// particles at a time: their contacts are gathered and added to both discs
     /// (Newton's third law), and then the stretch is finished, since every listed
     /// j is above its i and no later stretch adds to it. The pair sums live in a
@@ -117,19 +117,19 @@ impl<L: ContactLaw> ForceField<L> {
     /// not depend on the number of threads.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn half_step(
+    fn piece_step(
         &self,
         x: &[Vec2],
         v: &[Vec2],
-        half: &HalfList,
+        half: &Piece,
         crossing: &[(u32, u32)],
         reach: usize,
         work: &mut ContactWork,
         next: [&mut [Vec2]; 2],
         out: &mut [ParticleForce],
         fast: &mut Vec<u32>,
-        step: &HalfStep,
-    ) -> Result<HalfSums, Fault> {
+        step: &PieceStep,
+    ) -> Result<PieceSums, Fault> {
         let own = half.particles.clone();
         // The contact kernels gather velocities at the indices `touching` checked against x.
         assert_eq!(x.len(), v.len());
@@ -138,10 +138,10 @@ impl<L: ContactLaw> ForceField<L> {
         fast.clear();
         let range2 = self.law.range() * self.law.range();
         contacts.keep_touching(x, crossing, range2);
-        // Their i are the other half's.
+        // Their i are earlier pieces'.
         self.add_contacts(v, contacts, &mut ring, &own, false);
         let [x_next, v_next] = next;
-        let mut fin = Finishing { x, v, half, ring, x_next, v_next, out, fast, sums: HalfSums::default() };
+        let mut fin = Finishing { x, v, half, ring, x_next, v_next, out, fast, sums: PieceSums::default() };
         let fused = self.fused(step);
         for first in own.clone().step_by(STRETCH) {
             let stretch = first..(first + STRETCH).min(own.end);
@@ -174,7 +174,7 @@ impl<L: ContactLaw> ForceField<L> {
         fin: &mut Finishing,
         group: std::ops::Range<usize>,
         c: &lanes::Fused,
-        step: &HalfStep,
+        step: &PieceStep,
     ) -> Result<(), Fault> {
         let k = group.start - fin.half.particles.start;
         let Some(sums) = fin.ring.group(k) else { return self.finish_each(fin, group, step) };
@@ -203,13 +203,13 @@ impl<L: ContactLaw> ForceField<L> {
         self.finish_each(fin, group.start + done.done..group.end, step)
     }
 
-    /// Finish the particles of `group` one at a time (see [`ForceField::half_step`]).
+    /// Finish the particles of `group` one at a time (see [`ForceField::piece_step`]).
     #[inline(always)]
     fn finish_each(
         &self,
         fin: &mut Finishing,
         group: std::ops::Range<usize>,
-        step: &HalfStep,
+        step: &PieceStep,
     ) -> Result<(), Fault> {
         let own = fin.half.particles.clone();
         for i in group {
@@ -242,7 +242,7 @@ impl<L: ContactLaw> ForceField<L> {
     /// vector units for it; None for a step that is not fused, or another processor.
     #[cfg(target_arch = "x86_64")]
     #[inline(always)]
-    fn fused(&self, step: &HalfStep) -> Option<lanes::Fused> {
+    fn fused(&self, step: &PieceStep) -> Option<lanes::Fused> {
         let (Some(h), Some(d)) = (step.kick, step.drift) else { return None };
         vector_lanes().map(|width| lanes::Fused {
             width,
@@ -258,12 +258,12 @@ impl<L: ContactLaw> ForceField<L> {
     }
     #[cfg(not(target_arch = "x86_64"))]
     #[inline(always)]
-    fn fused(&self, _step: &HalfStep) -> Option<()> {
+    fn fused(&self, _step: &PieceStep) -> Option<()> {
         None
     }
 
     /// Each gathered contact's force on its i, added to its i's sum (where
-    /// `to_i`) and taken from its j's (where j is the half's `own`), in order. In
+    /// `to_i`) and taken from its j's (where j is the piece's `own`), in order. In
     /// vector lanes where the processor has them (see [`lanes`]): the law's
     /// formula a vector of contacts at a time, its operations lane by lane, and
     /// each sum's eight f64 added at once, so the same bits as one contact and
@@ -280,7 +280,7 @@ impl<L: ContactLaw> ForceField<L> {
         #[cfg(target_arch = "x86_64")]
         if let Some(width) = vector_lanes() {
             // SAFETY: `vector_lanes` found the units; `touching` checked the pairs'
-            // indices against x, which `half_step` asserts is as long as v.
+            // indices against x, which `piece_step` asserts is as long as v.
             let adding = lanes::Adding { v, g: work, ring, own, to_i };
             return unsafe { lanes::contacts(width, &self.law, &self.dissipation, adding) };
         }
@@ -393,12 +393,12 @@ impl<L: ContactLaw> ForceField<L> {
         drift: Option<Drift>,
         m: &Member,
     ) -> Result<(Powers, Option<(Powers, f64)>), Fault> {
-        for h in m.halves() {
-            let half = &nl.halves()[h];
+        for h in m.claim() {
+            let half = &nl.pieces()[h];
             let own = half.particles.clone();
             // SAFETY: the current state is only read this step; the next state, the
-            // forces and the pair sums of a half's particles, and the half's sums
-            // slot, are written by the member doing the half alone.
+            // forces and the pair sums of a piece's particles, and the piece's sums
+            // slot, are written by the member doing the piece alone.
             let (x, v) = unsafe { (views.x[cur].whole(), views.v[cur].whole()) };
             let (x_next, v_next, out) = unsafe {
                 (
@@ -411,8 +411,8 @@ impl<L: ContactLaw> ForceField<L> {
             // SAFETY: as above; the drift takes the state to the other copy and notes
             // its fast particles there, which no member reads until the next step.
             let fast = unsafe { views.fast_of(1 - cur, h) };
-            let step = HalfStep { walls, ledger, kick, drift };
-            let sums = self.half_step(
+            let step = PieceStep { walls, ledger, kick, drift };
+            let sums = self.piece_step(
                 x,
                 v,
                 half,
@@ -496,21 +496,21 @@ impl PairSum {
 }
 
 /// What a step does to each particle after its force (see [`ForceField::compute_shared`]).
-struct HalfStep<'w> {
+struct PieceStep<'w> {
     walls: &'w WallsAt,
     ledger: LedgerVelocities,
     kick: Option<f64>,
     drift: Option<Drift>,
 }
 
-/// A half's particles are booked in this many interleaved parts, particle k of
-/// the half in part k mod [`LANES`], which are added up in order at the end: the
+/// A piece's particles are booked in this many interleaved parts, particle k of
+/// the piece in part k mod [`LANES`], which are added up in order at the end: the
 /// vector finish (see [`lanes`]) books eight particles at once into their own
 /// parts, and every other path books each particle into the same part, so the
 /// sums do not depend on which path finished a particle.
 pub const LANES: usize = 8;
 
-/// The powers of a half's particles in [`LANES`] interleaved parts.
+/// The powers of a piece's particles in [`LANES`] interleaved parts.
 #[repr(C, align(64))]
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PowerParts {
@@ -521,7 +521,7 @@ pub struct PowerParts {
 }
 
 impl PowerParts {
-    /// Book the powers of the half's particle k.
+    /// Book the powers of the piece's particle k.
     #[inline(always)]
     pub fn add(&mut self, k: usize, p: &Powers) {
         let l = k % LANES;
@@ -545,24 +545,24 @@ impl PowerParts {
     }
 }
 
-/// What finishing a half's particles reads and writes (see [`ForceField::half_step`]):
-/// the state, the half's pair sums, its part of the next state and of the
+/// What finishing a piece's particles reads and writes (see [`ForceField::piece_step`]):
+/// the state, the piece's pair sums, its part of the next state and of the
 /// forces, its fast particles and its sums.
 struct Finishing<'a, 'r> {
     x: &'a [Vec2],
     v: &'a [Vec2],
-    half: &'a HalfList,
+    half: &'a Piece,
     ring: Ring<'r>,
     x_next: &'a mut [Vec2],
     v_next: &'a mut [Vec2],
     out: &'a mut [ParticleForce],
     fast: &'a mut Vec<u32>,
-    sums: HalfSums,
+    sums: PieceSums,
 }
 
-/// What one half of the particles adds to the step's totals.
+/// What one piece of the particles adds to the step's totals.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct HalfSums {
+pub struct PieceSums {
     /// The powers of the forces just computed (the second half kick).
     pub powers: PowerParts,
     /// The powers of the next first half kick, when it rode along.
@@ -571,15 +571,15 @@ pub struct HalfSums {
     pub moved: f64,
 }
 
-impl HalfSums {
-    /// The parts added up, by the member that did the half: what crosses to
+impl PieceSums {
+    /// The parts added up, by the member that did the piece: what crosses to
     /// the other member's core is then two lines, not the parts' ten.
     pub fn totals(&self) -> StepSums {
         StepSums { powers: self.powers.total(), next: self.next.total(), moved: self.moved }
     }
 }
 
-/// A half's sums added up, or the halves' (see [`StepViews::reduce`]).
+/// A piece's sums added up, or the pieces' (see [`StepViews::reduce`]).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct StepSums {
     pub powers: Powers,
@@ -593,26 +593,26 @@ pub struct Scratch {
     /// The second copy of the state (see [`ForceField::compute_shared`]).
     x: Vec<Vec2>,
     v: Vec<Vec2>,
-    /// Per state copy and half: its sums or its fault.
+    /// Per state copy and piece: its sums or its fault.
     sums: Vec<Result<StepSums, Fault>>,
-    /// Per half: its contacts and pair sums.
+    /// Per piece: its contacts and pair sums.
     work: Vec<ContactWork>,
-    /// Per state copy and half: the particles its last drift took beyond
+    /// Per state copy and piece: the particles its last drift took beyond
     /// [`Drift::fast_beyond`] from their list positions, in order.
     fast: Vec<Vec<u32>>,
 }
 
-/// Particles a half's step takes at a time (see [`ForceField::half_step`]): with
+/// Particles a piece's step takes at a time (see [`ForceField::piece_step`]): with
 /// their lists, contacts and pair sums, ~1 MB, inside a 2 MB L2 cache (512 and
 /// 1024 ran at the same speed on a bed of 10^5).
 const STRETCH: usize = 2048;
 
-/// A half's working memory in a step (see [`ForceField::half_step`]).
+/// A piece's working memory in a step (see [`ForceField::piece_step`]).
 #[derive(Default)]
 pub struct ContactWork {
     contacts: Contacts,
     /// The pair sums of the particles from the current stretch's first to as far
-    /// as its lists reach, particle k of the half at k mod the ring's length.
+    /// as its lists reach, particle k of the piece at k mod the ring's length.
     ring: Vec<PairSum>,
     /// Whether every sum in the ring is zero: a step takes each particle's sum
     /// as it finishes it, so that is so after every step but one that failed.
@@ -644,7 +644,7 @@ impl ContactWork {
     }
 }
 
-/// The pair sums of a half's particles in a ring (see [`ContactWork`]), zero
+/// The pair sums of a piece's particles in a ring (see [`ContactWork`]), zero
 /// but where a contact has added to them.
 struct Ring<'a> {
     sums: &'a mut [PairSum],
@@ -656,7 +656,7 @@ impl Ring<'_> {
     fn at(&mut self, k: usize) -> &mut PairSum {
         &mut self.sums[k & self.mask]
     }
-    /// The sums of the half's particles k..k + LANES, where k is a multiple of
+    /// The sums of the piece's particles k..k + LANES, where k is a multiple of
     /// LANES and the ring holds them in one piece.
     #[inline(always)]
     fn group(&self, k: usize) -> Option<&[PairSum]> {
@@ -670,7 +670,7 @@ impl Ring<'_> {
         std::mem::take(self.at(k))
     }
     /// Each contact of `c` (its force in `c.forces`) added to its i's sum (where
-    /// `to_i`) and taken from its j's (where j is the half's `own`), in order.
+    /// `to_i`) and taken from its j's (where j is the piece's `own`), in order.
     #[inline(always)]
     fn each(&mut self, c: &Contacts, own: &std::ops::Range<usize>, to_i: bool) {
         for (&pair, f) in c.pairs[..c.len].iter().zip(&c.forces) {
@@ -707,7 +707,7 @@ impl Ring<'_> {
     }
 }
 
-/// The touching pairs of a stretch of a half (see [`touching`]): the first
+/// The touching pairs of a stretch of a piece (see [`touching`]): the first
 /// `len` of each part.
 #[derive(Default)]
 pub struct Contacts {
@@ -777,14 +777,14 @@ pub fn vector_units() -> &'static str {
     "none (scalar)"
 }
 
-/// Where half h's sums go when the state is read from copy `cur`.
+/// Where piece h's sums go when the state is read from copy `cur`.
 #[inline]
 pub fn slot(cur: usize, h: usize) -> usize {
-    cur * HALVES + h
+    cur * PIECES + h
 }
 
 /// The arrays of a step as a team shares them (see [`crate::sim::team`]): two copies
-/// of the state, the forces, the halves' working memory and their sums.
+/// of the state, the forces, the pieces' working memory and their sums.
 pub struct StepViews<'a> {
     pub x: [Disjoint<'a, Vec2>; 2],
     pub v: [Disjoint<'a, Vec2>; 2],
@@ -795,31 +795,31 @@ pub struct StepViews<'a> {
 }
 
 impl StepViews<'_> {
-    /// Half h's fast particles in state copy `copy`, for its drift to note.
+    /// Piece h's fast particles in state copy `copy`, for its drift to note.
     ///
     /// # Safety
-    /// The caller is the member doing half h, drifting into copy `copy`.
+    /// The caller is the member doing piece h, drifting into copy `copy`.
     #[allow(clippy::mut_from_ref)]
     pub unsafe fn fast_of(&self, copy: usize, h: usize) -> &mut Vec<u32> {
         let s = slot(copy, h);
         unsafe { &mut self.fast.part(s..s + 1)[0] }
     }
 
-    /// Both halves' fast particles in state copy `copy` (see [`Scratch`]).
+    /// All pieces' fast particles in state copy `copy` (see [`Scratch`]).
     ///
     /// # Safety
     /// Call after a barrier that follows the drift into `copy`, until the next
     /// drift into it (a step later: the drift between writes the other copy's).
-    pub unsafe fn fast(&self, copy: usize) -> [&[u32]; HALVES] {
+    pub unsafe fn fast(&self, copy: usize) -> [&[u32]; PIECES] {
         let fast = unsafe { self.fast.whole() };
         std::array::from_fn(|h| fast[slot(copy, h)].as_slice())
     }
 
-    /// The halves' sums added in order (so the same for any team), or the first
-    /// half's fault. Call after a barrier that follows their writing.
+    /// The pieces' sums added in order (so the same for any team), or the first
+    /// piece's fault. Call after a barrier that follows their writing.
     pub fn reduce(&self, cur: usize) -> Result<StepSums, Fault> {
         let mut total = StepSums::default();
-        for h in 0..HALVES {
+        for h in 0..PIECES {
             // SAFETY: the slots of `cur` are only read until a later step writes them.
             let s = unsafe { self.sums.whole() }[slot(cur, h)].as_ref().map_err(|f| *f)?;
             total.powers.add(&s.powers);
@@ -830,12 +830,12 @@ impl StepViews<'_> {
     }
 
     /// Leave the state in copy 0 (the simulation's own arrays) if it is in copy
-    /// `cur`: each member copies its halves. The last thing a team does.
+    /// `cur`: each member copies its pieces. The last thing a team does.
     pub fn settle(&self, cur: usize, nl: &NeighbourList, m: &Member) {
         if cur == 1 {
-            for h in m.halves() {
-                let own = nl.halves()[h].particles.clone();
-                // SAFETY: after the last barrier no one reads copy 0, and each half is its member's.
+            for h in m.pieces() {
+                let own = nl.pieces()[h].particles.clone();
+                // SAFETY: after the last barrier no one reads copy 0, and each piece is its member's.
                 unsafe {
                     views_copy(&self.x, own.clone());
                     views_copy(&self.v, own);
@@ -888,7 +888,7 @@ impl Drift {
 
 impl Scratch {
     /// The step's arrays, with the state's second copy, the pair sums and the
-    /// halves' sums sized for them.
+    /// pieces' sums sized for them.
     pub fn views<'a>(
         &'a mut self,
         x: &'a mut [Vec2],
@@ -898,9 +898,9 @@ impl Scratch {
         let n = x.len();
         self.x.resize(n, Vec2::zeros());
         self.v.resize(n, Vec2::zeros());
-        self.sums.resize(2 * HALVES, Ok(StepSums::default()));
-        self.work.resize_with(HALVES, ContactWork::default);
-        self.fast.resize_with(2 * HALVES, Vec::new);
+        self.sums.resize(2 * PIECES, Ok(StepSums::default()));
+        self.work.resize_with(PIECES, ContactWork::default);
+        self.fast.resize_with(2 * PIECES, Vec::new);
         StepViews {
             x: [Disjoint::new(x), Disjoint::new(&mut self.x)],
             v: [Disjoint::new(v), Disjoint::new(&mut self.v)],
@@ -1077,7 +1077,7 @@ mod tests {
                 let mut work = Contacts::default();
                 work.keep_touching(x, pairs, law.range() * law.range());
                 assert!(work.len > 40 && work.len % LANES != 0, "{} touching", work.len);
-                // The sums of a half holding the first 40 discs: the contacts added
+                // The sums of a piece holding the first 40 discs: the contacts added
                 // to their i and taken from their j, then taken from their j alone.
                 let run = |path, work: &mut Contacts| {
                     on(path, || {

@@ -17,11 +17,11 @@ use crate::physics::state::{Snapshot, State};
 #[cfg(target_arch = "x86_64")]
 use crate::sim::force::Width;
 use crate::sim::force::{
-    Drift, Fault, ForceField, HalfSums, LedgerVelocities, ParticleForce, Powers, Scratch, StepViews, slot,
+    Drift, Fault, ForceField, LedgerVelocities, ParticleForce, PieceSums, Powers, Scratch, StepViews, slot,
 };
 use crate::sim::ledger::{Energies, Ledger};
 use crate::sim::neighbour::{GridTooLarge, NeighbourList, Positions, permute};
-use crate::sim::team::{Disjoint, HALVES, Member, Pace, Phased, Team};
+use crate::sim::team::{Disjoint, Member, PIECES, Pace, Phased, Team};
 
 /// Verlet skin, in d. Particles move ~0.01 d per step at the paper's speeds, so
 /// the list lasts tens of steps.
@@ -213,7 +213,7 @@ impl Simulation {
             timed: self.profile.is_some(),
         };
         let mut binned = Ok(());
-        let mut held = [true; HALVES];
+        let mut held = [true; PIECES];
         let clock = std::time::Instant::now();
         let end = {
             let shared = Shared {
@@ -403,7 +403,7 @@ struct Shared<'a> {
     id: Disjoint<'a, u64>,
     list: Phased<'a, NeighbourList>,
     binned: Phased<'a, Result<(), GridTooLarge>>,
-    /// Per half: whether the list holds around its fast particles.
+    /// Per piece: whether the list holds around its fast particles.
     held: Disjoint<'a, bool>,
 }
 
@@ -580,10 +580,10 @@ fn kick_and_drift(
     d: Drift,
     m: &Member,
 ) -> Result<(Powers, f64), Fault> {
-    for h in m.halves() {
-        let half = &nl.halves()[h];
+    for h in m.pieces() {
+        let half = &nl.pieces()[h];
         let own = half.particles.clone();
-        // SAFETY: a half's particles are its member's; the forces are only read,
+        // SAFETY: a piece's particles are its member's; the forces are only read,
         // and the sums slot of the other copy is free until the next step's barrier.
         let (x, v, f, fast) = unsafe {
             (
@@ -594,8 +594,8 @@ fn kick_and_drift(
             )
         };
         fast.clear();
-        let mut half_kick = || -> Result<HalfSums, Fault> {
-            let mut sums = HalfSums::default();
+        let mut half_kick = || -> Result<PieceSums, Fault> {
+            let mut sums = PieceSums::default();
             for k in 0..x.len() {
                 let i = own.start + k;
                 let (moved, p) = d.kick_and_drift(i, &f[k], &mut v[k], &mut x[k], half.reference(i))?;

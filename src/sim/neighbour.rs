@@ -6,7 +6,7 @@
 //! build: then no pair can have closed in by more than the skin.
 
 use crate::Vec2;
-use crate::sim::team::{Disjoint, HALVES, Member, Phased, Team};
+use crate::sim::team::{Disjoint, Member, PIECES, Phased, SHARES, Team};
 
 /// Largest grid a build may allocate, in cells per particle (plus a constant).
 /// A grid beyond this means a particle has flown far from the bed.
@@ -24,10 +24,10 @@ pub struct GridTooLarge {
 pub struct NeighbourList {
     cutoff: f64,
     skin: f64,
-    /// The lists of the two halves a step is split into (see [`HalfList`]).
-    halves: [HalfList; 2],
-    /// Per half: the pairs listed by the other half that reach into it.
-    crossing: [Vec<(u32, u32)>; 2],
+    /// The lists of the pieces a step is split into (see [`Piece`]).
+    pieces: [Piece; PIECES],
+    /// Per piece: the pairs listed by the pieces before it that reach into it.
+    crossing: [Vec<(u32, u32)>; PIECES],
     builds: u64,
     grid: Grid,
     /// The container's width, when known.
@@ -42,7 +42,7 @@ pub enum Positions<'s, 'a> {
     /// together with the particles' other arrays, which `others` permutes the same
     /// way: neighbours in space become neighbours in memory, a few columns apart
     /// however wide the bed, which keeps the pair loop's reads in few cache lines
-    /// at any N; and the halves split into a left and a right part of the bed.
+    /// at any N; and the pieces split into a left and a right part of the bed.
     /// The order depends on the positions alone, so on no thread count.
     Sorted { x: &'s Disjoint<'a, Vec2>, others: &'s (dyn Fn(&[u32]) + Sync) },
 }
@@ -77,19 +77,19 @@ enum Check {
 const MAX_FAST_SHARE: usize = 16;
 
 /// The cost of finishing one particle, in particles of a cell walked by the pair
-/// loop (measured on the Fig. 1 bed; it only sets where the halves split).
+/// loop (measured on the Fig. 1 bed; it only sets where the pieces split).
 const PARTICLE_WORK: usize = 3;
 
-/// One of the two halves a step is split into: a contiguous range of particles
-/// whose lists, pair sums, finish and drift one team member does, touching no
-/// other particle's sums. Contacts within the half are evaluated once (Newton's
-/// third law); a contact that crosses to the other half is evaluated in both,
-/// each half adding it to its own particle only, so no half waits for the
-/// other's sums. List builds keep the particles in space order, column by
-/// column, so only the columns at the split cross. The split falls where the
-/// estimated work is halved.
+/// One of the pieces a step is split into (see `team::PIECES`): a contiguous
+/// range of particles whose lists, pair sums, finish and drift one team member
+/// does, touching no other particle's sums. Contacts within the piece are
+/// evaluated once (Newton's third law); a contact that crosses to another piece
+/// is evaluated in both, each piece adding it to its own particle only, so no
+/// piece waits for another's sums. List builds keep the particles in space
+/// order, column by column, so only the columns at the splits cross. The splits
+/// fall where the estimated work reaches the pieces' shares (`team::SHARES`).
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct HalfList {
+pub struct Piece {
     pub particles: std::ops::Range<usize>,
     /// Neighbours of particle i are `neighbours[start[k]..start[k + 1]]`, k = i - particles.start.
     start: Vec<u32>,
@@ -98,17 +98,17 @@ pub struct HalfList {
     owner: Vec<u32>,
     /// The largest j - i listed.
     reach: usize,
-    /// Positions of the half's particles at the last build.
+    /// Positions of the piece's particles at the last build.
     x_ref: Vec<Vec2>,
 }
 
-impl HalfList {
+impl Piece {
     #[inline(always)]
     pub fn of(&self, i: usize) -> &[u32] {
         let k = i - self.particles.start;
         &self.neighbours[self.start[k] as usize..self.start[k + 1] as usize]
     }
-    /// The entries listed by the particles i in `rows` (a part of the half's):
+    /// The entries listed by the particles i in `rows` (a part of the piece's):
     /// each entry's i and its j, i's list after i - 1's, each j above its i.
     #[inline(always)]
     pub fn entries_of(&self, rows: std::ops::Range<usize>) -> (&[u32], &[u32]) {
@@ -152,7 +152,7 @@ impl NeighbourList {
         NeighbourList {
             cutoff,
             skin,
-            halves: Default::default(),
+            pieces: Default::default(),
             crossing: Default::default(),
             builds: 0,
             grid: Grid::default(),
@@ -170,7 +170,7 @@ impl NeighbourList {
     pub fn memory_bytes(&self) -> usize {
         use std::mem::size_of;
         let lists: usize = self
-            .halves
+            .pieces
             .iter()
             .map(|h| h.start.capacity() + h.neighbours.capacity() + h.owner.capacity())
             .sum::<usize>()
@@ -178,7 +178,7 @@ impl NeighbourList {
             + self.grid.cell_items.capacity()
             + self.grid.fill.capacity();
         lists * size_of::<u32>()
-            + self.halves.iter().map(|h| h.x_ref.capacity()).sum::<usize>() * size_of::<Vec2>()
+            + self.pieces.iter().map(|h| h.x_ref.capacity()).sum::<usize>() * size_of::<Vec2>()
             + self.crossing.iter().map(|c| c.capacity()).sum::<usize>() * size_of::<(u32, u32)>()
     }
 
@@ -198,22 +198,22 @@ impl NeighbourList {
         Ok(())
     }
 
-    /// The two halves (see [`HalfList`]).
-    pub fn halves(&self) -> &[HalfList; 2] {
-        &self.halves
+    /// The pieces (see [`Piece`]).
+    pub fn pieces(&self) -> &[Piece; PIECES] {
+        &self.pieces
     }
     /// The largest j - i listed: how far above itself a particle's contacts reach.
     pub fn reach(&self) -> usize {
-        self.halves.iter().map(|h| h.reach).max().unwrap_or(0)
+        self.pieces.iter().map(|h| h.reach).max().unwrap_or(0)
     }
-    /// The pairs listed by the other half that reach into half h.
+    /// The pairs listed by the pieces before piece h that reach into it.
     pub fn crossing(&self, h: usize) -> &[(u32, u32)] {
         &self.crossing[h]
     }
 
-    /// Particle i's neighbours (not for hot loops, which walk a half's own lists).
+    /// Particle i's neighbours (not for hot loops, which walk a piece's own lists).
     pub fn of(&self, i: usize) -> &[u32] {
-        self.halves[usize::from(i >= self.halves[1].particles.start)].of(i)
+        self.pieces[self.pieces.partition_point(|h| h.particles.end <= i).min(PIECES - 1)].of(i)
     }
 
     /// Whether the list may miss a pair closer than the cutoff at `x`: once some
@@ -227,18 +227,18 @@ impl NeighbourList {
     /// whose members must all agree.
     fn needs_rebuild_by(&self, x: &[Vec2], team: &Team) -> bool {
         let limit = self.displacement_limit2();
-        if x.len() != self.halves[1].particles.end {
+        if x.len() != self.pieces[PIECES - 1].particles.end {
             return true;
         }
-        let moved: [Vec<(usize, f64)>; HALVES] = self
-            .halves
+        let moved: [Vec<(usize, f64)>; PIECES] = self
+            .pieces
             .each_ref()
             .map(|h| h.particles.clone().map(|i| (i, (x[i] - h.reference(i)).norm_squared())).collect());
         let fast = moved
             .each_ref()
             .map(|m| m.iter().filter(|m| m.1 > limit).map(|m| m.0 as u32).collect::<Vec<_>>());
         let farthest = moved.iter().flatten().map(|m| m.1).fold(0.0, f64::max);
-        let mut held = [true; HALVES];
+        let mut held = [true; PIECES];
         let held = Disjoint::new(&mut held);
         let fast = fast.each_ref().map(Vec::as_slice);
         let verdicts = std::sync::Mutex::new(Vec::new());
@@ -253,16 +253,16 @@ impl NeighbourList {
 
     /// Whether the list still holds every pair closer than the cutoff at `x`, as
     /// far as the cheap tests can tell (see [`NeighbourList::check`]), decided
-    /// alike by every member of a team: each searches around its halves' `fast`
+    /// alike by every member of a team: each searches around its pieces' `fast`
     /// particles (those that moved more than skin/2), whose neighbours are mostly
     /// its own, so the positions it reads stay in its core's cache; `held` takes
-    /// each half's verdict. When the list is stale, no member is still reading it
+    /// each piece's verdict. When the list is stale, no member is still reading it
     /// or the positions once this returns.
     pub fn still_holds_shared(
         &self,
         x: &[Vec2],
         moved2: f64,
-        fast: [&[u32]; HALVES],
+        fast: [&[u32]; PIECES],
         held: &Disjoint<bool>,
         m: &Member,
     ) -> bool {
@@ -273,12 +273,12 @@ impl NeighbourList {
                 false
             }
             Check::SearchAroundFast => {
-                for h in m.halves() {
+                for h in m.pieces() {
                     let holds = self.none_missed_around(x, fast[h]);
-                    // SAFETY: each member writes its halves' verdicts, read by all
+                    // SAFETY: each member writes its pieces' verdicts, read by all
                     // after the barrier.
                     unsafe { held.set(h, holds) };
-                    // One miss decides: a member with halves left unsearched (and
+                    // One miss decides: a member with pieces left unsearched (and
                     // their verdicts stale) has written a false.
                     if !holds {
                         break;
@@ -346,7 +346,7 @@ impl NeighbourList {
 
     /// The positions at the last build.
     pub fn reference_positions(&self) -> Vec<Vec2> {
-        self.halves.iter().flat_map(|h| h.x_ref.iter().copied()).collect()
+        self.pieces.iter().flat_map(|h| h.x_ref.iter().copied()).collect()
     }
 
     /// Build the list at positions x, on this thread: the team build with a team of one.
@@ -372,8 +372,8 @@ impl NeighbourList {
     }
 
     /// The same build shared by a team: the leader bins (and reorders, when the
-    /// positions may be sorted) and splits, each member lists its halves, then
-    /// finds their crossing pairs in the other half's lists. `binned` is a slot
+    /// positions may be sorted) and splits, each member lists its pieces, then
+    /// finds their crossing pairs in the lists of the pieces before them. `binned` is a slot
     /// for the leader's outcome.
     pub fn build_shared(
         list: &Phased<NeighbourList>,
@@ -410,16 +410,25 @@ impl NeighbourList {
         unsafe { binned.get() }.clone()?;
         let x = read();
         let p = list.as_ptr();
-        for h in m.halves() {
-            // SAFETY: the grid is only read; half h's lists are this member's.
-            unsafe { (*p).grid.search(x, &mut (*p).halves[h]) };
+        for h in m.pieces() {
+            // SAFETY: the grid is only read; piece h's lists are this member's.
+            unsafe { (*p).grid.search(x, &mut (*p).pieces[h]) };
         }
         m.sync();
-        for h in m.halves() {
-            // SAFETY: the lists are only read from here to the next build; half h's
+        for h in m.pieces() {
+            // SAFETY: the lists are only read from here to the next build; piece h's
             // crossing pairs are this member's.
-            unsafe { find_crossing(&(*p).halves[1 - h], &(*p).halves[h].particles, &mut (*p).crossing[h]) };
+            unsafe {
+                let (pieces, crossing) = (&(*p).pieces, &mut (*p).crossing[h]);
+                crossing.clear();
+                for before in &pieces[..h] {
+                    find_crossing(before, &pieces[h].particles, crossing);
+                }
+            }
         }
+        // The force pass takes pieces as they come free: any member may read any
+        // piece's crossing pairs.
+        m.sync();
         Ok(())
     }
 
@@ -505,8 +514,8 @@ impl NeighbourList {
         Ok(())
     }
 
-    /// Split the particles, in their order, where the estimated work is halved: a
-    /// particle's pair work grows with the particles of its cell (`fill` holds
+    /// Split the particles, in their order, into pieces of the estimated work's
+    /// `SHARES`: a particle's pair work grows with the particles of its cell (`fill` holds
     /// each cell's end after binning, so its count is fill - start), plus a fixed
     /// cost of finishing it.
     fn split(&mut self) {
@@ -514,16 +523,20 @@ impl NeighbourList {
         let n = g.cell_of.len();
         let weight = |c: &u32| (g.fill[*c as usize] - g.cell_start[*c as usize]) as usize + PARTICLE_WORK;
         let total: usize = g.cell_of.iter().map(weight).sum();
-        let (mut split, mut done) = (n, 0);
-        for (i, c) in g.cell_of.iter().enumerate() {
-            if 2 * done >= total {
-                split = i;
-                break;
+        let all: usize = SHARES.iter().sum();
+        // Piece h ends at the first particle where the work done reaches the
+        // shares of pieces 0..=h.
+        let (mut start, mut done, mut i) = (0, 0, 0);
+        for h in 0..PIECES {
+            let share: usize = SHARES[..=h].iter().sum();
+            while i < n && done * all < total * share {
+                done += weight(&g.cell_of[i]);
+                i += 1;
             }
-            done += weight(c);
+            let end = if h + 1 == PIECES { n } else { i };
+            self.pieces[h].particles = start..end;
+            start = end;
         }
-        self.halves[0].particles = 0..split;
-        self.halves[1].particles = split..n;
     }
 
     /// Contacts (pairs closer than the cutoff) of every particle.
@@ -558,12 +571,11 @@ impl NeighbourList {
     }
 }
 
-/// The pairs (i, j) of `other`'s lists with j among `mine`, in list order.
-fn find_crossing(other: &HalfList, mine: &std::ops::Range<usize>, crossing: &mut Vec<(u32, u32)>) {
-    crossing.clear();
+/// Add the pairs (i, j) of `other`'s lists with j among `mine`, in list order.
+fn find_crossing(other: &Piece, mine: &std::ops::Range<usize>, crossing: &mut Vec<(u32, u32)>) {
     // A listed j is above its i by at most the reach, so only these rows can
-    // reach into `mine`: the last few columns of the half below it, no row of
-    // the half above.
+    // reach into `mine`: the last few columns of the pieces below it, no row of
+    // a piece above.
     let first = other.particles.start.max(mine.start.saturating_sub(other.reach));
     let rows = first..other.particles.end.min(mine.end);
     if rows.is_empty() {
@@ -596,8 +608,8 @@ impl Grid {
         cx * self.rows + cy
     }
 
-    /// The lists of the half's particles, and their reference positions.
-    fn search(&self, x: &[Vec2], half: &mut HalfList) {
+    /// The lists of the piece's particles, and their reference positions.
+    fn search(&self, x: &[Vec2], half: &mut Piece) {
         let (cols, rows) = (self.cols, self.rows);
         let (cell_start, cell_items) = (&self.cell_start, &self.cell_items);
         let start = |cell: usize| cell_start[cell] as usize;
@@ -668,7 +680,7 @@ impl Grid {
     }
 }
 
-/// A half's lists while a build writes them (see [`Grid::search`]).
+/// A piece's lists while a build writes them (see [`Grid::search`]).
 struct Entries {
     neighbours: Vec<u32>,
     owner: Vec<u32>,
@@ -676,8 +688,8 @@ struct Entries {
 }
 
 impl Entries {
-    /// The half's list arrays, at the length of their room.
-    fn take(half: &mut HalfList) -> Entries {
+    /// The piece's list arrays, at the length of their room.
+    fn take(half: &mut Piece) -> Entries {
         let (mut neighbours, mut owner) =
             (std::mem::take(&mut half.neighbours), std::mem::take(&mut half.owner));
         neighbours.resize(neighbours.capacity(), 0);
@@ -702,7 +714,7 @@ impl Entries {
         self.owner[self.len] = i as u32;
         self.len += usize::from(near);
     }
-    fn put(mut self, half: &mut HalfList) {
+    fn put(mut self, half: &mut Piece) {
         self.neighbours.truncate(self.len);
         self.owner.truncate(self.len);
         (half.neighbours, half.owner) = (self.neighbours, self.owner);
@@ -754,10 +766,10 @@ mod tests {
         general.bin(&xs).unwrap();
         general.grid.in_order = false;
         general.split();
-        for h in 0..2 {
-            general.grid.search(&xs, &mut general.halves[h]);
+        for h in 0..PIECES {
+            general.grid.search(&xs, &mut general.pieces[h]);
         }
-        assert_eq!(general.halves(), sorted.halves());
+        assert_eq!(general.pieces(), sorted.pieces());
     }
 
     #[test]
@@ -772,38 +784,43 @@ mod tests {
         }
     }
 
-    /// The two halves cover every particle once, and a half's crossing pairs are
-    /// exactly the listed pairs of the other half's particles that reach into it.
+    /// The pieces cover every particle once, in order, each with about its share
+    /// of the list, and a piece's crossing pairs are exactly the listed pairs of
+    /// the particles before it that reach into it.
     #[test]
-    fn halves_split_the_particles_and_list_every_crossing_pair() {
+    fn pieces_split_the_particles_and_list_every_crossing_pair() {
         // Layered like a bed: particle order follows height.
         let mut x = random_state(1500, 40.0, 25.0, 11);
         x.sort_by(|a, b| a.y.total_cmp(&b.y));
         let mut nl = NeighbourList::new(1.122, 0.3);
         nl.build(&x).unwrap();
-        let [low, high] = nl.halves().clone();
-        assert_eq!(
-            (low.particles.start, low.particles.end, high.particles.end),
-            (0, high.particles.start, x.len())
-        );
-        // Balanced: neither half has more than 60 % of the list. And the build
-        // shared by a team of two makes the same list.
+        let pieces = nl.pieces().clone();
+        let ends: Vec<usize> = pieces.iter().map(|p| p.particles.end).collect();
+        let starts: Vec<usize> = pieces.iter().map(|p| p.particles.start).collect();
+        assert_eq!(starts[0], 0);
+        assert_eq!(starts[1..], ends[..PIECES - 1]);
+        assert_eq!(ends[PIECES - 1], x.len());
+        // The build shared by a team of two makes the same list.
         let mut shared = NeighbourList::new(1.122, 0.3);
         let mut binned = Ok(());
         let (list, slot) = (Phased::new(&mut shared), Phased::new(&mut binned));
         crate::sim::team::Team::new(2)
             .run(|m| NeighbourList::build_shared(&list, &slot, &Positions::Fixed(&x), m))
             .unwrap();
-        assert_eq!(shared.halves(), nl.halves());
+        assert_eq!(shared.pieces(), nl.pieces());
         assert_eq!(shared.crossing, nl.crossing);
         assert_eq!(shared.builds(), 1);
+        // Each piece's entries are its share of all, within a tenth of all (the
+        // split also counts a fixed cost per particle).
         let entries = |r: &std::ops::Range<usize>| r.clone().map(|i| nl.of(i).len()).sum::<usize>();
-        let total = entries(&(0..x.len()));
-        assert!(entries(&low.particles) * 10 < total * 6 && entries(&high.particles) * 10 < total * 6);
-        for (h, me, other) in [(0, &low, &high), (1, &high, &low)] {
-            let expected: Vec<(u32, u32)> = other
-                .particles
-                .clone()
+        let total = entries(&(0..x.len())) as f64;
+        let all: usize = SHARES.iter().sum();
+        for (piece, share) in pieces.iter().zip(SHARES) {
+            let off = entries(&piece.particles) as f64 / total - share as f64 / all as f64;
+            assert!(off.abs() < 0.1, "{:?} holds {off:+.3} of the list beyond its share", piece.particles);
+        }
+        for (h, me) in pieces.iter().enumerate() {
+            let expected: Vec<(u32, u32)> = (0..me.particles.start)
                 .flat_map(|i| {
                     nl.of(i)
                         .iter()
@@ -811,7 +828,7 @@ mod tests {
                         .map(move |&j| (i as u32, j))
                 })
                 .collect();
-            // Lists are ascending: only the upper half is reached from the other.
+            // Lists are ascending: only the pieces above the first are reached.
             assert_eq!(expected.is_empty(), h == 0);
             assert_eq!(nl.crossing(h), expected);
         }
@@ -893,8 +910,8 @@ mod tests {
         x1[n - 1].x -= 0.45 * skin;
         assert_eq!(nl.missing_pair(&x1), Some((n - 2, n - 1)));
         assert!(nl.needs_rebuild(&x1));
-        // They are in the second half: a team of two finds them too.
-        assert!(nl.halves[1].particles.contains(&(n - 2)));
+        // They are in the last piece: a team of two finds them too.
+        assert!(nl.pieces[PIECES - 1].particles.contains(&(n - 2)));
         assert!(nl.needs_rebuild_by(&x1, &Team::new(2)));
         // A disc moved a whole skin, or too many discs moved more than skin/2, always build.
         let mut far = x0.clone();

@@ -1,5 +1,5 @@
 //! The threads of one simulation: a team whose members all run the same block
-//! of steps, each on its own half of the particles (see `neighbour::HalfList`),
+//! of steps, each on its own pieces of the particles (see `neighbour::Piece`),
 //! meeting at a barrier once per step and a few times per neighbour-list build.
 //!
 //! Why not rayon's parallel iterators for this: at the paper's N = 1470 a step
@@ -13,22 +13,38 @@
 //! barriers, each datum is either only read, by anyone, or written by exactly
 //! one member (its owner in that phase) and read by no other.
 
-use std::cell::UnsafeCell;
+use std::cell::{Cell, UnsafeCell};
+
+use crossbeam_utils::CachePadded;
 use std::marker::PhantomData;
 use std::ops::Range;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
-/// The halves a step's particles are split into (see `neighbour::HalfList`),
-/// each summed in its own order by one member: results are the same for any team.
-pub const HALVES: usize = 2;
+/// The pieces a step's particles are split into (see `neighbour::Piece`),
+/// each summed in its own order by whichever member takes it: results are the
+/// same for any team. The force pass, most of a step, takes pieces as they come
+/// free ([`Member::claim`]); the lighter phases give each member its own
+/// ([`Member::pieces`]).
+pub const PIECES: usize = 4;
 
-/// Largest team: one member per half.
-pub const MAX_TEAM: usize = HALVES;
+/// The pieces' shares of a step's estimated work: large at the two ends, where
+/// the members start, small in the middle, where they meet. A member whose core
+/// is slower for the moment (this machine's two cores each vary by half, for
+/// seconds at a time) takes fewer pieces, and the other waits at most a small
+/// piece for it.
+pub const SHARES: [usize; PIECES] = [3, 1, 1, 3];
+
+/// Largest team.
+pub const MAX_TEAM: usize = 2;
 
 pub struct Team {
     size: usize,
     helpers: Option<rayon::ThreadPool>,
     barrier: Barrier,
+    /// Per piece, the last round of [`Member::claim`] that took it.
+    claims: [CachePadded<AtomicU64>; PIECES],
+    /// The last round of claims the team has run.
+    rounds: AtomicU64,
 }
 
 impl Team {
@@ -41,7 +57,8 @@ impl Team {
         });
         // A helper that could not start leaves a team of one.
         let size = if helpers.is_some() || size == 1 { size } else { 1 };
-        Team { size, helpers, barrier: Barrier::new(size) }
+        let claims = std::array::from_fn(|_| CachePadded::new(AtomicU64::new(0)));
+        Team { size, helpers, barrier: Barrier::new(size), claims, rounds: AtomicU64::new(0) }
     }
 
     /// A team of as many members as the current rayon pool has threads (so
@@ -61,9 +78,16 @@ impl Team {
     }
 
     /// The same with `members` (1 or the team's size) taking part: the caller
-    /// alone does every half when it is 1, with the same bits.
+    /// alone does every piece when it is 1, with the same bits.
     pub fn run_with<R: Send>(&self, members: usize, work: impl Fn(&Member) -> R + Sync) -> R {
-        let member = |rank| Member { rank, size: self.size, barrier: &self.barrier };
+        let rounds = self.rounds.load(Ordering::Relaxed);
+        let member = |rank| Member {
+            rank,
+            size: self.size,
+            barrier: &self.barrier,
+            claims: &self.claims,
+            round: Cell::new(rounds),
+        };
         match &self.helpers {
             Some(pool) if members > 1 => pool.in_place_scope(|scope| {
                 for rank in 1..self.size {
@@ -76,9 +100,12 @@ impl Team {
                 }
                 let m = member(0);
                 let _poison = PoisonOnPanic(&self.barrier);
-                work(&m)
+                let result = work(&m);
+                // Every member has run as many rounds (they claim in the same phases).
+                self.rounds.store(m.round.get(), Ordering::Relaxed);
+                result
             }),
-            _ => work(&Member { rank: 0, size: 1, barrier: &self.barrier }),
+            _ => work(&Member { size: 1, ..member(0) }),
         }
     }
 }
@@ -90,7 +117,7 @@ impl Team {
 /// faster, and tries the other for two blocks (timing the second) after `RETRY`
 /// blocks, then after twice as many each time the try changes nothing, up to
 /// `MAX_RETRY`: on a quiet machine the tries cost little, and a size that
-/// slows down is left once its last `RECENT` blocks all show it. The halves
+/// slows down is left once its last `RECENT` blocks all show it. The pieces
 /// are the same either way, and so are the bits.
 ///
 /// A size is judged by its best recent block, not by a mean: noise on a shared
@@ -236,6 +263,9 @@ pub struct Member<'t> {
     pub rank: usize,
     pub size: usize,
     barrier: &'t Barrier,
+    claims: &'t [CachePadded<AtomicU64>; PIECES],
+    /// Rounds of claims this member has run, counted on from the team's.
+    round: Cell<u64>,
 }
 
 impl Member<'_> {
@@ -247,11 +277,28 @@ impl Member<'_> {
         }
     }
 
-    /// The halves of a step (see `neighbour::HalfList`) this member does: its own
-    /// in a team of two, both in a team of one.
+    /// The pieces this member does in a phase that gives each member its own
+    /// (see [`PIECES`]): the left ones, or the right ones, or all in a team of one.
     #[inline]
-    pub fn halves(&self) -> impl Iterator<Item = usize> + use<> {
-        (self.rank..MAX_TEAM).step_by(self.size)
+    pub fn pieces(&self) -> Range<usize> {
+        let per = PIECES / self.size;
+        self.rank * per..(self.rank + 1) * per
+    }
+
+    /// The pieces this member takes in a phase where members take them as they
+    /// come free: member 0 from the left, member 1 from the right, until they
+    /// meet. Every member must start the same phases' claims, and what a claimed
+    /// piece reads must be complete at a barrier before the claims: the member
+    /// that wrote it need not be the one that takes it.
+    #[inline]
+    pub fn claim(&self) -> impl Iterator<Item = usize> + '_ {
+        let round = self.round.get() + 1;
+        self.round.set(round);
+        let shared = self.size > 1;
+        (0..PIECES)
+            .map(move |k| if self.rank == 0 { k } else { PIECES - 1 - k })
+            // The other member took this piece, so all beyond it from here.
+            .take_while(move |&h| !shared || self.claims[h].fetch_max(round, Ordering::AcqRel) < round)
     }
 
     /// True for the member that does the team's serial work.
@@ -401,25 +448,33 @@ mod tests {
         let team = Team::new(2);
         assert_eq!(team.size(), 2);
         let mut data = vec![0u64; 1000];
-        let rounds = 2000;
+        let (rounds, piece) = (1000, 1000 / PIECES);
         let view = Disjoint::new(&mut data);
-        let sums = team.run(|m| {
-            let mut seen = Vec::new();
-            for round in 0..rounds {
-                // SAFETY: each member writes its own halves, then all read after the barrier.
-                for h in m.halves() {
-                    for x in unsafe { view.part(h * 500..(h + 1) * 500) } {
-                        *x += round;
+        // Several regions, as a run's blocks: claims go on from the last one's.
+        let mut sums = Vec::new();
+        for region in 0..3 {
+            sums.extend(team.run(|m| {
+                let mut seen = Vec::new();
+                for round in 0..rounds {
+                    let r = region * rounds + round;
+                    // Each member's own pieces, then pieces as they come free.
+                    let pieces: Vec<usize> =
+                        if r % 2 == 0 { m.pieces().collect() } else { m.claim().collect() };
+                    // SAFETY: each piece is one member's, then all read after the barrier.
+                    for h in pieces {
+                        for x in unsafe { view.part(h * piece..(h + 1) * piece) } {
+                            *x += r;
+                        }
                     }
+                    m.sync();
+                    seen.push(unsafe { view.whole() }.iter().sum::<u64>());
+                    m.sync();
                 }
-                m.sync();
-                seen.push(unsafe { view.whole() }.iter().sum::<u64>());
-                m.sync();
-            }
-            seen
-        });
+                seen
+            }));
+        }
         // After round r every element holds 0 + 1 + ... + r: a member that ran
-        // ahead of the barrier would have seen a partial sum.
+        // ahead of the barrier, a piece taken twice or by no one would show.
         for (r, s) in sums.iter().enumerate() {
             let r = r as u64;
             assert_eq!(*s, 1000 * r * (r + 1) / 2, "round {r}");

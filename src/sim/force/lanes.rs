@@ -299,7 +299,7 @@ pub(super) unsafe fn contacts<L: ContactLaw>(width: Width, law: &L, d: &Dissipat
 }
 
 /// What [`contacts`] reads and adds into: the velocities, the touching pairs,
-/// the ring of pair sums, the half's own particles, and whether each force is
+/// the ring of pair sums, the piece's own particles, and whether each force is
 /// added to its i (see `ForceField::add_contacts`).
 pub(super) struct Adding<'a, 'r> {
     pub v: &'a [Vec2],
