@@ -42,7 +42,7 @@ pub enum Positions<'s, 'a> {
     /// together with the particles' other arrays, which `others` permutes the same
     /// way: neighbours in space become neighbours in memory, a few columns apart
     /// however wide the bed, which keeps the pair loop's reads in few cache lines
-    /// at any N; and the pieces split into a left and a right part of the bed.
+    /// at any N; and the pieces are parts of the bed from left to right.
     /// The order depends on the positions alone, so on no thread count.
     Sorted { x: &'s Disjoint<'a, Vec2>, others: &'s (dyn Fn(&[u32]) + Sync) },
 }
