@@ -4,9 +4,9 @@
 //!
 //! Each particle's force is kept split by cause, because the energy ledger needs
 //! the work of each cause separately (see `observe::energy`). A step is split
-//! into two fixed pieces of the particles (see `neighbour::Piece`), each
-//! summed in list order whichever thread does it, so the result does not depend
-//! on the number of threads.
+//! into four pieces of the particles (see `neighbour::Piece`), each summed in
+//! list order whichever thread takes it, so the result does not depend on the
+//! number of threads.
 
 use crate::Vec2;
 use crate::physics::M;
@@ -121,7 +121,7 @@ impl<L: ContactLaw> ForceField<L> {
         &self,
         x: &[Vec2],
         v: &[Vec2],
-        half: &Piece,
+        piece: &Piece,
         crossing: &[(u32, u32)],
         reach: usize,
         work: &mut ContactWork,
@@ -130,10 +130,10 @@ impl<L: ContactLaw> ForceField<L> {
         fast: &mut Vec<u32>,
         step: &PieceStep,
     ) -> Result<PieceSums, Fault> {
-        let own = half.particles.clone();
+        let own = piece.particles.clone();
         // The contact kernels gather velocities at the indices `touching` checked against x.
         assert_eq!(x.len(), v.len());
-        // The live sums span a stretch and the reach beyond it, or the whole half.
+        // The live sums span a stretch and the reach beyond it, or the whole piece.
         let (contacts, mut ring) = work.parts((STRETCH + reach).min(own.len()));
         fast.clear();
         let range2 = self.law.range() * self.law.range();
@@ -141,11 +141,11 @@ impl<L: ContactLaw> ForceField<L> {
         // Their i are earlier pieces'.
         self.add_contacts(v, contacts, &mut ring, &own, false);
         let [x_next, v_next] = next;
-        let mut fin = Finishing { x, v, half, ring, x_next, v_next, out, fast, sums: PieceSums::default() };
+        let mut fin = Finishing { x, v, piece, ring, x_next, v_next, out, fast, sums: PieceSums::default() };
         let fused = self.fused(step);
         for first in own.clone().step_by(STRETCH) {
             let stretch = first..(first + STRETCH).min(own.end);
-            let (i, j) = half.entries_of(stretch.clone());
+            let (i, j) = piece.entries_of(stretch.clone());
             contacts.keep_touching_listed(x, i, j, range2);
             self.add_contacts(v, contacts, &mut fin.ring, &own, true);
             for group in stretch.clone().step_by(LANES) {
@@ -176,13 +176,13 @@ impl<L: ContactLaw> ForceField<L> {
         c: &lanes::Fused,
         step: &PieceStep,
     ) -> Result<(), Fault> {
-        let k = group.start - fin.half.particles.start;
+        let k = group.start - fin.piece.particles.start;
         let Some(sums) = fin.ring.group(k) else { return self.finish_each(fin, group, step) };
         let g = lanes::Group {
             sums,
             x: &fin.x[group.clone()],
             v: &fin.v[group.clone()],
-            x_ref: fin.half.references(group.clone()),
+            x_ref: fin.piece.references(group.clone()),
             x_next: &mut fin.x_next[k..k + LANES],
             v_next: &mut fin.v_next[k..k + LANES],
             parts: [&mut fin.sums.powers, &mut fin.sums.next],
@@ -211,7 +211,7 @@ impl<L: ContactLaw> ForceField<L> {
         group: std::ops::Range<usize>,
         step: &PieceStep,
     ) -> Result<(), Fault> {
-        let own = fin.half.particles.clone();
+        let own = fin.piece.particles.clone();
         for i in group {
             let k = i - own.start;
             let (mut xi, mut vi) = (fin.x[i], fin.v[i]);
@@ -221,7 +221,7 @@ impl<L: ContactLaw> ForceField<L> {
                 vi += (h / M) * f.total;
             }
             if let Some(d) = &step.drift {
-                let (moved, p) = d.kick_and_drift(i, &f, &mut vi, &mut xi, fin.half.reference(i))?;
+                let (moved, p) = d.kick_and_drift(i, &f, &mut vi, &mut xi, fin.piece.reference(i))?;
                 fin.sums.next.add(k, &p);
                 fin.sums.moved = fin.sums.moved.max(moved);
                 if moved > d.fast_beyond {
@@ -394,8 +394,8 @@ impl<L: ContactLaw> ForceField<L> {
         m: &Member,
     ) -> Result<(Powers, Option<(Powers, f64)>), Fault> {
         for h in m.claim() {
-            let half = &nl.pieces()[h];
-            let own = half.particles.clone();
+            let piece = &nl.pieces()[h];
+            let own = piece.particles.clone();
             // SAFETY: the current state is only read this step; the next state, the
             // forces and the pair sums of a piece's particles, and the piece's sums
             // slot, are written by the member doing the piece alone.
@@ -415,7 +415,7 @@ impl<L: ContactLaw> ForceField<L> {
             let sums = self.piece_step(
                 x,
                 v,
-                half,
+                piece,
                 nl.crossing(h),
                 nl.reach(),
                 work,
@@ -551,7 +551,7 @@ impl PowerParts {
 struct Finishing<'a, 'r> {
     x: &'a [Vec2],
     v: &'a [Vec2],
-    half: &'a Piece,
+    piece: &'a Piece,
     ring: Ring<'r>,
     x_next: &'a mut [Vec2],
     v_next: &'a mut [Vec2],
@@ -728,7 +728,7 @@ impl Contacts {
         self.room(i.len());
         self.len = touching::touching(x, i, j, range2, self.out());
     }
-    /// The given pairs that touch (those that cross from the other half).
+    /// The given pairs that touch (those that cross from earlier pieces).
     #[inline(always)]
     fn keep_touching(&mut self, x: &[Vec2], pairs: &[(u32, u32)], range2: f64) {
         self.room(pairs.len());
@@ -1003,7 +1003,7 @@ mod tests {
         let (x, v, w) = lattice();
         let field = ForceField { law: Hooke { k: 2e4 }, dissipation: Dissipation::new(2.0, 1.0) };
         let wca = ForceField { law: Wca, dissipation: Dissipation::new(2.0, 1.0) };
-        // Faults in the first and in the last four of a group of eight (half 0
+        // Faults in the first and in the last four of a group of eight (piece 0
         // starts at particle 0), so also in a piece of four lanes after one that
         // is done.
         let bad = |i: usize| {

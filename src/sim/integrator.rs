@@ -581,8 +581,8 @@ fn kick_and_drift(
     m: &Member,
 ) -> Result<(Powers, f64), Fault> {
     for h in m.pieces() {
-        let half = &nl.pieces()[h];
-        let own = half.particles.clone();
+        let piece = &nl.pieces()[h];
+        let own = piece.particles.clone();
         // SAFETY: a piece's particles are its member's; the forces are only read,
         // and the sums slot of the other copy is free until the next step's barrier.
         let (x, v, f, fast) = unsafe {
@@ -598,7 +598,7 @@ fn kick_and_drift(
             let mut sums = PieceSums::default();
             for k in 0..x.len() {
                 let i = own.start + k;
-                let (moved, p) = d.kick_and_drift(i, &f[k], &mut v[k], &mut x[k], half.reference(i))?;
+                let (moved, p) = d.kick_and_drift(i, &f[k], &mut v[k], &mut x[k], piece.reference(i))?;
                 sums.next.add(k, &p);
                 sums.moved = sums.moved.max(moved);
                 if moved > d.fast_beyond {

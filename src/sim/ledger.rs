@@ -3,7 +3,7 @@
 //! the particles minus the energy D dissipated by Eqs. (3) and (4).
 //!
 //! The ledger books the work of each cause exactly as the velocity-Verlet
-//! integrator applies it: each piece kick moves v by dt/2 f/m, and the half-step
+//! integrator applies it: each half kick moves v by dt/2 f/m, and the half-step
 //! velocity v_{n+1/2} is the one that multiplies both half kicks of a step, so
 //!   W_cause = sum over steps of dt/2 (f_cause(n) + f_cause(n+1)) . v_{n+1/2}.
 //! The walls are booked at their mid-step velocity. With this bookkeeping the

@@ -609,7 +609,7 @@ impl Grid {
     }
 
     /// The lists of the piece's particles, and their reference positions.
-    fn search(&self, x: &[Vec2], half: &mut Piece) {
+    fn search(&self, x: &[Vec2], piece: &mut Piece) {
         let (cols, rows) = (self.cols, self.rows);
         let (cell_start, cell_items) = (&self.cell_start, &self.cell_items);
         let start = |cell: usize| cell_start[cell] as usize;
@@ -617,11 +617,11 @@ impl Grid {
         // Entries are written by index into lists made roomy enough for each
         // particle's candidates as it comes (growing only when they are not),
         // and cut to their length at the end.
-        let mut lists = Entries::take(half);
-        half.start.clear();
-        half.start.push(0);
-        half.reach = 0;
-        for i in half.particles.clone() {
+        let mut lists = Entries::take(piece);
+        piece.start.clear();
+        piece.start.push(0);
+        piece.reach = 0;
+        for i in piece.particles.clone() {
             let p = &x[i];
             let (cx, cy) = self.cell_xy(p);
             let first = lists.len;
@@ -668,15 +668,15 @@ impl Grid {
                     }
                 }
             }
-            half.start.push(lists.len as u32);
+            piece.start.push(lists.len as u32);
             // In cell order a list is ascending and its last entry reaches farthest;
             // in any other order its cells' particles interleave.
             let far = lists.neighbours[first..lists.len].iter().max();
-            half.reach = half.reach.max(far.map_or(0, |&j| j as usize - i));
+            piece.reach = piece.reach.max(far.map_or(0, |&j| j as usize - i));
         }
-        lists.put(half);
-        half.x_ref.clear();
-        half.x_ref.extend_from_slice(&x[half.particles.clone()]);
+        lists.put(piece);
+        piece.x_ref.clear();
+        piece.x_ref.extend_from_slice(&x[piece.particles.clone()]);
     }
 }
 
@@ -689,9 +689,9 @@ struct Entries {
 
 impl Entries {
     /// The piece's list arrays, at the length of their room.
-    fn take(half: &mut Piece) -> Entries {
+    fn take(piece: &mut Piece) -> Entries {
         let (mut neighbours, mut owner) =
-            (std::mem::take(&mut half.neighbours), std::mem::take(&mut half.owner));
+            (std::mem::take(&mut piece.neighbours), std::mem::take(&mut piece.owner));
         neighbours.resize(neighbours.capacity(), 0);
         owner.resize(owner.capacity(), 0);
         Entries { neighbours, owner, len: 0 }
@@ -714,10 +714,10 @@ impl Entries {
         self.owner[self.len] = i as u32;
         self.len += usize::from(near);
     }
-    fn put(mut self, half: &mut Piece) {
+    fn put(mut self, piece: &mut Piece) {
         self.neighbours.truncate(self.len);
         self.owner.truncate(self.len);
-        (half.neighbours, half.owner) = (self.neighbours, self.owner);
+        (piece.neighbours, piece.owner) = (self.neighbours, self.owner);
     }
 }
 
