@@ -13,6 +13,13 @@ fn main() {
         .ok()
         .is_some_and(|o| !o.stdout.is_empty());
     println!("cargo:rustc-env=VIBROBED_GIT_COMMIT={commit}{}", if dirty { "-dirty" } else { "" });
-    println!("cargo:rerun-if-changed=.git/HEAD");
-    println!("cargo:rerun-if-changed=.git/index");
+    // A commit moves the index; an edit not yet staged moves only the file, so
+    // the sources (and the files the binary embeds) are watched too, or a
+    // dirty build would name a clean commit.
+    let embedded = ["src", "scenes", "lammps_inputs", "suites", "sweeps", "templates"];
+    for watched in
+        [".git/HEAD", ".git/index", "Cargo.toml", "Cargo.lock", "build.rs"].into_iter().chain(embedded)
+    {
+        println!("cargo:rerun-if-changed={watched}");
+    }
 }
