@@ -6,19 +6,25 @@
 //! takes ~35-50 µs, and handing each of a step's parallel regions to a sleeping
 //! worker costs several µs and varies from run to run. A team enters one region
 //! per block of steps and crosses a spinning barrier (~0.1 µs) between steps.
-//! Its helper threads are the team's own (a private rayon pool), so a barrier
-//! can never wait on a thread that is busy with someone else's work.
+//! Its helper thread is the team's own, so a barrier can never wait on a thread
+//! that is busy with someone else's work. Between blocks, while the leader
+//! samples a run's observers, the helper spins for the next block (~1 ms)
+//! before it parks: a helper woken from sleep at every block (as a rayon
+//! pool's was) cost a run's blocks up to 200 µs each.
 //!
 //! Sharing rule, which every `unsafe` access below relies on: between two
 //! barriers, each datum is either only read, by anyone, or written by exactly
 //! one member (its owner in that phase) and read by no other.
 
 use std::cell::{Cell, UnsafeCell};
-
-use crossbeam_utils::CachePadded;
 use std::marker::PhantomData;
 use std::ops::Range;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::thread::{JoinHandle, Thread};
+
+use crossbeam_utils::CachePadded;
 
 /// The pieces a step's particles are split into (see `neighbour::Piece`),
 /// each summed in its own order by whichever member takes it: results are the
@@ -39,26 +45,70 @@ pub const MAX_TEAM: usize = 2;
 
 pub struct Team {
     size: usize,
-    helpers: Option<rayon::ThreadPool>,
-    barrier: Barrier,
-    /// Per piece, the last round of [`Member::claim`] that took it.
-    claims: [CachePadded<AtomicU64>; PIECES],
+    crew: Arc<Crew>,
+    helper: Option<Helper>,
     /// The last round of claims the team has run.
     rounds: AtomicU64,
 }
 
+/// What the members share: the barrier, the claims, and the mailbox through
+/// which the leader hands each block to the helper.
+struct Crew {
+    barrier: Barrier,
+    /// Per piece, the last round of [`Member::claim`] that took it.
+    claims: [CachePadded<AtomicU64>; PIECES],
+    /// The helper's part of the block posted last. Written by the leader only
+    /// while the helper has done every block posted before (`done == posted`).
+    job: UnsafeCell<Option<Job>>,
+    /// Blocks posted, and blocks the helper has finished.
+    posted: CachePadded<AtomicU64>,
+    done: CachePadded<AtomicU64>,
+    /// The helper's part of a block panicked.
+    panicked: AtomicBool,
+    /// The team is being dropped: the helper ends.
+    closing: AtomicBool,
+}
+
+/// A block's work for a member of the given rank. Its lifetime is erased: the
+/// leader does not leave `run_with`, even by unwinding, until the helper has
+/// finished it.
+type Job = &'static (dyn Fn(usize) + Sync);
+
+// SAFETY: `job` is written by the leader and read by the helper only in turns,
+// ordered by `posted` and `done` (see `Team::run_with` and `serve`).
+unsafe impl Sync for Crew {}
+
+struct Helper {
+    thread: Thread,
+    handle: JoinHandle<()>,
+}
+
 impl Team {
     /// A team of `size` members (clamped to 1..=MAX_TEAM): the calling thread
-    /// and `size - 1` helper threads that serve only this team.
+    /// and a helper thread that serves only this team.
     pub fn new(size: usize) -> Team {
+        let crew = |size| Crew {
+            barrier: Barrier::new(size),
+            claims: std::array::from_fn(|_| CachePadded::new(AtomicU64::new(0))),
+            job: UnsafeCell::new(None),
+            posted: CachePadded::new(AtomicU64::new(0)),
+            done: CachePadded::new(AtomicU64::new(0)),
+            panicked: AtomicBool::new(false),
+            closing: AtomicBool::new(false),
+        };
         let size = size.clamp(1, MAX_TEAM);
-        let helpers = (size > 1).then(|| {
-            rayon::ThreadPoolBuilder::new().num_threads(size - 1).build().expect("a helper thread starts")
+        let shared = Arc::new(crew(size));
+        let helper = (size > 1).then(|| {
+            let served = Arc::clone(&shared);
+            let spawned =
+                std::thread::Builder::new().name("vibrobed-team".into()).spawn(move || serve(&served));
+            spawned.ok().map(|handle| Helper { thread: handle.thread().clone(), handle })
         });
-        // A helper that could not start leaves a team of one.
-        let size = if helpers.is_some() || size == 1 { size } else { 1 };
-        let claims = std::array::from_fn(|_| CachePadded::new(AtomicU64::new(0)));
-        Team { size, helpers, barrier: Barrier::new(size), claims, rounds: AtomicU64::new(0) }
+        match helper.flatten() {
+            Some(helper) => Team { size, crew: shared, helper: Some(helper), rounds: AtomicU64::new(0) },
+            // A helper that could not start leaves a team of one.
+            None => Team { size: 1, crew: Arc::new(crew(1)), helper: None, rounds: AtomicU64::new(0) },
+        }
     }
 
     /// A team of as many members as the current rayon pool has threads (so
@@ -80,32 +130,100 @@ impl Team {
     /// The same with `members` (1 or the team's size) taking part: the caller
     /// alone does every piece when it is 1, with the same bits.
     pub fn run_with<R: Send>(&self, members: usize, work: impl Fn(&Member) -> R + Sync) -> R {
+        let crew = &*self.crew;
         let rounds = self.rounds.load(Ordering::Relaxed);
-        let member = |rank| Member {
-            rank,
-            size: self.size,
-            barrier: &self.barrier,
-            claims: &self.claims,
-            round: Cell::new(rounds),
+        let member = |rank| Member { rank, size: self.size, crew, round: Cell::new(rounds) };
+        let Some(helper) = self.helper.as_ref().filter(|_| members > 1) else {
+            return work(&Member { size: 1, ..member(0) });
         };
-        match &self.helpers {
-            Some(pool) if members > 1 => pool.in_place_scope(|scope| {
-                for rank in 1..self.size {
-                    let (work, member) = (&work, &member);
-                    scope.spawn(move |_| {
-                        let m = member(rank);
-                        let _poison = PoisonOnPanic(&self.barrier);
-                        work(&m);
-                    });
-                }
-                let m = member(0);
-                let _poison = PoisonOnPanic(&self.barrier);
-                let result = work(&m);
-                // Every member has run as many rounds (they claim in the same phases).
-                self.rounds.store(m.round.get(), Ordering::Relaxed);
-                result
-            }),
-            _ => work(&Member { size: 1, ..member(0) }),
+        let part = |rank| {
+            let m = member(rank);
+            let _poison = PoisonOnPanic(&crew.barrier);
+            work(&m);
+        };
+        let part: &(dyn Fn(usize) + Sync) = &part;
+        // SAFETY: the helper has done every earlier block, so it does not read
+        // `job` now; the guard below keeps `part` alive until it has done this one.
+        unsafe { *crew.job.get() = Some(std::mem::transmute::<&(dyn Fn(usize) + Sync), Job>(part)) };
+        let ticket = crew.posted.fetch_add(1, Ordering::Release) + 1;
+        helper.thread.unpark();
+        let finished = AwaitHelper { crew, ticket };
+        let m = member(0);
+        let result = {
+            let _poison = PoisonOnPanic(&crew.barrier);
+            work(&m)
+        };
+        drop(finished);
+        assert!(!crew.panicked.load(Ordering::Relaxed), "the helper thread of the team panicked");
+        // Every member has run as many rounds (they claim in the same phases).
+        self.rounds.store(m.round.get(), Ordering::Relaxed);
+        result
+    }
+}
+
+impl Drop for Team {
+    fn drop(&mut self) {
+        if let Some(helper) = self.helper.take() {
+            self.crew.closing.store(true, Ordering::Release);
+            helper.thread.unpark();
+            // Its panics were reported by the blocks they happened in.
+            let _ = helper.handle.join();
+        }
+    }
+}
+
+/// The helper's life: wait for a block, do its part, say so, until the team
+/// is dropped. It spins for the next block as long as a barrier would, since
+/// between a run's blocks the leader is busy for tens of µs, then parks.
+fn serve(crew: &Crew) {
+    let mut seen = 0;
+    loop {
+        let mut spins = 0u32;
+        loop {
+            if crew.closing.load(Ordering::Acquire) {
+                return;
+            }
+            let posted = crew.posted.load(Ordering::Acquire);
+            if posted != seen {
+                seen = posted;
+                break;
+            }
+            if spins < Barrier::SPINS {
+                spins += 1;
+                std::hint::spin_loop();
+            } else {
+                // The leader unparks after every post, so this cannot miss one.
+                std::thread::park();
+            }
+        }
+        // SAFETY: posted (acquired above) after the leader wrote it, and not
+        // written again until `done` says this block is finished.
+        let job = unsafe { *crew.job.get() }.expect("a posted block has a job");
+        if catch_unwind(AssertUnwindSafe(|| job(1))).is_err() {
+            crew.panicked.store(true, Ordering::Relaxed);
+        }
+        crew.done.store(seen, Ordering::Release);
+    }
+}
+
+/// Waits, when dropped, until the helper has finished block `ticket`: on the
+/// way out of `run_with`, and on the way out of a leader that panicked (its
+/// poisoned barrier makes the helper panic out of the block in turn).
+struct AwaitHelper<'a> {
+    crew: &'a Crew,
+    ticket: u64,
+}
+
+impl Drop for AwaitHelper<'_> {
+    fn drop(&mut self) {
+        let mut spins = 0u32;
+        while self.crew.done.load(Ordering::Acquire) < self.ticket {
+            if spins < Barrier::SPINS {
+                spins += 1;
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
         }
     }
 }
@@ -262,8 +380,7 @@ impl Recent {
 pub struct Member<'t> {
     pub rank: usize,
     pub size: usize,
-    barrier: &'t Barrier,
-    claims: &'t [CachePadded<AtomicU64>; PIECES],
+    crew: &'t Crew,
     /// Rounds of claims this member has run, counted on from the team's.
     round: Cell<u64>,
 }
@@ -273,7 +390,7 @@ impl Member<'_> {
     #[inline]
     pub fn sync(&self) {
         if self.size > 1 {
-            self.barrier.wait();
+            self.crew.barrier.wait();
         }
     }
 
@@ -298,7 +415,7 @@ impl Member<'_> {
         (0..PIECES)
             .map(move |k| if self.rank == 0 { k } else { PIECES - 1 - k })
             // The other member took this piece, so all beyond it from here.
-            .take_while(move |&h| !shared || self.claims[h].fetch_max(round, Ordering::AcqRel) < round)
+            .take_while(move |&h| !shared || self.crew.claims[h].fetch_max(round, Ordering::AcqRel) < round)
     }
 
     /// True for the member that does the team's serial work.
@@ -493,6 +610,53 @@ mod tests {
             })
         }));
         assert!(result.is_err());
+    }
+
+    #[test]
+    fn a_panicking_leader_waits_for_its_helper_to_leave_the_block() {
+        // The helper's part borrows the leader's frame: the leader must not
+        // unwind out of `run` while the helper is still in the block.
+        let team = Team::new(2);
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            team.run(|m| {
+                if m.leads() {
+                    panic!("the leader fails");
+                }
+                std::thread::sleep(std::time::Duration::from_millis(50));
+                m.sync();
+            })
+        }));
+        assert!(result.is_err());
+        let (posted, done) =
+            (team.crew.posted.load(Ordering::Acquire), team.crew.done.load(Ordering::Acquire));
+        assert_eq!((posted, done), (1, 1), "the helper had not finished when the leader left");
+        assert!(
+            team.crew.panicked.load(Ordering::Relaxed),
+            "the helper panicked out at the poisoned barrier"
+        );
+    }
+
+    #[test]
+    fn a_helper_serves_block_after_block_and_ends_with_its_team() {
+        // Blocks far apart (the helper parks between them) and back to back.
+        let team = Team::new(2);
+        for gap_ms in [0, 5, 0, 0, 5] {
+            std::thread::sleep(std::time::Duration::from_millis(gap_ms));
+            let ranks = std::sync::Mutex::new(Vec::new());
+            team.run(|m| {
+                ranks.lock().unwrap().push(m.rank);
+                m.sync();
+            });
+            let mut ranks = ranks.into_inner().unwrap();
+            ranks.sort();
+            assert_eq!(ranks, [0, 1]);
+        }
+        assert_eq!(team.run_with(1, |m| m.size), 1, "a block of one leaves the helper out");
+        assert_eq!(team.crew.done.load(Ordering::Acquire), 5);
+        let crew = Arc::downgrade(&team.crew);
+        drop(team);
+        // Dropping the team has ended and joined its helper, the crew's other owner.
+        assert!(crew.upgrade().is_none(), "the helper thread outlived its team");
     }
 
     #[test]
