@@ -67,6 +67,8 @@ struct Crew {
     panicked: AtomicBool,
     /// The team is being dropped: the helper ends.
     closing: AtomicBool,
+    /// A block is posted and not yet finished.
+    busy: AtomicBool,
 }
 
 /// A block's work for a member of the given rank. Its lifetime is erased: the
@@ -95,6 +97,7 @@ impl Team {
             done: CachePadded::new(AtomicU64::new(0)),
             panicked: AtomicBool::new(false),
             closing: AtomicBool::new(false),
+            busy: AtomicBool::new(false),
         };
         let size = size.clamp(1, MAX_TEAM);
         let shared = Arc::new(crew(size));
@@ -142,6 +145,10 @@ impl Team {
             work(&m);
         };
         let part: &(dyn Fn(usize) + Sync) = &part;
+        // One mailbox: a second block posted from another thread, or from
+        // within this block's work, would overwrite the job the helper reads.
+        let nested = crew.busy.swap(true, Ordering::Acquire);
+        assert!(!nested, "a team runs one block at a time, and none from within another");
         // SAFETY: the helper has done every earlier block, so it does not read
         // `job` now; the guard below keeps `part` alive until it has done this one.
         unsafe { *crew.job.get() = Some(std::mem::transmute::<&(dyn Fn(usize) + Sync), Job>(part)) };
@@ -206,9 +213,10 @@ fn serve(crew: &Crew) {
     }
 }
 
-/// Waits, when dropped, until the helper has finished block `ticket`: on the
-/// way out of `run_with`, and on the way out of a leader that panicked (its
-/// poisoned barrier makes the helper panic out of the block in turn).
+/// Waits, when dropped, until the helper has finished block `ticket`, then
+/// frees the mailbox: on the way out of `run_with`, and on the way out of a
+/// leader that panicked (its poisoned barrier makes the helper panic out of
+/// the block in turn).
 struct AwaitHelper<'a> {
     crew: &'a Crew,
     ticket: u64,
@@ -225,6 +233,7 @@ impl Drop for AwaitHelper<'_> {
                 std::thread::yield_now();
             }
         }
+        self.crew.busy.store(false, Ordering::Release);
     }
 }
 
@@ -634,6 +643,22 @@ mod tests {
             team.crew.panicked.load(Ordering::Relaxed),
             "the helper panicked out at the poisoned barrier"
         );
+    }
+
+    #[test]
+    fn a_block_posted_from_within_a_block_is_refused() {
+        // The team has one mailbox: a nested block would overwrite the job
+        // the helper is reading.
+        let team = Team::new(2);
+        let nested = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            team.run(|m| {
+                if m.leads() {
+                    team.run(|_| ());
+                }
+            })
+        }));
+        assert!(nested.is_err());
+        assert_eq!(team.crew.posted.load(Ordering::Acquire), 1, "the nested block was posted");
     }
 
     #[test]
