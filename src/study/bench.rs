@@ -105,8 +105,8 @@ pub fn run_scene(scene: &Scene, lab: &State, steps: u64, dir: &Path) -> anyhow::
 
 /// A run of `timed` (from [`run_scene`]) as `vibrobed run` goes, with its
 /// observers and checkpoints, into `dir`, on a pool of `threads`: the seconds it
-/// reports for its steps.
-pub fn time_run(timed: &Scene, threads: usize, dir: &Path) -> anyhow::Result<f64> {
+/// reports for its steps, and the share of them both threads ran.
+pub fn time_run(timed: &Scene, threads: usize, dir: &Path) -> anyhow::Result<(f64, f64)> {
     let opts = RunOptions {
         force: true,
         checkpoint_cycles: RUN_CHECKPOINT_CYCLES,
@@ -114,7 +114,8 @@ pub fn time_run(timed: &Scene, threads: usize, dir: &Path) -> anyhow::Result<f64
         ..RunOptions::new(dir.join("run"))
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
-    Ok(pool.install(|| run(timed, &opts))?.wall_seconds)
+    let summary = pool.install(|| run(timed, &opts))?;
+    Ok((summary.wall_seconds, summary.steps_on_both_threads))
 }
 
 /// LAMMPS's own loop time for the same deck under a launch configuration.
@@ -169,6 +170,9 @@ struct SideBySide {
     rows: Vec<Measurement>,
     /// Per round, each row's rate.
     rounds: Vec<Vec<f64>>,
+    /// Per round, the share of the two-thread run's steps that both threads ran:
+    /// the rest ran on one, where `team::Pace` found the second core slower.
+    run_on_both: Vec<f64>,
 }
 
 impl SideBySide {
@@ -196,13 +200,19 @@ impl SideBySide {
             .collect();
         let run_dir = work.join("run");
         let timed_run = run_scene(scene, lab, steps, &run_dir)?;
-        let mut timed = Vec::new();
+        let (mut timed, mut run_on_both) = (Vec::new(), Vec::new());
         for _ in 0..rounds {
             let mut round = vec![0.0; rows.len()];
             for (k, r) in rows.iter_mut().enumerate() {
                 let seconds = match k.checked_sub(4) {
                     None if k < 2 => time_native(scene, lab, steps, r.threads, run_block)?.0,
-                    None => time_run(&timed_run, r.threads, &run_dir)?,
+                    None => {
+                        let (seconds, both) = time_run(&timed_run, r.threads, &run_dir)?;
+                        if r.threads > 1 {
+                            run_on_both.push(both);
+                        }
+                        seconds
+                    }
                     Some(i) => {
                         time_lammps(scene, lab, steps, &configs[i].2, &work.join(format!("lammps-{i}")))?
                     }
@@ -212,7 +222,7 @@ impl SideBySide {
             }
             timed.push(round);
         }
-        Ok(SideBySide { rows, rounds: timed })
+        Ok(SideBySide { rows, rounds: timed, run_on_both })
     }
 
     /// The best rate of `code` at `threads`, over all rounds or in one.
@@ -360,7 +370,7 @@ pub fn bench(
     let mut runs = String::from(
         "A run with its observers (`vibrobed run`, from the same bed, with no transient), against the core \
          loop in the same rounds:\n\n| law | frame | run 1 | % of native 1 (rounds) | run 2 | % of native 2 \
-         (rounds) |\n|---|---|---|---|---|---|\n",
+         (rounds) | run 2 on both threads |\n|---|---|---|---|---|---|---|\n",
     );
     for scene in scenes {
         let _ = write!(runs, "| {} | {} |", scene.model.name(), scene.frame.name());
@@ -413,6 +423,14 @@ pub fn bench(
             );
             let _ = write!(runs, " {rate:.3e} | **{share:.1} %** ({lo:.1}-{hi:.1}) |");
         }
+        let on_both = |f: fn(f64, f64) -> f64, start| 100.0 * side.run_on_both.iter().copied().fold(start, f);
+        let (lo, hi) = (on_both(f64::min, f64::INFINITY), on_both(f64::max, 0.0));
+        let _ = writeln!(
+            out,
+            "The two-thread run ran {lo:.1}-{hi:.1} % of its steps on both threads over the rounds (the rest on \
+             one, where it found the second core slower; the core loop always runs both)."
+        );
+        let _ = write!(runs, " {lo:.1}-{hi:.1} % |");
         runs.push('\n');
         out.push('\n');
         let _ = writeln!(
@@ -540,7 +558,7 @@ mod tests {
         let steps = 2 * scene.steps_per_cycle;
         let dir = tempfile::tempdir().unwrap();
         let timed = run_scene(&scene, &lab, steps, dir.path()).unwrap();
-        let seconds = time_run(&timed, 1, dir.path()).unwrap();
+        let (seconds, _) = time_run(&timed, 1, dir.path()).unwrap();
         assert!(seconds.is_finite() && seconds > 0.0, "{seconds}");
 
         let mut sim = Simulation::new(scene.setup(), &lab).unwrap();
