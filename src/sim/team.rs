@@ -607,18 +607,21 @@ mod tests {
         }
     }
 
+    /// Whether a block of `work` on `team` panics.
+    fn panics(team: &Team, work: impl Fn(&Member) + Sync) -> bool {
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| team.run(work))).is_err()
+    }
+
     #[test]
     fn a_panicking_member_fails_the_team_instead_of_hanging_it() {
         let team = Team::new(2);
-        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            team.run(|m| {
-                if m.rank == 1 {
-                    panic!("member 1 fails");
-                }
-                m.sync();
-            })
-        }));
-        assert!(result.is_err());
+        let failed = panics(&team, |m| {
+            if m.rank == 1 {
+                panic!("member 1 fails");
+            }
+            m.sync();
+        });
+        assert!(failed);
     }
 
     #[test]
@@ -626,16 +629,14 @@ mod tests {
         // The helper's part borrows the leader's frame: the leader must not
         // unwind out of `run` while the helper is still in the block.
         let team = Team::new(2);
-        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            team.run(|m| {
-                if m.leads() {
-                    panic!("the leader fails");
-                }
-                std::thread::sleep(std::time::Duration::from_millis(50));
-                m.sync();
-            })
-        }));
-        assert!(result.is_err());
+        let failed = panics(&team, |m| {
+            if m.leads() {
+                panic!("the leader fails");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            m.sync();
+        });
+        assert!(failed);
         let (posted, done) =
             (team.crew.posted.load(Ordering::Acquire), team.crew.done.load(Ordering::Acquire));
         assert_eq!((posted, done), (1, 1), "the helper had not finished when the leader left");
@@ -650,14 +651,12 @@ mod tests {
         // The team has one mailbox: a nested block would overwrite the job
         // the helper is reading.
         let team = Team::new(2);
-        let nested = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            team.run(|m| {
-                if m.leads() {
-                    team.run(|_| ());
-                }
-            })
-        }));
-        assert!(nested.is_err());
+        let failed = panics(&team, |m| {
+            if m.leads() {
+                team.run(|_| ());
+            }
+        });
+        assert!(failed);
         assert_eq!(team.crew.posted.load(Ordering::Acquire), 1, "the nested block was posted");
     }
 
