@@ -241,12 +241,11 @@ impl Drop for AwaitHelper<'_> {
 /// thread pays only if its core is really free: on a shared machine it can
 /// halve the speed for minutes (measured here: two threads at 100 µs/step
 /// against one at 55). So the team times its blocks in each size, keeps to the
-/// faster, and tries the other for two blocks (timing the second): first after
-/// `FIRST_RETRY` blocks, after a try that changed the size after `RETRY`, then
-/// after twice as many each time the try changes nothing, up to `MAX_RETRY`:
-/// on a quiet machine the tries cost little, and a size that slows down is
-/// left once its last `RECENT` blocks all show it. The pieces are the same
-/// either way, and so are the bits.
+/// faster, and tries the other for two blocks (timing the second) after `RETRY`
+/// blocks, then after twice as many each time the try changes nothing, up to
+/// `MAX_RETRY`: on a quiet machine the tries cost little, and a size that
+/// slows down is left once its last `RECENT` blocks all show it. The pieces
+/// are the same either way, and so are the bits.
 ///
 /// A size is judged by its best recent block, not by a mean: noise on a shared
 /// machine only ever slows a block, and it slows a block of two members more
@@ -277,11 +276,6 @@ pub struct Pace {
 
 impl Pace {
     const RETRY: u64 = 32;
-    /// The first choice rests on one timed block of each size, and one slow
-    /// block (a pause of either core) can turn it: it is checked soon. A run of
-    /// the bench's bed chose one thread so and kept it for its first try, 30
-    /// blocks: 81.5 % of its steps on both threads where the others had 97 %.
-    const FIRST_RETRY: u64 = 8;
     /// Timed blocks a size is judged by.
     const RECENT: usize = 4;
     const MAX_RETRY: u64 = 1024;
@@ -328,7 +322,7 @@ impl Pace {
 
     /// Whether the next block belongs to a try of the other size.
     fn trying(&self) -> bool {
-        let next = if self.interval == 0 { Self::FIRST_RETRY - 2 } else { self.next_try };
+        let next = if self.interval == 0 { Self::RETRY - 2 } else { self.next_try };
         (next..next + 2).contains(&self.blocks)
     }
 
@@ -361,7 +355,7 @@ impl Pace {
         let was_trying = self.trying();
         self.blocks += 1;
         if was_trying && !self.trying() {
-            let interval = self.interval.max(Self::FIRST_RETRY);
+            let interval = self.interval.max(Self::RETRY);
             let changed = self.before_try != Some(self.alone_faster());
             self.interval = if changed { Self::RETRY } else { (2 * interval).min(Self::MAX_RETRY) };
             self.next_try = self.blocks + self.interval - 2;
@@ -699,7 +693,7 @@ mod tests {
             pace.book(expect, 25, 25.0 * if expect == 2 { 100e-6 } else { 50e-6 });
         }
         // One thread is faster: it keeps to it, and tries two for two blocks after
-        // FIRST_RETRY blocks, then after twice as many each time nothing changes.
+        // RETRY blocks, then after twice as many each time nothing changes.
         let run = |pace: &mut Pace, blocks: u64, shared_us: f64| {
             let mut sizes = Vec::new();
             for _ in 0..blocks {
@@ -712,17 +706,15 @@ mod tests {
         let on = |sizes: &[(u64, usize)], m: usize| -> Vec<u64> {
             sizes.iter().filter(|s| s.1 == m).map(|s| s.0).collect()
         };
-        let sizes = run(&mut pace, 3000, 100e-6);
-        let tries = [6, 22, 54, 118, 246, 502, 1014, 2038];
-        assert_eq!(on(&sizes, 2), tries.iter().flat_map(|&b| [b, b + 1]).collect::<Vec<u64>>());
+        let sizes = run(&mut pace, 1000, 100e-6);
+        assert_eq!(on(&sizes, 2), [30, 31, 94, 95, 222, 223, 478, 479, 990, 991]);
         // When the second core frees up, the next try (after the longest wait,
         // MAX_RETRY) finds it and the team goes back to two, trying one again
         // after RETRY blocks.
         let sizes = run(&mut pace, 1100, 30e-6);
-        let back = on(&sizes, 2)[0];
-        assert_eq!(back, 2040 + Pace::MAX_RETRY - 2);
-        let alone_after: Vec<u64> = on(&sizes, 1).into_iter().filter(|&b| b > back).collect();
-        assert_eq!(alone_after[..2], [back + Pace::RETRY, back + 1 + Pace::RETRY]);
+        assert_eq!(on(&sizes, 2)[0], 992 + Pace::MAX_RETRY - 2);
+        let alone_after: Vec<u64> = on(&sizes, 1).into_iter().filter(|&b| b > 2014).collect();
+        assert_eq!(alone_after[..2], [2014 + Pace::RETRY, 2015 + Pace::RETRY]);
         assert_eq!(pace.plan(2, 25).0, 2);
         // Only a try, or a size's first timing, is cut short.
         assert_eq!(pace.plan(2, 2500).1, 2500);
@@ -735,31 +727,9 @@ mod tests {
     }
 
     #[test]
-    fn a_first_choice_turned_by_one_slow_block_is_undone_at_the_first_try() {
-        // Two threads at 30 µs a step, one at 50; the first timed block of two
-        // (block 1) is slowed to 200 µs, so the first choice is one thread.
-        let mut pace = Pace::default();
-        let mut sizes = Vec::new();
-        for block in 0..40 {
-            let m = pace.plan(2, 25).0;
-            sizes.push(m);
-            let us = match (m, block) {
-                (1, _) => 50e-6,
-                (_, 1) => 200e-6,
-                _ => 30e-6,
-            };
-            pace.book(m, 25, 25.0 * us);
-        }
-        // One thread from its first timing to the first try (blocks 6 and 7),
-        // then two, trying one again RETRY blocks later.
-        let alone: Vec<usize> = (0..sizes.len()).filter(|&b| sizes[b] == 1).collect();
-        assert_eq!(alone, [2, 3, 4, 5, 38, 39], "{sizes:?}");
-    }
-
-    #[test]
     fn one_slow_block_does_not_send_the_team_to_one_thread() {
-        // Two threads at 30 µs a step, one at 50; one block between two tries
-        // is slowed to 200 µs (a pause of either core).
+        // Two threads at 30 µs a step, one at 50; one block between the first
+        // timings and the first try is slowed to 200 µs (a pause of either core).
         let mut pace = Pace::default();
         let mut sizes = Vec::new();
         for block in 0..Pace::RETRY + 8 {
@@ -772,8 +742,8 @@ mod tests {
             };
             pace.book(m, 25, 25.0 * us);
         }
-        let alone: Vec<usize> = (0..sizes.len()).filter(|&b| sizes[b] == 1).collect();
-        assert_eq!(alone, [2, 3, 6, 7, 22, 23], "one thread only for its first timing and the tries");
+        let alone = sizes.iter().filter(|&&m| m == 1).count();
+        assert_eq!(alone, 4, "one thread only for its first timing and one try: {sizes:?}");
         // A slowdown that lasts is left once the last RECENT blocks all show it.
         for _ in 0..Pace::RECENT {
             assert_eq!(pace.plan(2, 25).0, 2);
