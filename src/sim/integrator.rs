@@ -598,12 +598,7 @@ fn kick_and_drift(
             let mut sums = PieceSums::default();
             for k in 0..x.len() {
                 let i = own.start + k;
-                let (moved, p) = d.kick_and_drift(i, &f[k], &mut v[k], &mut x[k], piece.reference(i))?;
-                sums.next.add(k, &p);
-                sums.moved = sums.moved.max(moved);
-                if moved > d.fast_beyond {
-                    fast.push(i as u32);
-                }
+                d.book((i, k), &f[k], &mut v[k], &mut x[k], piece.reference(i), &mut sums, fast)?;
             }
             Ok(sums)
         };

@@ -7,4 +7,3 @@ pub mod integrator;
 pub mod ledger;
 pub mod neighbour;
 pub mod team;
-pub mod touching;

@@ -4,7 +4,7 @@
 //! eight particles ([`finish`]): the walls by the law's own formula, the force,
 //! the second half kick, the next step's first half kick and drift, and the
 //! ledger's powers of both. Every operation is the scalar path's
-//! (`ForceField::finish`, `Powers::of`, `Drift::kick_and_drift`) in the same
+//! (`ForceField::finish`, `Powers::of`, `Drift::book`) in the same
 //! order, so the bits are too; from a vector where anything is at fault on, a
 //! group is left to the scalar path, which finds the fault.
 //!
@@ -20,13 +20,13 @@
 //! test's step, say) they give the same bits, their intrinsics called rather
 //! than inlined.
 
+use super::touching::Pair;
 use super::{Contacts, LANES, PairSum, PowerParts, Ring};
 use crate::Vec2;
 use crate::physics::container::{WALLS, WallsAt};
 use crate::physics::dissipation::Dissipation;
 use crate::physics::law::{ContactLaw, WallContact};
 use crate::physics::real::{Real, V2};
-use crate::sim::touching::Pair;
 
 mod avx2;
 mod avx512;

@@ -7,7 +7,7 @@
 
 use super::{Pair, PairSum, Vec2, Wide};
 use crate::physics::real::{Real, V2};
-use crate::sim::touching::lanes::differences;
+use crate::sim::force::touching::lanes::differences;
 use std::arch::x86_64::*;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
