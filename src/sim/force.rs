@@ -3,7 +3,7 @@
 //! wall), and the uniform body force of the frame.
 //!
 //! Each particle's force is kept split by cause, because the energy ledger needs
-//! the work of each cause separately (see `observe::energy`). A step is split
+//! the work of each cause separately (see `sim::ledger`). A step is split
 //! into four pieces of the particles (see `neighbour::Piece`), each summed in
 //! list order whichever thread takes it, so the result does not depend on the
 //! number of threads.

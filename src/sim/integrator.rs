@@ -20,8 +20,8 @@ use crate::sim::force::{
     Drift, Fault, ForceField, LedgerVelocities, ParticleForce, PieceSums, Powers, Scratch, StepViews, slot,
 };
 use crate::sim::ledger::{Energies, Ledger};
-use crate::sim::neighbour::{GridTooLarge, NeighbourList, Positions, permute};
-use crate::sim::team::{Disjoint, Member, PIECES, Pace, Phased, Team};
+use crate::sim::neighbour::{GridTooLarge, NeighbourList, PIECES, Positions, permute};
+use crate::sim::team::{Disjoint, Member, Pace, Phased, Team};
 
 /// Verlet skin, in d. Particles move ~0.01 d per step at the paper's speeds, so
 /// the list lasts tens of steps.

@@ -6,7 +6,14 @@
 //! build: then no pair can have closed in by more than the skin.
 
 use crate::Vec2;
-use crate::sim::team::{Disjoint, Member, PIECES, Phased, SHARES, Team};
+use crate::sim::team::{Disjoint, Member, Phased, Team};
+
+mod grid;
+pub mod piece;
+
+use grid::Grid;
+use piece::find_crossing;
+pub use piece::{PIECES, Piece, SHARES};
 
 /// Largest grid a build may allocate, in cells per particle (plus a constant).
 /// A grid beyond this means a particle has flown far from the bed.
@@ -79,73 +86,6 @@ const MAX_FAST_SHARE: usize = 16;
 /// The cost of finishing one particle, in particles of a cell walked by the pair
 /// loop (measured on the Fig. 1 bed; it only sets where the pieces split).
 const PARTICLE_WORK: usize = 3;
-
-/// One of the pieces a step is split into (see `team::PIECES`): a contiguous
-/// range of particles whose lists, pair sums, finish and drift one team member
-/// does, touching no other particle's sums. Contacts within the piece are
-/// evaluated once (Newton's third law); a contact that crosses to another piece
-/// is evaluated in both, each piece adding it to its own particle only, so no
-/// piece waits for another's sums. List builds keep the particles in space
-/// order, column by column, so only the columns at the splits cross. The splits
-/// fall where the estimated work reaches the pieces' shares (`team::SHARES`).
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Piece {
-    pub particles: std::ops::Range<usize>,
-    /// Neighbours of particle i are `neighbours[start[k]..start[k + 1]]`, k = i - particles.start.
-    start: Vec<u32>,
-    neighbours: Vec<u32>,
-    /// The particle whose list each entry of `neighbours` is in.
-    owner: Vec<u32>,
-    /// The largest j - i listed.
-    reach: usize,
-    /// Positions of the piece's particles at the last build.
-    x_ref: Vec<Vec2>,
-}
-
-impl Piece {
-    #[inline(always)]
-    pub fn of(&self, i: usize) -> &[u32] {
-        let k = i - self.particles.start;
-        &self.neighbours[self.start[k] as usize..self.start[k + 1] as usize]
-    }
-    /// The entries listed by the particles i in `rows` (a part of the piece's):
-    /// each entry's i and its j, i's list after i - 1's, each j above its i.
-    #[inline(always)]
-    pub fn entries_of(&self, rows: std::ops::Range<usize>) -> (&[u32], &[u32]) {
-        let entry = |i: usize| self.start[i - self.particles.start] as usize;
-        let entries = entry(rows.start)..entry(rows.end);
-        (&self.owner[entries.clone()], &self.neighbours[entries])
-    }
-    /// The positions at the last build of the particles in `rows`.
-    #[inline(always)]
-    pub fn references(&self, rows: std::ops::Range<usize>) -> &[Vec2] {
-        &self.x_ref[rows.start - self.particles.start..rows.end - self.particles.start]
-    }
-    /// Particle i's position at the last build.
-    #[inline(always)]
-    pub fn reference(&self, i: usize) -> Vec2 {
-        self.x_ref[i - self.particles.start]
-    }
-}
-
-/// The cell grid of a build: particles sorted into square-ish cells of at
-/// least the list's reach.
-#[derive(Default)]
-struct Grid {
-    lo: Vec2,
-    inv: Vec2,
-    cols: usize,
-    rows: usize,
-    reach2: f64,
-    cell_start: Vec<u32>,
-    cell_items: Vec<u32>,
-    fill: Vec<u32>,
-    /// Each particle's cell.
-    cell_of: Vec<u32>,
-    /// Whether the particles are in cell order (`cell_items` is 0, 1, 2, ...):
-    /// then a column's cells hold one run of consecutive particles.
-    in_order: bool,
-}
 
 impl NeighbourList {
     pub fn new(cutoff: f64, skin: f64) -> NeighbourList {
@@ -568,156 +508,6 @@ impl NeighbourList {
             }
         }
         None
-    }
-}
-
-/// Add the pairs (i, j) of `other`'s lists with j among `mine`, in list order.
-fn find_crossing(other: &Piece, mine: &std::ops::Range<usize>, crossing: &mut Vec<(u32, u32)>) {
-    // A listed j is above its i by at most the reach, so only these rows can
-    // reach into `mine`: the last few columns of the pieces below it, no row of
-    // a piece above.
-    let first = other.particles.start.max(mine.start.saturating_sub(other.reach));
-    let rows = first..other.particles.end.min(mine.end);
-    if rows.is_empty() {
-        return;
-    }
-    let (i, j) = other.entries_of(rows);
-    crossing.extend(i.iter().copied().zip(j.iter().copied()).filter(|&(_, j)| mine.contains(&(j as usize))));
-}
-
-impl Grid {
-    /// The grid of the same positions after the particles were put in `order`
-    /// (its own cell order): particle k is the old order[k].
-    fn in_cell_order(&mut self, order: &[u32]) {
-        permute(&mut self.cell_of, order);
-        for (k, item) in self.cell_items.iter_mut().enumerate() {
-            *item = k as u32;
-        }
-        self.in_order = true;
-    }
-
-    #[inline(always)]
-    fn cell_xy(&self, p: &Vec2) -> (usize, usize) {
-        let cx = (((p.x - self.lo.x) * self.inv.x) as usize).min(self.cols - 1);
-        let cy = (((p.y - self.lo.y) * self.inv.y) as usize).min(self.rows - 1);
-        (cx, cy)
-    }
-    #[inline(always)]
-    fn cell(&self, p: &Vec2) -> usize {
-        let (cx, cy) = self.cell_xy(p);
-        cx * self.rows + cy
-    }
-
-    /// The lists of the piece's particles, and their reference positions.
-    fn search(&self, x: &[Vec2], piece: &mut Piece) {
-        let (cols, rows) = (self.cols, self.rows);
-        let (cell_start, cell_items) = (&self.cell_start, &self.cell_items);
-        let start = |cell: usize| cell_start[cell] as usize;
-        let items = |cell: usize| &cell_items[start(cell)..start(cell + 1)];
-        // Entries are written by index into lists made roomy enough for each
-        // particle's candidates as it comes (growing only when they are not),
-        // and cut to their length at the end.
-        let mut lists = Entries::take(piece);
-        piece.start.clear();
-        piece.start.push(0);
-        piece.reach = 0;
-        for i in piece.particles.clone() {
-            let p = &x[i];
-            let (cx, cy) = self.cell_xy(p);
-            let first = lists.len;
-            if self.in_order {
-                // The same stencil as below, where the particles are in cell order:
-                // i's own cell after i and the N cell are one run of particles, the
-                // SE, E and NE cells another, so no cell needs looking up.
-                let own = cx * rows + cy;
-                let up = i + 1..start(own + 1 + usize::from(cy + 1 < rows));
-                let east = if cx + 1 < cols {
-                    start((cx + 1) * rows + cy.saturating_sub(1))..start((cx + 1) * rows + (cy + 2).min(rows))
-                } else {
-                    0..0
-                };
-                lists.room(up.len() + east.len());
-                // Two runs, two loops: one chained loop asks at every step which run it is in.
-                for run in [up, east] {
-                    for j in run {
-                        lists.offer(i, j as u32, (p - x[j]).norm_squared() < self.reach2);
-                    }
-                }
-            } else {
-                // The nine cells around i's in index order, keeping only particles
-                // above i: each pair is met once, in the list of its lower particle
-                // (which the force pass relies on). In space order the cells before
-                // i's hold none above it and are skipped whole, leaving i's own cell,
-                // N, SE, E and NE: the classic half stencil.
-                let (mut cells, mut found, mut candidates) = ([0usize; 9], 0, 0);
-                for c in cx.saturating_sub(1)..(cx + 2).min(cols) {
-                    for cell in c * rows + cy.saturating_sub(1)..c * rows + (cy + 2).min(rows) {
-                        let these = items(cell);
-                        if these.last().is_some_and(|&j| j as usize > i) {
-                            cells[found] = cell;
-                            found += 1;
-                            candidates += these.len();
-                        }
-                    }
-                }
-                lists.room(candidates);
-                for &cell in &cells[..found] {
-                    for &j in items(cell) {
-                        let near = (j as usize > i) & ((p - x[j as usize]).norm_squared() < self.reach2);
-                        lists.offer(i, j, near);
-                    }
-                }
-            }
-            piece.start.push(lists.len as u32);
-            // In cell order a list is ascending and its last entry reaches farthest;
-            // in any other order its cells' particles interleave.
-            let far = lists.neighbours[first..lists.len].iter().max();
-            piece.reach = piece.reach.max(far.map_or(0, |&j| j as usize - i));
-        }
-        lists.put(piece);
-        piece.x_ref.clear();
-        piece.x_ref.extend_from_slice(&x[piece.particles.clone()]);
-    }
-}
-
-/// A piece's lists while a build writes them (see [`Grid::search`]).
-struct Entries {
-    neighbours: Vec<u32>,
-    owner: Vec<u32>,
-    len: usize,
-}
-
-impl Entries {
-    /// The piece's list arrays, at the length of their room.
-    fn take(piece: &mut Piece) -> Entries {
-        let (mut neighbours, mut owner) =
-            (std::mem::take(&mut piece.neighbours), std::mem::take(&mut piece.owner));
-        neighbours.resize(neighbours.capacity(), 0);
-        owner.resize(owner.capacity(), 0);
-        Entries { neighbours, owner, len: 0 }
-    }
-    /// Room for `candidates` more entries.
-    #[inline(always)]
-    fn room(&mut self, candidates: usize) {
-        let need = self.len + candidates;
-        if self.neighbours.len() < need {
-            let grown = need.max(2 * self.neighbours.len());
-            self.neighbours.resize(grown, 0);
-            self.owner.resize(grown, 0);
-        }
-    }
-    /// Write i's candidate j, and keep it if `near`: no branch on whether it is,
-    /// a coin toss the predictor loses.
-    #[inline(always)]
-    fn offer(&mut self, i: usize, j: u32, near: bool) {
-        self.neighbours[self.len] = j;
-        self.owner[self.len] = i as u32;
-        self.len += usize::from(near);
-    }
-    fn put(mut self, piece: &mut Piece) {
-        self.neighbours.truncate(self.len);
-        self.owner.truncate(self.len);
-        (piece.neighbours, piece.owner) = (self.neighbours, self.owner);
     }
 }
 

@@ -26,19 +26,7 @@ use std::thread::{JoinHandle, Thread};
 
 use crossbeam_utils::CachePadded;
 
-/// The pieces a step's particles are split into (see `neighbour::Piece`),
-/// each summed in its own order by whichever member takes it: results are the
-/// same for any team. The force pass, most of a step, takes pieces as they come
-/// free ([`Member::claim`]); the lighter phases give each member its own
-/// ([`Member::pieces`]).
-pub const PIECES: usize = 4;
-
-/// The pieces' shares of a step's estimated work: large at the two ends, where
-/// the members start, small in the middle, where they meet. A member whose core
-/// is slower for the moment (this machine's two cores each vary by half, for
-/// seconds at a time) takes fewer pieces, and the other waits at most a small
-/// piece for it.
-pub const SHARES: [usize; PIECES] = [3, 1, 1, 3];
+use crate::sim::neighbour::piece::PIECES;
 
 /// Largest team.
 pub const MAX_TEAM: usize = 2;

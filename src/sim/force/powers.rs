@@ -57,7 +57,7 @@ impl Powers {
 }
 
 /// Velocities at which the ledger evaluates the walls over the current step
-/// (at mid-step, see `observe::energy`).
+/// (at mid-step, see `sim::ledger`).
 #[derive(Clone, Copy, Debug)]
 pub struct LedgerVelocities {
     pub wall: f64,

@@ -6,7 +6,8 @@ use super::pairs::ContactWork;
 use super::{Fault, ParticleForce, StepSums};
 use crate::Vec2;
 use crate::sim::neighbour::NeighbourList;
-use crate::sim::team::{Disjoint, Member, PIECES};
+use crate::sim::neighbour::PIECES;
+use crate::sim::team::{Disjoint, Member};
 
 /// Working memory of a step, kept between steps.
 #[derive(Default)]
