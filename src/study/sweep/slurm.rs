@@ -1,0 +1,41 @@
+//! The Slurm job array of a sweep (`--slurm N`): a script for `sbatch` with
+//! every path quoted.
+
+use super::{Shard, Sweep};
+use anyhow::Context;
+use std::path::Path;
+
+/// The Slurm job array that runs `sweep` (from `sweep_file`) into `out` in
+/// `shards` shards, as a script for `sbatch`; the shell sees every path quoted.
+pub fn slurm_script(sweep: &Sweep, sweep_file: &Path, out: &Path, shards: Shard) -> anyhow::Result<String> {
+    let quote = |p: &Path| -> anyhow::Result<String> {
+        let text =
+            p.to_str().with_context(|| format!("{}: not UTF-8, which a script cannot name", p.display()))?;
+        Ok(shlex::try_quote(text)
+            .with_context(|| format!("{text:?} cannot be quoted for the shell"))?
+            .into_owned())
+    };
+    let absolute = |p: &Path| std::path::absolute(p).with_context(|| format!("{}", p.display()));
+    let binary = std::env::current_exe().context("cannot find this vibrobed binary")?;
+    let atom_steps: f64 = sweep.runs.iter().map(|r| r.scene.n as f64 * r.scene.steps as f64).sum();
+    let cpus = 1;
+    let hours = atom_steps / shards.count as f64 / (1.5e7 * cpus as f64) / 3600.0;
+    let context = serde_json::json!({
+        "name": sweep.name,
+        "runs": sweep.runs.len(),
+        "shards": shards.count,
+        "script": quote(&out.join(SLURM_SCRIPT))?,
+        "out": quote(&absolute(out)?)?,
+        "workdir": quote(&absolute(Path::new("."))?)?,
+        "binary": quote(&binary)?,
+        "sweep": quote(&absolute(sweep_file)?)?,
+        "cpus": cpus,
+        "hours_per_shard": format!("{:.2}", hours),
+        // Twice the estimate and an hour more, for slower nodes.
+        "time": format!("{:02}:00:00", (2.0 * hours).ceil() as u64 + 1),
+    });
+    crate::io::template::render("slurm/sweep.sh", context)
+}
+
+/// The script `vibrobed sweep --slurm` writes into the sweep's folder.
+pub const SLURM_SCRIPT: &str = "sweep.slurm";
