@@ -43,6 +43,8 @@ fn modules() -> BTreeMap<String, String> {
     walk(&Path::new(env!("CARGO_MANIFEST_DIR")).join("src"), "", &mut out);
     out.remove("main");
     out.remove("lib");
+    // The binary's own argument definitions, beside main.rs.
+    out.remove("cli");
     out
 }
 

@@ -100,7 +100,7 @@ pub fn write_deck(
             let (x, v) = (state.x[i], state.v[i]);
             csv.push_str(&format!("{},{:e},{:e},{:e},{:e}\n", state.id[i], x.x, x.y, v.x, v.y));
         }
-        write_atomic(&dir.join("bed.csv"), csv.as_bytes())?;
+        write_atomic(&dir.join(Engine::Yade.data_file()), csv.as_bytes())?;
     } else {
         let data = lammps_data::render_style(
             &state,
@@ -109,7 +109,7 @@ pub fn write_deck(
             &format!("vibrobed scene {} ({} frame)", scene.name, scene.frame.name()),
             law.atom_style,
         );
-        write_atomic(&dir.join("bed.data"), data.as_bytes())?;
+        write_atomic(&dir.join(Engine::Lammps.data_file()), data.as_bytes())?;
     }
 
     let mut values: Vec<(&str, String)> = vec![
@@ -117,7 +117,7 @@ pub fn write_deck(
         ("model", scene.model.name().to_string()),
         ("frame", scene.frame.name().to_string()),
         ("atom_style", if law.atom_style == AtomStyle::Sphere { "sphere".into() } else { "atomic".into() }),
-        ("data_file", "bed.data".into()),
+        ("data_file", Engine::Lammps.data_file().into()),
         (
             "mass",
             if law.atom_style == AtomStyle::Sphere {
@@ -164,7 +164,7 @@ pub fn write_deck(
         }
     }
     .map_err(anyhow::Error::msg)?;
-    let path = dir.join(if engine == Engine::Yade { "bed.py" } else { "in.bed" });
+    let path = dir.join(engine.deck_file());
     write_atomic(&path, deck.as_bytes())?;
     Ok(path)
 }

@@ -18,7 +18,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus};
 use std::time::{Duration, Instant};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Engine {
     Lammps,
     Liggghts,
@@ -27,6 +28,42 @@ pub enum Engine {
 
 impl Engine {
     pub const ALL: [Engine; 3] = [Engine::Lammps, Engine::Liggghts, Engine::Yade];
+
+    /// Every file a deck of some engine writes into its folder.
+    pub const DECK_FILES: [&str; 4] = ["in.bed", "bed.data", "bed.py", "bed.csv"];
+
+    /// Its name in commands, files and folders (and in serde).
+    pub fn slug(self) -> &'static str {
+        match self {
+            Engine::Lammps => "lammps",
+            Engine::Liggghts => "liggghts",
+            Engine::Yade => "yade",
+        }
+    }
+
+    /// The engine whose slug this is.
+    pub fn from_slug(slug: &str) -> Option<Engine> {
+        Engine::ALL.into_iter().find(|e| e.slug() == slug)
+    }
+
+    /// The deck's input: Yade's Python script, or LAMMPS's and LIGGGHTS's input file.
+    pub fn deck_file(self) -> &'static str {
+        if self == Engine::Yade { "bed.py" } else { "in.bed" }
+    }
+
+    /// The initial state beside it: a CSV of bodies for Yade, a LAMMPS data file otherwise.
+    pub fn data_file(self) -> &'static str {
+        if self == Engine::Yade { "bed.csv" } else { "bed.data" }
+    }
+
+    /// The command that runs a deck from inside its folder.
+    pub fn run_hint(self) -> anyhow::Result<String> {
+        Ok(match self {
+            Engine::Lammps => "lmp -in in.bed".to_string(),
+            Engine::Liggghts => "liggghts -in in.bed".to_string(),
+            Engine::Yade => format!("{} bed.py", yade_python()?.0),
+        })
+    }
 
     pub fn name(self) -> &'static str {
         match self {

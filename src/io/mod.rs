@@ -58,3 +58,15 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
     tmp.persist(path).map_err(|e| e.error)?;
     Ok(())
 }
+
+/// Refuse to write into `dir` where it already holds one of `files` (what they
+/// make up: `holds`), unless the user passed --force.
+pub fn refuse_overwrite(dir: &Path, files: &[&str], holds: &str, force: bool) -> anyhow::Result<()> {
+    if !force && files.iter().any(|f| dir.join(f).exists()) {
+        anyhow::bail!(
+            "{} already holds {holds}: choose another --out, or pass --force to overwrite it",
+            dir.display()
+        );
+    }
+    Ok(())
+}

@@ -4,6 +4,9 @@
 pub mod checkpoint;
 pub mod folder;
 pub mod observers;
+mod summary;
+
+pub use summary::Summary;
 
 use crate::Vec2;
 use crate::io::{dump, interrupt, plot, write_atomic};
@@ -19,7 +22,6 @@ use anyhow::{Context, bail};
 use checkpoint::{CHECKPOINT, Progress};
 use folder::Claim;
 use observers::{Observers, Thermo, dump_state};
-use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -69,47 +71,6 @@ impl RunOptions {
             quiet: false,
         }
     }
-}
-
-#[derive(Debug, Clone, Serialize)]
-pub struct Summary {
-    pub name: String,
-    pub model: String,
-    pub n: usize,
-    pub steps: u64,
-    pub cycles: f64,
-    pub seed: u64,
-    /// Heaps, wavelength and period doubling from h(x) at phase 0 after the transient.
-    #[serde(flatten)]
-    pub waves: WaveReading,
-    /// The same at each sampled phase (phase k of P at k/P of the cycle), phase 0 first.
-    pub phases: Vec<WaveReading>,
-    pub sampled_cycles: usize,
-    /// The scene's stability bound on dt (see `stability`).
-    pub dt_bound: StepBound,
-    /// Why the scene has no waves to measure (no drive; fewer discs than
-    /// columns of h(x)): then every reading is absent.
-    pub waves_absent: Option<String>,
-    /// |dE - (W_in - D)| / D over the cycles after the transient; absent when
-    /// nothing was dissipated there.
-    pub budget_error_rel: Option<f64>,
-    /// Mean energy dissipated per cycle after the transient.
-    pub dissipated_per_cycle: f64,
-    /// Mean kinetic energy per disc after the transient (lab frame, all phases),
-    /// the E_k of the effective core diameter phi(d_eff) = E_k (paper, ref. 10).
-    pub kinetic_per_disc: f64,
-    /// ... and of the velocities relative to the bed's centre of mass.
-    pub kinetic_per_disc_relative: f64,
-    pub wall_seconds: f64,
-    pub atom_steps_per_second: f64,
-    pub neighbour_builds: u64,
-    /// Threads that share the steps (at most two).
-    pub threads: usize,
-    /// Share of the steps both of them ran (the rest ran on one while the
-    /// second core was slower, see `team::Pace`).
-    pub steps_on_both_threads: f64,
-    pub version: String,
-    pub git_commit: String,
 }
 
 /// A new folder under `runs/` named after the scene and the time.

@@ -110,6 +110,23 @@ impl Bracket {
     }
 }
 
+impl std::fmt::Display for Bracket {
+    /// One line: the point, its onset and bracket, and the window of waves above it.
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        let show = |v: Option<f64>| v.map_or("-".to_string(), |v| v.to_string());
+        write!(
+            f,
+            "{}: onset {} in ({}, {}], waves up to {}, none again at {}",
+            self.labels.join(" "),
+            show(self.onset()),
+            show(self.low),
+            show(self.high),
+            show(self.window_end),
+            show(self.next_none)
+        )
+    }
+}
+
 /// A value on the resolution's grid, with its float noise removed (so that a
 /// probe's id is the same every time it is planned).
 fn on_grid(x: f64, resolution: f64) -> f64 {

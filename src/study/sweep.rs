@@ -41,13 +41,13 @@ mod plan;
 pub use plan::{MAX_RUNS, PlannedRun, Sweep};
 pub(crate) use plan::{RawAxis, RawSweep, axis_label, read_raw};
 mod results;
-pub use results::{RESULTS, ResultRow, SweepResult, done_ids, read_results};
+pub use results::{RESULTS, ResultRow, SweepResult, done_ids, plan_listing, read_results};
 use results::{is_retried, record, update_rows};
 mod shard;
 pub use shard::Shard;
 use shard::lock_sweep;
 mod slurm;
-pub use slurm::{SLURM_SCRIPT, slurm_script};
+pub use slurm::{SLURM_SCRIPT, slurm_script, write_slurm_script};
 
 pub struct SweepOptions {
     pub out: PathBuf,

@@ -157,8 +157,8 @@ pub fn compare_engines(
 ) -> anyhow::Result<Vec<(u64, f64)>> {
     let settings =
         DeckSettings { steps, skin: SKIN, dump_every: every, thermo_every: every, sort_atoms: true };
-    let ra = run_engine(a, scene, lab, &settings, &dir.join(a.name().to_lowercase()))?;
-    let rb = run_engine(b, scene, lab, &settings, &dir.join(b.name().to_lowercase()))?;
+    let ra = run_engine(a, scene, lab, &settings, &dir.join(a.slug()))?;
+    let rb = run_engine(b, scene, lab, &settings, &dir.join(b.slug()))?;
     ra.frames.iter().zip(&rb.frames).map(|(x, y)| Ok((x.step, max_distance(x, y)?))).collect()
 }
 

@@ -11,6 +11,29 @@ use std::path::{Path, PathBuf};
 const BUILTIN: &[(&str, &str)] =
     &[("quick", include_str!("../../suites/quick.toml")), ("full", include_str!("../../suites/full.toml"))];
 
+/// The built-in suite whose report is committed, and where.
+const COMMITTED: (&str, &str) = ("full", "reference/xcheck-full");
+
+/// Which engines cross-check a scene: one, or every engine that can run it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Engines {
+    All,
+    Only(Engine),
+}
+
+impl std::str::FromStr for Engines {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Engines, String> {
+        if s == "all" {
+            return Ok(Engines::All);
+        }
+        Engine::from_slug(s).map(Engines::Only).ok_or_else(|| {
+            let slugs: Vec<&str> = Engine::ALL.iter().map(|e| e.slug()).collect();
+            format!("expected {} or all (got {s:?})", slugs.join(", "))
+        })
+    }
+}
+
 /// The ensemble metrics a case can compare.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -119,6 +142,9 @@ pub struct Case {
 pub struct Plan {
     /// Shown in the report's title.
     pub name: String,
+    /// Where its report goes when no folder is named: the committed report's
+    /// folder for the suite whose report is committed, else none.
+    pub home: Option<PathBuf>,
     /// The command that reruns it.
     pub command: String,
     pub about: String,
@@ -135,7 +161,9 @@ impl Plan {
     pub fn suite(name_or_file: &str) -> Result<Plan, SceneError> {
         if let Some((name, text)) = BUILTIN.iter().find(|(n, _)| *n == name_or_file) {
             let file = format!("suites/{name}.toml (built in)");
-            return Plan::parse(&file, Path::new("."), text, format!("--suite {name}"));
+            let plan = Plan::parse(&file, Path::new("."), text, format!("--suite {name}"))?;
+            let home = (*name == COMMITTED.0).then(|| PathBuf::from(COMMITTED.1));
+            return Ok(Plan { home, ..plan });
         }
         let path = Path::new(name_or_file);
         let file = path.display().to_string();
@@ -223,18 +251,17 @@ impl Plan {
             });
         }
         let name = Path::new(file).file_stem().map_or(file.to_string(), |s| s.to_string_lossy().to_string());
-        Ok(Plan { name, command, about: raw.about, alpha: raw.alpha, control, cases })
+        Ok(Plan { name, home: None, command, about: raw.about, alpha: raw.alpha, control, cases })
     }
 
     /// One scene, in the engines asked for (None: every engine that can run it),
     /// over `seeds` seeds at the quick suite's false-alarm rate.
-    pub fn scene(
-        scene: Scene,
-        command: String,
-        asked: Option<&[Engine]>,
-        seeds: u64,
-    ) -> anyhow::Result<Plan> {
-        let (engines, cannot) = choose_engines(&scene, asked).map_err(anyhow::Error::msg)?;
+    pub fn scene(scene: Scene, command: String, engines: Engines, seeds: u64) -> anyhow::Result<Plan> {
+        let asked = match engines {
+            Engines::All => None,
+            Engines::Only(e) => Some(vec![e]),
+        };
+        let (engines, cannot) = choose_engines(&scene, asked.as_deref()).map_err(anyhow::Error::msg)?;
         if engines.is_empty() {
             let why: Vec<String> = cannot.iter().map(|(_, why)| why.clone()).collect();
             anyhow::bail!("no engine can run this scene: {}", why.join("; "));
@@ -245,6 +272,7 @@ impl Plan {
         let quick = Plan::suite("quick")?;
         Ok(Plan {
             name: scene.name.clone(),
+            home: None,
             command,
             about: format!("the scene {}, in every engine that can run it", scene.name),
             alpha: quick.alpha,
@@ -305,6 +333,20 @@ fn choose_engines(scene: &Scene, asked: Option<&[Engine]>) -> Result<Chosen, Str
         }
     }
     Ok((can, cannot))
+}
+
+impl Plan {
+    /// Where the report goes when no --out is given: the committed report's
+    /// folder for the suite that has one, else a new folder under runs/.
+    pub fn default_out(&self) -> PathBuf {
+        self.home.clone().unwrap_or_else(|| {
+            PathBuf::from(format!(
+                "runs/xcheck-{}-{}",
+                self.name,
+                chrono::Local::now().format("%Y%m%d-%H%M%S")
+            ))
+        })
+    }
 }
 
 #[cfg(test)]

@@ -75,12 +75,59 @@ impl Outcome {
         let context = json!({ "suite": title, "verdicts": self.verdicts, "failures": self.failures.len() });
         template::render("xcheck/summary.md", context)
     }
+
+    /// Write the JUnit XML and the Markdown summary where asked, and append the
+    /// summary to a CI job's summary page (`$GITHUB_STEP_SUMMARY`) when the CI
+    /// offers one.
+    pub fn publish(&self, title: &str, junit: Option<&Path>, summary: Option<&Path>) -> anyhow::Result<()> {
+        let write = |path: &Path, text: &str| {
+            crate::io::write_atomic(path, text.as_bytes())
+                .with_context(|| format!("cannot write {}", path.display()))
+        };
+        if let Some(path) = junit {
+            write(path, &self.junit(title)?)?;
+        }
+        let md = self.summary(title)?;
+        if let Some(path) = summary {
+            write(path, &md)?;
+        }
+        if let Some(path) = std::env::var_os("GITHUB_STEP_SUMMARY").filter(|p| !p.is_empty()) {
+            use std::io::Write as _;
+            std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&path)
+                .and_then(|mut f| f.write_all(md.as_bytes()))
+                .with_context(|| format!("cannot append to $GITHUB_STEP_SUMMARY ({})", path.display()))?;
+        }
+        Ok(())
+    }
 }
 
 /// Whether `name` is a file a report writes at the top of its folder.
 fn written_by_a_report(name: &str) -> bool {
     ["REPORT.md", "exactness.csv", "exactness.svg", "engines.csv", "statistics.csv"].contains(&name)
         || (name.starts_with("density-") && name.ends_with(".svg"))
+}
+
+/// Check, before anything runs, that `out` is a folder (or absent) without a
+/// report unless `force`, and that `files` (the JUnit and summary files) are not
+/// folders. Under `force`, an earlier report's files go, so that none the new
+/// report no longer writes is left beside it.
+pub fn prepare_out(out: &Path, force: bool, files: &[&Path]) -> anyhow::Result<()> {
+    if out.exists() && !out.is_dir() {
+        anyhow::bail!("{} exists and is not a folder: choose another --out", out.display());
+    }
+    crate::io::refuse_overwrite(out, &["REPORT.md"], "a report", force)?;
+    for file in files {
+        if file.is_dir() {
+            anyhow::bail!("{}: is a folder; --junit and --summary name files", file.display());
+        }
+    }
+    if out.join("REPORT.md").exists() {
+        clear_report(out)?;
+    }
+    Ok(())
 }
 
 /// Remove an earlier report's files from `out` (a report over it must not leave
@@ -117,7 +164,7 @@ pub fn run_suite(plan: &Plan, out: &Path) -> anyhow::Result<Outcome> {
         let sc = &case.scene;
         let lab = equilibrated(sc, EQUILIBRATE_CYCLES)?;
         for &engine in &case.engines {
-            let dir = out.join("runs").join(format!("exact-{}-{}", i + 1, engine.name().to_lowercase()));
+            let dir = out.join("runs").join(format!("exact-{}-{}", i + 1, engine.slug()));
             let r = exactness::compare_scenes(
                 engine,
                 sc,
@@ -224,7 +271,7 @@ pub fn run_suite(plan: &Plan, out: &Path) -> anyhow::Result<Outcome> {
                     statistics::ensemble(&native.0, &native.1, bins),
                     statistics::ensemble(&theirs.0, &theirs.1, bins),
                 );
-                let name = format!("density-{}-{}.svg", i + 1, engine.name().to_lowercase());
+                let name = format!("density-{}-{}.svg", i + 1, engine.slug());
                 std::fs::write(
                     out.join(&name),
                     density_overlay(&a, &b, sc.output.density_bin, engine.name()),
@@ -486,7 +533,7 @@ fn ensemble_runs(
         thermo_every: cooling_scene.steps,
         sort_atoms: true,
     };
-    let name = engine.map_or("native".to_string(), |e| e.name().to_lowercase());
+    let name = engine.map_or("native", |e| e.slug());
     let results: Vec<(RunObservables, Option<f64>)> = (1..=seeds)
         .into_par_iter()
         .map(|seed| {

@@ -111,16 +111,13 @@ impl Sweep {
         let base = base.to_path_buf();
         let engine = match raw.engine.as_deref() {
             None | Some("native") => None,
-            Some("lammps") => Some(Engine::Lammps),
-            Some("liggghts") => Some(Engine::Liggghts),
-            Some("yade") => Some(Engine::Yade),
-            Some(other) => {
-                return Err(SceneError::new(
+            Some(slug) => Some(Engine::from_slug(slug).ok_or_else(|| {
+                SceneError::new(
                     &file,
                     "engine",
-                    format!("must be native, lammps, liggghts or yade (got {other:?})"),
-                ));
-            }
+                    format!("must be native, lammps, liggghts or yade (got {slug:?})"),
+                )
+            })?),
         };
         let mut layers = vec![Layer::default_scene()];
         if let Some(scene) = &raw.scene {

@@ -264,6 +264,18 @@ pub fn done_ids(sweep: &Sweep, out: &Path) -> anyhow::Result<Vec<String>> {
     Ok(sweep.runs.iter().filter(|r| done.iter().any(|(id, _)| id == &r.id)).map(|r| r.id.clone()).collect())
 }
 
+/// The planned runs, each marked done or pending, and a closing count.
+pub fn plan_listing(sweep: &Sweep, out: &Path) -> anyhow::Result<String> {
+    let done = done_ids(sweep, out)?;
+    let mut text = String::new();
+    for r in &sweep.runs {
+        text += &format!("{} {}\n", if done.contains(&r.id) { "done   " } else { "pending" }, r.id);
+    }
+    text +=
+        &format!("{}: {} runs, {} done, into {}\n", sweep.name, sweep.runs.len(), done.len(), out.display());
+    Ok(text)
+}
+
 pub(super) fn csv_line(fields: &[String]) -> anyhow::Result<Vec<u8>> {
     let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
     w.write_record(fields)?;

@@ -3,7 +3,7 @@
 
 use super::{Shard, Sweep};
 use anyhow::Context;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The Slurm job array that runs `sweep` (from `sweep_file`) into `out` in
 /// `shards` shards, as a script for `sbatch`; the shell sees every path quoted.
@@ -39,3 +39,25 @@ pub fn slurm_script(sweep: &Sweep, sweep_file: &Path, out: &Path, shards: Shard)
 
 /// The script `vibrobed sweep --slurm` writes into the sweep's folder.
 pub const SLURM_SCRIPT: &str = "sweep.slurm";
+
+/// Write the script of [`slurm_script`] for `count` shards into `out` (made if
+/// need be) and return its path; one with other contents already there is
+/// refused, never replaced.
+pub fn write_slurm_script(
+    sweep: &Sweep,
+    sweep_file: &Path,
+    out: &Path,
+    count: usize,
+) -> anyhow::Result<PathBuf> {
+    let script = slurm_script(sweep, sweep_file, out, Shard { index: 0, count })?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let path = out.join(SLURM_SCRIPT);
+    match std::fs::read_to_string(&path) {
+        Ok(old) if old != script => {
+            anyhow::bail!("{} exists with other contents: remove it to write a new one", path.display())
+        }
+        _ => crate::io::write_atomic(&path, script.as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?,
+    }
+    Ok(path)
+}
