@@ -1,6 +1,10 @@
 //! The cross-check harness against the real engines (LAMMPS 22 Jul 2025 from the
-//! project's venv, LIGGGHTS 3.8.0 from Debian). Nothing here is skipped: without
-//! an engine these tests fail with the install command.
+//! project's venv, LIGGGHTS 3.8.0 and Yade 2023.02a from Debian). Nothing here is
+//! skipped: without an engine these tests fail with the install command.
+//!
+//! Behind the `engines` feature (`cargo test --features engines`, as
+//! scripts/test.sh runs it): a plain `cargo test` needs no engine.
+#![cfg(feature = "engines")]
 
 use std::path::Path;
 use vibrobed::Vec2;

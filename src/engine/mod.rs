@@ -485,6 +485,8 @@ mod tests {
 
     /// Asked in an empty folder, LAMMPS and LIGGGHTS say their version and leave
     /// the folder empty; without `-log none`, LIGGGHTS leaves `log.liggghts`.
+    /// It runs the engines, so it is one of the `engines` feature's tests.
+    #[cfg(feature = "engines")]
     #[test]
     fn asking_an_engine_its_version_writes_nothing() {
         for (engine, says) in [(Engine::Lammps, "Large-scale"), (Engine::Liggghts, "LIGGGHTS (Version")] {
