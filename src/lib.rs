@@ -1,6 +1,6 @@
 //! vibrobed: a 2D simulator of vertically vibrated granular layers after
 //! K. M. Aoki and T. Akiyama, Phys. Rev. Lett. 77, 4166 (1996), and a harness
-//! that checks it against LAMMPS and LIGGGHTS.
+//! that checks it against LAMMPS, LIGGGHTS and Yade.
 //!
 //! The layers, each importing only those above it in this list:
 //! - [`physics`]: contact laws and dissipation (Eqs. 2-4, 10), the container and
@@ -12,7 +12,7 @@
 //! - [`scene`]: the scene file (the one source of truth for a run), initial states,
 //!   the stability bound of its time step.
 //! - [`run`]: a whole run: the simulation, its observers and its files.
-//! - [`engine`]: LAMMPS and LIGGGHTS decks from a scene, their runs and logs.
+//! - [`engine`]: LAMMPS, LIGGGHTS and Yade decks from a scene, their runs and logs.
 //! - [`xcheck`]: the cross-check of native against the engines.
 //! - [`study`]: sweeps, convergence and the benchmark.
 //! - [`report`]: the paper's reproduction report.

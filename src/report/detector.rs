@@ -6,7 +6,7 @@ use super::fig2::{PAPER_UNSTABLE_I, reading};
 use super::{G, read_rows, render};
 use crate::observe::statistics::antimode;
 use crate::observe::surface::{ALPHA, Detector, MIN_HEAPS, PERMUTATIONS, SHUFFLES};
-use crate::study::sweep::SweepResult;
+use crate::study::sweep::{Status, SweepResult};
 use serde::Serialize;
 use serde_json::json;
 use std::path::Path;
@@ -32,7 +32,7 @@ pub fn detector() -> Detector {
 
 /// Whether a run of the current campaign shows waves.
 pub fn waves(r: &SweepResult) -> bool {
-    r.row.status == "ok" && detector().waves(r.row.wave_contrast)
+    r.row.status == Status::Ok && detector().waves(r.row.wave_contrast)
 }
 
 #[derive(Serialize)]
@@ -92,7 +92,7 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
                     let shows = w.contrast.is_some_and(|c| c >= cut)
                         && w.heaps.is_some_and(|h| h >= MIN_HEAPS)
                         && w.period_doubled == Some(true)
-                        && w.status == "ok";
+                        && w.status == Status::Ok;
                     shows.then_some(w.wavelength).flatten()
                 };
                 let fits = reading(&rows, Some(PAPER_UNSTABLE_I), &v1)

@@ -22,7 +22,7 @@ use crate::io::template;
 use crate::io::write_atomic;
 use crate::observe::statistics::Estimate;
 use crate::study::onset::{Onset, run_onset};
-use crate::study::sweep::{RESULTS, Sweep, SweepOptions, SweepResult, read_results, run_sweep};
+use crate::study::sweep::{RESULTS, Status, Sweep, SweepOptions, SweepResult, read_results, run_sweep};
 use anyhow::{Context, bail};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -163,7 +163,7 @@ fn wave_length(r: &SweepResult) -> Option<f64> {
 }
 
 fn ok(r: &SweepResult) -> bool {
-    r.row.status == "ok"
+    r.row.status == Status::Ok
 }
 
 /// The values a column takes, in order.

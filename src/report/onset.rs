@@ -7,7 +7,7 @@ use super::{G, GAMMA, case_name, read_rows, render, wave_length, write_csv};
 use crate::io::plot::{self, Series};
 use crate::observe::surface::Detector;
 use crate::study::onset::{Bracket, Onset, plot_onsets};
-use crate::study::sweep::{Sweep, SweepResult};
+use crate::study::sweep::{Status, Sweep, SweepResult};
 use serde::Serialize;
 use serde_json::json;
 use std::collections::BTreeMap;
@@ -252,7 +252,7 @@ fn cut_rows(sweeps: &Path, out: &Path) -> Vec<CutRow> {
     for cut in cuts {
         let rule = Detector { contrast_cut: cut };
         let waves = |r: &SweepResult| {
-            (r.row.status == "ok" && rule.waves(r.row.wave_contrast))
+            (r.row.status == Status::Ok && rule.waves(r.row.wave_contrast))
                 .then_some(r.row.wave_wavelength)
                 .flatten()
         };
@@ -359,14 +359,14 @@ fn sublift(out: &Path) -> Option<serde_json::Value> {
     let native = read_rows(out, ONSET_FIG2).unwrap_or_default();
     let reading = |r: &SweepResult| {
         let row = &r.row;
-        match (row.status.as_str(), row.wave_contrast) {
-            ("ok", Some(c)) => format!(
+        match (row.status, row.wave_contrast) {
+            (Status::Ok, Some(c)) => format!(
                 "{}: contrast {c:.2}, {:.1} heaps at phase {}",
                 if detector().waves(Some(c)) { "heaps" } else { "ripples" },
                 row.wave_heaps.unwrap_or(f64::NAN),
                 row.wave_phase.unwrap_or(f64::NAN)
             ),
-            ("ok", None) => "no pattern".to_string(),
+            (Status::Ok, None) => "no pattern".to_string(),
             (status, _) => status.to_string(),
         }
     };
@@ -484,7 +484,7 @@ mod tests {
                 (G.into(), g.into()),
                 ("accel".into(), accel.to_string()),
             ],
-            row: crate::study::sweep::ResultRow::new("", None, "ok", 0.0, String::new()),
+            row: crate::study::sweep::ResultRow::new("", None, Status::Ok, 0.0, String::new()),
         };
         let brackets: Vec<Bracket> = whole.into_iter().chain(lifted).collect();
         let by = by_delta(&[run("2.0", 1.275 * 1.1), run("2.5", 1.375 * 1.2)], &brackets);

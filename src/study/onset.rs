@@ -23,7 +23,9 @@
 //! planned from what `results.csv` already holds, so running the same command
 //! again goes on where it stopped, and the rounds of all points run in parallel.
 
-use super::sweep::{RawAxis, RawSweep, Sweep, SweepOptions, SweepResult, read_raw, read_results, run_sweep};
+use super::sweep::{
+    RawAxis, RawSweep, Status, Sweep, SweepOptions, SweepResult, read_raw, read_results, run_sweep,
+};
 use crate::io::write_atomic;
 use crate::observe::surface::Detector;
 use crate::scene::SceneError;
@@ -261,12 +263,10 @@ impl Onset {
         type ByValue<T> = BTreeMap<Vec<String>, BTreeMap<i64, T>>;
         let mut by_point: ByValue<(f64, usize, usize)> = BTreeMap::new();
         let mut refused: ByValue<(f64, String)> = BTreeMap::new();
-        for r in
-            rows.iter().filter(|r| matches!(r.row.status.as_str(), "ok" | "unstable" | "invalid" | "refused"))
-        {
+        for r in rows.iter().filter(|r| !r.row.status.is_retried()) {
             let labels: Vec<String> = r.axes.iter().take(axes).map(|(_, v)| v.clone()).collect();
             let Some(value) = r.axis(column) else { continue };
-            if r.row.status == "refused" {
+            if r.row.status == Status::Refused {
                 let key = (value * 1e9).round() as i64;
                 refused
                     .entry(labels)
@@ -280,7 +280,7 @@ impl Onset {
                 .or_default()
                 .entry((value * 1e9).round() as i64)
                 .or_insert((value, 0, 0));
-            e.1 += usize::from(r.row.status == "ok" && detector.waves(r.row.wave_contrast));
+            e.1 += usize::from(r.row.status == Status::Ok && detector.waves(r.row.wave_contrast));
             e.2 += 1;
         }
         self.point_labels()

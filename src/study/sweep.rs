@@ -7,7 +7,7 @@
 //! ```toml
 //! name = "fig2-accel"
 //! scene = "../scenes/fig2.toml"   # optional; relative to this file
-//! engine = "native"               # native | lammps | liggghts
+//! engine = "native"               # native | lammps | liggghts | yade
 //! allow_unstable_dt = false       # run points beyond the dt bound (recorded if unstable)
 //! allow_long = false              # run points beyond the limits of work and memory
 //! [set]                           # any scene keys, fixed for every run
@@ -41,7 +41,7 @@ mod plan;
 pub use plan::{MAX_RUNS, PlannedRun, Sweep};
 pub(crate) use plan::{RawAxis, RawSweep, axis_label, read_raw};
 mod results;
-pub use results::{RESULTS, ResultRow, SweepResult, done_ids, plan_listing, read_results};
+pub use results::{RESULTS, ResultRow, Status, SweepResult, done_ids, plan_listing, read_results};
 use results::{is_retried, record, update_rows};
 mod shard;
 pub use shard::Shard;
@@ -146,7 +146,7 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
                 Ok(())
             })?;
             ran += 1;
-            if row.status == "error" {
+            if row.status.is_retried() {
                 errors.push(format!("{}: {}", run.id, row.message));
             }
             bar.inc(1);
@@ -219,15 +219,15 @@ fn execute(
             if resumable { resume(dir, &opts) } else { run(&run_plan.scene, &opts) }
         }
         .map(|s| {
-            let mut row =
-                ResultRow::new(&run_plan.id, None, "ok", s.wall_seconds, String::new()).with_waves(&s.phases);
+            let mut row = ResultRow::new(&run_plan.id, None, Status::Ok, s.wall_seconds, String::new())
+                .with_waves(&s.phases);
             row.budget_error_rel = s.budget_error_rel;
             row.kinetic_per_disc = Some(s.kinetic_per_disc);
             row.kinetic_per_disc_relative = Some(s.kinetic_per_disc_relative);
             row
         }),
         Some(e) => engine_point(e, &run_plan.scene, dir).map(|w| {
-            ResultRow::new(&run_plan.id, engine, "ok", started.elapsed().as_secs_f64(), String::new())
+            ResultRow::new(&run_plan.id, engine, Status::Ok, started.elapsed().as_secs_f64(), String::new())
                 .with_waves(&w)
         }),
     };
@@ -240,16 +240,16 @@ fn execute(
             return None;
         }
         Err(e) if e.downcast_ref::<RunUnstable>().is_some() => {
-            ResultRow::new(&run_plan.id, engine, "unstable", seconds, format!("{e:#}"))
+            ResultRow::new(&run_plan.id, engine, Status::Unstable, seconds, format!("{e:#}"))
         }
         // Rerunning would give the same engine run: recorded, not retried.
         Err(e) if e.downcast_ref::<WallsLeftBehind>().is_some() => {
-            ResultRow::new(&run_plan.id, engine, "invalid", seconds, format!("{e:#}"))
+            ResultRow::new(&run_plan.id, engine, Status::Invalid, seconds, format!("{e:#}"))
         }
         Err(e) if e.downcast_ref::<Refused>().is_some() => {
-            ResultRow::new(&run_plan.id, engine, "refused", seconds, format!("{e:#}"))
+            ResultRow::new(&run_plan.id, engine, Status::Refused, seconds, format!("{e:#}"))
         }
-        Err(e) => ResultRow::new(&run_plan.id, engine, "error", seconds, format!("{e:#}")),
+        Err(e) => ResultRow::new(&run_plan.id, engine, Status::Error, seconds, format!("{e:#}")),
     })
 }
 

@@ -1,4 +1,4 @@
-//! The cross-check: native against LAMMPS and LIGGGHTS on the same scenes.
+//! The cross-check: native against LAMMPS, LIGGGHTS and Yade on the same scenes.
 //! - [`exactness`]: trajectories from the same state against the one-ulp floor.
 //! - [`statistics`]: ensembles over seeds of profiles, energies and dissipation.
 //! - [`plan`]: what is compared: a suite file (`suites/`) or one scene.

@@ -10,14 +10,60 @@ use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// What became of a run, as its row records it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// It ran to its end.
+    Ok,
+    /// It went unstable (recorded where the sweep allows an unstable dt).
+    Unstable,
+    /// An engine's wall was passed where it is not the paper's.
+    Invalid,
+    /// The checks before the first step refused its scene.
+    Refused,
+    /// Anything else.
+    Error,
+}
+
+impl Status {
+    pub const ALL: [Status; 5] =
+        [Status::Ok, Status::Unstable, Status::Invalid, Status::Refused, Status::Error];
+
+    /// The word in results.csv.
+    pub fn word(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::Unstable => "unstable",
+            Status::Invalid => "invalid",
+            Status::Refused => "refused",
+            Status::Error => "error",
+        }
+    }
+
+    pub fn of_word(word: &str) -> Option<Status> {
+        Status::ALL.into_iter().find(|s| s.word() == word)
+    }
+
+    /// Whether the next run of the sweep runs it again: errors only, since the
+    /// others would come out the same.
+    pub fn is_retried(self) -> bool {
+        self == Status::Error
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str(self.word())
+    }
+}
+
 /// One row of results.csv.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct ResultRow {
     pub id: String,
     pub engine: String,
-    /// ok | unstable | invalid (an engine's wall was passed where it is not the
-    /// paper's) | error (errors are retried on resume, the others are not).
-    pub status: String,
+    pub status: Status,
     pub heaps: Option<f64>,
     pub wavelength: Option<f64>,
     pub contrast: Option<f64>,
@@ -52,14 +98,14 @@ impl ResultRow {
     pub(crate) fn new(
         id: &str,
         engine: Option<Engine>,
-        status: &str,
+        status: Status,
         seconds: f64,
         message: String,
     ) -> ResultRow {
         ResultRow {
             id: id.to_string(),
             engine: engine.map_or("native", Engine::name).to_string(),
-            status: status.to_string(),
+            status,
             heaps: None,
             wavelength: None,
             contrast: None,
@@ -104,7 +150,7 @@ pub const RESULTS: &str = "results.csv";
 pub(super) fn header(sweep: &Sweep) -> Vec<String> {
     let mut h: Vec<String> = sweep.columns.clone();
     let mut w = csv::WriterBuilder::new().has_headers(true).from_writer(Vec::new());
-    w.serialize(ResultRow::new("", None, "", 0.0, String::new())).expect("a row serialises");
+    w.serialize(ResultRow::new("", None, Status::Error, 0.0, String::new())).expect("a row serialises");
     let text = String::from_utf8(w.into_inner().expect("in memory")).expect("utf-8");
     h.extend(text.lines().next().unwrap_or_default().split(',').map(str::to_string));
     h
@@ -202,7 +248,7 @@ pub(super) fn read_rows(
 
 /// Whether a row records a failure that the next sweep retries (an error).
 pub(super) fn is_retried(sweep: &Sweep, fields: &[String]) -> bool {
-    !matches!(fields[sweep.columns.len() + 2].as_str(), "ok" | "unstable" | "invalid" | "refused")
+    Status::of_word(&fields[sweep.columns.len() + 2]).is_none_or(Status::is_retried)
 }
 
 /// Rows done in `out`: ok, unstable, invalid or refused, from the same scene as planned.
