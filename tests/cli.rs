@@ -477,3 +477,33 @@ fn results_take_the_umask_and_a_failed_write_to_stdout_is_an_error_not_a_panic()
         assert!(err.contains("cannot write to standard output") && !err.contains("panicked"), "{err}");
     }
 }
+
+/// The README's sample output is what the default run prints today: every line
+/// but the speed and the folder, which depend on the machine and the clock, and
+/// those two in their form.
+#[test]
+fn the_readme_shows_what_the_default_run_prints() {
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let block = readme
+        .split("<!-- default-run -->")
+        .nth(1)
+        .and_then(|b| b.split("<!-- /default-run -->").next())
+        .expect("README.md marks the default run's output");
+    let shown: Vec<&str> = block.lines().filter(|l| !l.is_empty() && !l.starts_with("```")).collect();
+    let dir = tempfile::tempdir().unwrap();
+    let o = vibrobed(&["run"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    let printed = String::from_utf8_lossy(&o.stdout).to_string();
+    let printed: Vec<&str> = printed.lines().collect();
+    assert_eq!(shown.len(), printed.len(), "README:\n{}\nprinted:\n{}", shown.join("\n"), printed.join("\n"));
+    for (s, p) in shown.iter().zip(&printed) {
+        for (prefix, form) in [("speed: ", " atom-steps/s on "), ("files: ", "runs/fig1-")] {
+            if s.starts_with(prefix) {
+                assert!(p.starts_with(prefix) && p.contains(form) && s.contains(form), "{s:?} against {p:?}");
+            }
+        }
+        if !s.starts_with("speed: ") && !s.starts_with("files: ") {
+            assert_eq!(s, p, "the README's line differs from the run's");
+        }
+    }
+}
