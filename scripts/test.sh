@@ -6,6 +6,17 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-engines.sh
+# The vector widths this machine has, named so that the lane tests fail rather
+# than pass untested should a width go missing from under them.
+if [ -z "${VIBROBED_TEST_LANES:-}" ] && [ -r /proc/cpuinfo ]; then
+  flags=$(grep -m1 '^flags' /proc/cpuinfo)
+  lanes=""
+  case " $flags " in *" avx2 "*) case " $flags " in *" fma "*) lanes="avx2" ;; esac ;; esac
+  case " $flags " in *" avx512f "*) case " $flags " in *" avx512vl "*) case " $flags " in *" avx512dq "*)
+    [ -n "$lanes" ] && lanes="$lanes avx512" ;; esac ;; esac ;; esac
+  export VIBROBED_TEST_LANES="$lanes"
+fi
+echo "vector lanes tested: scalar ${VIBROBED_TEST_LANES:-}"
 cargo test --release --locked --features engines
 cargo run --release --locked --quiet -- xcheck --suite quick --out runs/xcheck-quick --force \
     --junit runs/xcheck-quick/junit.xml --summary runs/xcheck-quick/SUMMARY.md

@@ -25,6 +25,10 @@ macro_rules! say {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = vibrobed::sim::force::check_lanes() {
+        eprintln!("error: {e}");
+        return ExitCode::FAILURE;
+    }
     if let Some(t) = cli.threads
         && let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(t as usize).build_global()
     {

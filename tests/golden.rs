@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::{text, vibrobed};
+use common::text;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -77,16 +77,28 @@ fn library_checksums(law: &str, frame: &str, threads: usize) -> [(String, String
     })
 }
 
-/// Each checked item of one run through the binary, by name.
-fn run_checksums(law: &str, frame: &str, threads: usize, dir: &Path) -> BTreeMap<String, String> {
-    let out = dir.join(format!("{law}-{frame}-{threads}"));
+/// Each checked file of one run through the binary, by name, with `env` set for it.
+fn file_checksums(
+    law: &str,
+    frame: &str,
+    threads: usize,
+    dir: &Path,
+    env: &[(&str, &str)],
+) -> BTreeMap<String, String> {
+    let tag: String = env.iter().map(|(_, v)| format!("-{v}")).collect();
+    let out = dir.join(format!("{law}-{frame}-{threads}{tag}"));
     let mut args = vec!["--threads".to_string(), threads.to_string(), "run".to_string()];
     for s in sets(law, frame) {
         args.extend(["--set".to_string(), s]);
     }
     args.extend(["--out".to_string(), out.display().to_string()]);
-    let o = vibrobed(&args.iter().map(String::as_str).collect::<Vec<_>>(), dir);
-    assert!(o.status.success(), "{law} {frame} {threads}: {}", text(&o));
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_vibrobed"))
+        .args(&args)
+        .envs(env.iter().copied())
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs");
+    assert!(o.status.success(), "{law} {frame} {threads} {env:?}: {}", text(&o));
     let mut sums = BTreeMap::new();
     for f in FILES {
         let bytes = std::fs::read(out.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
@@ -98,6 +110,12 @@ fn run_checksums(law: &str, frame: &str, threads: usize, dir: &Path) -> BTreeMap
         assert!(summary.remove(*field).is_some(), "summary.json lacks {field}");
     }
     sums.insert("summary.json".into(), sha(serde_json::to_string(&summary).unwrap().as_bytes()));
+    sums
+}
+
+/// Each checked item of one run: its files, and the library's checksums.
+fn run_checksums(law: &str, frame: &str, threads: usize, dir: &Path) -> BTreeMap<String, String> {
+    let mut sums = file_checksums(law, frame, threads, dir, &[]);
     sums.extend(library_checksums(law, frame, threads));
     sums
 }
@@ -160,4 +178,78 @@ fn the_golden_bits_do_not_depend_on_the_thread_count() {
         assert_eq!(sums.len(), 2, "{item:?}");
         assert_eq!(sums[0], sums[1], "{item:?}: one and two threads differ");
     }
+}
+
+/// The widths the lane test must cover: those `VIBROBED_TEST_LANES` names
+/// (CI names its machine's), else every width this processor has.
+#[cfg(target_arch = "x86_64")]
+fn widths_to_test() -> Vec<&'static str> {
+    use vibrobed::sim::force::Width;
+    let here = [("avx512", Width::Avx512), ("avx2", Width::Avx2)];
+    match std::env::var("VIBROBED_TEST_LANES") {
+        Ok(named) => named
+            .split([' ', ','])
+            .filter(|w| !w.is_empty())
+            .map(|w| {
+                let (name, width) = here
+                    .iter()
+                    .find(|(n, _)| *n == w)
+                    .unwrap_or_else(|| panic!("VIBROBED_TEST_LANES names {w:?}: expected avx2 or avx512"));
+                assert!(width.here(), "VIBROBED_TEST_LANES names {name}, which this processor lacks");
+                *name
+            })
+            .collect(),
+        Err(_) => here
+            .iter()
+            .filter(|(name, width)| {
+                let has = width.here();
+                if !has {
+                    eprintln!("this processor has no {name}: its lanes are not tested here");
+                }
+                has
+            })
+            .map(|(name, _)| *name)
+            .collect(),
+    }
+}
+
+/// A whole run in each width of vector lanes gives the bits of the scalar path,
+/// for every law, on one and two threads.
+#[cfg(target_arch = "x86_64")]
+#[test]
+fn every_width_of_vector_lanes_gives_the_bits_of_the_scalar_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let widths = widths_to_test();
+    println!("vector lanes tested: scalar, {}", widths.join(", "));
+    for (law, frame) in [("wca", "lab"), ("hooke", "container"), ("hertz", "container")] {
+        for threads in [1, 2] {
+            let scalar = file_checksums(law, frame, threads, dir.path(), &[("VIBROBED_LANES", "scalar")]);
+            for width in &widths {
+                let lanes = file_checksums(law, frame, threads, dir.path(), &[("VIBROBED_LANES", width)]);
+                assert_eq!(lanes, scalar, "{law} {frame}, {threads} threads: {width} against scalar");
+            }
+        }
+    }
+}
+
+/// A width the processor lacks, or no width at all, is refused by name.
+#[test]
+fn the_lanes_variable_refuses_what_it_cannot_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |value: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_vibrobed"))
+            .args(["scene"])
+            .env("VIBROBED_LANES", value)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let o = run("avx1024");
+    assert!(
+        !o.status.success()
+            && text(&o).contains("VIBROBED_LANES=\"avx1024\": expected scalar, avx2 or avx512"),
+        "{}",
+        text(&o)
+    );
+    assert!(run("scalar").status.success());
 }

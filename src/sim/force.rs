@@ -28,7 +28,7 @@ mod views;
 
 pub use drift::Drift;
 #[cfg(target_arch = "x86_64")]
-pub use lanes::Width;
+pub use lanes::{LANES_VAR, Width};
 use pairs::{Contacts, PairSum, Ring};
 use piece::PieceStep;
 pub use powers::{Fault, LANES, LedgerVelocities, PieceSums, PowerParts, Powers, StepSums};
@@ -204,8 +204,8 @@ impl<L: ContactLaw> ForceField<L> {
     }
 }
 
-/// The vector lanes the force pass runs: the widest the processor has, unless a
-/// test has chosen the path on its thread (`tests::PATH`).
+/// The vector lanes the force pass runs: the process's ([`Width::chosen`]),
+/// unless a unit test has chosen the path on its thread (`tests::PATH`).
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn vector_lanes() -> Option<lanes::Width> {
@@ -213,7 +213,21 @@ fn vector_lanes() -> Option<lanes::Width> {
     if let Some(path) = tests::PATH.get() {
         return path;
     }
-    lanes::Width::widest()
+    lanes::Width::chosen()
+}
+
+/// Whether `VIBROBED_LANES`, if set, names lanes this processor has (on a
+/// processor without vector lanes here, only `scalar`).
+pub fn check_lanes() -> Result<(), String> {
+    #[cfg(target_arch = "x86_64")]
+    return lanes::Width::from_env().map(drop);
+    #[cfg(not(target_arch = "x86_64"))]
+    match std::env::var("VIBROBED_LANES") {
+        Ok(name) if name != "scalar" => {
+            Err(format!("VIBROBED_LANES={name}: only scalar runs on this processor"))
+        }
+        _ => Ok(()),
+    }
 }
 
 /// The vector units the force pass runs its lanes on here, by name.

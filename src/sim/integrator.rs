@@ -431,7 +431,7 @@ impl Stepper {
     /// never fuses a multiply and an add on its own), so the bits are too.
     fn run(&self, shared: &Shared, steps: u64, m: &Member) -> BlockEnd {
         #[cfg(target_arch = "x86_64")]
-        match Width::widest() {
+        match Width::chosen() {
             // SAFETY: `Width::here` found every feature each of these is compiled for.
             Some(Width::Avx512) => return unsafe { self.run_avx512(shared, steps, m) },
             Some(Width::Avx2) => return unsafe { self.run_avx2(shared, steps, m) },

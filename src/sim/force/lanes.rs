@@ -40,10 +40,45 @@ pub enum Width {
     Avx2,
 }
 
+/// Names the lanes every force pass of a process runs (`scalar`, `avx2` or
+/// `avx512`), for tests that run a whole run on each path; unset, the widest
+/// the processor has. A width the processor lacks is an error, never a fallback.
+pub const LANES_VAR: &str = "VIBROBED_LANES";
+
 impl Width {
     /// The widest units this processor has, if it has either.
     pub fn widest() -> Option<Width> {
         [Width::Avx512, Width::Avx2].into_iter().find(|w| w.here())
+    }
+    /// The lanes this process runs: [`LANES_VAR`]'s, or the widest here; read once.
+    ///
+    /// # Panics
+    /// If [`LANES_VAR`] names no width, or one the processor lacks (the command
+    /// line checks it first, with [`Width::from_env`]).
+    pub fn chosen() -> Option<Width> {
+        static CHOSEN: std::sync::OnceLock<Option<Width>> = std::sync::OnceLock::new();
+        *CHOSEN.get_or_init(|| Width::from_env().unwrap_or_else(|e| panic!("{e}")))
+    }
+    /// What [`LANES_VAR`] asks for, checked against this processor.
+    pub fn from_env() -> Result<Option<Width>, String> {
+        match std::env::var(LANES_VAR) {
+            Err(_) => Ok(Width::widest()),
+            Ok(name) => Width::named(&name),
+        }
+    }
+    /// The lanes of a name [`LANES_VAR`] takes, where this processor has them.
+    pub fn named(name: &str) -> Result<Option<Width>, String> {
+        let width = match name {
+            "scalar" => return Ok(None),
+            "avx2" => Width::Avx2,
+            "avx512" => Width::Avx512,
+            other => return Err(format!("{LANES_VAR}={other:?}: expected scalar, avx2 or avx512")),
+        };
+        if width.here() {
+            Ok(Some(width))
+        } else {
+            Err(format!("{LANES_VAR}={name}: this processor has no {width:?} units"))
+        }
     }
     /// Whether this processor has these units, with every feature the steps
     /// around the kernels are compiled for (`Stepper::run` dispatches on this).

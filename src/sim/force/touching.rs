@@ -41,15 +41,13 @@ impl Out<'_> {
 #[inline(always)]
 pub fn touching(x: &[Vec2], i: &[u32], j: &[u32], range2: f64, out: Out) -> usize {
     assert!(i.len() == j.len() && out.len() >= i.len() + SLACK);
+    // The same lanes as the rest of the force pass (`Width::chosen`).
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512vl") {
-        // SAFETY: the processor has AVX-512F and VL, checked just now.
-        return unsafe { lanes::touching(x, i, j, range2, out) };
-    }
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the processor has AVX2, checked just now.
-        return unsafe { lanes::touching_avx2(x, i, j, range2, out) };
+    match super::vector_lanes() {
+        // SAFETY: `Width::here` found AVX-512F and VL (and more) for `Avx512`, AVX2 for `Avx2`.
+        Some(super::Width::Avx512) => return unsafe { lanes::touching(x, i, j, range2, out) },
+        Some(super::Width::Avx2) => return unsafe { lanes::touching_avx2(x, i, j, range2, out) },
+        None => {}
     }
     plain(x, i.iter().copied().zip(j.iter().copied()), range2, out)
 }

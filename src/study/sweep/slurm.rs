@@ -19,7 +19,10 @@ pub fn slurm_script(sweep: &Sweep, sweep_file: &Path, out: &Path, shards: Shard)
     let binary = std::env::current_exe().context("cannot find this vibrobed binary")?;
     let atom_steps: f64 = sweep.runs.iter().map(|r| r.scene.n as f64 * r.scene.steps as f64).sum();
     let cpus = 1;
-    let hours = atom_steps / shards.count as f64 / (1.5e7 * cpus as f64) / 3600.0;
+    let hours = atom_steps
+        / shards.count as f64
+        / (crate::scene::budget::ATOM_STEPS_PER_SECOND * cpus as f64)
+        / 3600.0;
     let context = serde_json::json!({
         "name": sweep.name,
         "runs": sweep.runs.len(),
