@@ -258,14 +258,20 @@ mod tests {
     }
 
     /// Every path this processor can take: the scalar one first, then each width
-    /// of lanes it has. It says which widths it cannot test.
+    /// of lanes it has. It says which widths it cannot test, and fails on one
+    /// that `VIBROBED_TEST_LANES` names (as scripts/test.sh does).
     #[cfg(target_arch = "x86_64")]
     fn paths() -> Vec<Option<lanes::Width>> {
+        let named = std::env::var("VIBROBED_TEST_LANES").unwrap_or_default();
         let mut paths = vec![None];
-        for width in [lanes::Width::Avx512, lanes::Width::Avx2] {
+        for (name, width) in [("avx512", lanes::Width::Avx512), ("avx2", lanes::Width::Avx2)] {
             if width.here() {
                 paths.push(Some(width));
             } else {
+                assert!(
+                    !named.split([' ', ',']).any(|w| w == name),
+                    "VIBROBED_TEST_LANES names {name}, absent here"
+                );
                 eprintln!("this processor has no {width:?}: its vector lanes are not tested here");
             }
         }
