@@ -15,6 +15,7 @@ const TEMPLATES: &[(&str, &str)] = &[
     ("paper/report.md", include_str!("../../templates/paper/report.md")),
     ("paper/fig1.md", include_str!("../../templates/paper/fig1.md")),
     ("paper/fig2.md", include_str!("../../templates/paper/fig2.md")),
+    ("paper/fixed_gamma.md", include_str!("../../templates/paper/fixed_gamma.md")),
     ("paper/fig2_lammps.md", include_str!("../../templates/paper/fig2_lammps.md")),
     ("paper/eq9.md", include_str!("../../templates/paper/eq9.md")),
     ("paper/fig3.md", include_str!("../../templates/paper/fig3.md")),

@@ -250,7 +250,8 @@ impl Reading {
     }
 }
 
-fn lambda_series(r: &Reading) -> Vec<Series> {
+/// Every case's points and fit, with the paper's lines drawn thin beside them.
+pub fn lambda_series(r: &Reading) -> Vec<Series> {
     let mut series = Vec::new();
     for (name, gamma, fit) in &r.fits {
         let colour = CASE_COLOURS[(*gamma as usize / 2).saturating_sub(1) % 3];

@@ -15,6 +15,7 @@ mod fig1;
 mod fig2;
 mod fig3;
 mod fit;
+mod fixed_gamma;
 mod nowave;
 mod onset;
 
@@ -49,6 +50,7 @@ const STAGES: &[Stage] = &[
     Stage::Sweep("null-gamma1"),
     Stage::Sweep("fig2-accel"),
     Stage::Sweep("fig2-amplitude"),
+    Stage::Sweep(fixed_gamma::FIXED),
     Stage::Onset("onset-nowave"),
     Stage::Sweep("nowave"),
     Stage::Onset(onset::FIG3_ONSETS[0]),
@@ -136,6 +138,7 @@ fn build(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
         fig3::near_section(sweeps, out, near.as_deref())?,
         fig1::section(out)?,
         fig2.text.clone(),
+        fixed_gamma::section(out)?,
         fig2::lammps_section(out)?,
         eq9::section(out, fig2.accel.as_ref())?,
         fig3::section(out, fig2.accel.as_ref())?,
