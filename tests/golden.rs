@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::text;
+use common::{text, vibrobed, vibrobed_with};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -92,12 +92,7 @@ fn file_checksums(
         args.extend(["--set".to_string(), s]);
     }
     args.extend(["--out".to_string(), out.display().to_string()]);
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_vibrobed"))
-        .args(&args)
-        .envs(env.iter().copied())
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs");
+    let o = vibrobed_with(&args.iter().map(String::as_str).collect::<Vec<_>>(), dir, env);
     assert!(o.status.success(), "{law} {frame} {threads} {env:?}: {}", text(&o));
     let mut sums = BTreeMap::new();
     for f in FILES {
@@ -236,20 +231,13 @@ fn every_width_of_vector_lanes_gives_the_bits_of_the_scalar_path() {
 #[test]
 fn the_lanes_variable_refuses_what_it_cannot_run() {
     let dir = tempfile::tempdir().unwrap();
-    let run = |value: &str| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_vibrobed"))
-            .args(["scene"])
-            .env("VIBROBED_LANES", value)
-            .current_dir(dir.path())
-            .output()
-            .unwrap()
-    };
-    let o = run("avx1024");
+    let o = vibrobed_with(&["scene"], dir.path(), &[("VIBROBED_LANES", "avx1024")]);
     assert!(
         !o.status.success()
             && text(&o).contains("VIBROBED_LANES=\"avx1024\": expected scalar, avx2 or avx512"),
         "{}",
         text(&o)
     );
-    assert!(run("scalar").status.success());
+    assert!(vibrobed_with(&["scene"], dir.path(), &[("VIBROBED_LANES", "scalar")]).status.success());
+    assert!(vibrobed(&["scene"], dir.path()).status.success());
 }
