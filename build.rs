@@ -16,7 +16,7 @@ fn main() {
     // A commit moves the index; an edit not yet staged moves only the file, so
     // the sources (and the files the binary embeds) are watched too, or a
     // dirty build would name a clean commit.
-    let embedded = ["src", "scenes", "lammps_inputs", "suites", "sweeps", "templates"];
+    let embedded = ["src", "scenes", "suites", "sweeps", "templates"];
     for watched in
         [".git/HEAD", ".git/index", "Cargo.toml", "Cargo.lock", "build.rs"].into_iter().chain(embedded)
     {

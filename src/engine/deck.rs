@@ -1,35 +1,17 @@
-//! Decks: the template `lammps_inputs/<engine>/bed.in` with the law's fragment
-//! and the frame's drive pasted in and every `{{value}}` taken from the scene, so
-//! it reads as ordinary LAMMPS input that runs by hand (`lmp -in in.bed`).
+//! Decks: the template `templates/decks/<engine>/` (rendered by `io::template`,
+//! as the reports are) with the law's fragment and the frame's drive pasted in
+//! and every `{{value}}` taken from the scene, so it reads as ordinary input that
+//! runs by hand (`lmp -in in.bed`).
 
 use super::Engine;
-use crate::io::{lammps_data, write_atomic};
+use crate::io::{lammps_data, template, write_atomic};
 use crate::physics::container::Frame;
-use crate::physics::law::{AtomStyle, engine_number};
+use crate::physics::law::{AtomStyle, ModelKind, engine_number};
 use crate::physics::state::State;
 use crate::scene::Scene;
 use crate::sim::integrator::SKIN;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
-
-/// The deck templates, embedded so that the binary writes decks anywhere.
-const TEMPLATES: &[(&str, &str)] = &[
-    ("lammps/bed.in", include_str!("../../lammps_inputs/lammps/bed.in")),
-    ("lammps/drive_lab.in", include_str!("../../lammps_inputs/lammps/drive_lab.in")),
-    ("lammps/drive_container.in", include_str!("../../lammps_inputs/lammps/drive_container.in")),
-    ("lammps/law_wca.in", include_str!("../../lammps_inputs/lammps/law_wca.in")),
-    ("lammps/law_granular.in", include_str!("../../lammps_inputs/lammps/law_granular.in")),
-    ("liggghts/bed.in", include_str!("../../lammps_inputs/liggghts/bed.in")),
-    ("yade/bed.py", include_str!("../../lammps_inputs/yade/bed.py")),
-];
-
-fn template(name: &str) -> &'static str {
-    TEMPLATES
-        .iter()
-        .find(|(n, _)| *n == name)
-        .map(|(_, t)| *t)
-        .expect("every fragment a law names is embedded")
-}
 
 /// What a deck runs and writes, beyond the scene itself.
 #[derive(Clone, Debug)]
@@ -60,23 +42,23 @@ impl DeckSettings {
     }
 }
 
-/// Fill `{{key}}` placeholders; every placeholder must be known.
-pub fn render(text: &str, values: &[(&str, String)]) -> Result<String, String> {
-    let mut out = String::with_capacity(text.len() + 256);
-    let mut rest = text;
-    while let Some(at) = rest.find("{{") {
-        out.push_str(&rest[..at]);
-        let end = rest[at..].find("}}").ok_or("unclosed {{ in a template")? + at;
-        let key = &rest[at + 2..end];
-        let v = values
-            .iter()
-            .find(|(k, _)| *k == key)
-            .ok_or_else(|| format!("the template needs {{{{{key}}}}}, which nothing provides"))?;
-        out.push_str(&v.1);
-        rest = &rest[end + 2..];
+/// The deck template of `engine` for `model` (under `templates/decks/`): for
+/// LAMMPS the law's fragment, pasted into `lammps/bed.in` with the frame's
+/// drive; for LIGGGHTS and Yade (hooke only) the whole deck.
+fn fragment(engine: Engine, model: ModelKind) -> &'static str {
+    match (engine, model) {
+        (Engine::Lammps, ModelKind::Wca) => "decks/lammps/law_wca.in",
+        (Engine::Lammps, _) => "decks/lammps/law_granular.in",
+        (Engine::Liggghts, _) => "decks/liggghts/bed.in",
+        (Engine::Yade, _) => "decks/yade/bed.py",
     }
-    out.push_str(rest);
-    Ok(out)
+}
+
+/// A deck template filled from `values` (`io::template`: a value nothing gives is an error).
+fn render(name: &str, values: &[(&str, String)]) -> anyhow::Result<String> {
+    let context: std::collections::BTreeMap<&str, &str> =
+        values.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    template::render(name, context)
 }
 
 /// Write `in.bed` and `bed.data` for the engine into `dir`; returns the deck's path.
@@ -145,25 +127,25 @@ pub fn write_deck(
         ("thermo_every", settings.thermo_every.to_string()),
     ];
     values.extend(law.values.iter().cloned());
+    let fragment = fragment(engine, scene.model);
     let deck = match engine {
         Engine::Lammps => {
             let drive = match scene.frame {
-                Frame::Lab => template("lammps/drive_lab.in"),
-                Frame::Container => template("lammps/drive_container.in"),
+                Frame::Lab => "decks/lammps/drive_lab.in",
+                Frame::Container => "decks/lammps/drive_container.in",
             };
-            values.push(("drive", render(drive, &values).map_err(anyhow::Error::msg)?));
-            values.push(("law", render(template(law.fragment), &values).map_err(anyhow::Error::msg)?));
-            render(template("lammps/bed.in"), &values)
+            values.push(("drive", render(drive, &values)?));
+            values.push(("law", render(fragment, &values)?));
+            render("decks/lammps/bed.in", &values)?
         }
-        Engine::Liggghts => render(template(law.fragment), &values),
+        Engine::Liggghts => render(fragment, &values)?,
         Engine::Yade => {
             let (python, module) = super::yade_python()?;
             values.push(("python", python));
             values.push(("yade_py", module));
-            render(template(law.fragment), &values)
+            render(fragment, &values)?
         }
-    }
-    .map_err(anyhow::Error::msg)?;
+    };
     let path = dir.join(engine.deck_file());
     write_atomic(&path, deck.as_bytes())?;
     Ok(path)
@@ -174,23 +156,20 @@ mod tests {
     use super::*;
 
     #[test]
-    fn render_fills_every_placeholder_or_says_which_is_missing() {
-        assert_eq!(render("a {{x}} b {{y}}", &[("x", "1".into()), ("y", "2".into())]).unwrap(), "a 1 b 2");
-        assert!(render("a {{z}}", &[("x", "1".into())]).unwrap_err().contains("{{z}}"));
+    fn a_deck_value_nothing_provides_is_an_error_naming_it() {
+        let e = render("decks/lammps/drive_lab.in", &[]).unwrap_err();
+        assert!(format!("{e:#}").contains("decks/lammps/drive_lab.in"), "{e:#}");
     }
 
     #[test]
-    fn every_fragment_a_law_names_is_embedded() {
-        use crate::physics::dissipation::Dissipation;
-        use crate::physics::law::{Model, ModelKind};
-        let d = Dissipation::new(2.0, 2.0);
-        for &kind in ModelKind::ALL {
-            let law = Model::new(kind, 1.0);
-            template(law.lammps(&d).unwrap().fragment);
-            if let Ok(l) = law.liggghts(&d) {
-                template(l.fragment);
+    fn every_engine_and_law_has_its_deck_template() {
+        for engine in Engine::ALL {
+            for &kind in ModelKind::ALL {
+                assert!(
+                    template::render(fragment(engine, kind), serde_json::json!({})).is_err(),
+                    "{engine:?} {kind:?}: a template that needs values"
+                );
             }
         }
-        assert!(Model::new(ModelKind::Wca, 1.0).liggghts(&d).is_err());
     }
 }

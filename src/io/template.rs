@@ -37,6 +37,13 @@ const TEMPLATES: &[(&str, &str)] = &[
     ("xcheck/summary.md", include_str!("../../templates/xcheck/summary.md")),
     ("convergence/report.md", include_str!("../../templates/convergence/report.md")),
     ("slurm/sweep.sh", include_str!("../../templates/slurm/sweep.sh")),
+    ("decks/lammps/bed.in", include_str!("../../templates/decks/lammps/bed.in")),
+    ("decks/lammps/drive_lab.in", include_str!("../../templates/decks/lammps/drive_lab.in")),
+    ("decks/lammps/drive_container.in", include_str!("../../templates/decks/lammps/drive_container.in")),
+    ("decks/lammps/law_wca.in", include_str!("../../templates/decks/lammps/law_wca.in")),
+    ("decks/lammps/law_granular.in", include_str!("../../templates/decks/lammps/law_granular.in")),
+    ("decks/liggghts/bed.in", include_str!("../../templates/decks/liggghts/bed.in")),
+    ("decks/yade/bed.py", include_str!("../../templates/decks/yade/bed.py")),
 ];
 
 fn environment() -> &'static Environment<'static> {

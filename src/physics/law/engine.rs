@@ -1,5 +1,5 @@
-//! What a law tells a reference engine: the deck fragment that runs it, the data
-//! style, and the values the fragment needs.
+//! What a law tells a reference engine: its data style, whether the engine's
+//! walls can move, and the values the engine's deck needs.
 
 use crate::physics::M;
 use crate::physics::dissipation::{Dissipation, LimitDamping};
@@ -13,11 +13,10 @@ pub enum AtomStyle {
     Sphere,
 }
 
-/// How a reference engine runs a contact law: the template fragment of the deck
-/// (in `lammps_inputs/`), its data style, and the values the fragment needs.
+/// How a reference engine runs a contact law: its data style, its walls, and
+/// the values the deck needs (which deck, `engine::deck` decides).
 #[derive(Clone, Debug, PartialEq)]
 pub struct EngineLaw {
-    pub fragment: &'static str,
     pub atom_style: AtomStyle,
     /// Whether the engine's walls can move as A sin(2 pi t); if not, the deck
     /// needs the container frame.
@@ -69,7 +68,6 @@ pub(super) fn granular(
     };
     let n = engine_number;
     Ok(EngineLaw {
-        fragment: "lammps/law_granular.in",
         atom_style: AtomStyle::Sphere,
         moving_walls: false,
         walls_hold_to: Some(GRANULAR_PLANE),

@@ -46,7 +46,6 @@ impl ContactLaw for Hooke {
     fn liggghts(&self, d: &Dissipation) -> EngineLaw {
         let n = engine_number;
         EngineLaw {
-            fragment: "liggghts/bed.in",
             atom_style: AtomStyle::Sphere,
             moving_walls: false,
             walls_hold_to: Some(GRANULAR_PLANE),
@@ -65,7 +64,6 @@ impl ContactLaw for Hooke {
     fn yade(&self, d: &Dissipation) -> EngineLaw {
         let n = engine_number;
         EngineLaw {
-            fragment: "yade/bed.py",
             atom_style: AtomStyle::Sphere,
             moving_walls: true,
             walls_hold_to: Some(GRANULAR_PLANE),

@@ -51,7 +51,6 @@ impl ContactLaw for Wca {
     fn lammps(&self, d: &Dissipation) -> Result<EngineLaw, String> {
         let n = engine_number;
         Ok(EngineLaw {
-            fragment: "lammps/law_wca.in",
             atom_style: AtomStyle::Atomic,
             moving_walls: true,
             walls_hold_to: None,
