@@ -177,11 +177,11 @@ fn execute(command: Command) -> anyhow::Result<()> {
             failed("run(s) failed (run the sweep again to retry them)", &o.errors)?;
         }
         Command::Onset { file, out, jobs } => {
-            let onset = vibrobed::study::onset::Onset::load(&file)?;
+            let onset = vibrobed::study::onset_search::Onset::load(&file)?;
             let out = out.unwrap_or_else(|| PathBuf::from("runs").join(format!("onset-{}", onset.name)));
             let opts = SweepOptions { progress, ..SweepOptions::new(out, jobs.count()) };
             on_interrupt_checkpoint()?;
-            let o = vibrobed::study::onset::run_onset(&onset, &opts)?;
+            let o = vibrobed::study::onset_search::run_onset(&onset, &opts)?;
             for b in &o.brackets {
                 say!("{b}");
             }

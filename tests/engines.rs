@@ -17,7 +17,7 @@ use vibrobed::sim::integrator::SKIN;
 use vibrobed::xcheck::exactness::{compare, compare_scenes};
 use vibrobed::xcheck::plan::Plan;
 use vibrobed::xcheck::suite::run_suite;
-use vibrobed::xcheck::{native_run, statistics};
+use vibrobed::xcheck::{ensembles, native_run};
 
 fn scene(sets: &[&str]) -> Scene {
     let mut all = vec!["n=300".to_string(), "width=40".to_string(), "cycles=1".to_string()];
@@ -296,7 +296,7 @@ fn the_container_work_from_the_momentum_balance_matches_the_native_ledger() {
             },
         )
         .unwrap();
-        let observed = statistics::observe(&sc, &run).unwrap().dissipated_per_cycle;
+        let observed = ensembles::observe(&sc, &run).unwrap().dissipated_per_cycle;
         let mut sim = vibrobed::sim::integrator::Simulation::new(sc.setup(), &lab).unwrap();
         for _ in 0..sc.steps_per_cycle {
             sim.step().unwrap();

@@ -22,7 +22,7 @@ mod onset;
 use crate::io::template;
 use crate::io::write_atomic;
 use crate::observe::statistics::Estimate;
-use crate::study::onset::{Onset, run_onset};
+use crate::study::onset_search::{Onset, run_onset};
 use crate::study::sweep::{RESULTS, Status, Sweep, SweepOptions, SweepResult, read_results, run_sweep};
 use anyhow::{Context, bail};
 use serde::Serialize;

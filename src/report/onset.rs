@@ -6,7 +6,7 @@ use super::fig2::{CASE_COLOURS, PAPER_FITS, PAPER_UNSTABLE_I, Reading, against_p
 use super::{G, GAMMA, case_name, read_rows, render, wave_length, write_csv};
 use crate::io::plot::{self, Series};
 use crate::observe::surface::Detector;
-use crate::study::onset::{Bracket, Onset, plot_onsets};
+use crate::study::onset_search::{Bracket, Onset, plot_onsets};
 use crate::study::sweep::{Status, Sweep, SweepResult};
 use serde::Serialize;
 use serde_json::json;

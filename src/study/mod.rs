@@ -3,5 +3,5 @@
 
 pub mod bench;
 pub mod convergence;
-pub mod onset;
+pub mod onset_search;
 pub mod sweep;

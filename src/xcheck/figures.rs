@@ -1,8 +1,8 @@
 //! The cross-check's figures: trajectory distances against their floors, and
 //! density profiles of two ensembles.
 
+use super::ensembles::Ensemble;
 use super::exactness::Exactness;
-use super::statistics::Ensemble;
 use crate::io::plot::{WIDTH_PX, palette, ready};
 use plotters::prelude::*;
 

@@ -8,10 +8,10 @@
 //! Native runs are turned into the same [`EngineRun`] an engine leaves (dumped
 //! frames, a thermo table), so every observable is computed by one piece of code.
 
+pub mod ensembles;
 pub mod exactness;
 pub mod figures;
 pub mod plan;
-pub mod statistics;
 pub mod suite;
 
 use crate::engine::deck::DeckSettings;

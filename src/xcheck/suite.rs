@@ -1,11 +1,11 @@
 //! The quick and full cross-check suites: which scenes, which engines, which
 //! verdicts, and the report (Markdown beside the CSV behind every number and figure).
 
+use super::ensembles::{self, RunObservables};
 use super::exactness;
 use super::figures::{density_overlay, difference_curves};
 use super::plan::{Metric, Plan};
 use super::run_code;
-use super::statistics::{self, RunObservables};
 use crate::engine::deck::DeckSettings;
 use crate::engine::{Engine, EngineRun};
 use crate::io::template;
@@ -268,8 +268,8 @@ pub fn run_suite(plan: &Plan, out: &Path) -> anyhow::Result<Outcome> {
             if case.metrics.contains(&Metric::Density) {
                 let bins = height_bins(&native.0, &theirs.0);
                 let (a, b) = (
-                    statistics::ensemble(&native.0, &native.1, bins),
-                    statistics::ensemble(&theirs.0, &theirs.1, bins),
+                    ensembles::ensemble(&native.0, &native.1, bins),
+                    ensembles::ensemble(&theirs.0, &theirs.1, bins),
                 );
                 let name = format!("density-{}-{}.svg", i + 1, engine.slug());
                 std::fs::write(
@@ -525,7 +525,7 @@ fn ensemble_runs(
 ) -> anyhow::Result<(Vec<RunObservables>, Vec<f64>)> {
     let settings =
         DeckSettings { steps: sc.steps, skin: SKIN, dump_every: 125, thermo_every: 25, sort_atoms: true };
-    let cooling_scene = statistics::free_cooling_scene(sc);
+    let cooling_scene = ensembles::free_cooling_scene(sc);
     let cooling_settings = DeckSettings {
         steps: cooling_scene.steps,
         skin: SKIN,
@@ -542,14 +542,14 @@ fn ensemble_runs(
             let lab = initial_state(&s)?;
             let seed_dir = dir.join(format!("{name}-seed{seed}"));
             let run = run_code(engine, &s, &lab, &settings, &seed_dir.join("driven"))?;
-            let obs = statistics::observe(&s, &run)?;
+            let obs = ensembles::observe(&s, &run)?;
             if !cooling {
                 return Ok((obs, None));
             }
-            let start = statistics::free_cooling_start(&s, &run)?;
+            let start = ensembles::free_cooling_start(&s, &run)?;
             let cool =
                 run_code(engine, &cooling_scene, &start, &cooling_settings, &seed_dir.join("cooling"))?;
-            Ok((obs, Some(statistics::free_cooling_loss(&cooling_scene, &cool)?)))
+            Ok((obs, Some(ensembles::free_cooling_loss(&cooling_scene, &cool)?)))
         })
         .collect::<anyhow::Result<_>>()?;
     let (obs, losses): (Vec<_>, Vec<_>) = results.into_iter().unzip();
@@ -565,11 +565,11 @@ fn comparisons(
 ) -> Vec<Comparison> {
     let bins = height_bins(&native.0, &theirs.0);
     let (a, b) =
-        (statistics::ensemble(&native.0, &native.1, bins), statistics::ensemble(&theirs.0, &theirs.1, bins));
+        (ensembles::ensemble(&native.0, &native.1, bins), ensembles::ensemble(&theirs.0, &theirs.1, bins));
     metrics
         .iter()
         .map(|m| match m {
-            Metric::Density => statistics::compare_density(&native.0, &theirs.0, bins, alpha),
+            Metric::Density => ensembles::compare_density(&native.0, &theirs.0, bins, alpha),
             Metric::KineticEnergy => {
                 compare("kinetic energy per disc, per phase", a.kinetic.clone(), b.kinetic.clone(), alpha)
             }
