@@ -178,13 +178,13 @@ fn drive(
         // Between two observed steps the simulation runs uninterrupted (and fuses
         // each step's kick and drift into the last pass).
         // ... in stretches of about a second, so that an interrupt is seen soon.
-        if let Err(e) = sim.advance(p.obs.ahead(sim.step).min(stretch)) {
+        if let Err(e) = sim.advance(p.obs.ahead(sim.step, scene.steps - sim.step).min(stretch)) {
             bar.abandon();
             return Err(unstable(claim, scene, &sim, &p.obs.thermo, e));
         }
         let step = sim.step;
         bar.set_position(step);
-        p.obs.write(&sim);
+        p.obs.sample(&sim);
         p.obs.flush_if_large(work)?;
         let interrupted = interrupt::requested();
         if step < scene.steps
@@ -205,7 +205,7 @@ fn drive(
     }
     bar.finish_and_clear();
     let seconds = before + started.elapsed().as_secs_f64();
-    p.obs.flush(work)?;
+    p.obs.finish(work)?;
     let obs = &p.obs;
     let (budget_rel, dissipated_per_cycle) = obs.thermo.budget(&sim);
     let waves_absent = waves_absent(scene);
@@ -357,9 +357,6 @@ fn write_outputs(
     obs: &Observers,
     summary: &Summary,
 ) -> anyhow::Result<()> {
-    write(out, "thermo.csv", &obs.thermo.csv()?)?;
-    write(out, "density.csv", &obs.density.profile.to_csv())?;
-    write(out, "surface.csv", &obs.surface.csv())?;
     let mut fin = String::new();
     dump_state(&mut fin, sim, scene.output.frame, scene.width);
     write(out, "final.lammpstrj", &fin)?;

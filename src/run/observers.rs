@@ -1,12 +1,11 @@
-//! What a run samples along the way, as observers (after lumol's outputs): each
-//! says at which steps it looks at the state, looks, and writes its files once
-//! the run is over. The run advances without a pause from one step that some
-//! observer is due at to the next, so unobserved steps run fused.
+//! What a run samples along the way, as observers (`sim::observer`, after
+//! lumol's outputs): each says at which steps it looks at the state, looks
+//! (`sample`), and writes its files once the run is over (`finish`).
 //!
 //! Observers are plain data (serde), so a checkpoint carries them bit for bit.
 
 use crate::Vec2;
-use crate::io::{dump, plot};
+use crate::io::{dump, plot, write_atomic};
 use crate::observe::density::DensityProfile;
 use crate::observe::surface::{self, WaveReading};
 use crate::physics::M;
@@ -15,36 +14,22 @@ use crate::physics::state::{Snapshot, State};
 use crate::scene::Scene;
 use crate::sim::integrator::Simulation;
 use crate::sim::ledger::{Energies, Ledger, budget_error};
+use crate::sim::observer::{self, Every, Observer};
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::Path;
 
-/// Something a run samples.
-pub trait Observer {
-    /// Whether it looks at the state left by step `step` (> 0).
-    fn due(&self, step: u64) -> bool;
-    /// Look at the state, after a step it is due at.
-    fn write(&mut self, sim: &Simulation);
+/// An observer of a run, which writes what it saw into the run's folder when
+/// the run is over.
+pub trait Output: Observer {
+    fn finish(&mut self, dir: &Path) -> anyhow::Result<()>;
 }
 
-/// Steps `from + k every` for k >= 0, after step `after`.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
-pub struct Every {
-    pub every: u64,
-    pub from: u64,
-    /// Only steps strictly after this one.
-    pub after: Option<u64>,
-}
-
-impl Every {
-    fn due(&self, step: u64) -> bool {
-        self.every > 0
-            && step >= self.from
-            && (step - self.from).is_multiple_of(self.every)
-            && self.after.is_none_or(|a| step > a)
-    }
+fn write(dir: &Path, name: &str, contents: &str) -> anyhow::Result<()> {
+    write_atomic(&dir.join(name), contents.as_bytes())
+        .with_context(|| format!("cannot write {}", dir.join(name).display()))
 }
 
 /// rho(y, phase) and the kinetic energy per disc, every `density_every` steps
@@ -58,11 +43,17 @@ pub struct Density {
     pub kinetic: (f64, f64, u64),
 }
 
+impl Output for Density {
+    fn finish(&mut self, dir: &Path) -> anyhow::Result<()> {
+        write(dir, "density.csv", &self.profile.to_csv())
+    }
+}
+
 impl Observer for Density {
     fn due(&self, step: u64) -> bool {
         self.at.due(step)
     }
-    fn write(&mut self, sim: &Simulation) {
+    fn sample(&mut self, sim: &Simulation) {
         self.profile.sample(sim.time(), &sim.x, sim.walls().bottom);
         let (lab, relative) = kinetic_per_disc(sim);
         self.kinetic = (self.kinetic.0 + lab, self.kinetic.1 + relative, self.kinetic.2 + 1);
@@ -98,11 +89,17 @@ pub struct Surface {
     pub profiles: Vec<Vec<Vec<f64>>>,
 }
 
+impl Output for Surface {
+    fn finish(&mut self, dir: &Path) -> anyhow::Result<()> {
+        write(dir, "surface.csv", &self.csv())
+    }
+}
+
 impl Observer for Surface {
     fn due(&self, step: u64) -> bool {
         self.at.due(step)
     }
-    fn write(&mut self, sim: &Simulation) {
+    fn sample(&mut self, sim: &Simulation) {
         let profile = self.at.profile(&sim.x, sim.walls().bottom);
         self.profiles[self.at.phase_of(sim.step)].push(profile);
     }
@@ -214,11 +211,17 @@ impl Thermo {
     }
 }
 
+impl Output for Thermo {
+    fn finish(&mut self, dir: &Path) -> anyhow::Result<()> {
+        write(dir, "thermo.csv", &self.csv()?)
+    }
+}
+
 impl Observer for Thermo {
     fn due(&self, step: u64) -> bool {
         step.is_multiple_of(self.spc) || step == self.last_step
     }
-    fn write(&mut self, sim: &Simulation) {
+    fn sample(&mut self, sim: &Simulation) {
         let e = sim.energies();
         self.rows.push(thermo_row(sim, &self.last_energies, &e, &sim.ledger.since(&self.last_ledger)));
         self.last_energies = e;
@@ -269,11 +272,17 @@ pub struct Dump {
 /// Pending dump text beyond which it goes to its file between checkpoints.
 const PENDING_LIMIT: usize = 1 << 24;
 
+impl Output for Dump {
+    fn finish(&mut self, dir: &Path) -> anyhow::Result<()> {
+        self.flush(dir)
+    }
+}
+
 impl Observer for Dump {
     fn due(&self, step: u64) -> bool {
         self.at.due(step)
     }
-    fn write(&mut self, sim: &Simulation) {
+    fn sample(&mut self, sim: &Simulation) {
         dump_state(&mut self.pending, sim, self.frame, self.width);
     }
 }
@@ -377,30 +386,33 @@ impl Observers {
             surface: Surface::new(scene.surface_sampling()),
         };
         if o.dump_every > 0 {
-            obs.trajectory.write(sim);
+            obs.trajectory.sample(sim);
         }
         obs
     }
 
-    fn all(&mut self) -> [&mut dyn Observer; 5] {
+    fn all(&mut self) -> [&mut dyn Output; 5] {
         [&mut self.density, &mut self.trajectory, &mut self.snapshots, &mut self.thermo, &mut self.surface]
     }
 
-    /// Steps from `step` to the next one any observer is due at.
-    pub fn ahead(&mut self, step: u64) -> u64 {
-        let all = self.all();
-        (1..)
-            .find(|k| all.iter().any(|o| o.due(step + k)))
-            .expect("the thermo observer is due at the last step")
+    /// Steps from `step` to the next one any observer is due at, at most
+    /// `limit` (the thermo observer is due at the run's last step).
+    pub fn ahead(&mut self, step: u64, limit: u64) -> u64 {
+        observer::ahead(&self.all().map(|o| o as &mut dyn Observer), step, limit)
     }
 
     /// Every observer due at the simulation's step looks at it.
-    pub fn write(&mut self, sim: &Simulation) {
+    pub fn sample(&mut self, sim: &Simulation) {
+        observer::sample_due(&mut self.all().map(|o| o as &mut dyn Observer), sim);
+    }
+
+    /// Each observer's files into `dir`: thermo.csv, density.csv, surface.csv,
+    /// and the dumps' frames not yet on disk.
+    pub fn finish(&mut self, dir: &Path) -> anyhow::Result<()> {
         for o in self.all() {
-            if o.due(sim.step) {
-                o.write(sim);
-            }
+            o.finish(dir)?;
         }
+        Ok(())
     }
 
     /// Append the dumps' pending frames to their files in `dir`.

@@ -6,4 +6,5 @@ pub mod force;
 pub mod integrator;
 pub mod ledger;
 pub mod neighbour;
+pub mod observer;
 pub mod team;
