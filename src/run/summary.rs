@@ -39,7 +39,7 @@ pub struct Summary {
     /// Threads that share the steps (at most two).
     pub threads: usize,
     /// Share of the steps both of them ran (the rest ran on one while the
-    /// second core was slower, see `team::Pace`).
+    /// second core was slower, see `sim::pace::Pace`).
     pub steps_on_both_threads: f64,
     pub version: String,
     pub git_commit: String,

@@ -21,7 +21,9 @@ use crate::sim::force::{
 };
 use crate::sim::ledger::{Energies, Ledger};
 use crate::sim::neighbour::{GridTooLarge, NeighbourList, PIECES, Positions, permute};
-use crate::sim::team::{Disjoint, Member, Pace, Phased, Team};
+use crate::sim::pace::Pace;
+use crate::sim::shared::{Disjoint, Phased};
+use crate::sim::team::{Member, Team};
 
 /// Verlet skin, in d. Particles move ~0.01 d per step at the paper's speeds, so
 /// the list lasts tens of steps.

@@ -7,4 +7,6 @@ pub mod integrator;
 pub mod ledger;
 pub mod neighbour;
 pub mod observer;
+pub mod pace;
+pub mod shared;
 pub mod team;

@@ -6,7 +6,8 @@
 //! build: then no pair can have closed in by more than the skin.
 
 use crate::Vec2;
-use crate::sim::team::{Disjoint, Member, Phased, Team};
+use crate::sim::shared::{Disjoint, Phased};
+use crate::sim::team::{Member, Team};
 
 mod grid;
 pub mod piece;

@@ -63,8 +63,8 @@ pub fn time_native(
         let mut sim = Simulation::new(scene.setup(), lab)?;
         sim.profile = Some(Timings::default());
         // Both threads on every block: this measures what two threads do (a run
-        // drops to one while the second core is busy elsewhere, see `team::Pace`).
-        sim.pace = crate::sim::team::Pace::pinned();
+        // drops to one while the second core is busy elsewhere, see `sim::pace::Pace`).
+        sim.pace = crate::sim::pace::Pace::pinned();
         let block = block.clamp(1, steps.max(1));
         let t = Instant::now();
         for _ in 0..steps / block {
@@ -171,7 +171,7 @@ struct SideBySide {
     /// Per round, each row's rate.
     rounds: Vec<Vec<f64>>,
     /// Per round, the share of the two-thread run's steps that both threads ran:
-    /// the rest ran on one, where `team::Pace` found the second core slower.
+    /// the rest ran on one, where `sim::pace::Pace` found the second core slower.
     run_on_both: Vec<f64>,
 }
 

@@ -7,7 +7,8 @@ use super::{Fault, ParticleForce, StepSums};
 use crate::Vec2;
 use crate::sim::neighbour::NeighbourList;
 use crate::sim::neighbour::PIECES;
-use crate::sim::team::{Disjoint, Member};
+use crate::sim::shared::Disjoint;
+use crate::sim::team::Member;
 
 /// Working memory of a step, kept between steps.
 #[derive(Default)]
