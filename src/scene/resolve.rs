@@ -330,12 +330,12 @@ fn output(
     }
     let p = output_key(layers, "phase_bins", |o| o.phase_bins)?;
     let phase_bins = in_range(p.source, "output.phase_bins", p.value, 1, 1000)?;
-    let every = output_key(layers, "density_every", |o| o.density_every)?;
-    let density_every = if every.from_default {
-        every.value.min(steps_per_cycle)
-    } else {
-        in_range(every.source, "output.density_every", every.value, 1, steps_per_cycle)?
-    };
+    let density_every = fitted(
+        output_key(layers, "density_every", |o| o.density_every)?,
+        "density_every",
+        1,
+        steps_per_cycle,
+    )?;
     let s = output_key(layers, "surface_bin", |o| o.surface_bin)?;
     let surface_bin = positive(s.source, "output.surface_bin", s.value)?;
     let columns = width / surface_bin;
@@ -362,12 +362,12 @@ fn output(
         "surface_phases",
         steps_per_cycle,
     )?;
-    let c = output_key(layers, "snapshot_cycles", |o| o.snapshot_cycles)?;
-    let snapshot_cycles = if c.from_default {
-        c.value.min(cycles_total)
-    } else {
-        in_range(c.source, "output.snapshot_cycles", c.value, 0, cycles_total)?
-    };
+    let snapshot_cycles = fitted(
+        output_key(layers, "snapshot_cycles", |o| o.snapshot_cycles)?,
+        "snapshot_cycles",
+        0,
+        cycles_total,
+    )?;
     let snapshots_per_cycle = per_cycle(
         output_key(layers, "snapshots_per_cycle", |o| o.snapshots_per_cycle)?,
         "snapshots_per_cycle",
@@ -388,6 +388,15 @@ fn output(
         dump_every,
         frame,
     })
+}
+
+/// An output count in lo..=hi; the default scene's shrinks to hi instead.
+fn fitted(p: Picked<u64>, key: &str, lo: u64, hi: u64) -> Result<u64, SceneError> {
+    if p.from_default {
+        Ok(p.value.min(hi))
+    } else {
+        in_range(p.source, &format!("output.{key}"), p.value, lo, hi)
+    }
 }
 
 /// Samples per cycle (1 to 64), which must divide the cycle's steps; the
