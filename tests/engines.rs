@@ -470,3 +470,40 @@ fn a_yade_deck_opens_no_socket() {
     assert!(child.wait().unwrap().success());
     assert!(looked > 3, "the run ended before it was looked at ({looked} times)");
 }
+
+/// A `nan` in an engine's dump, end to end: LAMMPS runs the deck and its one-ulp
+/// twin, `nan` is written over one coordinate of the last frame of the dump on
+/// disk, and the dump read back through the reader and the comparison the
+/// cross-check uses fails exactness, where the same dump undoctored passes; the
+/// harness's engine run refuses such a dump by name.
+#[test]
+fn a_nan_written_into_an_engine_dump_fails_exactness_and_the_engine_run() {
+    use vibrobed::engine::{first_not_finite, read_run};
+    use vibrobed::xcheck::exactness::{of_frames, one_ulp_moved};
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scene(&["model=hooke", "k=2e4", "frame=container", "gamma_n=3", "gamma_s=1"]);
+    let lab = equilibrated(&sc, 3).unwrap();
+    let settings =
+        DeckSettings { steps: 500, skin: SKIN, dump_every: 100, thermo_every: 100, sort_atoms: true };
+    let (engine_dir, twin_dir) = (dir.path().join("engine"), dir.path().join("twin"));
+    let run = run_engine(Engine::Lammps, &sc, &lab, &settings, &engine_dir).unwrap();
+    let twin =
+        run_engine(Engine::Lammps, &sc, &one_ulp_moved(&lab, sc.range()), &settings, &twin_dir).unwrap();
+    let native = native_run(&sc, &lab, &settings).unwrap().frames;
+    let right = of_frames(Engine::Lammps, &sc, &native, &run.frames, &twin.frames).unwrap();
+    assert!(right.worst_floor_ratio() <= 1.0, "{right:?}");
+
+    let dump = engine_dir.join("traj.dump");
+    let text = std::fs::read_to_string(&dump).unwrap();
+    let last = text.trim_end().lines().last().unwrap().to_string();
+    let mut fields: Vec<&str> = last.split_whitespace().collect();
+    fields[1] = "nan";
+    let doctored_line = fields.join(" ");
+    std::fs::write(&dump, text.replacen(&last, &doctored_line, 1)).unwrap();
+    let doctored = read_run(&engine_dir).unwrap();
+    let wrong = of_frames(Engine::Lammps, &sc, &native, &doctored.frames, &twin.frames).unwrap();
+    assert!(wrong.worst_floor_ratio() > 1.0 && wrong.last().is_nan(), "a nan passed: {wrong:?}");
+    let id: u64 = fields[0].parse().unwrap();
+    assert_eq!(first_not_finite(&doctored), Some((id, 500)));
+    assert_eq!(first_not_finite(&run), None);
+}

@@ -420,6 +420,13 @@ pub fn run_engine(
     let deck = write_deck(engine, scene, lab, settings, dir)?;
     run_deck(engine, &deck)?;
     let run = read_run(dir)?;
+    if let Some((id, step)) = first_not_finite(&run) {
+        bail!(
+            "{} wrote a position or velocity that is not a finite number (disc {id} at step {step}): \
+             the run has failed",
+            engine.name()
+        );
+    }
     let setup = scene.setup();
     if let Some(depth) = engine.law(&setup).map_err(anyhow::Error::msg)?.walls_hold_to
         && let Some(e) = walls_left_behind(engine, &setup, depth, &run)
@@ -427,6 +434,16 @@ pub fn run_engine(
         return Err(e.into());
     }
     Ok(run)
+}
+
+/// The first disc (id, step) whose position or velocity in a frame is not a
+/// finite number: the dump reader takes `nan` and `inf` as written, and no
+/// check after this one may see them as small numbers.
+pub fn first_not_finite(run: &EngineRun) -> Option<(u64, u64)> {
+    let finite = |v: &crate::Vec2| v.x.is_finite() && v.y.is_finite();
+    run.frames.iter().find_map(|f| {
+        (0..f.id.len()).find(|&i| !finite(&f.x[i]) || !finite(&f.v[i])).map(|i| (f.id[i], f.step))
+    })
 }
 
 /// An engine run in which a disc passed the depth where the engine's wall stops
@@ -462,6 +479,7 @@ pub fn walls_left_behind(
         let walls = setup.walls_at(f.step as f64 * setup.dt);
         f.id.iter().zip(&f.x).find_map(|(&id, &x)| {
             let (wall, distance) = walls.closest(x);
+            // A distance that is not a number is `first_not_finite`'s to refuse.
             (distance < depth)
                 .then(|| (format!("disc {id}"), f.step, distance, format!("the {}", wall.name())))
         })

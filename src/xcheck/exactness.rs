@@ -11,7 +11,7 @@ use crate::engine::deck::DeckSettings;
 use crate::engine::{Engine, run_engine};
 use crate::observe::distance::max_distance;
 use crate::physics::container::Frame;
-use crate::physics::state::State;
+use crate::physics::state::{Snapshot, State};
 use crate::scene::Scene;
 use crate::sim::integrator::SKIN;
 use crate::sim::neighbour::NeighbourList;
@@ -118,13 +118,27 @@ pub fn compare_scenes(
     )
     .with_context(|| format!("{} one-ulp run", engine.name()))?;
     let native = super::native_run(scene, lab, &settings)?.frames;
-    if native.len() != reference.frames.len() || moved.frames.len() != reference.frames.len() {
-        bail!("{} dumped {} frames, the native run {}", engine.name(), reference.frames.len(), native.len());
-    }
     // The engine's first frame must be the deck's initial state, bit for bit.
     let start = scene.container().shift(lab, Frame::Lab, scene.frame, 0.0);
-    if reference.frames[0].x != start.x || reference.frames[0].v != start.v {
+    if reference.frames.first().is_none_or(|f| f.x != start.x || f.v != start.v) {
         bail!("{} did not read the initial state exactly", engine.name());
+    }
+    of_frames(engine, scene, &native, &reference.frames, &moved.frames)
+}
+
+/// The distances of the native frames from the engine's, and of the engine's
+/// from its one-ulp run's, frame by frame. A position that is not a finite
+/// number makes its frame's distance NaN (see [`max_distance`]), which no
+/// verdict passes.
+pub fn of_frames(
+    engine: Engine,
+    scene: &Scene,
+    native: &[Snapshot],
+    reference: &[Snapshot],
+    moved: &[Snapshot],
+) -> anyhow::Result<Exactness> {
+    if native.len() != reference.len() || moved.len() != reference.len() {
+        bail!("{} dumped {} frames, the native run {}", engine.name(), reference.len(), native.len());
     }
     let mut out = Exactness {
         engine: engine.name().to_string(),
@@ -134,7 +148,7 @@ pub fn compare_scenes(
         native_vs_engine: Vec::new(),
         floor: Vec::new(),
     };
-    for ((n, e), m) in native.iter().zip(&reference.frames).zip(&moved.frames) {
+    for ((n, e), m) in native.iter().zip(reference).zip(moved) {
         if n.step != e.step {
             bail!("step mismatch: native {} vs {} {}", n.step, engine.name(), e.step);
         }
