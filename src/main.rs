@@ -155,7 +155,9 @@ fn execute(command: Command) -> anyhow::Result<()> {
             if let Some(count) = slurm {
                 let path = vibrobed::study::sweep::write_slurm_script(&plan, &sweep, &out, count as usize)?;
                 let runs = plan.runs.len();
-                say!("{}: {runs} runs in {count} shards; submit with: sbatch {}", plan.name, path.display());
+                let shown = path.to_string_lossy();
+                let quoted = shlex::try_quote(&shown).unwrap_or(shown.clone());
+                say!("{}: {runs} runs in {count} shards; submit with: sbatch {quoted}", plan.name);
                 return Ok(());
             }
             if only_plan {

@@ -346,7 +346,7 @@ fn every_cli_error_path_says_what_is_wrong_without_panicking() {
         (&["run", "--set", "steps_per_cycle=100", "--out", "r"], 1, "--allow-unstable-dt"),
         (&["scene", "--set", "width=-1"], 1, "`width`: must be > 0"),
         (&["run", "--set", "width=1e308", "--out", "w"], 1, "`width`: must be at most"),
-        (&["run", "--set", "name=../../escape"], 1, "`name`: must be 1 to 100 letters"),
+        (&["run", "--set", "name=../../escape"], 1, "`name`: must be 1 to 100 ASCII letters"),
         (&["run", "--set", "gamma_n=1e12", "--out", "g"], 1, "the largest a scene allows, is not stable"),
         (&["run", "--set", "steps_per_cycle=10", "--out", "s10"], 1, "`steps_per_cycle` = 10 gives dt"),
         (&["xcheck", "--out", "a-file"], 1, "exists and is not a folder"),

@@ -467,3 +467,81 @@ fn observables_without_meaning_are_absent_not_numbers() {
     assert!(driven["waves_absent"].is_null() && driven["wave"]["heaps"].as_f64().is_some_and(f64::is_finite));
     assert!(driven["budget_error_rel"].as_f64().is_some_and(|b| b < 1e-2));
 }
+
+/// A sweep's run id names its folder under `OUT/runs/`: a value with `..` and
+/// slashes (issue 35, finding A) once made the run's folder claim replace a
+/// directory outside OUT. Now the id is one component, the run lands under
+/// OUT/runs/, and nothing outside OUT changes.
+#[test]
+fn a_sweep_value_with_dots_and_slashes_stays_inside_its_output_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = dir.path();
+    let sweep_dir = t.join("a/b/c");
+    std::fs::create_dir_all(sweep_dir.join("sub")).unwrap();
+    std::fs::create_dir_all(t.join("data")).unwrap();
+    let scene = vibrobed::scene::Scene::load(None, &["n=40".into(), "width=15".into()]).unwrap();
+    let state = vibrobed::scene::initial::initial_state(&scene).unwrap();
+    let data = vibrobed::io::lammps_data::render(&state, (0.0, 15.0), (-2.0, 40.0), "test");
+    std::fs::write(t.join("data/x.data"), data).unwrap();
+    // What the run's folder path resolved to before: T/p/data/x.data.
+    std::fs::create_dir_all(t.join("p/data/x.data")).unwrap();
+    std::fs::write(t.join("p/data/x.data/precious.txt"), "keep me").unwrap();
+    std::fs::write(
+        sweep_dir.join("sweep.toml"),
+        "name = \"escape\"\n[set]\nwidth = 15.0\nsteps = 10\n[[axis]]\nkeys = [\"initial.lammps_data\"]\n\
+         values = [\"sub/../../../../data/x.data\"]\n",
+    )
+    .unwrap();
+    let o = vibrobed(&["sweep", "a/b/c/sweep.toml", "--out", "p/q/out", "--jobs", "1"], t);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(std::fs::read_to_string(t.join("p/data/x.data/precious.txt")).unwrap(), "keep me");
+    let runs: Vec<_> =
+        std::fs::read_dir(t.join("p/q/out/runs")).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(runs.len(), 1, "{runs:?}");
+    let id = runs[0].to_string_lossy().to_string();
+    assert!(!id.contains('/') && id.starts_with("initial.lammps_data=sub%2F..%2F"), "{id}");
+    assert!(t.join("p/q/out/runs").join(&id).join("summary.json").is_file());
+}
+
+/// A sweep's name becomes a folder and a Slurm job name (finding C): one that
+/// is not one plain path component is refused before anything is written, by
+/// file and key, and no script is written for it.
+#[test]
+fn a_sweep_name_that_is_not_one_plain_component_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    for (k, name) in ["a/../../../../escaped", "x\\ntouch PWNED\\n#", ".hidden", "émigré"].iter().enumerate()
+    {
+        let file = format!("s{k}.toml");
+        std::fs::write(
+            dir.path().join(&file),
+            format!("name = \"{name}\"\n[set]\nn = 10\nwidth = 10.0\nsteps = 10\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1]\n"),
+        )
+        .unwrap();
+        for extra in [&[][..], &["--slurm", "2"][..]] {
+            let mut args = vec!["sweep", file.as_str(), "--out", "o"];
+            args.extend(extra);
+            let o = vibrobed(&args, dir.path());
+            let says = text(&o);
+            assert!(
+                !o.status.success() && says.contains(&file) && says.contains("`name`"),
+                "{name:?}: {says}"
+            );
+            assert!(!dir.path().join("o").exists() && !dir.path().join("PWNED").exists(), "{name:?} wrote");
+        }
+    }
+    assert!(!dir.path().parent().unwrap().join("escaped").exists());
+}
+
+/// The printed submit command works as printed for a folder with a space in it.
+#[test]
+fn the_slurm_submit_line_quotes_its_path() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("s.toml"),
+        "name = \"ok\"\n[set]\nn = 10\nwidth = 10.0\nsteps = 10\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1]\n",
+    )
+    .unwrap();
+    let o = vibrobed(&["sweep", "s.toml", "--out", "with space", "--slurm", "2"], dir.path());
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("submit with: sbatch 'with space/sweep.slurm'"), "{}", text(&o));
+}

@@ -9,6 +9,8 @@ pub mod budget;
 pub mod initial;
 mod layer;
 mod resolve;
+
+pub use resolve::plain_name;
 pub mod stability;
 
 pub(crate) use layer::insert_dotted;

@@ -132,15 +132,21 @@ impl Scene {
 /// The name becomes a folder under runs/: one plain path component.
 fn name(layers: &[Layer]) -> Result<String, SceneError> {
     let (name, src) = require(layers, "name", |r| r.name.clone())?;
+    plain_name(&name).map_err(|m| err(src, "name", m))?;
+    Ok(name)
+}
+
+/// Whether a name (of a scene or a sweep) is one plain path component, safe in
+/// a folder's name and a script: 1 to 100 ASCII letters, digits or `. _ - + =`,
+/// not starting with a dot.
+pub fn plain_name(name: &str) -> Result<(), String> {
     let plain = |c: char| c.is_ascii_alphanumeric() || "._-+=".contains(c);
     if name.is_empty() || name.len() > 100 || name.starts_with('.') || !name.chars().all(plain) {
-        return Err(err(
-            src,
-            "name",
-            format!("must be 1 to 100 letters, digits or . _ - + = and not start with a dot (got {name:?})"),
+        return Err(format!(
+            "must be 1 to 100 ASCII letters, digits or . _ - + = and not start with a dot (got {name:?})"
         ));
     }
-    Ok(name)
+    Ok(())
 }
 
 /// The law, the container's width and gravity, the dissipation, the seed and the frame.

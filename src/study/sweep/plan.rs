@@ -4,7 +4,7 @@
 use crate::engine::Engine;
 use crate::physics::container::OMEGA;
 use crate::scene::budget::Budget;
-use crate::scene::{Layer, Scene, SceneError, insert_dotted};
+use crate::scene::{Layer, Scene, SceneError, insert_dotted, plain_name};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
@@ -109,6 +109,8 @@ impl Sweep {
     pub(crate) fn from_raw(file: &str, base: &Path, raw: RawSweep) -> Result<Sweep, SceneError> {
         let file = file.to_string();
         let base = base.to_path_buf();
+        // The name becomes a folder (runs/sweep-NAME) and a Slurm job name.
+        plain_name(&raw.name).map_err(|m| SceneError::new(&file, "name", m))?;
         let engine = match raw.engine.as_deref() {
             None | Some("native") => None,
             Some(slug) => Some(Engine::from_slug(slug).ok_or_else(|| {
@@ -224,7 +226,7 @@ impl Sweep {
                 labels.push(shown.clone());
                 id.push(format!("{}={shown}", axis.keys.join("+")));
             }
-            let id = if id.is_empty() { "single".to_string() } else { id.join("_") };
+            let id = if id.is_empty() { "single".to_string() } else { run_id(&id.join("_")) };
             let point = Layer::from_table(&format!("{file} {id}"), &base, table)?;
             let mut all = layers.clone();
             all.push(point);
@@ -244,6 +246,30 @@ impl Sweep {
         }
         Ok(Sweep { name: raw.name, engine, allow_unstable_dt: raw.allow_unstable_dt, columns, runs })
     }
+}
+
+/// Longest run id kept as written; a longer one is shortened to a digest.
+const MAX_ID: usize = 160;
+
+/// A run's id as one safe path component (it names the run's folder under
+/// `OUT/runs/`): the `key=value` pairs as written where every character is a
+/// plain one (letters, digits, `. _ - + =`), any other byte as `%XX`, and an id
+/// longer than [`MAX_ID`] as its first characters and a SHA-256 prefix. The
+/// ids of plain values, every sweep's so far, are unchanged.
+pub(super) fn run_id(pairs: &str) -> String {
+    use sha2::Digest;
+    let plain = |b: u8| b.is_ascii_alphanumeric() || b"._-+=".contains(&b);
+    let mut id: String =
+        pairs.bytes().map(|b| if plain(b) { (b as char).to_string() } else { format!("%{b:02X}") }).collect();
+    if id.starts_with('.') {
+        id.replace_range(..1, "%2E");
+    }
+    if id.len() > MAX_ID {
+        let digest: String =
+            sha2::Sha256::digest(pairs.as_bytes()).iter().take(8).map(|b| format!("{b:02x}")).collect();
+        id = format!("{}-{digest}", &id[..MAX_ID - 17]);
+    }
+    id
 }
 
 /// Whether two axis values set the same (1 and 1.0 do).
