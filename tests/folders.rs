@@ -545,3 +545,33 @@ fn the_slurm_submit_line_quotes_its_path() {
     assert!(o.status.success(), "{}", text(&o));
     assert!(text(&o).contains("submit with: sbatch 'with space/sweep.slurm'"), "{}", text(&o));
 }
+
+/// A sweep whose standard output is closed after its first line (`| head -n 1`,
+/// finding D) records every run and does not panic; the closed output is
+/// reported as an error at the end, not as a crash.
+#[test]
+fn a_closed_standard_output_stops_the_lines_not_the_recording() {
+    use std::io::BufRead;
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("s.toml"),
+        "name = \"pipe\"\n[set]\nn = 300\nwidth = 20.0\nsteps = 50000\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1, 2, 3, 4]\n",
+    )
+    .unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vibrobed"))
+        .args(["sweep", "s.toml", "--out", "o", "--jobs", "1"])
+        .current_dir(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap()).read_line(&mut first).unwrap();
+    assert!(first.contains("pipe seed=1"), "{first}");
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    let rows = rows_without_times(&dir.path().join("o/results.csv"));
+    assert_eq!(rows.len(), 1 + 4, "the header and a row a run: {rows:?}\n{err}");
+    assert!(!out.status.success() && err.contains("cannot write to standard output"), "{err}");
+}

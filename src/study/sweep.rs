@@ -133,6 +133,7 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
             });
         }
         drop(tx);
+        let mut printing = true;
         for (i, row) in rx {
             let run = pending[i];
             let Some(row) = row else {
@@ -155,7 +156,15 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
             let line =
                 format!("{} {}: {} heaps {heaps}, {:.1} s", sweep.name, run.id, row.status, row.wall_seconds);
             // A hidden bar swallows its lines; logs still get one line per run.
-            if opts.progress { bar.println(line) } else { println!("{line}") }
+            // A closed or full standard output stops the lines, never the
+            // recording: every run still gets its row (the command's last line
+            // then reports the failed write).
+            if opts.progress {
+                bar.println(line)
+            } else if printing {
+                use std::io::Write as _;
+                printing = writeln!(std::io::stdout(), "{line}").is_ok();
+            }
         }
         Ok(())
     })?;
