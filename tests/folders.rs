@@ -575,3 +575,37 @@ fn a_closed_standard_output_stops_the_lines_not_the_recording() {
     assert_eq!(rows.len(), 1 + 4, "the header and a row a run: {rows:?}\n{err}");
     assert!(!out.status.success() && err.contains("cannot write to standard output"), "{err}");
 }
+
+/// `--checkpoint-every` beyond any run's length means never (finding L): the old
+/// product of cycles and steps wrapped round, 2^62 + 1 cycles to one cycle, and
+/// the run checkpointed every cycle. An interrupt still saves one.
+#[test]
+fn a_checkpoint_interval_beyond_the_run_never_checkpoints_but_an_interrupt_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let child = spawn(
+        &[
+            "run",
+            "--set",
+            "cycles=2000",
+            "--set",
+            "n=300",
+            "--set",
+            "width=20",
+            "--checkpoint-every",
+            "4611686018427387905",
+            "--out",
+            "cx",
+        ],
+        dir.path(),
+    );
+    let partial = dir.path().join(".cx.partial");
+    wait_until("the run's folder", || partial.join("scene.toml").exists());
+    std::thread::sleep(Duration::from_millis(1500));
+    assert!(
+        !partial.join("checkpoint.bin").exists(),
+        "a checkpoint after 1.5 s of a run that asked for none"
+    );
+    signal(&child, "TERM");
+    let out = child.wait_with_output().unwrap();
+    assert!(!out.status.success() && partial.join("checkpoint.bin").exists(), "{}", text(&out));
+}

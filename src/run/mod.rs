@@ -161,7 +161,8 @@ fn drive(
 ) -> anyhow::Result<Summary> {
     let work = claim.dir();
     let spc = scene.steps_per_cycle;
-    let checkpoint_every = opts.checkpoint_cycles * spc;
+    // More cycles than a run can have means never, not a product that wraps round.
+    let checkpoint_every = opts.checkpoint_cycles.saturating_mul(spc);
 
     let bar = if opts.progress {
         indicatif::ProgressBar::new(scene.steps)
