@@ -609,3 +609,25 @@ fn a_checkpoint_interval_beyond_the_run_never_checkpoints_but_an_interrupt_does(
     let out = child.wait_with_output().unwrap();
     assert!(!out.status.success() && partial.join("checkpoint.bin").exists(), "{}", text(&out));
 }
+
+/// A folder a run cannot rename its results onto (`.`, `..`, `/`: finding I) is
+/// refused before the run, not after it with the results stranded beside it.
+#[test]
+fn an_output_folder_without_a_name_of_its_own_is_refused_before_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let inner = dir.path().join("inner");
+    std::fs::create_dir(&inner).unwrap();
+    for out in [".", "..", "/"] {
+        let t0 = Instant::now();
+        let o = vibrobed(&["run", "--set", "cycles=1000", "--out", out], &inner);
+        assert!(
+            !o.status.success() && text(&o).contains("must end in a name of its own"),
+            "{out}: {}",
+            text(&o)
+        );
+        assert!(t0.elapsed() < Duration::from_secs(10), "{out}: refused only after {:?}", t0.elapsed());
+    }
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(left, ["inner"]);
+    assert_eq!(std::fs::read_dir(&inner).unwrap().count(), 0);
+}

@@ -61,6 +61,7 @@ impl Claim {
     /// For a new run: `out` must hold no results unless `force`, and an
     /// interrupted run waiting there is discarded only when forced.
     pub fn fresh(out: &Path, force: bool) -> anyhow::Result<Claim> {
+        named(out)?;
         if out.exists() && !out.is_dir() {
             bail!("{} exists and is not a folder", out.display());
         }
@@ -119,6 +120,7 @@ impl Claim {
     }
 
     fn take(out: &Path) -> anyhow::Result<Claim> {
+        named(out)?;
         let work = partial_of(out);
         let lock_path = work.join(LOCK);
         // A run that finishes renames its working folder away; a lock taken on
@@ -190,4 +192,15 @@ impl Claim {
         }
         Ok(self.out)
     }
+}
+/// A run publishes by renaming its working folder to `out`, which needs a last
+/// component to rename onto: `.`, `..` and `/` are refused before any work.
+fn named(out: &Path) -> anyhow::Result<()> {
+    if !matches!(out.components().next_back(), Some(std::path::Component::Normal(_))) {
+        bail!(
+            "{}: a run's folder must end in a name of its own (not `.`, `..` or `/`): choose another --out",
+            out.display()
+        );
+    }
+    Ok(())
 }
