@@ -79,8 +79,17 @@ fn execute(command: Command) -> anyhow::Result<()> {
                     if budget.seconds() > 60.0 {
                         eprintln!("estimate: {}", budget.describe());
                     }
-                    let out = out.unwrap_or_else(|| default_out_dir(&scene));
-                    (vibrobed::run::run(&scene, &opts(out.clone(), force))?, out)
+                    let defaulted = out.is_none();
+                    let out = match out {
+                        Some(out) => out,
+                        None => default_out_dir(&scene)?,
+                    };
+                    let summary = vibrobed::run::run(&scene, &opts(out.clone(), force));
+                    if summary.is_err() && defaulted {
+                        // The folder made for it, if the run left it empty.
+                        let _ = std::fs::remove_dir(&out);
+                    }
+                    (summary?, out)
                 }
             };
             say!("{summary}");

@@ -631,3 +631,27 @@ fn an_output_folder_without_a_name_of_its_own_is_refused_before_the_run() {
     assert_eq!(left, ["inner"]);
     assert_eq!(std::fs::read_dir(&inner).unwrap().count(), 0);
 }
+
+/// Two runs started in the same second without `--out` (finding H) each get a
+/// folder of their own under runs/, and both finish.
+#[test]
+fn two_runs_without_out_in_the_same_second_get_a_folder_each() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = ["run", "--set", "cycles=2", "--set", "n=100", "--set", "width=20"];
+    let (a, b) = (spawn(&args, dir.path()), spawn(&args, dir.path()));
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    assert!(a.status.success() && b.status.success(), "{}\n{}", text(&a), text(&b));
+    let mut folders: Vec<String> = std::fs::read_dir(dir.path().join("runs"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    folders.sort();
+    assert_eq!(folders.len(), 2, "{folders:?}");
+    for f in &folders {
+        assert!(dir.path().join("runs").join(f).join("summary.json").is_file(), "{f}");
+    }
+    // A run refused before it starts leaves no empty folder behind.
+    let o = vibrobed(&["run", "--set", "steps_per_cycle=10"], dir.path());
+    assert!(!o.status.success(), "{}", text(&o));
+    assert_eq!(std::fs::read_dir(dir.path().join("runs")).unwrap().count(), 2);
+}

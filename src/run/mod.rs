@@ -73,17 +73,25 @@ impl RunOptions {
     }
 }
 
-/// A new folder under `runs/` named after the scene and the time.
-pub fn default_out_dir(scene: &Scene) -> PathBuf {
+/// A new folder under `runs/` named after the scene and the time, made here so
+/// that two runs started in the same second each get their own (the second
+/// takes `-2`, and so on).
+pub fn default_out_dir(scene: &Scene) -> anyhow::Result<PathBuf> {
     let stamp = chrono::Local::now().format("%Y%m%d-%H%M%S");
     let base = PathBuf::from("runs").join(format!("{}-{stamp}", scene.name));
-    let mut out = base.clone();
-    let mut k = 1;
-    while out.exists() {
-        k += 1;
-        out = PathBuf::from(format!("{}-{k}", base.display()));
+    std::fs::create_dir_all("runs").context("cannot create runs/")?;
+    for k in 1..=1000 {
+        let out = if k == 1 { base.clone() } else { PathBuf::from(format!("{}-{k}", base.display())) };
+        match std::fs::create_dir(&out) {
+            Ok(()) => return Ok(out),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e).with_context(|| format!("cannot create {}", out.display())),
+        }
     }
-    out
+    bail!(
+        "{}: a thousand runs of this scene started in this second; name a folder with --out",
+        base.display()
+    )
 }
 
 fn write(out: &Path, name: &str, contents: &str) -> anyhow::Result<()> {
