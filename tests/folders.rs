@@ -178,7 +178,7 @@ fn a_damaged_checkpoint_is_named_as_damage() {
     // hand-made file) is refused, not resumed into NaN.
     write(&good);
     let work = d.join(".cut.partial");
-    let mut p = vibrobed::run::checkpoint::Progress::load(&work).unwrap();
+    let mut p = vibrobed::run::checkpoint::Progress::load(&work, u64::MAX).unwrap();
     let scene = vibrobed::scene::Scene::load(Some(&work.join("scene.toml")), &[]).unwrap();
     let mut sim = vibrobed::sim::integrator::Simulation::resume(scene.setup(), p.sim.clone()).unwrap();
     sim.step = scene.steps + 10;
@@ -654,4 +654,33 @@ fn two_runs_without_out_in_the_same_second_get_a_folder_each() {
     let o = vibrobed(&["run", "--set", "steps_per_cycle=10"], dir.path());
     assert!(!o.status.success(), "{}", text(&o));
     assert_eq!(std::fs::read_dir(dir.path().join("runs")).unwrap().count(), 2);
+}
+
+/// Every file read has a bound (finding F): a results.csv that is /dev/zero, and
+/// a sparse checkpoint of 3 GB, are refused in a moment, not read until memory
+/// runs out.
+#[test]
+fn an_endless_results_file_or_a_huge_checkpoint_is_refused_unread() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("s.toml"),
+        "name = \"big\"\n[set]\nn = 10\nwidth = 10.0\nsteps = 10\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1]\n",
+    )
+    .unwrap();
+    std::fs::create_dir(dir.path().join("o")).unwrap();
+    std::os::unix::fs::symlink("/dev/zero", dir.path().join("o/results.csv")).unwrap();
+    let t0 = Instant::now();
+    let o = vibrobed(&["sweep", "s.toml", "--out", "o", "--plan"], dir.path());
+    assert!(!o.status.success() && text(&o).contains("larger than"), "{}", text(&o));
+    assert!(t0.elapsed() < Duration::from_secs(20), "{:?}", t0.elapsed());
+
+    // An interrupted run, its checkpoint then made a sparse 3 GB file.
+    let out = cut_run(dir.path(), "INT");
+    assert!(!out.status.success(), "{}", text(&out));
+    let checkpoint = dir.path().join(".cut.partial/checkpoint.bin");
+    std::fs::OpenOptions::new().write(true).open(&checkpoint).unwrap().set_len(3 << 30).unwrap();
+    let t0 = Instant::now();
+    let o = vibrobed(&["run", "--resume", "cut"], dir.path());
+    assert!(!o.status.success() && text(&o).contains("larger than"), "{}", text(&o));
+    assert!(t0.elapsed() < Duration::from_secs(20), "{:?}", t0.elapsed());
 }

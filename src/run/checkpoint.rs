@@ -51,11 +51,21 @@ impl Progress {
         write_atomic(&path, &bytes).with_context(|| format!("cannot write {}", path.display()))
     }
 
-    /// The checkpoint in `dir`, checked against its own header.
-    pub fn load(dir: &Path) -> anyhow::Result<Progress> {
+    /// The checkpoint in `dir`, checked against its own header; one of more than
+    /// `limit` bytes is refused unread (a sparse or endless file is not read).
+    pub fn load(dir: &Path, limit: u64) -> anyhow::Result<Progress> {
+        use std::io::Read;
         let path = dir.join(CHECKPOINT);
-        let bytes = std::fs::read(&path)
+        let mut bytes = Vec::new();
+        std::fs::File::open(&path)
+            .and_then(|f| f.take(limit + 1).read_to_end(&mut bytes))
             .with_context(|| format!("{}: no checkpoint to resume from", path.display()))?;
+        if bytes.len() as u64 > limit {
+            bail!(
+                "{}: larger than the {limit} bytes this scene's checkpoint can hold: not a checkpoint of it",
+                path.display()
+            );
+        }
         decode(&bytes).with_context(|| format!("{}", path.display()))
     }
 }

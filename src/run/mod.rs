@@ -131,13 +131,16 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
 pub fn resume(dir: &Path, opts: &RunOptions) -> anyhow::Result<Summary> {
     let claim = Claim::resume(dir)?;
     let work = claim.dir();
-    let progress = Progress::load(work)?;
     let path = work.join(CHECKPOINT);
     let scene_file = work.join("scene.toml");
     if !scene_file.is_file() {
         bail!("{}: missing: a run folder keeps its scene beside its checkpoint", scene_file.display());
     }
     let scene = Scene::load(Some(&scene_file), &[])?;
+    // A checkpoint holds what the run holds in memory: twice the estimate, and
+    // a little more, is as large as one can be.
+    let limit = 2.0 * Budget::of(&scene).bytes + 16.0 * (1 << 20) as f64;
+    let progress = Progress::load(work, limit as u64)?;
     if scene.to_toml() != progress.scene {
         bail!("{}: the checkpoint belongs to another scene than {}", path.display(), scene_file.display());
     }

@@ -121,8 +121,8 @@ impl ResultRow {
             kinetic_per_disc: None,
             kinetic_per_disc_relative: None,
             wall_seconds: seconds,
-            // One line per row, for readers that split on lines.
-            message: message.replace('\n', "; "),
+            // One line per row, for readers that split on lines, and bounded.
+            message: cut(&message.replace('\n', "; "), MAX_MESSAGE),
             scene_sha256: String::new(),
         }
     }
@@ -144,8 +144,24 @@ impl ResultRow {
     }
 }
 
+/// `text` cut to at most `max` bytes, at a character boundary.
+fn cut(text: &str, max: usize) -> String {
+    let mut end = text.len().min(max);
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    text[..end].to_string()
+}
+
 /// The rows of a results file, keyed by the axes' labels as extra columns.
 pub const RESULTS: &str = "results.csv";
+
+/// A row's message is cut to this many bytes.
+const MAX_MESSAGE: usize = 4096;
+/// A results file larger than this is not one a sweep wrote (its most runs, with
+/// a message of [`MAX_MESSAGE`] each, come to under half of it); it is refused
+/// unread (a device such as /dev/zero would never end).
+const MAX_RESULTS_BYTES: u64 = 1 << 30;
 
 pub(super) fn header(sweep: &Sweep) -> Vec<String> {
     let mut h: Vec<String> = sweep.columns.clone();
@@ -184,7 +200,8 @@ pub(super) fn read_rows(
         return Ok(Vec::new());
     }
     let head = header(sweep);
-    let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = crate::io::read_bounded(&path, MAX_RESULTS_BYTES)
+        .with_context(|| format!("cannot read {}", path.display()))?;
     // Every row is written with its newline: a last line without one was torn.
     let whole = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
     let mut reader = csv::ReaderBuilder::new().flexible(true).from_reader(whole.as_bytes());
@@ -279,7 +296,8 @@ impl SweepResult {
 /// The rows of `path` (a sweep's results.csv, whatever its axes), in file order;
 /// a torn last line is left out.
 pub fn read_results(path: &Path) -> anyhow::Result<Vec<SweepResult>> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let text = crate::io::read_bounded(path, MAX_RESULTS_BYTES)
+        .with_context(|| format!("cannot read {}", path.display()))?;
     let whole = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
     let mut reader = csv::ReaderBuilder::new().from_reader(whole.as_bytes());
     let head = reader.headers()?.clone();
