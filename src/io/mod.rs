@@ -28,7 +28,7 @@ pub const MAX_DATA_FILE: u64 = MAX_N * 256;
 pub fn read_bounded(path: &Path, limit: u64) -> std::io::Result<String> {
     use std::io::Read;
     let mut text = String::new();
-    std::fs::File::open(path)?.take(limit + 1).read_to_string(&mut text)?;
+    std::fs::File::open(path)?.take(limit.saturating_add(1)).read_to_string(&mut text)?;
     if text.len() as u64 > limit {
         return Err(std::io::Error::new(
             std::io::ErrorKind::InvalidData,

@@ -58,7 +58,7 @@ impl Progress {
         let path = dir.join(CHECKPOINT);
         let mut bytes = Vec::new();
         std::fs::File::open(&path)
-            .and_then(|f| f.take(limit + 1).read_to_end(&mut bytes))
+            .and_then(|f| f.take(limit.saturating_add(1)).read_to_end(&mut bytes))
             .with_context(|| format!("{}: no checkpoint to resume from", path.display()))?;
         if bytes.len() as u64 > limit {
             bail!(
