@@ -99,6 +99,8 @@ fn execute(command: Command) -> anyhow::Result<()> {
             let scene = scene.load()?;
             vibrobed::io::refuse_overwrite(&out, &Engine::DECK_FILES, "a deck", force)?;
             let state = vibrobed::scene::initial::initial_state(&scene)?;
+            engine.can_run(&scene).map_err(anyhow::Error::msg)?;
+            vibrobed::engine::deck::clear_decks(&out)?;
             let deck = write_deck(engine, &scene, &state, &DeckSettings::for_scene(&scene), &out)?;
             say!(
                 "wrote {} and {}; run it with: {} (in {})",

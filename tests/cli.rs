@@ -421,6 +421,19 @@ fn an_onset_search_writes_its_brackets_and_resumes_without_running_again() {
         .unwrap();
     let o = vibrobed(&["onset", "bad.toml"], dir.path());
     assert!(!o.status.success() && text(&o).contains("onset.resolution"), "{}", text(&o));
+    // Probes closer than the grid keeps them apart would merge into one (finding M).
+    for (k, (from, to)) in
+        [("resolution = 0.4", "resolution = 1e-10"), ("scan = [0.8, 1.6]", "scan = [0.8, 0.8000000001]")]
+            .iter()
+            .enumerate()
+    {
+        let file = format!("fine{k}.toml");
+        std::fs::write(dir.path().join(&file), onset.replace(from, to)).unwrap();
+        let o = vibrobed(&["onset", &file, "--out", "fine"], dir.path());
+        let key = if k == 0 { "onset.resolution" } else { "onset.scan" };
+        assert!(!o.status.success() && text(&o).contains(key), "{to}: {}", text(&o));
+        assert!(!dir.path().join("fine").exists(), "{to}: ran");
+    }
     std::fs::write(dir.path().join("plain.toml"), "name = \"p\"\n").unwrap();
     let o = vibrobed(&["onset", "plain.toml"], dir.path());
     assert!(!o.status.success() && text(&o).contains("[onset]"), "{}", text(&o));

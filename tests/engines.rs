@@ -507,3 +507,49 @@ fn a_nan_written_into_an_engine_dump_fails_exactness_and_the_engine_run() {
     assert_eq!(first_not_finite(&doctored), Some((id, 500)));
     assert_eq!(first_not_finite(&run), None);
 }
+
+/// `deck --force` with another engine replaces the old deck whole (finding N):
+/// no LAMMPS input is left beside a Yade script; a deck refused for its scene
+/// removes nothing.
+#[test]
+fn a_forced_deck_of_another_engine_leaves_no_old_deck_beside_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_vibrobed"))
+            .args(args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let hooke = [
+        "--set",
+        "model=hooke",
+        "--set",
+        "k=2e4",
+        "--set",
+        "frame=container",
+        "--set",
+        "n=50",
+        "--set",
+        "width=20",
+    ];
+    let o = run(&[&["deck", "--engine", "lammps", "--out", "d"], &hooke[..]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let refused = run(&["deck", "--engine", "yade", "--out", "d", "--force"]);
+    assert!(
+        !refused.status.success() && dir.path().join("d/in.bed").is_file(),
+        "a refused deck removed the old one"
+    );
+    let o = run(&[
+        &["deck", "--engine", "yade", "--out", "d", "--force", "--set", "limit_damping=normal"],
+        &hooke[..],
+    ]
+    .concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut left: Vec<String> = std::fs::read_dir(dir.path().join("d"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["bed.csv", "bed.py"]);
+}

@@ -61,6 +61,18 @@ fn render(name: &str, values: &[(&str, String)]) -> anyhow::Result<String> {
     template::render(name, context)
 }
 
+/// Remove the deck files of every engine from `dir` (for `deck --force`, so
+/// that no other engine's deck is left beside the new one); other files stay.
+pub fn clear_decks(dir: &Path) -> anyhow::Result<()> {
+    for name in Engine::DECK_FILES {
+        let path = dir.join(name);
+        if path.is_file() {
+            std::fs::remove_file(&path).with_context(|| format!("cannot remove {}", path.display()))?;
+        }
+    }
+    Ok(())
+}
+
 /// Write `in.bed` and `bed.data` for the engine into `dir`; returns the deck's path.
 pub fn write_deck(
     engine: Engine,

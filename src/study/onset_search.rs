@@ -129,6 +129,9 @@ impl std::fmt::Display for Bracket {
     }
 }
 
+/// The finest resolution, and the closest scan values, an onset file may ask for.
+const FINEST: f64 = 1e-8;
+
 /// A value on the resolution's grid, with its float noise removed (so that a
 /// probe's id is the same every time it is planned).
 fn on_grid(x: f64, resolution: f64) -> f64 {
@@ -163,11 +166,24 @@ impl Onset {
             ));
         }
         let span = o.scan[o.scan.len() - 1] - o.scan[0];
-        if !(o.resolution > 0.0 && o.resolution.is_finite() && o.resolution >= span / (1u64 << 20) as f64) {
+        // Probe values are kept to 1e-9 (`on_grid`), bisections to a tenth of the
+        // resolution: anything finer would merge two probes into one.
+        if !(o.resolution >= FINEST && o.resolution.is_finite() && o.resolution >= span / (1u64 << 20) as f64)
+        {
             return Err(SceneError::new(
                 &file,
                 "onset.resolution",
-                format!("must be > 0 and at least 1e-6 of the scan's span {span}"),
+                format!(
+                    "must be at least {FINEST:e} and at least 1e-6 of the scan's span {span} (got {})",
+                    o.resolution
+                ),
+            ));
+        }
+        if let Some(w) = o.scan.windows(2).find(|w| w[1] - w[0] < FINEST) {
+            return Err(SceneError::new(
+                &file,
+                "onset.scan",
+                format!("values {} and {} are closer than {FINEST:e}, where probes would merge", w[0], w[1]),
             ));
         }
         if o.seeds.is_empty() || o.seeds.len() > 64 {
