@@ -81,8 +81,11 @@ proptest! {
 
     #[test]
     fn any_text_as_a_scene_is_a_scene_or_a_named_error(text in "\\PC{0,200}") {
+        // A named error names its key, or, where the text is not TOML, its line:
+        // the key "-" alone is no name.
         if let Err(e) = resolve(&text) {
-            prop_assert!(!e.key.is_empty() && !e.message.is_empty(), "{e:?}");
+            prop_assert!(!e.message.is_empty(), "{e:?}");
+            prop_assert!((!e.key.is_empty() && e.key != "-") || e.message.contains("line"), "{e:?}");
         }
     }
 
