@@ -4,8 +4,9 @@
 //!
 //! Observers are plain data (serde), so a checkpoint carries them bit for bit.
 
+use super::write;
 use crate::Vec2;
-use crate::io::{dump, plot, write_atomic};
+use crate::io::{dump, plot};
 use crate::observe::density::DensityProfile;
 use crate::observe::surface::{self, WaveReading};
 use crate::physics::M;
@@ -25,11 +26,6 @@ use std::path::Path;
 /// the run is over.
 pub trait Output: Observer {
     fn finish(&mut self, dir: &Path) -> anyhow::Result<()>;
-}
-
-fn write(dir: &Path, name: &str, contents: &str) -> anyhow::Result<()> {
-    write_atomic(&dir.join(name), contents.as_bytes())
-        .with_context(|| format!("cannot write {}", dir.join(name).display()))
 }
 
 /// rho(y, phase) and the kinetic energy per disc, every `density_every` steps
