@@ -165,7 +165,7 @@ pub enum Command {
         /// Run only shard I of N (I from 0): the runs whose place in the plan is I
         /// modulo N. Shards run as separate processes (on one machine, or on many
         /// sharing OUT) and record into the one OUT/results.csv.
-        #[arg(long, value_name = "I/N")]
+        #[arg(long, value_name = "I/N", conflicts_with = "slurm")]
         shard: Option<vibrobed::study::sweep::Shard>,
         /// Write OUT/sweep.slurm, a Slurm job array of N shards (one task each),
         /// and run nothing.

@@ -23,8 +23,22 @@ macro_rules! say {
     };
 }
 
+/// The exit code of a command stopped by an interrupt, whose work the same
+/// command goes on with (EX_TEMPFAIL of sysexits.h: "try again").
+const INTERRUPTED: u8 = 75;
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // Help and version go to standard output, which may be closed or full.
+        Err(e) => {
+            if let Err(w) = e.print().and_then(|()| std::io::stdout().flush()) {
+                eprintln!("error: cannot write to standard output: {w}");
+                return ExitCode::FAILURE;
+            }
+            return ExitCode::from(e.exit_code() as u8);
+        }
+    };
     if let Err(e) = vibrobed::sim::force::check_lanes() {
         eprintln!("error: {e}");
         return ExitCode::FAILURE;
@@ -39,7 +53,11 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            // Stopped, not failed: the same command goes on (a scheduler's
+            // resubmission too), so say it with EX_TEMPFAIL.
+            let stopped =
+                e.is::<vibrobed::run::Interrupted>() || e.is::<vibrobed::study::sweep::SweepInterrupted>();
+            if stopped { ExitCode::from(INTERRUPTED) } else { ExitCode::FAILURE }
         }
     }
 }

@@ -154,7 +154,17 @@ fn a_lammps_data_file_is_the_initial_state_exactly() {
     assert_eq!(vibrobed::scene::initial::initial_state(&resolved).unwrap(), state);
     // A mismatched n is an error naming both.
     let o = vibrobed(
-        &["run", "--set", "initial.lammps_data=start.data", "--set", "n=41", "--out", "q"],
+        &[
+            "run",
+            "--set",
+            "initial.lammps_data=start.data",
+            "--set",
+            "width=15",
+            "--set",
+            "n=41",
+            "--out",
+            "q",
+        ],
         dir.path(),
     );
     assert!(!o.status.success() && text(&o).contains("`n`") && text(&o).contains("40 atoms"), "{}", text(&o));
@@ -373,6 +383,7 @@ fn every_cli_error_path_says_what_is_wrong_without_panicking() {
         (&["convergence", "--out", "has-report"], 1, "already holds a report"),
         (&["sweep", "nosuch.toml"], 1, "cannot read the sweep file"),
         (&["sweep", "s.toml", "--jobs", "0"], 2, "0 is not in 1..=1024"),
+        (&["sweep", "s.toml", "--shard", "0/1", "--slurm", "2"], 2, "cannot be used with"),
         (&["sweep", "s.toml", "--out", "other-sweep"], 1, "choose another --out"),
         (&["paper", "--sweeps", "nowhere", "--out", "p"], 1, "cannot read the sweep file"),
         (&["bench", "--scaling", "0"], 2, "0 is not in 1..=1000000"),
@@ -488,6 +499,14 @@ fn results_take_the_umask_and_a_failed_write_to_stdout_is_an_error_not_a_panic()
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(1), "{err}");
         assert!(err.contains("cannot write to standard output") && !err.contains("panicked"), "{err}");
+        // Help and version too: written to a full disk they are an error, not exit 0.
+        for arg in ["--help", "--version"] {
+            let full = std::fs::OpenOptions::new().write(true).open("/dev/full").unwrap();
+            let o = Command::new(env!("CARGO_BIN_EXE_vibrobed")).arg(arg).stdout(full).output().unwrap();
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(1), "{arg}: {err}");
+            assert!(err.contains("cannot write to standard output"), "{arg}: {err}");
+        }
     }
 }
 
@@ -518,5 +537,113 @@ fn the_readme_shows_what_the_default_run_prints() {
         if !s.starts_with("speed: ") && !s.starts_with("files: ") {
             assert_eq!(s, p, "the README's line differs from the run's");
         }
+    }
+}
+
+/// A LAMMPS data file of `atoms` (x, y) at rest, with the box `xlo xhi`.
+fn data_file(path: &Path, atoms: &[(f64, f64)], xbox: (f64, f64)) {
+    let mut t = format!(
+        "LAMMPS data\n\n{} atoms\n1 atom types\n{} {} xlo xhi\n0 20 ylo yhi\n",
+        atoms.len(),
+        xbox.0,
+        xbox.1
+    );
+    t += "-0.5 0.5 zlo zhi\n\nAtoms # atomic\n\n";
+    for (i, (x, y)) in atoms.iter().enumerate() {
+        t += &format!("{} 1 {x:e} {y:e} 0\n", i + 1);
+    }
+    t += "\nVelocities\n\n";
+    for i in 0..atoms.len() {
+        t += &format!("{} 0 0 0\n", i + 1);
+    }
+    std::fs::write(path, t).unwrap();
+}
+
+/// What each message says is what happened (issue 35, J and K).
+#[test]
+fn messages_name_what_is_wrong_and_what_would_help() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = |extra: &[&str]| {
+        let o = vibrobed(&[&["run", "--set", "width=20", "--set", "cycles=1"], extra].concat(), d);
+        (o.status.code(), text(&o))
+    };
+    // The disc that flew off is named, not its companion on the bottom.
+    data_file(&d.join("far.data"), &[(5.0, 1e300), (10.0, 1.0)], (0.0, 20.0));
+    let (code, msg) = run(&["--set", "initial.lammps_data=far.data", "--out", "o1"]);
+    assert!(code == Some(1) && msg.contains("atom 1 at") && !msg.contains("atom 2"), "{msg}");
+    // Coincident discs: no time step resolves them, so none is offered.
+    data_file(&d.join("co.data"), &[(5.0, 1.0), (5.0, 1.0)], (0.0, 20.0));
+    let (code, msg) = run(&["--set", "initial.lammps_data=co.data", "--out", "o2"]);
+    assert!(
+        code == Some(1) && msg.contains("no time step resolves") && !msg.contains("steps_per_cycle >="),
+        "{msg}"
+    );
+    // A device or a folder as a data file is called what it is.
+    for (path, says) in [("/dev/zero", "not a regular file"), ("/tmp", "is a folder")] {
+        let (code, msg) = run(&["--set", &format!("initial.lammps_data={path}"), "--out", "o3"]);
+        assert!(code == Some(1) && msg.contains(says) && !msg.contains("no such file"), "{path}: {msg}");
+    }
+    // A box that is not the container's is refused, naming both (K).
+    data_file(&d.join("box.data"), &[(5.0, 1.0), (10.0, 1.0)], (0.0, 20.0));
+    let o =
+        vibrobed(&["run", "--set", "initial.lammps_data=box.data", "--set", "cycles=1", "--out", "o4"], d);
+    let msg = text(&o);
+    assert!(
+        o.status.code() == Some(1) && msg.contains("its box is 0 ... 20") && msg.contains("W = 150"),
+        "{msg}"
+    );
+    assert!(msg.contains("set width = 20"), "{msg}");
+    // Far beyond the stability bound, allowed, is not called stable.
+    let (_, msg) =
+        run(&["--set", "n=100", "--set", "steps_per_cycle=40", "--allow-unstable-dt", "--out", "o5"]);
+    assert!(msg.contains("times the stability bound") && !msg.contains("stable, but"), "{msg}");
+    // Gravity so weak that no heap fits: the count stays in the scanned range.
+    let (code, _) = run(&["--set", "n=100", "--set", "g_s=1e-300", "--set", "cycles=2", "--out", "o6"]);
+    assert_eq!(code, Some(0));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("o6/summary.json")).unwrap()).unwrap();
+    let heaps = summary["wave"]["heaps"].as_f64().unwrap();
+    assert!((1.0..=5.0).contains(&heaps), "heaps {heaps} outside the scan's 1 ... W/4");
+    for never in ["o1", "o2", "o3", "o4"] {
+        assert!(!d.join(never).exists(), "{never} was written by a refused run");
+    }
+}
+
+/// Without gravity discs fly beyond the density profile's top: the file says how
+/// many per sample it leaves out, so each phase still accounts for every disc (E).
+#[test]
+fn the_density_profile_accounts_for_every_disc() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = vibrobed(
+        &[
+            "run",
+            "--set",
+            "g_s=0",
+            "--set",
+            "n=100",
+            "--set",
+            "width=20",
+            "--set",
+            "cycles=30",
+            "--set",
+            "output.density_bin=0.01",
+            "--out",
+            "r",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let mut rd = csv::Reader::from_path(dir.path().join("r/density.csv")).unwrap();
+    assert_eq!(rd.headers().unwrap().iter().next_back(), Some("above"));
+    let mut per_phase = std::collections::BTreeMap::<String, (f64, f64)>::new();
+    for r in rd.records().map(Result::unwrap) {
+        let e = per_phase.entry(r[0].to_string()).or_default();
+        e.0 += r[3].parse::<f64>().unwrap() * 20.0 * 0.01;
+        e.1 = r[5].parse().unwrap();
+    }
+    assert!(per_phase.values().any(|(_, above)| *above > 0.0), "the test needs discs above the profile");
+    for (phase, (inside, above)) in per_phase {
+        assert!((inside + above - 100.0).abs() < 1e-9, "phase {phase}: {inside} inside + {above} above");
     }
 }

@@ -684,3 +684,86 @@ fn an_endless_results_file_or_a_huge_checkpoint_is_refused_unread() {
     assert!(!o.status.success() && text(&o).contains("larger than"), "{}", text(&o));
     assert!(t0.elapsed() < Duration::from_secs(20), "{:?}", t0.elapsed());
 }
+
+/// A run publishes only into a folder that still holds nothing but a run's
+/// files: a sweep started into it meanwhile, or notes added to an interrupted
+/// run's folder, are never replaced (issue 35, B).
+#[test]
+fn files_added_to_a_run_folder_while_it_runs_are_never_replaced() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("small.toml"), "name = \"small\"\n[set]\nn = 50\nwidth = 20.0\nsteps = 10\n")
+        .unwrap();
+    let run = spawn(&["run", "--set", "cycles=100", "--set", "n=600", "--set", "width=60", "--out", "cx"], d);
+    wait_until("the run's lock", || held_by(&d.join(".cx.partial/.lock"), run.id()));
+    let sweep = vibrobed(&["sweep", "small.toml", "--out", "cx", "--jobs", "1"], d);
+    assert!(sweep.status.success(), "{}", text(&sweep));
+    let run = run.wait_with_output().unwrap();
+    let msg = text(&run);
+    assert!(
+        !d.join(".cx.partial/checkpoint.bin").exists(),
+        "the run must have ended for the test to mean anything"
+    );
+    assert!(!run.status.success() && msg.contains("came to hold files that no run writes"), "{msg}");
+    assert!(d.join("cx/results.csv").is_file() && d.join("cx/runs").is_dir(), "the sweep's results are gone");
+    assert!(
+        d.join(".cx.partial/summary.json").is_file(),
+        "the run's results must wait in its working folder"
+    );
+    // Notes added beside an interrupted run: the resume is refused, as a fresh run is.
+    cut_run(d, "INT");
+    std::fs::create_dir(d.join("cut")).unwrap();
+    std::fs::write(d.join("cut/notes.txt"), "mine").unwrap();
+    let o = vibrobed(&["run", "--resume", "cut"], d);
+    assert!(!o.status.success() && text(&o).contains("notes.txt"), "{}", text(&o));
+    assert_eq!(std::fs::read_to_string(d.join("cut/notes.txt")).unwrap(), "mine");
+    std::fs::remove_dir_all(d.join("cut")).unwrap();
+    let o = vibrobed(&["run", "--resume", "cut"], d);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_same_results(&whole_run(d), &d.join("cut"));
+}
+
+/// An `--out` that is a symbolic link would be replaced by a real folder, the
+/// old results left at its target: refused before the run (issue 35, G).
+#[cfg(unix)]
+#[test]
+fn an_output_folder_that_is_a_symbolic_link_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o =
+        vibrobed(&["run", "--set", "cycles=1", "--set", "n=50", "--set", "width=20", "--out", "target"], d);
+    assert!(o.status.success(), "{}", text(&o));
+    std::os::unix::fs::symlink("target", d.join("link")).unwrap();
+    std::os::unix::fs::symlink("nowhere", d.join("dangling")).unwrap();
+    let before = std::fs::read(d.join("target/summary.json")).unwrap();
+    for link in ["link", "dangling"] {
+        let o = vibrobed(
+            &["run", "--set", "cycles=1", "--set", "n=50", "--set", "width=20", "--force", "--out", link],
+            d,
+        );
+        assert!(!o.status.success() && text(&o).contains("is a symbolic link"), "{link}: {}", text(&o));
+        assert!(std::fs::symlink_metadata(d.join(link)).unwrap().file_type().is_symlink(), "{link} replaced");
+    }
+    assert_eq!(std::fs::read(d.join("target/summary.json")).unwrap(), before);
+    assert!(!d.join(".link.partial").exists() && !d.join("nowhere").exists());
+}
+
+/// A write that fails near the end (here: a folder where the summary goes, as a
+/// full disk would fail it) says the run can go on from its checkpoint, and the
+/// resume writes what the whole run would have (issue 35, J).
+#[test]
+fn a_run_whose_write_fails_says_it_can_be_resumed_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let child = spawn(&[&["run", "--out", "cut"], BED, DUMPS].concat(), d);
+    wait_until("a checkpoint", || d.join(".cut.partial/checkpoint.bin").exists());
+    std::fs::create_dir_all(d.join(".cut.partial/summary.json/in-the-way")).unwrap();
+    let o = child.wait_with_output().unwrap();
+    let msg = text(&o);
+    assert!(!o.status.success() && msg.contains("cannot write"), "{msg}");
+    assert!(msg.contains("goes on with: vibrobed run --resume cut"), "{msg}");
+    std::fs::remove_dir_all(d.join(".cut.partial/summary.json")).unwrap();
+    let o = vibrobed(&["run", "--resume", "cut"], d);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_same_results(&whole_run(d), &d.join("cut"));
+}

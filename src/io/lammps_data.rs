@@ -24,11 +24,6 @@ pub struct Data {
     pub ylo_yhi: (f64, f64),
 }
 
-/// Number of atoms in a data file (the whole file is checked).
-pub fn atom_count(path: &Path) -> Result<u64, DataError> {
-    Ok(read(path)?.state.x.len() as u64)
-}
-
 pub fn read(path: &Path) -> Result<Data, DataError> {
     let text = super::read_bounded(path, super::MAX_DATA_FILE)
         .map_err(|source| DataError::Io { file: path.to_path_buf(), source })?;

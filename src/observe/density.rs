@@ -16,7 +16,8 @@ pub struct DensityProfile {
     /// counts[phase][height bin]
     counts: Vec<Vec<u64>>,
     samples: Vec<u64>,
-    pub above: u64,
+    /// Per phase bin: particles counted above the profile's top, over its samples.
+    above: Vec<u64>,
 }
 
 impl DensityProfile {
@@ -26,7 +27,7 @@ impl DensityProfile {
             width,
             counts: vec![Vec::new(); phase_bins],
             samples: vec![0; phase_bins],
-            above: 0,
+            above: vec![0; phase_bins],
         }
     }
 
@@ -47,7 +48,7 @@ impl DensityProfile {
         for xi in x {
             let b = ((xi.y - bottom) / self.bin).max(0.0) as usize;
             if b >= MAX_BINS {
-                self.above += 1;
+                self.above[p] += 1;
                 continue;
             }
             if b >= counts.len() {
@@ -71,18 +72,26 @@ impl DensityProfile {
         self.counts.iter().map(Vec::len).max().unwrap_or(0)
     }
 
-    /// CSV: phase_bin, phase (start of the bin, in cycles), y (bin centre), rho, samples.
+    /// Particles per sample above the profile's top (MAX_BINS bins) at a phase
+    /// bin: those the profile leaves out; NaN where never sampled.
+    pub fn above(&self, phase: usize) -> f64 {
+        self.above[phase] as f64 / self.samples[phase] as f64
+    }
+
+    /// CSV: phase_bin, phase (start of the bin, in cycles), y (bin centre), rho,
+    /// samples, and the particles per sample above the profile's top (left out).
     pub fn to_csv(&self) -> String {
-        let mut s = String::from("phase_bin,phase,y,rho,samples\n");
+        let mut s = String::from("phase_bin,phase,y,rho,samples,above\n");
         for p in 0..self.phase_bins() {
             for b in 0..self.height_bins() {
                 let _ = writeln!(
                     s,
-                    "{p},{},{},{:.10e},{}",
+                    "{p},{},{},{:.10e},{},{}",
                     p as f64 / self.phase_bins() as f64,
                     (b as f64 + 0.5) * self.bin,
                     self.rho(p, b),
-                    self.samples[p]
+                    self.samples[p],
+                    self.above(p)
                 );
             }
         }
@@ -110,5 +119,15 @@ mod tests {
         let total: f64 = (0..d.height_bins()).map(|b| d.rho(0, b) * d.width * d.bin).sum();
         assert!((total - 40.0).abs() < 1e-12);
         assert!(d.rho(3, 0).is_nan(), "phase never sampled");
+        // A particle beyond the profile's top is not dropped unsaid: the file
+        // counts it per sample at its phase.
+        let mut up = x.clone();
+        up[0].y = 2.0 + MAX_BINS as f64 * 0.5 + 1.0;
+        d.sample(3.02, &up, 2.0);
+        assert_eq!(d.above(0), 1.0 / 3.0);
+        assert!(d.above(1).is_nan(), "phase never sampled");
+        let total: f64 = (0..d.height_bins()).map(|b| d.rho(0, b) * d.width * d.bin).sum();
+        assert!((total + d.above(0) - 40.0).abs() < 1e-12, "{total}");
+        assert!(d.to_csv().lines().nth(1).unwrap().ends_with(&format!(",{}", 1.0 / 3.0)));
     }
 }

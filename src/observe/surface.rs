@@ -336,10 +336,13 @@ pub fn dominant_wave(profiles: &[Vec<f64>], xs: &[f64], width: f64) -> Option<Wa
     let score = |q: f64| centred.contrast(&Basis::new(xs, wavenumber(q, width)));
     let scan = Scan::new(xs, width, 100);
     let step = 1.0 / scan.per_heap as f64;
-    let (index, contrast) = first_max(&scan.contrasts(&centred));
+    let contrasts = scan.contrasts(&centred);
+    let (index, contrast) = first_max(&contrasts);
     let best = (scan.heaps(index), contrast);
-    // Golden-section refinement within one scan step either side.
-    let (mut a, mut b) = (best.0 - step, best.0 + step);
+    // Golden-section refinement within one scan step either side, never
+    // beyond the scanned range (heap counts 1 ... W / 4).
+    let (lo, hi) = (scan.heaps(0), scan.heaps(contrasts.len() - 1));
+    let (mut a, mut b) = ((best.0 - step).max(lo), (best.0 + step).min(hi));
     let g = 0.5 * (5f64.sqrt() - 1.0);
     for _ in 0..40 {
         let (c, d) = (b - g * (b - a), a + g * (b - a));

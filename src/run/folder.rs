@@ -73,15 +73,7 @@ impl Claim {
                 present.join(", ")
             );
         }
-        let others = others_in(out)?;
-        if !others.is_empty() {
-            bail!(
-                "{} holds files that no run writes ({}): a run replaces its folder whole, so choose \
-                 another --out",
-                out.display(),
-                others.join(", ")
-            );
-        }
+        refuse_others(out, "a run replaces its folder whole")?;
         let claim = Claim::take(out)?;
         if claim.work.join(CHECKPOINT).exists() && !force {
             bail!(
@@ -114,6 +106,7 @@ impl Claim {
                 partial_of(out).join(CHECKPOINT).display()
             );
         }
+        refuse_others(out, "the resumed run would replace its folder whole")?;
         let claim = Claim::take(out)?;
         claim.clear(|name| name.starts_with(TEMP_PREFIX))?;
         Ok(claim)
@@ -175,7 +168,10 @@ impl Claim {
         self.out.join("summary.json").exists()
     }
 
-    /// Give the written run the folder's name, replacing the old folder whole.
+    /// Give the written run the folder's name, replacing the old folder whole,
+    /// unless files no run writes came into it while the run went (a sweep, a
+    /// user's notes): then the old folder stays as it is and the results wait
+    /// in the working folder.
     pub fn publish(self) -> anyhow::Result<PathBuf> {
         let out = &self.out;
         let old = sibling(out, "old");
@@ -184,6 +180,19 @@ impl Claim {
                 std::fs::remove_dir_all(&old).with_context(|| format!("cannot remove {}", old.display()))?;
             }
             std::fs::rename(out, &old).with_context(|| format!("cannot move {} aside", out.display()))?;
+            // Looked at once moved aside, so nothing can come in after the look.
+            let others = others_in(&old)?;
+            if !others.is_empty() {
+                std::fs::rename(&old, out)
+                    .with_context(|| format!("cannot move {} back to {}", old.display(), out.display()))?;
+                bail!(
+                    "{} came to hold files that no run writes while this run went ({}): it is left as \
+                     it is, and this run's results wait in {}",
+                    out.display(),
+                    others.join(", "),
+                    self.work.display()
+                );
+            }
         }
         std::fs::rename(&self.work, out)
             .with_context(|| format!("cannot rename {} to {}", self.work.display(), out.display()))?;
@@ -193,12 +202,35 @@ impl Claim {
         Ok(self.out)
     }
 }
+/// Refuse `out` if it holds files no run writes: `why` they would be lost.
+fn refuse_others(out: &Path, why: &str) -> anyhow::Result<()> {
+    let others = others_in(out)?;
+    if !others.is_empty() {
+        bail!(
+            "{} holds files that no run writes ({}): {why}, so move them away or choose another --out",
+            out.display(),
+            others.join(", ")
+        );
+    }
+    Ok(())
+}
+
 /// A run publishes by renaming its working folder to `out`, which needs a last
-/// component to rename onto: `.`, `..` and `/` are refused before any work.
+/// component to rename onto: `.`, `..` and `/` are refused before any work. A
+/// symbolic link would be replaced by the folder, its target's results left
+/// where they were: it is refused too.
 fn named(out: &Path) -> anyhow::Result<()> {
     if !matches!(out.components().next_back(), Some(std::path::Component::Normal(_))) {
         bail!(
             "{}: a run's folder must end in a name of its own (not `.`, `..` or `/`): choose another --out",
+            out.display()
+        );
+    }
+    if std::fs::symlink_metadata(out).is_ok_and(|m| m.file_type().is_symlink()) {
+        let target = std::fs::read_link(out).map(|t| t.display().to_string()).unwrap_or_default();
+        bail!(
+            "{} is a symbolic link (to {target}): a run replaces its folder whole, which would replace \
+             the link and leave its target as it was; give the folder itself as --out",
             out.display()
         );
     }

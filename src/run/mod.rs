@@ -185,6 +185,23 @@ fn drive(
     bar.set_position(sim.step);
     let (started, before) = (Instant::now(), p.seconds);
     let stretch = (budget::ATOM_STEPS_PER_SECOND / scene.n as f64).max(1.0) as u64;
+    // A write that fails (a full disk, say) leaves the last checkpoint, and a
+    // resume from it writes what the whole run would have: say so.
+    let kept = |step: u64| {
+        move |e: anyhow::Error| {
+            if work.join(CHECKPOINT).is_file() {
+                e.context(format!(
+                "the run stopped at step {step} of {}; its last checkpoint is kept in {}, so once the cause is \
+                 mended it goes on with: vibrobed run --resume {}",
+                scene.steps,
+                work.display(),
+                opts.out.display()
+            ))
+            } else {
+                e
+            }
+        }
+    };
 
     while sim.step < scene.steps {
         // Between two observed steps the simulation runs uninterrupted (and fuses
@@ -197,12 +214,12 @@ fn drive(
         let step = sim.step;
         bar.set_position(step);
         p.obs.sample(&sim);
-        p.obs.flush_if_large(work)?;
+        p.obs.flush_if_large(work).map_err(kept(step))?;
         let interrupted = interrupt::requested();
         if step < scene.steps
             && ((checkpoint_every > 0 && step.is_multiple_of(checkpoint_every)) || interrupted)
         {
-            p.save(work, &sim, before + started.elapsed().as_secs_f64())?;
+            p.save(work, &sim, before + started.elapsed().as_secs_f64()).map_err(kept(step))?;
         }
         if interrupted && step < scene.steps {
             bar.abandon();
@@ -217,7 +234,7 @@ fn drive(
     }
     bar.finish_and_clear();
     let seconds = before + started.elapsed().as_secs_f64();
-    p.obs.finish(work)?;
+    p.obs.finish(work).map_err(kept(sim.step))?;
     let obs = &p.obs;
     let (budget_rel, dissipated_per_cycle) = obs.thermo.budget(&sim);
     let waves_absent = waves_absent(scene);
@@ -254,7 +271,7 @@ fn drive(
         version: env!("CARGO_PKG_VERSION").to_string(),
         git_commit: env!("VIBROBED_GIT_COMMIT").to_string(),
     };
-    write_outputs(work, scene, &sim, obs, &summary)?;
+    write_outputs(work, scene, &sim, obs, &summary).map_err(kept(sim.step))?;
     // The run is complete: its checkpoint has nothing left to resume.
     let _ = std::fs::remove_file(work.join(CHECKPOINT));
     claim.publish()?;
@@ -314,7 +331,17 @@ fn check_time_step(scene: &Scene, state: &State, allow: bool, quiet: bool) -> an
             Some(other) => format!("atoms {} and {other} start {:.4} d apart", deep.a, deep.distance),
             None => format!("atom {} starts {:.4} d from a wall", deep.a, deep.distance),
         };
-        if (scene.dt() > b.dt_max && !allow) || !law.energy(deep.distance).is_finite() {
+        if !law.energy(deep.distance).is_finite() {
+            bail!(
+                "{}: {what}, where the {} law's energy is not finite (V = {:.4e}): no time step resolves \
+                 that; move them apart, or relax the state first (for instance LAMMPS `minimize` with \
+                 the same law)",
+                file.display(),
+                scene.model.name(),
+                law.energy(deep.distance)
+            );
+        }
+        if scene.dt() > b.dt_max && !allow {
             bail!(
                 "{}: {what}, deeper than any impact or load of the scene reaches (V = {:.4e}, V'' = {:.4e}); \
                  at dt = {:.4e} the run would explode (stable only for dt < {:.4e}): relax the state first \
@@ -347,7 +374,18 @@ fn check_time_step(scene: &Scene, state: &State, allow: bool, quiet: bool) -> an
             steps_needed(b.dt_max)
         );
     }
-    if b.omega * scene.dt() > stability::ACCURATE_OMEGA_DT && !quiet {
+    if scene.dt() > b.dt_max && !quiet {
+        eprintln!(
+            "warning: dt = {:.4e} cycle is {:.1} times the stability bound dt < {:.4e} set by the {} ({}): \
+             it runs only because of --allow-unstable-dt and may blow up; {} would be stable",
+            scene.dt(),
+            scene.dt() / b.dt_max,
+            b.dt_max,
+            b.mode.describe(),
+            scene.model.name(),
+            steps_needed(b.dt_max)
+        );
+    } else if b.omega * scene.dt() > stability::ACCURATE_OMEGA_DT && !quiet {
         eprintln!(
             "warning: omega dt = {:.2} for the {} ({}): stable, but the energy budget may close \
              only to ~{:.0e} of the dissipation; steps_per_cycle >= {} keeps omega dt <= {}",

@@ -248,8 +248,17 @@ fn initial(layers: &[Layer]) -> Result<Initial, SceneError> {
         }
         (_, Some(p)) => {
             let path = init_layer.base.join(&p);
-            if !path.is_file() {
-                return Err(err(src, "initial.lammps_data", format!("no such file: {}", path.display())));
+            let what = match std::fs::metadata(&path) {
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => Some("no such file"),
+                Err(_) => Some("cannot be read"),
+                Ok(m) if m.is_dir() => Some("is a folder, not a data file"),
+                Ok(m) if !m.is_file() => {
+                    Some("is not a regular file (a device or a pipe), so it has no end to read to")
+                }
+                Ok(_) => None,
+            };
+            if let Some(what) = what {
+                return Err(err(src, "initial.lammps_data", format!("{what}: {}", path.display())));
             }
             Ok(Initial::LammpsData(std::path::absolute(&path).unwrap_or(path)))
         }
@@ -268,9 +277,29 @@ fn particles(layers: &[Layer], initial: &Initial, bed: &Bed) -> Result<usize, Sc
     let n_explicit = layers.iter().any(|l| !l.is_default && l.raw.n.is_some());
     let n = match initial {
         Initial::LammpsData(path) => {
-            let atoms = crate::io::lammps_data::atom_count(path).map_err(|e| {
-                err(&layer_of_initial(layers).source_name, "initial.lammps_data", e.to_string())
-            })?;
+            let source = &layer_of_initial(layers).source_name;
+            let data = crate::io::lammps_data::read(path)
+                .map_err(|e| err(source, "initial.lammps_data", e.to_string()))?;
+            let atoms = data.state.x.len() as u64;
+            // The walls stand at x = 0 and W, and image flags unwrap by the
+            // box: a box of another width is another container.
+            let (xlo, xhi) = data.xlo_xhi;
+            if (xlo, xhi) != (0.0, bed.width) {
+                let (_, width_src) = require(layers, "width", |r| r.width)?;
+                return Err(err(
+                    source,
+                    "initial.lammps_data",
+                    format!(
+                        "{}: its box is {xlo} ... {xhi} in x, but the container is 0 ... W = {} (`width` \
+                         from {width_src}); the walls stand at x = 0 and x = W: set width = {} and write \
+                         the box as `0 {} xlo xhi`",
+                        path.display(),
+                        bed.width,
+                        xhi - xlo,
+                        xhi - xlo
+                    ),
+                ));
+            }
             if n_explicit && atoms != n_given {
                 return Err(err(
                     n_src,

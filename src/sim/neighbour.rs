@@ -403,19 +403,8 @@ impl NeighbourList {
         let max_cells =
             ((MAX_CELLS_PER_PARTICLE * n + 4096) as f64).max(MAX_CELLS_PER_PARTICLE as f64 * container_cols);
         if !(cells_f <= max_cells) || !inside {
-            // Name the particle farthest from the bed's median point: the one that
-            // flew off, sideways or up.
-            let median = |mut c: Vec<f64>| {
-                c.sort_by(f64::total_cmp);
-                c[n / 2]
-            };
-            let mid =
-                Vec2::new(median(x.iter().map(|p| p.x).collect()), median(x.iter().map(|p| p.y).collect()));
-            let (index, p) = x
-                .iter()
-                .enumerate()
-                .max_by(|a, b| (a.1 - mid).norm().total_cmp(&(b.1 - mid).norm()))
-                .unwrap();
+            let index = flown_off(x, self.width.map_or(0.0, |w| w / 2.0));
+            let p = x[index];
             return Err(GridTooLarge { index, x: p.x, y: p.y, cells: cells_f });
         }
         let g = &mut self.grid;
@@ -510,6 +499,31 @@ impl NeighbourList {
         }
         None
     }
+}
+
+/// The particle that flew off: of the four extremes (least and greatest x and
+/// y), the one standing farthest from the particle next to it in that
+/// coordinate. A bed's median point would not do: with two discs it is one of
+/// them, and in a bed wider than it is tall a disc flown up is nearer to it
+/// than the bed's own edges. Gaps alike (two discs) go to the one farther from
+/// the container's middle (`centre_x`) and its bottom line.
+fn flown_off(x: &[Vec2], centre_x: f64) -> usize {
+    let mut best: Option<(f64, f64, usize)> = None;
+    for axis in [0, 1] {
+        let at = |i: usize| if axis == 0 { x[i].x } else { x[i].y };
+        let mut order: Vec<usize> = (0..x.len()).collect();
+        order.sort_by(|&a, &b| at(a).total_cmp(&at(b)));
+        let ends =
+            [(order[0], order.get(1)), (order[x.len() - 1], x.len().checked_sub(2).map(|k| &order[k]))];
+        for (end, next) in ends {
+            let gap = next.map_or(0.0, |&k| (at(end) - at(k)).abs());
+            let away = if axis == 0 { (at(end) - centre_x).abs() } else { at(end).abs() };
+            if best.is_none_or(|(g, a, _)| gap > g || (gap == g && away > a)) {
+                best = Some((gap, away, end));
+            }
+        }
+    }
+    best.map_or(0, |(_, _, i)| i)
 }
 
 #[cfg(test)]
@@ -751,6 +765,16 @@ mod tests {
         x[9].y = 4.0;
         let err = NeighbourList::new(1.0, 0.3).within(10.0).build(&x).unwrap_err();
         assert_eq!(err.index, 7);
+        // Two discs, one of them far up: the far one, not its companion.
+        let two = [Vec2::new(5.0, 1e300), Vec2::new(10.0, 1.0)];
+        assert_eq!(NeighbourList::new(1.0, 0.3).within(20.0).build(&two).unwrap_err().index, 0);
+        let two = [Vec2::new(5.0, 1.0), Vec2::new(10.0, -1e300)];
+        assert_eq!(NeighbourList::new(1.0, 0.3).within(20.0).build(&two).unwrap_err().index, 1);
+        // A wide bed with one disc flown up: that disc, not the bed's far edge.
+        let mut wide: Vec<Vec2> =
+            (0..2000).map(|i| Vec2::new(0.5 + 5.0 * i as f64, 0.5 + (i % 3) as f64)).collect();
+        wide[1234].y = 3e3;
+        assert_eq!(NeighbourList::new(1.0, 0.3).within(1e4).build(&wide).unwrap_err().index, 1234);
         // A wide, sparse bed inside its container is a bed.
         let wide: Vec<Vec2> = (0..10).map(|i| Vec2::new(0.5 + 2000.0 * i as f64, 0.5)).collect();
         assert!(NeighbourList::new(1.0, 0.3).build(&wide).is_err(), "without the width the grid is capped");

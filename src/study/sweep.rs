@@ -72,7 +72,7 @@ pub struct SweepOutcome {
     pub ran: usize,
     pub skipped: usize,
     pub errors: Vec<String>,
-    /// Runs stopped by an interrupt (saved at their checkpoints, not recorded).
+    /// Runs stopped by an interrupt (not recorded; native ones saved at their checkpoints).
     pub interrupted: usize,
     pub results: PathBuf,
 }
@@ -178,7 +178,13 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
         results: opts.out.join(RESULTS),
     };
     if interrupt::requested() {
-        return Err(SweepInterrupted { sweep: sweep.name.clone(), out: opts.out.clone(), outcome }.into());
+        return Err(SweepInterrupted {
+            sweep: sweep.name.clone(),
+            engine: sweep.engine,
+            out: opts.out.clone(),
+            outcome,
+        }
+        .into());
     }
     Ok(outcome)
 }
@@ -187,14 +193,18 @@ pub fn run_sweep(sweep: &Sweep, opts: &SweepOptions) -> anyhow::Result<SweepOutc
 /// wait at their checkpoints.
 #[derive(Debug, thiserror::Error)]
 #[error(
-    "{sweep}: interrupted after {} run(s) recorded now; {} run(s) in flight saved at their checkpoints. \
+    "{sweep}: interrupted after {} run(s) recorded now; {} run(s) in flight {}. \
      Run the same command again to go on (into {})",
     outcome.ran,
     outcome.interrupted,
+    if engine.is_some() { "stopped: an engine run keeps no checkpoint, so they start again" }
+    else { "saved at their checkpoints" },
     out.display()
 )]
 pub struct SweepInterrupted {
     pub sweep: String,
+    /// The engine the runs are made by (none: native runs, which checkpoint).
+    pub engine: Option<Engine>,
     pub out: PathBuf,
     pub outcome: SweepOutcome,
 }
@@ -280,6 +290,25 @@ fn engine_point(engine: Engine, scene: &Scene, dir: &Path) -> anyhow::Result<Vec
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn an_interrupted_sweep_says_what_became_of_its_runs_in_flight() {
+        let outcome = |interrupted| SweepOutcome {
+            seconds: 1.0,
+            ran: 2,
+            skipped: 0,
+            errors: Vec::new(),
+            interrupted,
+            results: PathBuf::from("o/results.csv"),
+        };
+        let says = |engine| {
+            SweepInterrupted { sweep: "s".into(), engine, out: PathBuf::from("o"), outcome: outcome(1) }
+                .to_string()
+        };
+        assert!(says(None).contains("1 run(s) in flight saved at their checkpoints"), "{}", says(None));
+        let lammps = says(Some(Engine::Lammps));
+        assert!(lammps.contains("start again") && !lammps.contains("checkpoints."), "{lammps}");
+    }
     use super::*;
     use crate::physics::container::OMEGA;
 
