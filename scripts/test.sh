@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# The whole test suite: installs the reference engines where missing, runs every
-# test in release mode (the physics tests integrate real beds) with the engine
-# tests on, then the quick cross-check against LAMMPS, LIGGGHTS and Yade, which
+# The whole test suite: installs the reference engines and a single-node Slurm
+# where missing, runs every test in release mode (the physics tests integrate
+# real beds) with the engine and scheduler tests on, then the quick cross-check against LAMMPS, LIGGGHTS and Yade, which
 # prints its agreement table and fails on any disagreement.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-engines.sh
+# A single-node Slurm on localhost, for the test that submits a sweep's job array.
+scripts/install-slurm.sh
 # The vector widths this machine has, named so that the lane tests fail rather
 # than pass untested should a width go missing from under them.
 if [ -z "${VIBROBED_TEST_LANES:-}" ] && [ -r /proc/cpuinfo ]; then

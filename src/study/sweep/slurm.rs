@@ -34,10 +34,17 @@ pub fn slurm_script(sweep: &Sweep, sweep_file: &Path, out: &Path, shards: Shard)
         "sweep": quote(&absolute(sweep_file)?)?,
         "cpus": cpus,
         "hours_per_shard": format!("{:.2}", hours),
-        // Twice the estimate and an hour more, for slower nodes.
-        "time": format!("{:02}:00:00", (2.0 * hours).ceil() as u64 + 1),
+        "time": time_limit(hours),
     });
     crate::io::template::render("slurm/sweep.sh", context)
+}
+
+/// Slurm's `--time` for a shard estimated at `hours`: twice the estimate and
+/// 10 minutes more, for slower nodes and the start, as D-HH:MM:SS.
+fn time_limit(hours: f64) -> String {
+    let minutes = (2.0 * hours * 60.0).ceil() as u64 + 10;
+    let (days, rest) = (minutes / 1440, minutes % 1440);
+    format!("{days}-{:02}:{:02}:00", rest / 60, rest % 60)
 }
 
 /// The script `vibrobed sweep --slurm` writes into the sweep's folder.
@@ -63,4 +70,14 @@ pub fn write_slurm_script(
             .with_context(|| format!("cannot write {}", path.display()))?,
     }
     Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_time_limit_is_twice_the_estimate_and_ten_minutes() {
+        assert_eq!(super::time_limit(1e-6), "0-00:11:00", "a seconds-long sweep asks minutes, not hours");
+        assert_eq!(super::time_limit(1.0), "0-02:10:00");
+        assert_eq!(super::time_limit(30.0), "2-12:10:00");
+    }
 }
