@@ -501,6 +501,18 @@ fn a_sweep_value_with_dots_and_slashes_stays_inside_its_output_folder() {
     let id = runs[0].to_string_lossy().to_string();
     assert!(!id.contains('/') && id.starts_with("initial.lammps_data=sub%2F..%2F"), "{id}");
     assert!(t.join("p/q/out/runs").join(&id).join("summary.json").is_file());
+    // A value whose digits alone are too long for a file name (k = 1e300 as a
+    // decimal has 301) gets an id that fits, and its run is decided, not lost.
+    std::fs::write(
+        t.join("k.toml"),
+        "name = \"k\"\n[set]\nmodel = \"hooke\"\nn = 50\nwidth = 20.0\nsteps = 10\n[[axis]]\nkeys = [\"k\"]\n\
+         values = [1e300]\n",
+    )
+    .unwrap();
+    let o = vibrobed(&["sweep", "k.toml", "--out", "k", "--jobs", "1"], t);
+    assert!(o.status.success() && !text(&o).contains("too long"), "{}", text(&o));
+    let rows = std::fs::read_to_string(t.join("k/results.csv")).unwrap();
+    assert!(rows.lines().nth(1).is_some_and(|r| r.contains(",refused,")), "{rows}");
 }
 
 /// A sweep's name becomes a folder and a Slurm job name (finding C): one that
