@@ -466,6 +466,8 @@ fn the_paper_report_renders_from_a_folder_without_results_and_says_what_is_missi
         "fig1-native",
         "fig2-accel",
         "nowave",
+        "sublift-width",
+        "case3-long",
     ] {
         assert!(report.contains(&format!("`{sweep}` has no results")), "{sweep}:\n{report}");
     }

@@ -20,6 +20,8 @@ const TEMPLATES: &[(&str, &str)] = &[
     ("paper/eq9.md", include_str!("../../templates/paper/eq9.md")),
     ("paper/fig3.md", include_str!("../../templates/paper/fig3.md")),
     ("paper/nowave.md", include_str!("../../templates/paper/nowave.md")),
+    ("paper/sublift.md", include_str!("../../templates/paper/sublift.md")),
+    ("paper/coarsening.md", include_str!("../../templates/paper/coarsening.md")),
     ("paper/onset.md", include_str!("../../templates/paper/onset.md")),
     ("paper/near_onset.md", include_str!("../../templates/paper/near_onset.md")),
     ("paper/onset_others.md", include_str!("../../templates/paper/onset_others.md")),

@@ -61,7 +61,7 @@ impl Tested {
         }
     }
 
-    fn text(&self) -> String {
+    pub(super) fn text(&self) -> String {
         format!("{} (t = {:.2}, power {:.0} %)", self.verdict(), self.t, 100.0 * self.power)
     }
 }

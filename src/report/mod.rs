@@ -8,6 +8,7 @@
 //! A run shows waves by the rule of `detector`: at some sampled phase, a period
 //! doubling and a spatial pattern both significant, with two heaps or more.
 
+mod coarsening;
 mod depth;
 mod detector;
 mod eq9;
@@ -18,6 +19,7 @@ mod fit;
 mod fixed_gamma;
 mod nowave;
 mod onset;
+mod sublift;
 
 use crate::io::template;
 use crate::io::write_atomic;
@@ -65,6 +67,9 @@ const STAGES: &[Stage] = &[
     Stage::Sweep("fig1-lammps"),
     Stage::Sweep("nowave-lammps"),
     Stage::Sweep("sublift-lammps"),
+    Stage::Sweep(sublift::WIDTHS),
+    Stage::Sweep(sublift::HALF_DT),
+    Stage::Sweep(coarsening::LONG),
 ];
 
 /// The onset searches other than Fig. 2's, for the report's section on them.
@@ -139,10 +144,12 @@ fn build(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
         fig1::section(out)?,
         fig2.text.clone(),
         fixed_gamma::section(out)?,
+        coarsening::section(out)?,
         fig2::lammps_section(out)?,
         eq9::section(out, fig2.accel.as_ref())?,
         fig3::section(out, fig2.accel.as_ref())?,
         nowave::section(out)?,
+        sublift::section(out)?,
         depth::section(out)?,
     ];
     template::render(
