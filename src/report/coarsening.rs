@@ -5,7 +5,7 @@
 //! the last profile beside the sinusoid fit's W / lambda.
 
 use super::fit::Fit;
-use super::fixed_gamma::Tested;
+use super::fixed_gamma::{SLOPE_OFF, Tested, paper_line};
 use super::{G, detector, read_rows, render, wave_length, write_csv};
 use crate::observe::statistics::estimate;
 use crate::observe::surface::dominant_wave;
@@ -25,9 +25,6 @@ const TRANSIENT: u64 = 50;
 /// The drift the coarsening test states its power against: this share of the
 /// mean lambda over the span between the first and last windows.
 const DRIFT: f64 = 0.2;
-/// The paper's case III slope (Fig. 2), and the share off it the test's power is against.
-const PAPER_ALPHA: f64 = 21.4;
-const SLOPE_OFF: f64 = 0.2;
 /// Columns of the moving average that smooths the last profile before its
 /// heaps are counted: 10 d, under half of any lambda measured here.
 const SMOOTH: usize = 5;
@@ -213,6 +210,7 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
         }));
     }
     // alpha in each window, over every run's lambda there.
+    let paper_alpha = paper_line("III").1;
     let alphas: Vec<serde_json::Value> = spans
         .iter()
         .map(|s| {
@@ -223,7 +221,7 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
                 "span": format!("({}, {}]", s.0, s.1),
                 "alpha": fit.map_or("-".into(), |f| format!("{:.1} ± {:.1}", f.slope, f.se_slope)),
                 "paper": fit.map_or("-".into(), |f| Tested::of(f.slope, f.se_slope, (f.n - 2) as f64,
-                    PAPER_ALPHA, SLOPE_OFF * PAPER_ALPHA).text()),
+                    paper_alpha, SLOPE_OFF * paper_alpha).text()),
             })
         })
         .collect();
@@ -241,7 +239,7 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
             "spans": spans.iter().map(|s| format!("({}, {}]", s.0, s.1)).collect::<Vec<_>>(),
             "points": points,
             "alphas": alphas,
-            "paper_alpha": PAPER_ALPHA,
+            "paper_alpha": paper_alpha,
             "slope_off": SLOPE_OFF,
             "drift": DRIFT,
             "smooth": SMOOTH,

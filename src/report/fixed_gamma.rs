@@ -24,7 +24,7 @@ const ALPHA: f64 = 0.05;
 /// Below this power an "agrees" is reported as inconclusive.
 const POWER_NEEDED: f64 = 0.8;
 /// The alternatives each test states its power against.
-const SLOPE_OFF: f64 = 0.2;
+pub(super) const SLOPE_OFF: f64 = 0.2;
 const LEVEL_SHIFT: f64 = 5.0;
 /// Draws of the power simulation (its own standard error is below 0.5 %).
 const DRAWS: usize = 10_000;
@@ -114,7 +114,7 @@ fn against(fit: &super::fit::Fit, paper: (f64, f64)) -> Against {
     }
 }
 
-fn paper_line(case: &str) -> (f64, f64) {
+pub(super) fn paper_line(case: &str) -> (f64, f64) {
     let p = PAPER_FITS.iter().find(|p| p.0 == case).expect("a paper case");
     (p.2, p.3)
 }
