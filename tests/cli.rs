@@ -62,10 +62,28 @@ fn default_scene_runs_end_to_end_and_writes_every_file() {
     ] {
         assert!(summary.get(key).is_some(), "summary.json lacks {key}");
     }
-    // Their contents: W = heaps x wavelength, finite numbers where waves were read.
+    // Their contents: the summary's wave is the one the written h(x) holds (its
+    // phase-0 profiles read back from surface.csv and fitted again), its heap
+    // count within the scanned 1 ... W/4.
     let wave = &summary["wave"];
     let (heaps, wavelength) = (wave["heaps"].as_f64().unwrap(), wave["wavelength"].as_f64().unwrap());
-    assert!((heaps * wavelength - 150.0).abs() < 1e-9, "{wave}");
+    let mut profiles = std::collections::BTreeMap::<u64, Vec<(f64, f64)>>::new();
+    for r in csv::Reader::from_path(out.join("surface.csv")).unwrap().records().map(Result::unwrap) {
+        if r[1].parse::<f64>().unwrap() == 0.0 {
+            profiles
+                .entry(r[0].parse().unwrap())
+                .or_default()
+                .push((r[2].parse().unwrap(), r[3].parse().unwrap()));
+        }
+    }
+    let xs: Vec<f64> = profiles.values().next().unwrap().iter().map(|p| p.0).collect();
+    let hs: Vec<Vec<f64>> = profiles.values().map(|p| p.iter().map(|q| q.1).collect()).collect();
+    let refit = vibrobed::observe::surface::dominant_wave(&hs, &xs, 150.0).unwrap();
+    assert!(
+        (refit.heaps - heaps).abs() < 1e-9 && (refit.wavelength - wavelength).abs() < 1e-9,
+        "{wave} {refit:?}"
+    );
+    assert!((1.0..=150.0 / 4.0).contains(&heaps), "{wave}");
     assert!(wave["contrast"].as_f64().is_some_and(|c| (0.0..=1.0).contains(&c)), "{wave}");
     assert!(summary["budget_error_rel"].as_f64().is_some_and(|b| b < 1e-3));
     assert_eq!(summary["steps"].as_u64(), Some(7500));

@@ -158,11 +158,17 @@ fn windows(out: &Path, rows: &[SweepResult]) -> Vec<Window> {
 
 pub fn section(out: &Path) -> anyhow::Result<String> {
     let Some(rows) = read_rows(out, LONG) else {
-        return render("coarsening", json!({ "found": false, "sweep": LONG, "fixed": super::fixed_gamma::FIXED }));
+        return render(
+            "coarsening",
+            json!({ "found": false, "sweep": LONG, "fixed": super::fixed_gamma::FIXED }),
+        );
     };
     let all = windows(out, &rows);
     if all.is_empty() {
-        return render("coarsening", json!({ "found": false, "sweep": LONG, "fixed": super::fixed_gamma::FIXED }));
+        return render(
+            "coarsening",
+            json!({ "found": false, "sweep": LONG, "fixed": super::fixed_gamma::FIXED }),
+        );
     }
     let mut spans: Vec<(u64, u64)> = all.iter().map(|w| (w.from, w.to)).collect();
     spans.sort();
