@@ -11,8 +11,8 @@ use vibrobed::Vec2;
 use vibrobed::engine::deck::{DeckSettings, write_deck};
 use vibrobed::engine::{Engine, run_deck, run_engine};
 use vibrobed::physics::container::Frame;
-use vibrobed::scene::Scene;
 use vibrobed::scene::initial::equilibrated;
+use vibrobed::scene::{Drive, Scene};
 use vibrobed::sim::integrator::SKIN;
 use vibrobed::xcheck::exactness::{compare, compare_scenes};
 use vibrobed::xcheck::plan::Plan;
@@ -552,4 +552,131 @@ fn a_forced_deck_of_another_engine_leaves_no_old_deck_beside_it() {
         .collect();
     left.sort();
     assert_eq!(left, ["bed.csv", "bed.py"]);
+}
+
+/// A deck whose physics is a little wrong in any one way fails the cheap
+/// exactness check (1000 steps) with DISAGREES, never passes and never stops
+/// the check with an error: the stiffness 1 % off either way, one step more or
+/// less per cycle, the drive's amplitude, gravity and the width 1 % off, the
+/// other frame, and a disc's mass and radius 1 % off (written into the deck).
+#[test]
+fn every_kind_of_wrong_deck_fails_the_exactness_check() {
+    let dir = tempfile::tempdir().unwrap();
+    type Edit = fn(&mut Scene);
+    let scene_edits: [(&str, Edit); 8] = [
+        ("k + 1 %", |s| s.k *= 1.01),
+        ("k - 1 %", |s| s.k *= 0.99),
+        ("steps_per_cycle + 1", |s| s.steps_per_cycle += 1),
+        ("steps_per_cycle - 1", |s| s.steps_per_cycle -= 1),
+        ("amplitude + 1 %", |s| s.drive = Drive::Amplitude(1.01 * s.drive.amplitude(s.g_s))),
+        ("g_s + 1 %", |s| s.g_s *= 1.01),
+        ("width + 1 %", |s| s.width *= 1.01),
+        ("the other frame", |s| {
+            s.frame = match s.frame {
+                Frame::Lab => Frame::Container,
+                Frame::Container => Frame::Lab,
+            }
+        }),
+    ];
+    let cases: [(Engine, &[&str]); 3] = [
+        (Engine::Lammps, &["model=hooke", "k=2e4", "frame=container"]),
+        (Engine::Lammps, &["model=wca", "frame=lab"]),
+        (Engine::Liggghts, &["model=hooke", "k=2e4", "frame=container"]),
+    ];
+    let settings =
+        DeckSettings { steps: 1000, skin: SKIN, dump_every: 100, thermo_every: 100, sort_atoms: true };
+    let mut tried = std::collections::BTreeSet::new();
+    for (engine, sets) in cases {
+        let sc = scene(sets);
+        let label = format!("{} {}", engine.name(), sets.join(" "));
+        let at = dir.path().join(label.replace(' ', "_"));
+        let lab = equilibrated(&sc, 3).unwrap();
+        let right = compare(engine, &sc, &lab, 1000, 100, &at.join("right")).unwrap();
+        assert!(right.worst_floor_ratio() <= 1.0, "{label}: {right:?}");
+        for (what, edit) in &scene_edits {
+            // The WCA law has no stiffness to set.
+            if what.starts_with('k') && sc.model == vibrobed::physics::law::ModelKind::Wca {
+                continue;
+            }
+            let mut wrong = sc.clone();
+            edit(&mut wrong);
+            // An engine that cannot run the wrong scene (LAMMPS moves no
+            // granular walls in the lab frame) is not given it.
+            if engine.can_run(&wrong).is_err() {
+                continue;
+            }
+            tried.insert(*what);
+            let r = compare_scenes(engine, &sc, &wrong, &lab, 1000, 100, &at.join(what.replace(' ', "_")))
+                .unwrap_or_else(|e| panic!("{label}, {what}: the check stopped instead of judging: {e:#}"));
+            println!("{label}: {what}: {:.3e} floors", r.worst_floor_ratio());
+            assert!(r.worst_floor_ratio() > 1.0, "{label}, {what} passed: {r:?}");
+        }
+        // Mass and radius are the deck's own words: written wrong into it, in the
+        // run and in its one-ulp floor run alike.
+        let moved = vibrobed::xcheck::exactness::one_ulp_moved(&lab, sc.range());
+        let native = vibrobed::xcheck::native_run(&sc, &lab, &settings).unwrap().frames;
+        for what in ["mass + 1 %", "radius + 1 %"] {
+            let d = at.join(what.replace(' ', "_"));
+            let run = |state: &vibrobed::physics::state::State, name: &str| {
+                let dir = d.join(name);
+                let deck = write_deck(engine, &sc, state, &settings, &dir).unwrap();
+                if what.starts_with("mass") {
+                    let text = std::fs::read_to_string(&deck).unwrap();
+                    // `mass 1 1.0` for point particles, `set type 1 mass 1.0` for discs.
+                    let wrong =
+                        text.replace("mass 1.0", "mass 1.01").replace("mass            1 1.0", "mass 1 1.01");
+                    assert_ne!(wrong, text, "{label}: the deck sets no unit mass");
+                    std::fs::write(&deck, wrong).unwrap();
+                } else {
+                    wrong_radius(engine, &sc, &deck, &dir);
+                }
+                run_deck(engine, &deck).unwrap();
+                vibrobed::engine::read_run(&dir).unwrap().frames
+            };
+            let (wrong, wrong_ulp) = (run(&lab, "engine"), run(&moved, "engine_ulp"));
+            let r = vibrobed::xcheck::exactness::of_frames(engine, &sc, &native, &wrong, &wrong_ulp).unwrap();
+            println!("{label}: {what}: {:.3e} floors", r.worst_floor_ratio());
+            assert!(r.worst_floor_ratio() > 1.0, "{label}, {what} passed: {r:?}");
+        }
+    }
+    assert_eq!(tried.len(), scene_edits.len(), "every wrong scene was tried somewhere: {tried:?}");
+}
+
+/// A disc's radius 1 % larger in the deck: the diameter column of a granular
+/// data file, or the WCA's sigma and cutoff.
+fn wrong_radius(engine: Engine, sc: &Scene, deck: &Path, dir: &Path) {
+    if sc.model == vibrobed::physics::law::ModelKind::Wca {
+        let text = std::fs::read_to_string(deck).unwrap();
+        let line = text.lines().find(|l| l.starts_with("pair_coeff") && l.contains("lj/cut")).unwrap();
+        let words: Vec<&str> = line.split_whitespace().collect();
+        // pair_coeff * * lj/cut epsilon sigma
+        assert_eq!(words.len(), 6, "{line}");
+        let sigma: f64 = words[5].parse().unwrap();
+        let wrong = format!("{} {:e}", words[..5].join(" "), 1.01 * sigma);
+        std::fs::write(deck, text.replace(line, &wrong)).unwrap();
+        return;
+    }
+    let data = dir.join(engine.data_file());
+    let text = std::fs::read_to_string(&data).unwrap();
+    let mut atoms = false;
+    let wrong: Vec<String> = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("Atoms") {
+                atoms = true;
+            } else if l.starts_with("Velocities") {
+                atoms = false;
+            }
+            let w: Vec<&str> = l.split_whitespace().collect();
+            // id type diameter density x y z
+            if atoms && w.len() == 7 {
+                let d: f64 = w[2].parse().unwrap();
+                format!("{} {} {:e} {}", w[0], w[1], 1.01 * d, w[3..].join(" "))
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    assert_ne!(wrong.join("\n"), text.trim_end(), "no diameter column changed");
+    std::fs::write(&data, wrong.join("\n") + "\n").unwrap();
 }

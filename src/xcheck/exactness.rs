@@ -9,7 +9,7 @@
 
 use crate::engine::deck::DeckSettings;
 use crate::engine::{Engine, run_engine};
-use crate::observe::distance::max_distance;
+use crate::observe::distance::{max_distance, max_velocity_difference};
 use crate::physics::container::Frame;
 use crate::physics::state::{Snapshot, State};
 use crate::scene::Scene;
@@ -29,6 +29,9 @@ pub struct Exactness {
     pub native_vs_engine: Vec<f64>,
     /// max |x_engine - x_engine(one ulp moved)|
     pub floor: Vec<f64>,
+    /// max |v_native - v_engine|, and its floor, as for the positions.
+    pub velocities: Vec<f64>,
+    pub velocity_floor: Vec<f64>,
 }
 
 /// How many one-ulp floors a correct code that sums in another order may drift
@@ -38,24 +41,29 @@ pub struct Exactness {
 pub const FLOOR_FACTOR: f64 = 100.0;
 
 impl Exactness {
-    /// The worst ratio of native-vs-engine to FLOOR_FACTOR x floor over the dumps after
-    /// step 0 (below 1 passes). A non-finite distance or floor, or no dump to
-    /// compare, is infinitely bad: it never passes.
+    /// The worst ratio of native-vs-engine to FLOOR_FACTOR x floor, of the
+    /// positions and of the velocities, over the dumps after step 0 (below 1
+    /// passes). At step 0 both runs start from one state, so any difference
+    /// there (an engine in another frame has other velocities) is infinitely
+    /// bad; so is a non-finite distance or floor, or no dump to compare.
     pub fn worst_floor_ratio(&self) -> f64 {
-        let ratios: Vec<f64> = self
-            .native_vs_engine
-            .iter()
-            .zip(&self.floor)
-            .skip(1)
-            .map(|(d, f)| {
-                let r = d / (FLOOR_FACTOR * f.max(f64::MIN_POSITIVE));
-                if d.is_finite() && f.is_finite() { r } else { f64::INFINITY }
-            })
-            .collect();
-        if ratios.is_empty() || self.native_vs_engine.len() != self.floor.len() {
+        let n = self.native_vs_engine.len();
+        if n < 2 || [self.floor.len(), self.velocities.len(), self.velocity_floor.len()] != [n; 3] {
             return f64::INFINITY;
         }
-        ratios.into_iter().fold(0.0, f64::max)
+        if self.native_vs_engine[0] != 0.0 || self.velocities[0] != 0.0 {
+            return f64::INFINITY;
+        }
+        let ratio = |d: &f64, f: &f64| {
+            if d.is_finite() && f.is_finite() {
+                d / (FLOOR_FACTOR * f.max(f64::MIN_POSITIVE))
+            } else {
+                f64::INFINITY
+            }
+        };
+        let positions = self.native_vs_engine.iter().zip(&self.floor).skip(1).map(|(d, f)| ratio(d, f));
+        let velocities = self.velocities.iter().zip(&self.velocity_floor).skip(1).map(|(d, f)| ratio(d, f));
+        positions.chain(velocities).fold(0.0, f64::max)
     }
     pub fn last(&self) -> f64 {
         *self.native_vs_engine.last().unwrap_or(&f64::NAN)
@@ -118,8 +126,10 @@ pub fn compare_scenes(
     )
     .with_context(|| format!("{} one-ulp run", engine.name()))?;
     let native = super::native_run(scene, lab, &settings)?.frames;
-    // The engine's first frame must be the deck's initial state, bit for bit.
-    let start = scene.container().shift(lab, Frame::Lab, scene.frame, 0.0);
+    // The engine's first frame must be its deck's initial state, bit for bit
+    // (a deck of another scene starts where that scene does: the verdict, not
+    // this check, sees it).
+    let start = engine_scene.container().shift(lab, Frame::Lab, engine_scene.frame, 0.0);
     if reference.frames.first().is_none_or(|f| f.x != start.x || f.v != start.v) {
         bail!("{} did not read the initial state exactly", engine.name());
     }
@@ -147,6 +157,8 @@ pub fn of_frames(
         steps: Vec::new(),
         native_vs_engine: Vec::new(),
         floor: Vec::new(),
+        velocities: Vec::new(),
+        velocity_floor: Vec::new(),
     };
     for ((n, e), m) in native.iter().zip(reference).zip(moved) {
         if n.step != e.step {
@@ -155,6 +167,8 @@ pub fn of_frames(
         out.steps.push(n.step);
         out.native_vs_engine.push(max_distance(n, e)?);
         out.floor.push(max_distance(e, m)?);
+        out.velocities.push(max_velocity_difference(n, e)?);
+        out.velocity_floor.push(max_velocity_difference(e, m)?);
     }
     Ok(out)
 }
@@ -187,6 +201,8 @@ mod tests {
             model: "wca".into(),
             frame: "lab".into(),
             steps: (0..d.len() as u64).collect(),
+            velocities: d.clone(),
+            velocity_floor: f.clone(),
             native_vs_engine: d,
             floor: f,
         };
@@ -197,5 +213,13 @@ mod tests {
         );
         assert_eq!(at(vec![0.0, 1e-12], vec![0.0, f64::NAN]).worst_floor_ratio(), f64::INFINITY);
         assert_eq!(at(vec![0.0], vec![0.0]).worst_floor_ratio(), f64::INFINITY);
+        // Velocities count on their own: positions that agree do not hide them.
+        let mut fast = at(vec![0.0, 1e-12, 2e-12], vec![0.0, 1e-13, 1e-13]);
+        fast.velocities[2] = 1e-9;
+        assert!(fast.worst_floor_ratio() > 50.0, "{}", fast.worst_floor_ratio());
+        // A start that differs (in velocity alone, as another frame's does) never passes.
+        let mut other_frame = at(vec![0.0, 1e-12, 2e-12], vec![0.0, 1e-13, 1e-13]);
+        other_frame.velocities[0] = 7.5;
+        assert_eq!(other_frame.worst_floor_ratio(), f64::INFINITY);
     }
 }
