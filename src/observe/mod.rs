@@ -4,5 +4,6 @@
 
 pub mod density;
 pub mod distance;
+pub mod null_surfaces;
 pub mod statistics;
 pub mod surface;

@@ -177,6 +177,34 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
             "verdict": t.text(),
         }));
     }
+    // The cut's uncertainty carried into the slopes: the same reading with the
+    // cut at the antimode recomputed on all evidence now (0.23), with none
+    // (every significant pattern), and above the committed one.
+    let cut = super::detector::detector().contrast_cut;
+    let recomputed = super::detector::recomputed_cut(out).0;
+    let mut at_cuts = vec![0.0];
+    at_cuts.extend(recomputed.into_iter().flat_map(|a| [a, 2.0 * cut - a]));
+    at_cuts.push(cut);
+    let cuts: Vec<serde_json::Value> = at_cuts
+        .into_iter()
+        .map(|c| {
+            let at = |r: &crate::study::sweep::SweepResult| {
+                (r.row.status == crate::study::sweep::Status::Ok
+                    && r.row.wave_contrast.is_some_and(|w| w >= c))
+                .then_some(r.row.wave_wavelength)
+                .flatten()
+            };
+            let r = reading(&rows, Some(PAPER_UNSTABLE_I), &at);
+            let slopes: Vec<String> = CASES
+                .iter()
+                .map(|case| match r.fits.iter().find(|f| f.0 == *case).and_then(|f| f.2) {
+                    Some(f) => format!("{:.1} ± {:.1} ({} runs)", f.slope, f.se_slope, f.n),
+                    None => "no fit".into(),
+                })
+                .collect();
+            json!({ "cut": format!("{c:.2}"), "committed": c == cut, "slopes": slopes })
+        })
+        .collect();
     let mut series = lambda_series(&r);
     series.retain(|s| !s.label.contains("all points"));
     let png = out.join("fig2_gamma2.png");
@@ -193,7 +221,7 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
         "fixed_gamma",
         json!({
             "found": true, "sweep": FIXED, "gamma": GAMMA, "points": r.point_rows(), "fits": fits,
-            "matrix": matrix, "trend": trend, "plot": plotted.is_ok(),
+            "matrix": matrix, "trend": trend, "plot": plotted.is_ok(), "cuts": cuts,
             "alpha": ALPHA, "power_needed": POWER_NEEDED, "slope_off": SLOPE_OFF, "level_shift": LEVEL_SHIFT,
         }),
     )

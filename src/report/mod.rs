@@ -120,6 +120,7 @@ pub fn paper(opts: &PaperOptions) -> anyhow::Result<PathBuf> {
             };
             errors.extend(outcome);
         }
+        detector::measure_nulls(&opts.out)?;
         if !errors.is_empty() {
             bail!("{} run(s) failed (run again to retry them):\n  {}", errors.len(), errors.join("\n  "));
         }
