@@ -296,7 +296,7 @@ fn the_container_work_from_the_momentum_balance_matches_the_native_ledger() {
             },
         )
         .unwrap();
-        let observed = ensembles::observe(&sc, &run).unwrap().dissipated_per_cycle;
+        let observed = ensembles::observe(&sc, &run, false).unwrap().dissipated_per_cycle;
         let mut sim = vibrobed::sim::integrator::Simulation::new(sc.setup(), &lab).unwrap();
         for _ in 0..sc.steps_per_cycle {
             sim.step().unwrap();

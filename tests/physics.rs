@@ -449,3 +449,30 @@ fn a_simulation_holds_no_more_memory_than_its_budget_counts() {
         );
     }
 }
+
+/// The cross-check's heap count is the detector's evidence: a bed with f/2
+/// heaps has a count, a still bed has none (the "no heaps" outcome), rather
+/// than a sinusoid fitted to anything.
+#[test]
+fn the_heap_count_is_absent_without_a_wave_pattern() {
+    use vibrobed::engine::deck::DeckSettings;
+    let observed = |sets: &[&str]| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let sc = vibrobed::scene::Scene::load(None, &sets).unwrap();
+        let lab = vibrobed::scene::initial::initial_state(&sc).unwrap();
+        let settings = DeckSettings {
+            steps: sc.steps,
+            skin: vibrobed::sim::integrator::SKIN,
+            dump_every: 125,
+            thermo_every: 25,
+            sort_atoms: true,
+        };
+        let run = vibrobed::xcheck::native_run(&sc, &lab, &settings).unwrap();
+        vibrobed::xcheck::ensembles::observe(&sc, &run, true).unwrap().heaps
+    };
+    let waves = observed(&["cycles=30", "output.transient_cycles=10"]);
+    let min = vibrobed::observe::surface::MIN_HEAPS;
+    assert!(waves.is_some_and(|h| h >= min), "the Fig. 1 bed: {waves:?}");
+    let still = observed(&["cycles=30", "output.transient_cycles=10", "accel=0.5"]);
+    assert_eq!(still, None, "a bed below lift-off has no heaps");
+}

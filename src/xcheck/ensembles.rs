@@ -31,7 +31,9 @@ pub struct RunObservables {
     pub temperature_per_phase: Vec<f64>,
     /// Mean over the cycles after the transient of W_in - dE.
     pub dissipated_per_cycle: f64,
-    /// Heap count W / lambda from h(x) at phase 0 after the transient.
+    /// Heap count W / lambda of the run's significant wave pattern (the
+    /// detector's evidence over its sampled phases); None where it has none,
+    /// or where it was not asked for.
     pub heaps: Option<f64>,
 }
 
@@ -57,7 +59,9 @@ pub fn work_by_container(scene: &Scene, t: &[f64], vy: &[f64], i0: usize, i1: us
 }
 
 /// The observables of one run of `scene`.
-pub fn observe(scene: &Scene, run: &EngineRun) -> anyhow::Result<RunObservables> {
+/// A run's observables; its heap count only when `heaps` (its tests cost
+/// permutations at every sampled phase).
+pub fn observe(scene: &Scene, run: &EngineRun, heaps: bool) -> anyhow::Result<RunObservables> {
     let spc = scene.steps_per_cycle;
     let dt = scene.dt();
     let from = scene.output.transient_cycles * spc;
@@ -101,9 +105,16 @@ pub fn observe(scene: &Scene, run: &EngineRun) -> anyhow::Result<RunObservables>
     if losses.is_empty() {
         bail!("no whole cycle after the transient of {} cycles", scene.output.transient_cycles);
     }
-    let at = scene.surface_sampling();
-    let profiles = at.profiles(&run.frames, dt, |t| setup.walls_at(t).bottom);
-    let xs = at.columns();
+    let heaps = heaps.then(|| {
+        let at = scene.surface_sampling();
+        let xs = at.columns();
+        let readings: Vec<surface::WaveReading> = at
+            .profiles_by_phase(&run.frames, dt, |t| setup.walls_at(t).bottom)
+            .iter()
+            .map(|profiles| surface::WaveReading::of(profiles, &xs, scene.width))
+            .collect();
+        surface::Evidence::of(&readings).heaps
+    });
     let per_frame = |sums: Vec<f64>| -> Vec<f64> {
         sums.iter().zip(&frames).map(|(s, &n)| if n > 0 { s / n as f64 } else { f64::NAN }).collect()
     };
@@ -112,7 +123,7 @@ pub fn observe(scene: &Scene, run: &EngineRun) -> anyhow::Result<RunObservables>
         density,
         kinetic_per_phase: per_frame(ke),
         dissipated_per_cycle: losses.iter().sum::<f64>() / losses.len() as f64,
-        heaps: surface::dominant_wave(&profiles, &xs, scene.width).map(|w| w.heaps),
+        heaps: heaps.flatten(),
     })
 }
 

@@ -56,13 +56,16 @@ pub enum Metric {
 }
 
 impl Metric {
-    pub const ALL: [Metric; 6] = [
+    /// What a case compares unless it names its metrics: all but the heap
+    /// count, which has power only on a bed wide enough for heaps and driven
+    /// above its onset (the full suite's Fig. 1 bed asks for it), and would
+    /// otherwise take a share of the false-alarm budget for nothing.
+    pub const DEFAULT: [Metric; 5] = [
         Metric::Density,
         Metric::KineticEnergy,
         Metric::Temperature,
         Metric::Dissipation,
         Metric::FreeCooling,
-        Metric::Heaps,
     ];
 }
 
@@ -109,7 +112,7 @@ struct RawCase {
     /// An absolute bound on the distance after the exactness horizon.
     #[serde(default)]
     bound: Option<f64>,
-    /// Default: all of them.
+    /// Default: [`Metric::DEFAULT`].
     #[serde(default)]
     statistics: Option<Vec<Metric>>,
     #[serde(default)]
@@ -233,7 +236,7 @@ impl Plan {
             };
             let (engines, cannot) = choose_engines(&scene, asked.as_deref())
                 .map_err(|m| SceneError::new(file, &format!("{at}.engines"), m))?;
-            let metrics = c.statistics.unwrap_or_else(|| Metric::ALL.to_vec());
+            let metrics = c.statistics.unwrap_or_else(|| Metric::DEFAULT.to_vec());
             if !c.exactness && metrics.is_empty() {
                 return Err(SceneError::new(file, &at, "compares nothing: set exactness or statistics"));
             }
@@ -285,7 +288,7 @@ impl Plan {
                 cannot,
                 exactness: true,
                 bound: None,
-                metrics: Metric::ALL.to_vec(),
+                metrics: Metric::DEFAULT.to_vec(),
                 seeds,
             }],
         })

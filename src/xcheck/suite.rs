@@ -262,10 +262,13 @@ pub fn run_suite(plan: &Plan, out: &Path) -> anyhow::Result<Outcome> {
     for (i, case) in plan.cases.iter().enumerate().filter(|(_, c)| !c.metrics.is_empty()) {
         let sc = &case.scene;
         let dir = out.join("runs").join(format!("stats-{}", i + 1));
-        let cooling = case.metrics.contains(&Metric::FreeCooling);
-        let native = ensemble_runs(None, sc, case.seeds, cooling, &dir)?;
+        let wants = Wants {
+            cooling: case.metrics.contains(&Metric::FreeCooling),
+            heaps: case.metrics.contains(&Metric::Heaps),
+        };
+        let native = ensemble_runs(None, sc, case.seeds, wants, &dir)?;
         for &engine in &case.engines {
-            let theirs = ensemble_runs(Some(engine), &case.engine_scene, case.seeds, cooling, &dir)?;
+            let theirs = ensemble_runs(Some(engine), &case.engine_scene, case.seeds, wants, &dir)?;
             let compared = comparisons(&case.metrics, &native, &theirs, alpha);
             let _ = write!(md, "\n#### {}, {}\n\n{STATS_HEAD}", case.label, engine.name());
             for c in compared {
@@ -543,14 +546,23 @@ fn every_disc_moved(lab: &State) -> State {
     s
 }
 
+/// What an ensemble's runs are read for beyond the defaults.
+#[derive(Clone, Copy)]
+struct Wants {
+    /// The free-cooling run that follows each.
+    cooling: bool,
+    /// The heap count of each run's wave pattern.
+    heaps: bool,
+}
+
 /// Runs of one scene over seeds, native (engine None) or in an engine, with the
-/// free-cooling run that follows each when `cooling`: observables and
-/// free-cooling losses.
+/// free-cooling run that follows each when asked: observables and free-cooling
+/// losses.
 fn ensemble_runs(
     engine: Option<Engine>,
     sc: &Scene,
     seeds: u64,
-    cooling: bool,
+    wants: Wants,
     dir: &Path,
 ) -> anyhow::Result<(Vec<RunObservables>, Vec<f64>)> {
     let settings =
@@ -572,8 +584,8 @@ fn ensemble_runs(
             let lab = initial_state(&s)?;
             let seed_dir = dir.join(format!("{name}-seed{seed}"));
             let run = run_code(engine, &s, &lab, &settings, &seed_dir.join("driven"))?;
-            let obs = ensembles::observe(&s, &run)?;
-            if !cooling {
+            let obs = ensembles::observe(&s, &run, wants.heaps)?;
+            if !wants.cooling {
                 return Ok((obs, None));
             }
             let start = ensembles::free_cooling_start(&s, &run)?;
@@ -619,7 +631,9 @@ fn comparisons(
             Metric::Heaps => match (a.heaps, b.heaps) {
                 (None, None) => Comparison {
                     metric: "heap count W / lambda".into(),
-                    tolerance: "neither ensemble shows heaps: they agree there are none".into(),
+                    tolerance: "no run of either ensemble has a significant wave pattern: no heaps in \
+                                either, nothing to compare"
+                        .into(),
                     native: Vec::new(),
                     engine: Vec::new(),
                     worst_z: 0.0,
