@@ -18,7 +18,7 @@ pub const PAPER_UNSTABLE_I: f64 = 2.25;
 /// Eq. (6) fits: (case, gamma, lambda_s0, alpha per unit g_s / (2 pi)^2, Eq. 9's D in mm).
 pub const PAPER_FITS: &[(&str, f64, f64, f64, f64)] = &[
     ("I", 2.0, 9.1, 16.3, 0.32),
-    ("I, all points", 2.0, 13.5, 12.2, 0.43),
+    ("I (all points)", 2.0, 13.5, 12.2, 0.43),
     ("II", 4.0, 8.7, 18.1, 0.29),
     ("III", 6.0, 7.0, 21.4, 0.25),
 ];
@@ -92,7 +92,7 @@ pub fn reading(
         match exclude_from.filter(|_| gamma == 2.0) {
             Some(limit) => {
                 fits.push((name.clone(), gamma, Fit::of(&runs(limit))));
-                fits.push((format!("{name}, all points"), gamma, Fit::of(&runs(f64::INFINITY))));
+                fits.push((format!("{name} (all points)"), gamma, Fit::of(&runs(f64::INFINITY))));
             }
             None => {
                 let label = if name == "-" { format!("gamma = {gamma}") } else { name };

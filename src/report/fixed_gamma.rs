@@ -128,7 +128,7 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
     let fit_of = |case: &str| r.fits.iter().find(|f| f.0 == case).and_then(|f| f.2);
     let mut csv = String::from("case,runs,lambda_s0,se_lambda_s0,alpha,se_alpha\n");
     let mut fits = Vec::new();
-    for case in CASES.iter().copied().chain(["I, all points"]) {
+    for case in CASES.iter().copied().chain(["I (all points)"]) {
         let Some(f) = fit_of(case) else {
             fits.push(json!({ "case": case, "fit": null }));
             continue;
