@@ -93,12 +93,12 @@ pub fn power(se: f64, df: f64, shift: f64) -> f64 {
 /// A measured line against a paper line: its slope, and its level at the
 /// centroid of its g_s (where the line's uncertainty is least and uncorrelated
 /// with the slope's).
-struct Against {
-    slope: Tested,
-    level: Tested,
+pub(super) struct Against {
+    pub(super) slope: Tested,
+    pub(super) level: Tested,
 }
 
-fn against(fit: &super::fit::Fit, paper: (f64, f64)) -> Against {
+pub(super) fn against(fit: &super::fit::Fit, paper: (f64, f64)) -> Against {
     let df = (fit.n - 2) as f64;
     let centroid = fit.design.1 / fit.design.0;
     let level = fit.intercept + fit.slope * centroid;

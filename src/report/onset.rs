@@ -396,6 +396,8 @@ struct JointRow {
     runs: usize,
     fit: String,
     paper: String,
+    slope: String,
+    level: String,
     statistic: String,
     verdict: &'static str,
 }
@@ -428,12 +430,16 @@ pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) 
                 }
                 None => ("no fit".into(), "-".into(), "-"),
             };
+            // The primary tests: our own standard errors only, each with its power.
+            let tested = fit.as_ref().map(|f| super::fixed_gamma::against(f, (p.2, p.3)));
             joint.push(JointRow {
                 delta: delta.to_string(),
                 case: name.to_string(),
                 runs: fit.map_or(0, |f| f.n),
                 fit: text,
                 paper: format!("{} + {} g", p.2, p.3),
+                slope: tested.as_ref().map_or("-".into(), |a| a.slope.text()),
+                level: tested.as_ref().map_or("-".into(), |a| a.level.text()),
                 statistic: stat,
                 verdict,
             });
