@@ -6,9 +6,10 @@ use vibrobed::run::{RunOptions, run};
 use vibrobed::scene::Scene;
 
 /// The heap count of one seed is a random number, and the paper's 5.5 is one
-/// realisation. So every seed must show the waves, and 5.5 must lie in the 99 %
-/// prediction interval of one more seed, from the spread of these eight:
-/// mean ± t(0.995, 7) s sqrt(1 + 1/8).
+/// realisation. So every seed must show the waves, and the mean over the seeds
+/// must not be told from 5.5 by a test that could tell it from a count one heap
+/// off. (A 99 % prediction interval of one more seed, the check before, passed
+/// any mean from about 3.5 to 7.5.)
 #[test]
 fn default_scene_forms_f2_heaps_like_fig1() {
     let dir = tempfile::tempdir().unwrap();
@@ -31,14 +32,25 @@ fn default_scene_forms_f2_heaps_like_fig1() {
         assert!(s.budget_error_rel.is_some_and(|b| b < 1e-3), "seed {seed}: {s:?}");
         heaps.push(wave.heaps);
     }
+    // The paper's 5.5 against the mean over seeds: a two-sided t-test at 1 %
+    // (Student's t, seeds - 1 degrees of freedom), which must also have had
+    // 80 % power against a count one heap off, the smallest change in whole
+    // heaps (normal approximation), or its "agrees" would say nothing.
     let e = estimate(&heaps);
-    let sd = e.se * (seeds as f64).sqrt();
-    let half = student_t_quantile(0.995, (seeds - 1) as f64) * sd * (1.0 + 1.0 / seeds as f64).sqrt();
-    println!("heaps over {seeds} seeds: {:.2} (SD {sd:.2}); 99 % prediction interval ± {half:.2}", e.mean);
-    assert!(half.is_finite() && half > 0.0, "{heaps:?}");
-    assert!(
-        (e.mean - 5.5).abs() <= half,
-        "the paper's 5.5 heaps is outside {:.2} ± {half:.2}: {heaps:?}",
-        e.mean
+    let crit = student_t_quantile(0.995, (seeds - 1) as f64);
+    let t = (e.mean - 5.5) / e.se;
+    let normal = statrs::distribution::Normal::new(0.0, 1.0).unwrap();
+    use statrs::distribution::ContinuousCDF;
+    let power = normal.cdf(1.0 / e.se - crit) + normal.cdf(-1.0 / e.se - crit);
+    println!(
+        "heaps over {seeds} seeds: {:.2} ± {:.2}; t = {t:.2} (bound {crit:.2}), power {power:.3}",
+        e.mean, e.se
     );
+    assert!(
+        t.abs() <= crit,
+        "the paper's 5.5 heaps is rejected: {:.2} ± {:.2}, t = {t:.2}: {heaps:?}",
+        e.mean,
+        e.se
+    );
+    assert!(power >= 0.8, "too few seeds to tell 5.5 from one heap off (power {power:.2}): {heaps:?}");
 }

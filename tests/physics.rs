@@ -109,25 +109,32 @@ fn collision_errors(law: &Model, d: &Dissipation, r0: Vec2, v0: Vec2) -> Vec<(f6
         .collect()
 }
 
-fn assert_converges(label: &str, errors: &[(f64, f64)]) {
+/// The first-order envelope of the collision's error at step dt: the
+/// dissipation switches on and off abruptly at the range, so where each of the
+/// two crossings falls within a step changes the velocity by up to
+/// (gamma_n + gamma_s) dt of it: 2 (gamma_n + gamma_s) dt in all.
+fn envelope(d: &Dissipation, dt: f64) -> f64 {
+    2.0 * (d.gamma_n + d.gamma_s) * dt
+}
+
+fn assert_converges(label: &str, d: &Dissipation, errors: &[(f64, f64)]) {
     println!("{label}: {errors:?}");
-    // The dissipation switches on and off abruptly at the range, so where the
-    // crossings fall within a step adds a jitter of order 2 (gamma_n + gamma_s) dt:
-    // the error is bounded by C dt (first order, C = 6 for gamma = 2..6), falling
-    // with dt but not monotonically.
     for (k, (dv, dtc)) in errors.iter().enumerate() {
-        let bound = 6.0 / 2500.0 / (1 << k) as f64;
+        let bound = envelope(d, 1.0 / 2500.0 / (1 << k) as f64);
         assert!(
             *dv < bound && *dtc < bound,
             "{label}: error beyond {bound:.1e} at dt/{}: {errors:?}",
             1 << k
         );
     }
+    // And it falls with dt: the crossings' jitter need not shrink step by step,
+    // but over a factor 4 in dt a first-order error must.
+    let (first, last) = (errors[0], errors[errors.len() - 1]);
+    assert!(last.0 < first.0 && last.1 < first.1, "{label}: the error does not fall with dt: {errors:?}");
 }
 
-/// The comparison must be able to fail: at dt/4, where the first-order envelope
-/// is 6e-4, a 10 % error in gamma_n (or gamma_s, where there is shear) lands
-/// well outside it.
+/// The comparison must be able to fail: at dt/4 a 10 % error in gamma_n (or
+/// gamma_s, where there is shear) lands beyond the envelope.
 fn assert_sensitive(law: &Model, d: &Dissipation, r0: Vec2, v0: Vec2) {
     let dt = 1.0 / 10000.0;
     let exact = reference(law, d, r0, v0, dt);
@@ -138,7 +145,7 @@ fn assert_sensitive(law: &Model, d: &Dissipation, r0: Vec2, v0: Vec2) {
     for wrong in wrongs {
         let s = simulated(law, &wrong, r0, v0, dt);
         let dv = (s.v_out - exact.v_out).norm() / v0.norm();
-        assert!(dv > 2.0 * 6.0 / 10000.0, "{law:?}: a 10% wrong dissipation {wrong:?} gives only {dv:.2e}");
+        assert!(dv > envelope(d, dt), "{law:?}: a 10% wrong dissipation {wrong:?} gives only {dv:.2e}");
     }
 }
 
@@ -149,7 +156,7 @@ fn head_on_collisions_match_a_high_accuracy_integration() {
         let r0 = Vec2::new(law.range() + 0.05, 0.0);
         let v0 = Vec2::new(-4.0, 0.0);
         let e = collision_errors(&law, &d, r0, v0);
-        assert_converges(&format!("head-on {law:?}"), &e);
+        assert_converges(&format!("head-on {law:?}"), &d, &e);
         assert_sensitive(&law, &d, r0, v0);
         // Restitution is below one and the outgoing velocity is along the line of centres.
         let s = simulated(&law, &d, r0, v0, 1.0 / 2500.0);
@@ -164,7 +171,7 @@ fn oblique_collisions_match_a_high_accuracy_integration() {
         let r0 = Vec2::new(law.range() + 0.05, 0.45);
         let v0 = Vec2::new(-6.0, 0.0);
         let e = collision_errors(&law, &d, r0, v0);
-        assert_converges(&format!("oblique {law:?}"), &e);
+        assert_converges(&format!("oblique {law:?}"), &d, &e);
         assert_sensitive(&law, &d, r0, v0);
         // Shear dissipation (Eq. 4) makes the collision lose tangential momentum:
         // turning gamma_s off changes the outcome.
