@@ -1,7 +1,7 @@
 //! Eq. (9): the particle sizes the fitted slopes imply.
 
 use super::fig2::{PAPER_FITS, PAPER_ONSET, Reading};
-use super::fit::INCONCLUSIVE;
+use super::fixed_gamma::{FIXED, SLOPE_OFF, Tested, fixed_reading};
 use super::{render, write_csv};
 use serde::Serialize;
 use serde_json::json;
@@ -29,15 +29,11 @@ struct Row {
     verdict: String,
 }
 
-pub fn section(out: &Path, accel: Option<&Reading>) -> anyhow::Result<String> {
-    let paper_onset = PAPER_ONSET.to_string();
-    let Some(r) = accel else {
-        return render("eq9", json!({ "found": false, "paper_onset": paper_onset }));
-    };
-    let onset = r.span.iter().find(|p| p.0 == 2.0).and_then(|p| p.1).map(|p| p.0);
-    let mut csv = String::from(
-        "case,alpha,alpha_ci95,D_mm_paper_onset,D_mm_ci_low,D_mm_ci_high,D_mm_measured_onset,D_mm_paper\n",
-    );
+/// Eq. (9)'s sizes from one reading's slopes, with the CSV's lines; the
+/// verdict on D is the verdict on its alpha (D is a decreasing function of
+/// alpha alone): a t-test against the paper's alpha with its power against a
+/// slope 20 % off, inconclusive below 80 %.
+fn rows_of(r: &Reading, onset: Option<f64>, csv: &mut String, reading: &str) -> Vec<Row> {
     let mut rows = Vec::new();
     for (name, _, fit) in &r.fits {
         let (Some(f), Some(p)) = (fit, PAPER_FITS.iter().find(|p| p.0 == name)) else { continue };
@@ -45,34 +41,50 @@ pub fn section(out: &Path, accel: Option<&Reading>) -> anyhow::Result<String> {
         let lo = size(f.slope + half, PAPER_ONSET);
         let hi = if f.slope > half { size(f.slope - half, PAPER_ONSET) } else { f64::INFINITY };
         let measured = onset.map_or("-".into(), |o| format!("{:.2} (g_s,c = {o})", size(f.slope, o)));
-        let verdict = if hi - lo > 2.0 * INCONCLUSIVE * p.4 {
-            "inconclusive (interval too wide)".to_string()
-        } else if (lo..=hi).contains(&p.4) {
-            "**agrees**".to_string()
-        } else {
-            format!("**disagrees** by {:+.2} mm", size(f.slope, PAPER_ONSET) - p.4)
-        };
+        let t = Tested::of(f.slope, f.se_slope, (f.n - 2) as f64, p.3, SLOPE_OFF * p.3);
         rows.push(Row {
             name: name.clone(),
-            alpha: format!("{:.1}", f.slope),
+            alpha: format!("{:.1} ± {:.1}", f.slope, f.se_slope),
             at_paper_onset: format!("{:.2}", size(f.slope, PAPER_ONSET)),
             low: format!("{lo:.2}"),
             high: format!("{hi:.2}"),
             measured,
             paper: p.4.to_string(),
-            verdict,
+            verdict: t.text(),
         });
         let at_measured = onset.map_or(f64::NAN, |o| size(f.slope, o));
         let _ = writeln!(
             csv,
-            "{name},{},{half},{},{lo},{hi},{at_measured},{}",
+            "{reading},{name},{},{half},{},{lo},{hi},{at_measured},{}",
             f.slope,
             size(f.slope, PAPER_ONSET),
             p.4
         );
     }
+    rows
+}
+
+pub fn section(out: &Path, accel: Option<&Reading>) -> anyhow::Result<String> {
+    let paper_onset = PAPER_ONSET.to_string();
+    let fixed = fixed_reading(out);
+    if accel.is_none() && fixed.is_none() {
+        return render("eq9", json!({ "found": false, "paper_onset": paper_onset }));
+    }
+    let mut csv = String::from(
+        "reading,case,alpha,alpha_ci95,D_mm_paper_onset,D_mm_ci_low,D_mm_ci_high,D_mm_measured_onset,D_mm_paper\n",
+    );
+    let mut readings = Vec::new();
+    if let Some(r) = &fixed {
+        let rows = rows_of(r, None, &mut csv, FIXED);
+        readings.push(json!({ "title": format!("at one fixed Gamma = 2.0 (`{FIXED}`, the reading the README leads with)"), "rows": rows }));
+    }
+    if let Some(r) = accel {
+        let onset = r.span.iter().find(|p| p.0 == 2.0).and_then(|p| p.1).map(|p| p.0);
+        let rows = rows_of(r, onset, &mut csv, "fig2-accel");
+        readings.push(json!({ "title": "with Gamma held at 1.2 (`fig2-accel`)", "rows": rows }));
+    }
     write_csv(out, "eq9.csv", &csv)?;
-    render("eq9", json!({ "found": true, "rows": rows, "paper_onset": paper_onset }))
+    render("eq9", json!({ "found": true, "readings": readings, "paper_onset": paper_onset }))
 }
 
 #[cfg(test)]

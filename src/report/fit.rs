@@ -3,9 +3,6 @@
 
 use crate::observe::statistics::student_t_quantile;
 
-/// A 95 % interval wider than this fraction of the paper's value decides nothing.
-pub const INCONCLUSIVE: f64 = 0.5;
-
 /// lambda = lambda0 + alpha x by least squares, with standard errors.
 #[derive(Debug, Clone, Copy)]
 pub struct Fit {

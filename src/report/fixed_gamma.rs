@@ -119,6 +119,11 @@ pub(super) fn paper_line(case: &str) -> (f64, f64) {
     (p.2, p.3)
 }
 
+/// The fixed-Gamma reading: its runs' fits, where its sweep has results.
+pub fn fixed_reading(out: &Path) -> Option<super::fig2::Reading> {
+    read_rows(out, FIXED).map(|rows| reading(&rows, Some(PAPER_UNSTABLE_I), &wave_length))
+}
+
 /// The section on the fixed-Gamma reading.
 pub fn section(out: &Path) -> anyhow::Result<String> {
     let Some(rows) = read_rows(out, FIXED) else {
