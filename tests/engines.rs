@@ -411,6 +411,37 @@ fn the_quick_statistics_fail_every_deck_with_gamma_n_ten_percent_off_and_pass_th
     }
 }
 
+/// The statistics see a wrong shear damping and a wrong stiffness too, not only
+/// gamma_n: the quick suite's LAMMPS hooke bed with gamma_s, and with k, 10 % off.
+#[test]
+fn the_quick_statistics_fail_a_deck_with_gamma_s_or_k_ten_percent_off() {
+    let quick = Plan::suite("quick").unwrap();
+    let hooke =
+        quick.cases.iter().find(|c| c.scene.model.name() == "hooke" && c.engines.contains(&Engine::Lammps));
+    let hooke = hooke.unwrap();
+    type Edit = fn(&mut Scene);
+    let edits: [(&str, Edit); 2] = [("gamma_s", |s| s.gamma_s *= 1.1), ("k", |s| s.k *= 1.1)];
+    let cases: Vec<_> = edits
+        .iter()
+        .map(|(key, edit)| {
+            let mut case = hooke.clone();
+            case.label = format!("{}, LAMMPS deck with {key} 10 % off", hooke.label);
+            case.engines = vec![Engine::Lammps];
+            case.exactness = false;
+            edit(&mut case.engine_scene);
+            case
+        })
+        .collect();
+    let plan = Plan { control: None, cases, ..quick.clone() };
+    let dir = tempfile::tempdir().unwrap();
+    let outcome = run_suite(&plan, dir.path()).unwrap();
+    println!("{}", outcome.table);
+    for case in &plan.cases {
+        let failed = outcome.verdicts.iter().any(|v| !v.ok && v.name.starts_with(&case.label));
+        assert!(failed, "{} passed every statistic:\n{}", case.label, outcome.table);
+    }
+}
+
 /// limit_damping (no normal force attracts) is run in the engine's words: native
 /// follows LAMMPS's `limit_damping` decks to within 100 floors, and a deck of the
 /// paper's unlimited law does not (so the cut does act in this bed).
