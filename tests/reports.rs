@@ -1,9 +1,40 @@
-//! The committed reports and the README say what their files hold: every
-//! README figure tested here is recomputed from the report's CSVs.
+//! The committed reports and the README say what their files hold: the full
+//! cross-check report is not older than the code it checks, and every README
+//! figure tested here is recomputed from the report's CSVs.
 
 use std::path::Path;
+use std::process::Command;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+/// What the cross-check's verdicts rest on: a change here makes an older
+/// report stale.
+const HARNESS: &[&str] = &["src/xcheck", "src/engine", "templates/decks", "templates/xcheck", "suites"];
+
+fn git(args: &[&str]) -> std::process::Output {
+    Command::new("git")
+        .args(args)
+        .current_dir(ROOT)
+        .output()
+        .unwrap_or_else(|e| panic!("git {args:?}: {e}: the staleness test reads the project's history"))
+}
+
+#[test]
+fn the_committed_full_report_is_not_older_than_the_harness() {
+    let report = std::fs::read_to_string(Path::new(ROOT).join("reference/xcheck-full/REPORT.md")).unwrap();
+    let line = report.lines().find(|l| l.contains("(git ")).expect("the report names the commit it ran at");
+    let commit = line.split("(git ").nth(1).and_then(|r| r.split(')').next()).unwrap();
+    assert!(!commit.ends_with("-dirty"), "the full report ran on uncommitted code ({commit}): rerun it");
+    let last = git(&[&["log", "-1", "--format=%H", "--"], HARNESS].concat());
+    assert!(last.status.success(), "{}", String::from_utf8_lossy(&last.stderr));
+    let last = String::from_utf8_lossy(&last.stdout).trim().to_string();
+    let fresh = git(&["merge-base", "--is-ancestor", &last, commit]);
+    assert!(
+        fresh.status.success(),
+        "reference/xcheck-full/REPORT.md ran at {commit}, before {last}, the last change to {HARNESS:?}: \
+         rerun `vibrobed xcheck --suite full` and commit its report"
+    );
+}
 
 /// A CSV's rows as maps from column to value.
 fn rows(file: &str) -> Vec<std::collections::HashMap<String, String>> {
