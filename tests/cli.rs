@@ -152,39 +152,27 @@ fn a_lammps_data_file_is_the_initial_state_exactly() {
     let data = dir.path().join("start.data");
     std::fs::write(&data, lammps_data::render(&state, (0.0, 15.0), (-2.0, 40.0), "test")).unwrap();
     // n comes from the file; a data path in --set is taken from the working directory.
-    let o = vibrobed(
-        &[
+    let from_file = |extra: &str, out: &str| {
+        let args = [
             "run",
             "--set",
             "initial.lammps_data=start.data",
             "--set",
             "width=15",
             "--set",
-            "steps=1",
+            extra,
             "--out",
-            "r",
-        ],
-        dir.path(),
-    );
+            out,
+        ];
+        vibrobed(&args, dir.path())
+    };
+    let o = from_file("steps=1", "r");
     assert!(o.status.success(), "{}", text(&o));
     let resolved = vibrobed::scene::Scene::load(Some(&dir.path().join("r/scene.toml")), &[]).unwrap();
     assert_eq!(resolved.n, 40);
     assert_eq!(vibrobed::scene::initial::initial_state(&resolved).unwrap(), state);
     // A mismatched n is an error naming both.
-    let o = vibrobed(
-        &[
-            "run",
-            "--set",
-            "initial.lammps_data=start.data",
-            "--set",
-            "width=15",
-            "--set",
-            "n=41",
-            "--out",
-            "q",
-        ],
-        dir.path(),
-    );
+    let o = from_file("n=41", "q");
     assert!(!o.status.success() && text(&o).contains("`n`") && text(&o).contains("40 atoms"), "{}", text(&o));
 }
 
