@@ -357,6 +357,10 @@ fn a_stopped_sweep_stops_its_engine_runs() {
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("interrupted"), "{err}");
+    // Stopped, not failed (exit 75), and it does not promise checkpoints that
+    // an engine run does not keep.
+    assert_eq!(out.status.code(), Some(75), "{err}");
+    assert!(err.contains("start again") && !err.contains("saved at their checkpoints"), "{err}");
     let left = processes_in(&d.join("s/runs"));
     assert!(left.is_empty(), "engine processes outlived the sweep: {left:?}");
     let results = std::fs::read_to_string(d.join("s/results.csv")).unwrap();
