@@ -2,7 +2,8 @@
 //! 1.2, and at each point's own onset.
 
 use super::fig2::{Reading, fit_series, points_series, reading};
-use super::fit::joint_between;
+use super::fit::{joint_between, joint_between_power};
+use super::fixed_gamma::{POWER_NEEDED, SLOPE_OFF};
 use super::{distinct, onset, read_rows, render, wave_length, write_csv};
 use crate::io::plot;
 use crate::study::sweep::SweepResult;
@@ -66,8 +67,8 @@ struct NearRow {
 /// WCA stiffness there).
 const D_EFF: f64 = 0.71;
 
-fn shown(j: &Option<(f64, bool)>) -> String {
-    j.map_or("-".into(), |j| format!("{:.2}", j.0))
+fn shown(j: &Option<(f64, bool, f64)>) -> String {
+    j.map_or("-".into(), |j| format!("{:.2} ({:.0} %)", j.0, 100.0 * j.2))
 }
 
 /// Fig. 3 at its onset: the Hertz bed at Gamma_c (1 + delta) of the onset
@@ -116,21 +117,32 @@ pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) 
                 let rises = f.slope - f.ci(f.se_slope) > 0.0;
                 // Against each WCA case in units of d, and in units of the WCA
                 // disc's effective diameter (the paper's d_eff, at which k was set).
-                let against = |s: f64| -> Vec<Option<(f64, bool)>> {
+                // Each with its power against the WCA line turned 20 % off in
+                // slope about the Hertz data's centroid: a match without that
+                // power is no match, only inconclusive.
+                let against = |s: f64| -> Vec<Option<(f64, bool, f64)>> {
                     wca_cases
                         .iter()
                         .map(|case| {
                             let w = wca?.fits.iter().find(|w| w.0 == *case)?.2.as_ref()?;
-                            joint_between(f, w, s)
+                            let (q, ok) = joint_between(f, w, s)?;
+                            Some((q, ok, joint_between_power(f, w, s, SLOPE_OFF)))
                         })
                         .collect()
                 };
                 let (joint, scaled) = (against(1.0), against(D_EFF));
-                let same = |j: &[Option<(f64, bool)>]| -> Vec<&str> {
-                    wca_cases.iter().zip(j).filter(|(_, j)| j.is_some_and(|j| j.1)).map(|(c, _)| *c).collect()
+                let same = |j: &[Option<(f64, bool, f64)>], powered: bool| -> Vec<&str> {
+                    let keep = |j: &(f64, bool, f64)| j.1 && (j.2 >= POWER_NEEDED) == powered;
+                    wca_cases
+                        .iter()
+                        .zip(j)
+                        .filter(|(_, j)| j.as_ref().is_some_and(keep))
+                        .map(|(c, _)| *c)
+                        .collect()
                 };
-                let (same_d, same_eff) = (same(&joint), same(&scaled));
-                let chi = |j: &Option<(f64, bool)>| j.map_or(String::new(), |j| j.0.to_string());
+                let (same_d, same_eff) = (same(&joint, true), same(&scaled, true));
+                let (weak_d, weak_eff) = (same(&joint, false), same(&scaled, false));
+                let chi = |j: &Option<(f64, bool, f64)>| j.map_or(String::new(), |j| j.0.to_string());
                 let _ = writeln!(
                     csv,
                     "{delta},{n},{gamma},{},{},{},{},{},{}",
@@ -146,10 +158,16 @@ pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) 
                 };
                 let same_as: Vec<String> =
                     [unit(&same_d, "d"), unit(&same_eff, "d_eff")].into_iter().flatten().collect();
-                let verdict = match (rises, same_as.is_empty()) {
-                    (false, _) => "**disagrees**: lambda does not rise with g_s".to_string(),
-                    (true, true) => "**disagrees**: rises, but as no WCA case".to_string(),
-                    (true, false) => format!("**agrees** {}", same_as.join("; ")),
+                let weak: Vec<String> =
+                    [unit(&weak_d, "d"), unit(&weak_eff, "d_eff")].into_iter().flatten().collect();
+                let verdict = match (rises, same_as.is_empty(), weak.is_empty()) {
+                    (false, _, _) => "**disagrees**: lambda does not rise with g_s".to_string(),
+                    (true, false, _) => format!("**agrees** {}", same_as.join("; ")),
+                    (true, true, false) => format!(
+                        "inconclusive: rises; consistent {} without the power to tell a slope 20 % off",
+                        weak.join("; ")
+                    ),
+                    (true, true, true) => "**disagrees**: rises, but as no WCA case".to_string(),
                 };
                 table.push(NearRow {
                     delta: delta.to_string(),

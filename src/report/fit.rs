@@ -90,13 +90,53 @@ pub fn joint_between(a: &Fit, b: &Fit, s: f64) -> Option<(f64, bool)> {
     joint((a.intercept - b.intercept / s, a.slope - b.slope), a.covariance(), scaled)
 }
 
+/// The chi-square with two degrees of freedom at 95 %.
+const CHI2_2_95: f64 = 5.991;
+
 /// d^T (A + B)^-1 d against the chi-square with two degrees of freedom at 95 %.
 fn joint(d: (f64, f64), a: [[f64; 2]; 2], b: [[f64; 2]; 2]) -> Option<(f64, bool)> {
-    const CHI2_2_95: f64 = 5.991;
-    let c = [[a[0][0] + b[0][0], a[0][1] + b[0][1]], [a[1][0] + b[1][0], a[1][1] + b[1][1]]];
-    let det = c[0][0] * c[1][1] - c[0][1] * c[1][0];
-    let q = (c[1][1] * d.0 * d.0 - 2.0 * c[0][1] * d.0 * d.1 + c[0][0] * d.1 * d.1) / det;
+    let q = quadratic(d, sum(a, b));
     q.is_finite().then_some((q, q <= CHI2_2_95))
+}
+
+fn sum(a: [[f64; 2]; 2], b: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
+    [[a[0][0] + b[0][0], a[0][1] + b[0][1]], [a[1][0] + b[1][0], a[1][1] + b[1][1]]]
+}
+
+/// d^T C^-1 d.
+fn quadratic(d: (f64, f64), c: [[f64; 2]; 2]) -> f64 {
+    let det = c[0][0] * c[1][1] - c[0][1] * c[1][0];
+    (c[1][1] * d.0 * d.0 - 2.0 * c[0][1] * d.0 * d.1 + c[0][0] * d.1 * d.1) / det
+}
+
+/// The power of [`joint_between`] against `b`'s line turned about the
+/// centroid of `a`'s g_s so that its slope is `off` (a fraction) away: the
+/// probability that the statistic passes 5.991 when the difference is that
+/// shift, a non-central chi-square with two degrees of freedom and
+/// non-centrality d^T C^-1 d. As a Poisson mixture of central chi-squares of
+/// even degrees, each of whose tails is a finite sum: exact to the sum's end.
+pub fn joint_between_power(a: &Fit, b: &Fit, s: f64, off: f64) -> f64 {
+    let c = b.covariance();
+    let scaled = [[c[0][0] / (s * s), c[0][1] / s], [c[1][0] / s, c[1][1]]];
+    let centroid = a.design.1 / a.design.0;
+    let shift = off * b.slope;
+    let lambda = quadratic((-shift * centroid, shift), sum(a.covariance(), scaled));
+    if !lambda.is_finite() {
+        return f64::NAN;
+    }
+    let (half, x) = (lambda / 2.0, CHI2_2_95 / 2.0);
+    let terms = (half + 12.0 * half.sqrt() + 40.0) as usize;
+    let (mut pois, mut tail_term, mut tail, mut power) = ((-half).exp(), (-x).exp(), 0.0, 0.0);
+    for j in 0..terms {
+        if j > 0 {
+            pois *= half / j as f64;
+            tail_term *= x / j as f64;
+        }
+        // P(chi-square with 2 + 2j degrees > 2x) = e^-x sum_{i <= j} x^i / i!.
+        tail += tail_term;
+        power += pois * tail;
+    }
+    power.min(1.0)
 }
 
 #[cfg(test)]
@@ -154,5 +194,41 @@ mod tests {
         let half = line(18.0, 16.0, -1.0);
         assert!(joint_between(&half, &line(9.0, 16.0, 1.0), 0.5).unwrap().1, "the same law, rescaled");
         assert!(!joint_between(&half, &line(9.0, 16.0, 1.0), 1.0).unwrap().1, "not without the rescaling");
+    }
+
+    /// The power at no shift is the test's own 5 %, it grows with the shift, and
+    /// it matches a simulation of the same test.
+    #[test]
+    fn the_joint_power_is_the_false_alarm_rate_at_no_shift_and_matches_a_simulation() {
+        use rand::{RngExt, SeedableRng};
+        let xs: Vec<f64> = (0..12).map(|i| 0.5 + 0.2 * i as f64).collect();
+        let noise = [0.5, -0.4, 0.3, -0.6, 0.2, 0.4, -0.3, -0.1, 0.6, -0.5, 0.1, -0.2];
+        let f =
+            Fit::of(&xs.iter().zip(noise).map(|(x, e)| (*x, 9.0 + 16.0 * x + 3.0 * e)).collect::<Vec<_>>())
+                .unwrap();
+        assert!((joint_between_power(&f, &f, 1.0, 0.0) - 0.05).abs() < 1e-3);
+        let (p10, p20) = (joint_between_power(&f, &f, 1.0, 0.1), joint_between_power(&f, &f, 1.0, 0.2));
+        assert!(p10 > 0.05 && p20 > p10, "{p10} {p20}");
+        // Simulated: draws of the difference from N(shift, C), C = 2 f's covariance.
+        let c = sum(f.covariance(), f.covariance());
+        let (l00, l10) = (c[0][0].sqrt(), c[1][0] / c[0][0].sqrt());
+        let l11 = (c[1][1] - l10 * l10).sqrt();
+        let centroid = f.design.1 / f.design.0;
+        let shift = 0.1 * f.slope;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut z = || {
+            let (u, v): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        };
+        let draws = 40_000;
+        let hits = (0..draws)
+            .filter(|_| {
+                let (a, b) = (z(), z());
+                let d = (-shift * centroid + l00 * a, shift + l10 * a + l11 * b);
+                quadratic(d, c) > CHI2_2_95
+            })
+            .count();
+        let simulated = hits as f64 / draws as f64;
+        assert!((simulated - p10).abs() < 0.01, "simulated {simulated}, computed {p10}");
     }
 }

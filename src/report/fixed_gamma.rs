@@ -22,7 +22,7 @@ const GAMMA: f64 = 2.0;
 /// False-alarm rate of every test here, two-sided.
 const ALPHA: f64 = 0.05;
 /// Below this power an "agrees" is reported as inconclusive.
-const POWER_NEEDED: f64 = 0.8;
+pub(super) const POWER_NEEDED: f64 = 0.8;
 /// The alternatives each test states its power against.
 pub(super) const SLOPE_OFF: f64 = 0.2;
 const LEVEL_SHIFT: f64 = 5.0;
