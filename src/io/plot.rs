@@ -104,7 +104,8 @@ pub fn xy_chart<DB: DrawingBackend>(
                     .ok();
                 chart.draw_series(s.points.iter().map(|p| Circle::new((p.0, p.1), 4, c.filled()))).ok()
             };
-        if let Some(a) = drawn {
+        // An unlabelled series (a confidence band) stays out of the legend.
+        if let Some(a) = drawn.filter(|_| !s.label.is_empty()) {
             a.label(s.label.clone())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
         }

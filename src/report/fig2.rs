@@ -217,14 +217,38 @@ pub fn points_series(r: &Reading, gamma: f64, colour: RGBColor, label: String) -
 }
 
 /// A fitted line across the g_s range of the figures.
-pub fn fit_series(f: &Fit, colour: RGBColor, label: &str) -> Series {
-    Series {
-        label: format!("{label}: {:.1} + {:.1} g", f.intercept, f.slope),
-        colour,
-        points: vec![(0.5, f.intercept + 0.5 * f.slope, 0.0), (2.5, f.intercept + 2.5 * f.slope, 0.0)],
+/// A fitted line, and its 95 % confidence band (thin, unlabelled): at g,
+/// lambda_s0 + alpha g +- t sqrt(var a + 2 g cov + g^2 var b).
+pub fn fit_series(f: &Fit, colour: RGBColor, label: &str) -> Vec<Series> {
+    let c = f.covariance();
+    let t = f.ci(1.0);
+    let gs: Vec<f64> = (0..=40).map(|k| 0.5 + 0.05 * k as f64).collect();
+    // Pale, so the band is not read as one of the paper's (thin) lines.
+    let pale = |c: u8| ((c as u16 + 2 * 255) / 3) as u8;
+    let band = |sign: f64| Series {
+        label: String::new(),
+        colour: RGBColor(pale(colour.0), pale(colour.1), pale(colour.2)),
+        points: gs
+            .iter()
+            .map(|&g| {
+                let se = (c[0][0] + 2.0 * g * c[0][1] + g * g * c[1][1]).max(0.0).sqrt();
+                (g, f.intercept + f.slope * g + sign * t * se, 0.0)
+            })
+            .collect(),
         line: true,
-        thin: false,
-    }
+        thin: true,
+    };
+    vec![
+        Series {
+            label: format!("{label}: {:.1} + {:.1} g (pale: its 95 % band)", f.intercept, f.slope),
+            colour,
+            points: vec![(0.5, f.intercept + 0.5 * f.slope, 0.0), (2.5, f.intercept + 2.5 * f.slope, 0.0)],
+            line: true,
+            thin: false,
+        },
+        band(1.0),
+        band(-1.0),
+    ]
 }
 
 impl Reading {
@@ -243,7 +267,7 @@ impl Reading {
                     colour,
                     format!("{}, runs with waves", case_label(name)),
                 )];
-                v.extend(fit.as_ref().map(|f| fit_series(f, colour, "fit")));
+                v.extend(fit.iter().flat_map(|f| fit_series(f, colour, "fit")));
                 v
             })
             .collect()
@@ -263,7 +287,7 @@ pub fn lambda_series(r: &Reading) -> Vec<Series> {
                 format!("case {name} (gamma = {gamma}), runs with waves"),
             ));
         }
-        series.extend(fit.as_ref().map(|f| fit_series(f, colour, &format!("fit {name}"))));
+        series.extend(fit.iter().flat_map(|f| fit_series(f, colour, &format!("fit {name}"))));
     }
     for (k, p) in PAPER_FITS.iter().enumerate() {
         let colour = if k == 1 { MAGENTA } else { CASE_COLOURS[(p.1 as usize / 2).saturating_sub(1) % 3] };

@@ -97,7 +97,8 @@ pub fn near_section(sweeps: &Path, out: &Path, near: Option<&[(f64, Reading)]>) 
                 let colour = COLOURS[drawn % COLOURS.len()];
                 drawn += 1;
                 series.push(points_series(&r, *gamma, colour, format!("N = {n}, {name}")));
-                series.extend(fit.as_ref().map(|f| fit_series(f, colour, &format!("fit N = {n}, {name}"))));
+                series
+                    .extend(fit.iter().flat_map(|f| fit_series(f, colour, &format!("fit N = {n}, {name}"))));
                 let Some(f) = fit else {
                     let on = r.points.iter().filter(|p| p.0 == *gamma && p.3 > 0);
                     let (points, runs) = on.fold((0, 0), |(k, n), p| (k + 1, n + p.3));
