@@ -1,5 +1,6 @@
 //! Fig. 1: f/2 waves, 5.5 heaps in W = 150; and the effective core diameter.
 
+use super::fixed_gamma::Tested;
 use super::{ok, pm, read_rows, render, write_csv};
 use crate::io::{dump, plot};
 use crate::observe::statistics::{compare, estimate};
@@ -78,12 +79,9 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
         let mean = |v: &dyn Fn(&crate::study::sweep::ResultRow) -> Option<f64>| {
             results.iter().filter_map(|r| v(&r.row)).sum::<f64>() / results.len() as f64
         };
-        let off = (PAPER_HEAPS - e.mean) / sd;
-        let verdict = if (e.mean - PAPER_HEAPS).abs() <= 2.0 * sd {
-            format!("**agrees** (paper within 2 SD of the seeds: {off:+.1} SD)")
-        } else {
-            format!("**disagrees** ({off:+.1} SD)")
-        };
+        // The mean over seeds against the paper's count, with the power to
+        // tell a count one heap off (the smallest change in whole heaps).
+        let verdict = Tested::of(e.mean, e.se, (e.n - 1) as f64, PAPER_HEAPS, 1.0).text();
         rows.push(Row {
             label,
             seeds: e.n,
@@ -101,7 +99,7 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
     let versus = (ests.len() == 2).then(|| compare("heaps", vec![ests[0]], vec![ests[1]], 0.01)).map(|c| {
         json!({
             "t": format!("{:.2}", c.worst_z), "bound": format!("{:.2}", c.threshold),
-            "verdict": if c.agree { "**agree**" } else { "**disagree**" },
+            "verdict": if c.agree { "**agree**" } else { "**disagree**" }, "power": c.power_text(),
         })
     });
     // d_eff from the mean kinetic energy per disc (paper, ref. 10).
