@@ -76,7 +76,8 @@ pub fn section(out: &Path, accel: Option<&Reading>) -> anyhow::Result<String> {
     let mut readings = Vec::new();
     if let Some(r) = &fixed {
         let rows = rows_of(r, None, &mut csv, FIXED);
-        readings.push(json!({ "title": format!("at one fixed Gamma = 2.0 (`{FIXED}`, the reading the README leads with)"), "rows": rows }));
+        let title = format!("at one fixed Gamma = 2.0 (`{FIXED}`, the reading the README leads with)");
+        readings.push(json!({ "title": title, "rows": rows }));
     }
     if let Some(r) = accel {
         let onset = r.span.iter().find(|p| p.0 == 2.0).and_then(|p| p.1).map(|p| p.0);

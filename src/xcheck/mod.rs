@@ -13,6 +13,7 @@ pub mod exactness;
 pub mod figures;
 pub mod plan;
 pub mod suite;
+mod verdicts;
 
 use crate::engine::deck::DeckSettings;
 use crate::engine::log::ThermoLog;
