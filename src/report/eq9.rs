@@ -1,7 +1,7 @@
 //! Eq. (9): the particle sizes the fitted slopes imply.
 
 use super::fig2::{PAPER_FITS, PAPER_ONSET, Reading};
-use super::fixed_gamma::{FIXED, SLOPE_OFF, Tested, fixed_reading};
+use super::fixed_gamma::{FIXED, Fixed, SLOPE_OFF, Tested};
 use super::{render, write_csv};
 use serde::Serialize;
 use serde_json::json;
@@ -64,9 +64,8 @@ fn rows_of(r: &Reading, onset: Option<f64>, csv: &mut String, reading: &str) -> 
     rows
 }
 
-pub fn section(out: &Path, accel: Option<&Reading>) -> anyhow::Result<String> {
+pub fn section(out: &Path, accel: Option<&Reading>, fixed: Option<&Fixed>) -> anyhow::Result<String> {
     let paper_onset = PAPER_ONSET.to_string();
-    let fixed = fixed_reading(out);
     if accel.is_none() && fixed.is_none() {
         return render("eq9", json!({ "found": false, "paper_onset": paper_onset }));
     }
@@ -74,8 +73,8 @@ pub fn section(out: &Path, accel: Option<&Reading>) -> anyhow::Result<String> {
         "reading,case,alpha,alpha_ci95,D_mm_paper_onset,D_mm_ci_low,D_mm_ci_high,D_mm_measured_onset,D_mm_paper\n",
     );
     let mut readings = Vec::new();
-    if let Some(r) = &fixed {
-        let rows = rows_of(r, None, &mut csv, FIXED);
+    if let Some(f) = fixed {
+        let rows = rows_of(&f.reading, None, &mut csv, FIXED);
         let title = format!("at one fixed Gamma = 2.0 (`{FIXED}`, the reading the README leads with)");
         readings.push(json!({ "title": title, "rows": rows }));
     }

@@ -120,16 +120,22 @@ pub(super) fn paper_line(case: &str) -> (f64, f64) {
 }
 
 /// The fixed-Gamma reading: its runs' fits, where its sweep has results.
-pub fn fixed_reading(out: &Path) -> Option<super::fig2::Reading> {
-    read_rows(out, FIXED).map(|rows| reading(&rows, Some(PAPER_UNSTABLE_I), &wave_length))
+/// Read once, for this section and for Eq. (9)'s sizes.
+pub struct Fixed {
+    pub rows: Vec<crate::study::sweep::SweepResult>,
+    pub reading: super::fig2::Reading,
+}
+
+pub fn fixed_reading(out: &Path) -> Option<Fixed> {
+    read_rows(out, FIXED)
+        .map(|rows| Fixed { reading: reading(&rows, Some(PAPER_UNSTABLE_I), &wave_length), rows })
 }
 
 /// The section on the fixed-Gamma reading.
-pub fn section(out: &Path) -> anyhow::Result<String> {
-    let Some(rows) = read_rows(out, FIXED) else {
+pub fn section(out: &Path, fixed: Option<&Fixed>) -> anyhow::Result<String> {
+    let Some(Fixed { rows, reading: r }) = fixed else {
         return render("fixed_gamma", json!({ "found": false, "sweep": FIXED }));
     };
-    let r = reading(&rows, Some(PAPER_UNSTABLE_I), &wave_length);
     let fit_of = |case: &str| r.fits.iter().find(|f| f.0 == case).and_then(|f| f.2);
     let mut csv = String::from("case,runs,lambda_s0,se_lambda_s0,alpha,se_alpha\n");
     let mut fits = Vec::new();
@@ -199,7 +205,7 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
                 .then_some(r.row.wave_wavelength)
                 .flatten()
             };
-            let r = reading(&rows, Some(PAPER_UNSTABLE_I), &at);
+            let r = reading(rows, Some(PAPER_UNSTABLE_I), &at);
             let slopes: Vec<String> = CASES
                 .iter()
                 .map(|case| match r.fits.iter().find(|f| f.0 == *case).and_then(|f| f.2) {
@@ -210,7 +216,7 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
             json!({ "cut": format!("{c:.2}"), "committed": c == cut, "slopes": slopes })
         })
         .collect();
-    let mut series = lambda_series(&r);
+    let mut series = lambda_series(r);
     series.retain(|s| !s.label.contains("all points"));
     let png = out.join("fig2_gamma2.png");
     let plotted = plot::png(&png, (1100, 560), |area| {

@@ -136,6 +136,7 @@ pub fn paper(opts: &PaperOptions) -> anyhow::Result<PathBuf> {
 fn build(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
     let near = onset::near_readings(sweeps, out);
     let fig2 = fig2::section(out, near.as_deref())?;
+    let fixed = fixed_gamma::fixed_reading(out);
     let sections = vec![
         detector::section(out)?,
         onset::section(sweeps, out)?,
@@ -144,10 +145,10 @@ fn build(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
         fig3::near_section(sweeps, out, near.as_deref())?,
         fig1::section(out)?,
         fig2.text.clone(),
-        fixed_gamma::section(out)?,
+        fixed_gamma::section(out, fixed.as_ref())?,
         coarsening::section(out)?,
         fig2::lammps_section(out)?,
-        eq9::section(out, fig2.accel.as_ref())?,
+        eq9::section(out, fig2.accel.as_ref(), fixed.as_ref())?,
         fig3::section(out, fig2.accel.as_ref())?,
         nowave::section(out)?,
         sublift::section(out)?,
