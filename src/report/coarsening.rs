@@ -6,13 +6,12 @@
 
 use super::fit::Fit;
 use super::fixed_gamma::{SLOPE_OFF, Tested, paper_line};
-use super::{G, detector, read_rows, render, wave_length, write_csv};
+use super::{G, detector, kept, read_rows, render, wave_length};
 use crate::observe::statistics::estimate;
 use crate::observe::surface::dominant_wave;
 use crate::study::sweep::SweepResult;
 use serde_json::json;
 use std::collections::BTreeMap;
-use std::fmt::Write as _;
 use std::path::Path;
 
 pub const LONG: &str = "case3-long";
@@ -30,14 +29,16 @@ const DRIFT: f64 = 0.2;
 const SMOOTH: usize = 5;
 
 /// One window of one run.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 struct Window {
     id: String,
+    #[serde(rename = "g_s")]
     g: f64,
     from: u64,
     to: u64,
     wavelength: f64,
     /// Heaps counted in the run's last profile (on its last window only).
+    #[serde(rename = "counted_heaps")]
     counted: Option<f64>,
 }
 
@@ -129,31 +130,7 @@ fn windows_of(out: &Path, r: &SweepResult) -> Option<Vec<Window>> {
 /// CSV), else as the CSV kept them.
 fn windows(out: &Path, rows: &[SweepResult]) -> Vec<Window> {
     let found: Vec<Window> = rows.iter().filter_map(|r| windows_of(out, r)).flatten().collect();
-    if !found.is_empty() {
-        let mut csv = String::from("id,g_s,from,to,wavelength,counted_heaps\n");
-        for w in &found {
-            let counted = w.counted.map_or(String::new(), |c| c.to_string());
-            let _ = writeln!(csv, "{},{},{},{},{},{counted}", w.id, w.g, w.from, w.to, w.wavelength);
-        }
-        if write_csv(out, WINDOWS_CSV, &csv).is_ok() {
-            return found;
-        }
-    }
-    let Ok(mut reader) = csv::Reader::from_path(out.join(WINDOWS_CSV)) else { return found };
-    reader
-        .records()
-        .map_while(Result::ok)
-        .filter_map(|r| {
-            Some(Window {
-                id: r[0].to_string(),
-                g: r[1].parse().ok()?,
-                from: r[2].parse().ok()?,
-                to: r[3].parse().ok()?,
-                wavelength: r[4].parse().ok()?,
-                counted: r[5].parse().ok(),
-            })
-        })
-        .collect()
+    kept(out, WINDOWS_CSV, found)
 }
 
 pub fn section(out: &Path) -> anyhow::Result<String> {

@@ -213,6 +213,24 @@ fn pm(e: &Estimate) -> String {
     if e.n > 1 { format!("{:.2} ± {:.2}", e.mean, e.se) } else { format!("{:.2}", e.mean) }
 }
 
+/// Figures measured from runs' files, which are not committed: kept in the CSV
+/// `name` beside the report when measured here (`found`), read back from it
+/// when the runs are not on disk.
+fn kept<T: Serialize + serde::de::DeserializeOwned>(out: &Path, name: &str, found: Vec<T>) -> Vec<T> {
+    if !found.is_empty() {
+        let mut csv = csv::Writer::from_writer(Vec::new());
+        if found.iter().all(|f| csv.serialize(f).is_ok())
+            && let Ok(bytes) = csv.into_inner()
+        {
+            let _ = write_atomic(&out.join(name), &bytes);
+        }
+        return found;
+    }
+    csv::Reader::from_path(out.join(name))
+        .map(|mut r| r.deserialize().map_while(Result::ok).collect())
+        .unwrap_or_default()
+}
+
 /// Write a CSV beside the report.
 fn write_csv(out: &Path, name: &str, text: &str) -> anyhow::Result<()> {
     write_atomic(&out.join(name), text.as_bytes())?;

@@ -7,11 +7,10 @@
 
 use super::fit::Fit;
 use super::fixed_gamma::Tested;
-use super::{GAMMA, case_name, detector, read_rows, render, write_csv};
+use super::{GAMMA, case_name, detector, kept, read_rows, render};
 use crate::observe::statistics::estimate;
 use crate::study::sweep::SweepResult;
 use serde_json::json;
-use std::fmt::Write as _;
 use std::path::Path;
 
 pub const WIDTHS: &str = "sublift-width";
@@ -28,11 +27,13 @@ const DT_SHIFT: f64 = 5.0;
 
 /// A run's bottom layer through the cycle: its fewest and most discs per unit
 /// width over the phase bins of density.csv.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 struct Contact {
     sweep: String,
     id: String,
+    #[serde(rename = "bottom_layer_least")]
     least: f64,
+    #[serde(rename = "bottom_layer_most")]
     most: f64,
 }
 
@@ -79,28 +80,7 @@ fn contacts(out: &Path) -> Vec<Contact> {
     let lifted = |r: &SweepResult| r.axis(GAMMA) == Some(6.0) && r.axis(super::G) == Some(2.0);
     let mut found = contacts_of(out, WIDTHS, |_| true);
     found.extend(contacts_of(out, LIFTED, lifted));
-    if !found.is_empty() {
-        let mut csv = String::from("sweep,id,bottom_layer_least,bottom_layer_most\n");
-        for c in &found {
-            let _ = writeln!(csv, "{},{},{},{}", c.sweep, c.id, c.least, c.most);
-        }
-        if write_csv(out, CONTACT_CSV, &csv).is_ok() {
-            return found;
-        }
-    }
-    let Ok(mut reader) = csv::Reader::from_path(out.join(CONTACT_CSV)) else { return found };
-    reader
-        .records()
-        .map_while(Result::ok)
-        .filter_map(|r| {
-            Some(Contact {
-                sweep: r[0].to_string(),
-                id: r[1].to_string(),
-                least: r[2].parse().ok()?,
-                most: r[3].parse().ok()?,
-            })
-        })
-        .collect()
+    kept(out, CONTACT_CSV, found)
 }
 
 /// The width of a run of the width sweep, from its tied `width+n` label.
