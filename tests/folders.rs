@@ -526,7 +526,10 @@ fn a_sweep_name_that_is_not_one_plain_component_is_refused() {
         let file = format!("s{k}.toml");
         std::fs::write(
             dir.path().join(&file),
-            format!("name = \"{name}\"\n[set]\nn = 10\nwidth = 10.0\nsteps = 10\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1]\n"),
+            format!(
+                "name = \"{name}\"\n[set]\nn = 10\nwidth = 10.0\nsteps = 10\n\
+                 [[axis]]\nkeys = [\"seed\"]\nvalues = [1]\n"
+            ),
         )
         .unwrap();
         for extra in [&[][..], &["--slurm", "2"][..]] {
@@ -567,7 +570,8 @@ fn a_closed_standard_output_stops_the_lines_not_the_recording() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(
         dir.path().join("s.toml"),
-        "name = \"pipe\"\n[set]\nn = 300\nwidth = 20.0\nsteps = 50000\n[[axis]]\nkeys = [\"seed\"]\nvalues = [1, 2, 3, 4]\n",
+        "name = \"pipe\"\n[set]\nn = 300\nwidth = 20.0\nsteps = 50000\n\
+         [[axis]]\nkeys = [\"seed\"]\nvalues = [1, 2, 3, 4]\n",
     )
     .unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_vibrobed"))
