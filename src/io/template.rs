@@ -24,6 +24,7 @@ const TEMPLATES: &[(&str, &str)] = &[
     ("paper/coarsening.md", include_str!("../../templates/paper/coarsening.md")),
     ("paper/onset.md", include_str!("../../templates/paper/onset.md")),
     ("paper/near_onset.md", include_str!("../../templates/paper/near_onset.md")),
+    ("paper/cut_onsets.md", include_str!("../../templates/paper/cut_onsets.md")),
     ("paper/onset_others.md", include_str!("../../templates/paper/onset_others.md")),
     ("paper/fig3_near_onset.md", include_str!("../../templates/paper/fig3_near_onset.md")),
     ("paper/detector.md", include_str!("../../templates/paper/detector.md")),

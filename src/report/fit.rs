@@ -51,6 +51,13 @@ impl Fit {
     pub fn covariance(&self) -> [[f64; 2]; 2] {
         covariance(self.s2, self.design)
     }
+    /// The line with the standard errors of its intercept and slope.
+    pub fn with_errors(&self) -> String {
+        format!(
+            "{:.1} ± {:.1} + ({:.1} ± {:.1}) g",
+            self.intercept, self.se_intercept, self.slope, self.se_slope
+        )
+    }
     /// Half-width of the 95 % confidence interval for an estimate with this SE.
     pub fn ci(&self, se: f64) -> f64 {
         student_t_quantile(0.975, (self.n - 2) as f64) * se

@@ -114,6 +114,27 @@ pub(super) fn against(fit: &super::fit::Fit, paper: (f64, f64)) -> Against {
     }
 }
 
+/// The trend: each step of alpha between the paper's cases against the paper's
+/// step, and whether the measurement could tell the paper's step from no step.
+pub(super) fn trend(fit_of: &dyn Fn(&str) -> Option<super::fit::Fit>) -> Vec<serde_json::Value> {
+    let mut steps = Vec::new();
+    for pair in [("I", "II"), ("II", "III")] {
+        let (Some(a), Some(b)) = (fit_of(pair.0), fit_of(pair.1)) else { continue };
+        let step = b.slope - a.slope;
+        let se = (a.se_slope.powi(2) + b.se_slope.powi(2)).sqrt();
+        let df = (a.n.min(b.n) - 2) as f64;
+        let paper = paper_line(pair.1).1 - paper_line(pair.0).1;
+        let t = Tested::of(step, se, df, paper, paper);
+        steps.push(json!({
+            "step": format!("alpha_{} - alpha_{}", pair.1, pair.0),
+            "measured": format!("{step:+.1} ± {se:.1}"),
+            "paper": format!("{paper:+.1}"),
+            "verdict": t.text(),
+        }));
+    }
+    steps
+}
+
 pub(super) fn paper_line(case: &str) -> (f64, f64) {
     let p = PAPER_FITS.iter().find(|p| p.0 == case).expect("a paper case");
     (p.2, p.3)
@@ -148,7 +169,7 @@ pub fn section(out: &Path, fixed: Option<&Fixed>) -> anyhow::Result<String> {
         let own = PAPER_FITS.iter().any(|p| p.0 == case).then(|| against(&f, paper_line(case)));
         fits.push(json!({
             "case": case,
-            "fit": format!("{:.1} ± {:.1} + ({:.1} ± {:.1}) g", f.intercept, f.se_intercept, f.slope, f.se_slope),
+            "fit": f.with_errors(),
             "runs": f.n,
             "paper": own.as_ref().map(|_| { let p = paper_line(case); format!("{} + {} g", p.0, p.1) }),
             "slope": own.as_ref().map(|a| a.slope.text()),
@@ -171,23 +192,7 @@ pub fn section(out: &Path, fixed: Option<&Fixed>) -> anyhow::Result<String> {
             .collect();
         matrix.push(json!({ "case": case, "cells": cells }));
     }
-    // The trend: each step of alpha against the paper's, and whether the
-    // measurement could tell the paper's step from no step at all.
-    let mut trend = Vec::new();
-    for pair in [("I", "II"), ("II", "III")] {
-        let (Some(a), Some(b)) = (fit_of(pair.0), fit_of(pair.1)) else { continue };
-        let step = b.slope - a.slope;
-        let se = (a.se_slope.powi(2) + b.se_slope.powi(2)).sqrt();
-        let df = (a.n.min(b.n) - 2) as f64;
-        let paper = paper_line(pair.1).1 - paper_line(pair.0).1;
-        let t = Tested::of(step, se, df, paper, paper);
-        trend.push(json!({
-            "step": format!("alpha_{} - alpha_{}", pair.1, pair.0),
-            "measured": format!("{step:+.1} ± {se:.1}"),
-            "paper": format!("{paper:+.1}"),
-            "verdict": t.text(),
-        }));
-    }
+    let trend = trend(&fit_of);
     // The cut's uncertainty carried into the slopes: the same reading with the
     // cut at the antimode recomputed on all evidence now (0.23), with none
     // (every significant pattern), and above the committed one.

@@ -9,6 +9,7 @@
 //! doubling and a spatial pattern both significant, with two heaps or more.
 
 mod coarsening;
+mod cut_onsets;
 mod depth;
 mod detector;
 mod eq9;
@@ -48,6 +49,10 @@ const STAGES: &[Stage] = &[
     Stage::Onset(onset::FIG2_ONSETS[0]),
     Stage::Onset(onset::FIG2_ONSETS[1]),
     Stage::Near(onset::FIG2_ONSETS, onset::NEAR_ONSET),
+    Stage::Onset(onset::FIG2_CUTS[0].0[0]),
+    Stage::Near(onset::FIG2_CUTS[0].0, onset::FIG2_CUTS[0].1),
+    Stage::Onset(onset::FIG2_CUTS[1].0[0]),
+    Stage::Near(onset::FIG2_CUTS[1].0, onset::FIG2_CUTS[1].1),
     Stage::Sweep("null-still"),
     Stage::Sweep("null-gamma1"),
     Stage::Sweep("fig2-accel"),
@@ -141,6 +146,7 @@ fn build(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
         detector::section(out)?,
         onset::section(sweeps, out)?,
         onset::near_section(sweeps, out, near.as_deref())?,
+        cut_onsets::section(sweeps, out)?,
         onset::others_section(sweeps, out, OTHER_ONSETS)?,
         fig3::near_section(sweeps, out, near.as_deref())?,
         fig1::section(out)?,

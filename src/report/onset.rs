@@ -18,6 +18,10 @@ pub use super::detector::{NEAR_ONSET, ONSET_FIG2};
 /// Fig. 2's onset searches: the whole bed, then its window above lift-off
 /// where the first found heaps below it.
 pub const FIG2_ONSETS: &[&str] = &[ONSET_FIG2, "onset-fig2-lifted"];
+/// Fig. 2's onset search again at the contrast cut's neighbours, each with its
+/// reading at its own onsets: (search, reading).
+pub const FIG2_CUTS: &[(&[&str], &str)] =
+    &[(&["onset-fig2-cut023"], "fig2-near-onset-cut023"), (&["onset-fig2-cut035"], "fig2-near-onset-cut035")];
 /// Fig. 3's onset searches, and its reading at their onsets.
 pub const FIG3_ONSETS: &[&str] = &["onset-fig3", "onset-fig3-range"];
 pub const NEAR_FIG3: &str = "fig3-near-onset";
@@ -39,9 +43,14 @@ fn show(v: Option<f64>) -> String {
     v.map_or("-".into(), |v| format!("{v}"))
 }
 
+/// The paper's case of a Fig. 2 point, from its first label (gamma_n, tied to gamma_s).
+pub(super) fn case_of(b: &Bracket) -> &'static str {
+    case_name(b.labels[0].split('+').next().and_then(|v| v.parse().ok()).unwrap_or(f64::NAN))
+}
+
 /// A bracket in words: the onset's bracket, the window of waves above it, and
 /// each probe's seeds with waves.
-fn described(onset: &Onset, b: &Bracket) -> (String, String, String) {
+pub(super) fn described(onset: &Onset, b: &Bracket) -> (String, String, String) {
     let refused = |v: f64| b.refused.iter().any(|r| (r.0 - v).abs() < 1e-9);
     let scanned = onset
         .scan
@@ -49,6 +58,7 @@ fn described(onset: &Onset, b: &Bracket) -> (String, String, String) {
         .all(|&v| refused(v) || b.probes.iter().any(|p| (p.0 - v).abs() < 1e-9 && p.2 >= onset.seeds.len()));
     let refused_from = b.refused.iter().map(|r| r.0).reduce(f64::min);
     let bracket = match (b.low, b.high) {
+        (Some(lo), Some(hi)) if lo == hi => format!("at lift-off, {hi} (waves there)"),
         (Some(lo), Some(hi)) => format!("({lo}, {hi}]"),
         (None, Some(hi)) => format!("<= {hi} (waves at the lowest value probed)"),
         _ if b.probes.is_empty() && refused_from.is_some() => "every probe refused".into(),
@@ -180,6 +190,10 @@ pub fn near_sweep(sweeps: &Path, out: &Path, names: &[&str], name: &str) -> anyh
     for (o, b) in first_settled(sweeps, out, names) {
         let search = &o.name;
         let part = o.near_onset(&b, DELTAS, NEAR_SEEDS)?;
+        if part.runs.is_empty() {
+            // Every point settled by an earlier search: a plan without columns.
+            continue;
+        }
         match &mut all {
             Some(sweep) if sweep.columns != part.columns => {
                 anyhow::bail!("{search}: its axes differ from those of {}", names[0])
@@ -231,6 +245,15 @@ pub fn near_readings(sweeps: &Path, out: &Path) -> Option<Vec<(f64, Reading)>> {
     Some(readings_of(&near_runs(sweeps, out)?, &wave_length))
 }
 
+/// A run's wavelength when it shows waves by `rule`, None otherwise.
+pub(super) fn waves_at(rule: Detector) -> impl Fn(&SweepResult) -> Option<f64> {
+    move |r: &SweepResult| {
+        (r.row.status == Status::Ok && rule.waves(r.row.wave_contrast))
+            .then_some(r.row.wave_wavelength)
+            .flatten()
+    }
+}
+
 /// Contrast cuts the third reading is refitted at, besides the detector's own.
 const CUTS: &[f64] = &[0.0, 0.2, 0.4];
 
@@ -250,13 +273,7 @@ fn cut_rows(sweeps: &Path, out: &Path) -> Vec<CutRow> {
     let runs = near_runs(sweeps, out).unwrap_or_default();
     let mut rows = Vec::new();
     for cut in cuts {
-        let rule = Detector { contrast_cut: cut };
-        let waves = |r: &SweepResult| {
-            (r.row.status == Status::Ok && rule.waves(r.row.wave_contrast))
-                .then_some(r.row.wave_wavelength)
-                .flatten()
-        };
-        for (delta, r) in readings_of(&runs, &waves) {
+        for (delta, r) in readings_of(&runs, &waves_at(Detector { contrast_cut: cut })) {
             let cells = PAPER_FITS
                 .iter()
                 .map(|p| match r.fits.iter().find(|f| f.0 == p.0).and_then(|f| f.2) {
@@ -289,9 +306,7 @@ pub fn section(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
     let mut series: Vec<Series> = Vec::new();
     for b in &brackets {
         let (gamma, g) = (b.labels[0].clone(), b.labels[1].clone());
-        let case = case_name(
-            gamma.replace("+", " ").split(' ').next().and_then(|v| v.parse().ok()).unwrap_or(f64::NAN),
-        );
+        let case = case_of(b);
         let (bracket, window, probes) = described(&onset, b);
         let _ = writeln!(
             csv,
@@ -337,13 +352,26 @@ pub fn section(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
     let settled = brackets.iter().filter(|b| b.low.is_some() && b.high.is_some()).count();
     let none = brackets.iter().filter(|b| b.high.is_none()).count();
     let at_lowest = brackets.iter().filter(|b| b.high.is_some() && b.low.is_none()).count();
+    let at_lift_off = brackets.iter().filter(|b| b.low.is_some() && b.low == b.high).count();
+    // What lies below lift-off: waves going on through it, or heaps with none above.
+    let lift = onset.lift_off.unwrap_or(f64::NEG_INFINITY);
+    let waves_below =
+        |b: &Bracket| b.probes.iter().filter(|p| p.0 < lift && 2 * p.1 > p.2).map(|p| p.0).reduce(f64::min);
+    let name = |b: &Bracket| format!("case {} at g_s {}", case_of(b), b.labels[1]);
+    let through: Vec<String> = brackets
+        .iter()
+        .filter(|b| b.low.is_some() && b.low == b.high)
+        .filter_map(|b| Some(format!("{} (waves from {})", name(b), waves_below(b)?)))
+        .collect();
+    let gap: Vec<String> =
+        brackets.iter().filter(|b| b.low != b.high && waves_below(b).is_some()).map(name).collect();
     render(
         "onset",
         json!({
             "found": true, "sweep": ONSET_FIG2, "rows": rows, "chart": chart, "settled": settled,
-            "without": none, "at_lowest": at_lowest,
+            "without": none, "at_lowest": at_lowest, "at_lift_off": at_lift_off, "through": through, "gap": gap,
             "points": brackets.len(), "scan": onset.scan, "resolution": onset.resolution,
-            "seeds": onset.seeds.len(), "key": onset.key, "sublift": sublift(out),
+            "seeds": onset.seeds.len(), "key": onset.key, "sublift": sublift(out), "lift_off": onset.lift_off,
         }),
     )
 }

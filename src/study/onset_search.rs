@@ -12,7 +12,13 @@
 //! contrast_cut = 0.0                     # the wave rule (`surface::Detector`)
 //! below = [0.8, 0.6]                     # optional: probed in turn, highest first,
 //!                                        # while the lowest value probed has waves
+//! lift_off = 1.0                         # optional: the onset is sought at or above it
 //! ```
+//! With `lift_off` (Gamma = 1, where the container first pulls away from a bed
+//! that rests on it), probes below it are run and shown but decide nothing: the
+//! onset is the lowest edge of the waves at or above it, and a point with waves
+//! at `lift_off` itself has its onset there (waves that began below it go on
+//! through it). One rule for every point, whatever happens below lift-off.
 //! A probe shows waves when the majority of its seeds do. The scan comes first:
 //! waves need not persist above the onset (a bed may have waves at 1.2 and none
 //! at 1.6), so after it the lowest edge is refined by bisection between the
@@ -50,6 +56,7 @@ struct RawOnset {
     contrast_cut: f64,
     #[serde(default)]
     below: Vec<f64>,
+    lift_off: Option<f64>,
 }
 
 fn default_key() -> String {
@@ -67,6 +74,8 @@ pub struct Onset {
     /// Values below the scan, probed highest first only while waves reach down to
     /// the lowest value probed (descending).
     pub below: Vec<f64>,
+    /// Where the onset is sought from (a scan value): probes below decide nothing.
+    pub lift_off: Option<f64>,
     /// The file's name, folder and grid, for planning probes.
     file: String,
     base: PathBuf,
@@ -81,7 +90,7 @@ pub struct Bracket {
     /// The point's axis labels.
     pub labels: Vec<String>,
     /// The highest value probed without waves below `high` (None: waves already
-    /// at the lowest value probed).
+    /// at the lowest value probed); `lift_off` itself where waves are there.
     pub low: Option<f64>,
     /// The lowest value probed with waves (None: no waves up to the highest).
     pub high: Option<f64>,
@@ -205,6 +214,19 @@ impl Onset {
                 format!("needs distinct finite values below the scan's lowest {}", o.scan[0]),
             ));
         }
+        if let Some(l) = o.lift_off
+            && (!below.is_empty() || !o.scan.iter().any(|v| (v - l).abs() < 1e-9))
+        {
+            return Err(SceneError::new(
+                &file,
+                "onset.lift_off",
+                format!(
+                    "must be one of the scan's values {:?}, so that the edge there is probed, and excludes \
+                     `below` (got {l})",
+                    o.scan
+                ),
+            ));
+        }
         let detector = Detector { contrast_cut: o.contrast_cut };
         // Every point must resolve at every scan value: plan the scan once now.
         let points = grid(&raw.axis);
@@ -216,6 +238,7 @@ impl Onset {
             seeds: o.seeds,
             detector,
             below,
+            lift_off: o.lift_off,
             file,
             base,
             raw,
@@ -305,7 +328,7 @@ impl Onset {
                 let probes: Vec<(f64, usize, usize)> =
                     by_point.get(&labels).map(|m| m.values().copied().collect()).unwrap_or_default();
                 let refused = refused.get(&labels).map(|m| m.values().cloned().collect()).unwrap_or_default();
-                Bracket { refused, ..bracket(labels, probes, self.seeds.len()) }
+                Bracket { refused, ..bracket(labels, probes, self.seeds.len(), self.lift_off) }
             })
             .collect()
     }
@@ -384,12 +407,20 @@ fn shows_waves(p: &(f64, usize, usize)) -> bool {
     2 * p.1 > p.2
 }
 
-fn bracket(labels: Vec<String>, mut probes: Vec<(f64, usize, usize)>, seeds: usize) -> Bracket {
+fn bracket(
+    labels: Vec<String>,
+    mut probes: Vec<(f64, usize, usize)>,
+    seeds: usize,
+    lift_off: Option<f64>,
+) -> Bracket {
     probes.sort_by(|a, b| a.0.total_cmp(&b.0));
-    // Only probes with every seed decide.
-    let whole: Vec<&(f64, usize, usize)> = probes.iter().filter(|p| p.2 >= seeds).collect();
+    // Only probes with every seed, at or above lift-off, decide.
+    let from = lift_off.map_or(f64::NEG_INFINITY, |l| l - 1e-9);
+    let whole: Vec<&(f64, usize, usize)> = probes.iter().filter(|p| p.2 >= seeds && p.0 >= from).collect();
     let high = whole.iter().find(|p| shows_waves(p)).map(|p| p.0);
-    let low = high.and_then(|h| whole.iter().rev().find(|p| p.0 < h && !shows_waves(p)).map(|p| p.0));
+    let at_lift_off = lift_off.filter(|l| high.is_some_and(|h| (h - l).abs() < 1e-9));
+    let low = at_lift_off
+        .or_else(|| high.and_then(|h| whole.iter().rev().find(|p| p.0 < h && !shows_waves(p)).map(|p| p.0)));
     let above: Vec<&&(f64, usize, usize)> = whole.iter().filter(|p| high.is_some_and(|h| p.0 >= h)).collect();
     let gap = above.iter().position(|p| !shows_waves(p));
     let window_end = high.map(|_| above[..gap.unwrap_or(above.len())].last().map_or(f64::NAN, |p| p.0));
@@ -555,18 +586,44 @@ mod tests {
     fn the_bracket_is_the_lowest_wave_value_and_the_highest_none_below_it() {
         // Waves at 1.2 and 1.6 (majority of 3), none at 0.8, 1.0 and 2.0; one seed at 0.6.
         let probes = vec![(0.6, 1, 3), (0.8, 0, 3), (1.0, 1, 3), (1.2, 2, 3), (1.6, 3, 3), (2.0, 1, 3)];
-        let b = bracket(vec!["x".into()], probes, 3);
+        let b = bracket(vec!["x".into()], probes, 3, None);
         assert_eq!((b.low, b.high, b.window_end, b.next_none), (Some(1.0), Some(1.2), Some(1.6), Some(2.0)));
         assert!(!b.settled(0.1) && b.settled(0.2 + 1e-12));
         assert!((b.onset().unwrap() - 1.1).abs() < 1e-12);
         // No waves anywhere: no onset up to the top; waves from the start: no lower edge.
-        let none = bracket(vec![], vec![(1.0, 0, 3), (2.0, 1, 3)], 3);
+        let none = bracket(vec![], vec![(1.0, 0, 3), (2.0, 1, 3)], 3, None);
         assert_eq!((none.low, none.high), (None, None));
-        let all = bracket(vec![], vec![(1.0, 3, 3), (2.0, 2, 3)], 3);
+        let all = bracket(vec![], vec![(1.0, 3, 3), (2.0, 2, 3)], 3, None);
         assert_eq!((all.low, all.high, all.window_end), (None, Some(1.0), Some(2.0)));
         // A probe missing a seed does not decide.
-        let partial = bracket(vec![], vec![(1.0, 1, 1), (2.0, 3, 3)], 3);
+        let partial = bracket(vec![], vec![(1.0, 1, 1), (2.0, 3, 3)], 3, None);
         assert_eq!(partial.high, Some(2.0));
+    }
+
+    #[test]
+    fn with_lift_off_the_probes_below_it_decide_nothing_and_waves_at_it_put_the_onset_there() {
+        // Heaps at 0.8, none at 1.0 and 1.2, waves from 1.6: the edge above 1.0 is sought.
+        let gap = vec![(0.8, 3, 3), (1.0, 0, 3), (1.2, 0, 3), (1.6, 3, 3)];
+        let b = bracket(vec![], gap.clone(), 3, Some(1.0));
+        assert_eq!((b.low, b.high, b.probes.len()), (Some(1.2), Some(1.6), 4), "probes below are kept");
+        assert_eq!(bracket(vec![], gap, 3, None).high, Some(0.8), "without it the heaps below decide");
+        // Waves from 0.9 on, through 1.0: the onset is at lift-off, settled.
+        let through = bracket(vec![], vec![(0.8, 0, 3), (0.9, 3, 3), (1.0, 3, 3), (1.2, 2, 3)], 3, Some(1.0));
+        assert_eq!((through.low, through.high, through.onset()), (Some(1.0), Some(1.0), Some(1.0)));
+        assert!(through.settled(0.05));
+        // A bracket above lift-off is bisected as without it.
+        let above = bracket(vec![], vec![(0.8, 0, 3), (1.0, 0, 3), (1.2, 3, 3)], 3, Some(1.0));
+        assert_eq!((above.low, above.high), (Some(1.0), Some(1.2)));
+        // lift_off must be a scan value and excludes `below`.
+        let text = "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 2\n[[axis]]\nkeys = [\"g_s\"]\n\
+                    values = [39.47841760435743]\n\
+                    [onset]\nscan = [0.8, 1.0, 1.6]\nresolution = 0.2\nseeds = [1]\nlift_off = 1.0\n";
+        let (_dir, file, onset) = onset_file(text);
+        assert_eq!(onset.lift_off, Some(1.0));
+        for bad in ["lift_off = 1.1", "lift_off = 1.0\nbelow = [0.6]"] {
+            std::fs::write(&file, text.replace("lift_off = 1.0", bad)).unwrap();
+            assert_eq!(Onset::load(&file).err().unwrap().key, "onset.lift_off", "{bad}");
+        }
     }
 
     #[test]
@@ -575,7 +632,7 @@ mod tests {
                     values = [39.47841760435743]\n\
                     [onset]\nscan = [0.8, 1.6, 2.4]\nresolution = 0.2\nseeds = [1, 2, 3]\n";
         let (_dir, file, onset) = onset_file(text);
-        let round = |probes: Vec<(f64, usize, usize)>| onset.next_round(&[bracket(vec![], probes, 3)]);
+        let round = |probes: Vec<(f64, usize, usize)>| onset.next_round(&[bracket(vec![], probes, 3, None)]);
         assert_eq!(round(vec![]), vec![vec![0.8, 1.6, 2.4]]);
         assert_eq!(round(vec![(0.8, 0, 3), (1.6, 2, 3)]), vec![vec![2.4]]);
         let scanned = vec![(0.8, 0, 3), (1.6, 2, 3), (2.4, 0, 3)];
@@ -603,7 +660,7 @@ mod tests {
         let (_dir, file, onset) = onset_file(text);
         assert_eq!(onset.below, vec![1.0, 0.8], "highest first");
         let round = |probes: Vec<(f64, usize, usize)>, refused: Vec<(f64, String)>| {
-            onset.next_round(&[Bracket { refused, ..bracket(vec![], probes, 2) }])
+            onset.next_round(&[Bracket { refused, ..bracket(vec![], probes, 2, None) }])
         };
         let scanned = vec![(1.2, 2, 2), (1.6, 2, 2)];
         assert_eq!(round(scanned.clone(), vec![]), vec![vec![1.0]]);
@@ -634,13 +691,13 @@ mod tests {
                     [onset]\nscan = [0.8, 1.6]\nresolution = 0.1\nseeds = [1]\n";
         let (dir, _file, onset) = onset_file(text);
         let png = dir.path().join("onset.png");
-        let none = vec![bracket(vec!["1.0".into()], vec![(0.8, 0, 1), (1.6, 0, 1)], 1)];
+        let none = vec![bracket(vec!["1.0".into()], vec![(0.8, 0, 1), (1.6, 0, 1)], 1, None)];
         plot_onsets(&onset, &none, &png).unwrap();
         assert!(!png.exists(), "no onset, no figure");
         if let Err(e) = crate::io::plot::ready() {
             panic!("{e}: install a TrueType font (Debian's fonts-dejavu-core) to test the figures");
         }
-        let some = vec![bracket(vec!["1.0".into()], vec![(0.8, 0, 1), (1.6, 1, 1)], 1)];
+        let some = vec![bracket(vec!["1.0".into()], vec![(0.8, 0, 1), (1.6, 1, 1)], 1, None)];
         plot_onsets(&onset, &some, &png).unwrap();
         assert!(std::fs::metadata(&png).unwrap().len() > 1000, "a figure was drawn");
     }
