@@ -309,3 +309,42 @@ fn a_hertz_bed_at_gamma_4_keeps_every_disc_inside() {
         assert_stable(&s, &dir.path().join(format!("seed{seed}")));
     }
 }
+
+/// An impact harder than a finite law's barrier can stop is not refused: the run
+/// goes on under the guard (`stability::GUARD`) and, when two centres come
+/// within half the law's range, stops as unstable naming both discs. With the
+/// barrier high enough the same throw runs to its end, unguarded.
+#[test]
+fn an_impact_beyond_a_finite_barrier_runs_under_the_guard_and_stops_there() {
+    let dir = tempfile::tempdir().unwrap();
+    // Disc 1 at 30 d/cycle into disc 2 at rest: 0.25 m v^2 = 225 against the
+    // Hertz barrier k d^(5/2) = k.
+    let state = State {
+        id: vec![1, 2],
+        x: vec![Vec2::new(2.0, 5.0), Vec2::new(6.0, 5.0)],
+        v: vec![Vec2::new(30.0, 0.0), Vec2::zeros()],
+    };
+    let data = dir.path().join("head-on.data");
+    std::fs::write(&data, lammps_data::render(&state, (0.0, 10.0), (-2.0, 20.0), "head-on")).unwrap();
+    let throw = |k: f64| {
+        scene(&[
+            "width=10",
+            "cycles=1",
+            "model=hertz",
+            &format!("k={k}"),
+            "gamma_n=0",
+            "gamma_s=0",
+            &format!("initial.lammps_data={}", data.display()),
+        ])
+    };
+    let soft = throw(100.0);
+    let b = bound_for(&soft.setup(), &state).unwrap();
+    assert_eq!(b.pair_guard, Some(0.5), "{b:?}");
+    let err = run(&soft, &RunOptions::new(&dir.path().join("soft"))).unwrap_err();
+    let text = format!("{err:#}");
+    assert!(text.contains("unstable") && text.contains("closer than the guard's 0.5 d"), "{text}");
+    assert!(text.contains("particle 1") || text.contains("particle 2"), "{text}");
+    let hard = throw(1e4);
+    assert_eq!(bound_for(&hard.setup(), &state).unwrap().pair_guard, None);
+    run(&hard, &RunOptions::new(&dir.path().join("hard"))).unwrap();
+}

@@ -15,7 +15,7 @@ use std::path::Path;
 /// The checkpoint file in a run's folder.
 pub const CHECKPOINT: &str = "checkpoint.bin";
 /// The first line of every checkpoint; one of another layout is refused.
-const MAGIC: &str = "vibrobed checkpoint 4\n";
+const MAGIC: &str = "vibrobed checkpoint 5\n";
 const FAMILY: &str = "vibrobed checkpoint ";
 /// Header after the magic line: payload length (u64) and CRC-32 (u32), little-endian.
 const HEADER: usize = 12;

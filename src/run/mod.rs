@@ -120,7 +120,8 @@ pub fn run(scene: &Scene, opts: &RunOptions) -> anyhow::Result<Summary> {
     check_budget(scene, opts.allow_long)?;
     let claim = Claim::fresh(&opts.out, opts.force)?;
     write(claim.dir(), "scene.toml", &scene.to_toml())?;
-    let sim = Simulation::new(scene.setup(), &state)?;
+    let mut sim = Simulation::new(scene.setup(), &state)?;
+    sim.pair_guard = dt_bound.pair_guard;
     let obs = Observers::new(scene, &sim);
     let progress = Progress::new(scene.to_toml(), &sim, obs, dt_bound);
     drive(scene, opts, claim, sim, progress)
@@ -157,7 +158,8 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> anyhow::Result<Summary> {
         );
     }
     progress.obs.restore(work)?;
-    let sim = Simulation::resume(scene.setup(), progress.sim.clone())?;
+    let mut sim = Simulation::resume(scene.setup(), progress.sim.clone())?;
+    sim.pair_guard = progress.dt_bound.pair_guard;
     drive(&scene, &RunOptions { out: dir.to_path_buf(), ..*opts }, claim, sim, progress)
 }
 
@@ -372,6 +374,16 @@ fn check_time_step(scene: &Scene, state: &State, allow: bool, quiet: bool) -> an
             b.load,
             b.loaded,
             steps_needed(b.dt_max)
+        );
+    }
+    if let Some(guard) = b.pair_guard
+        && !quiet
+    {
+        eprintln!(
+            "warning: the {} law cannot stop the hardest pair impact the scene allows ({:.1} d/cycle; its \
+             barrier is finite): the run goes on, and stops as unstable if two centres come within {guard} d",
+            scene.model.name(),
+            b.impact_speed
         );
     }
     if scene.dt() > b.dt_max && !quiet {

@@ -94,7 +94,18 @@ pub struct StepBound {
     pub stiffness_loaded: f64,
     /// The initial state's deepest contact, when it is deeper than impact and load.
     pub initial: Option<Deepest>,
+    /// Where the law cannot stop a pair impact: the closest centre distance a
+    /// run allows ([`GUARD`] of the law's range) before it stops as unstable.
+    pub pair_guard: Option<f64>,
 }
+
+/// The fraction of the law's range closer than which two discs' centres stop a
+/// run whose law cannot stop the impacts assumed: half a disc inside another,
+/// far outside any contact law's small-overlap validity.
+pub const GUARD: f64 = 0.5;
+/// The deepest wall approach bounded when the law cannot stop a wall impact:
+/// the run stops at the wall itself, and the law is stiffest just before it.
+const WALL_REACHED: f64 = 1e-9;
 
 /// The deepest contact of a state.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -175,10 +186,19 @@ fn bound_from(
     load: f64,
     initial: (Option<Deepest>, Option<Deepest>),
 ) -> Result<StepBound, String> {
-    // Impacts: a disc on a disc (reduced mass m/2) and a disc on a wall (m).
+    // Impacts: a disc on a disc (reduced mass m/2) and a disc on a wall (m). An
+    // impact the law cannot stop (a finite law's barrier is lower than the impact
+    // assumed, which is a bound, not a forecast) is bounded at the deepest
+    // approach the run's guard allows: the run goes on, and stops as unstable if
+    // one comes that deep.
     let (m_pair, m_wall) = (0.5 * M, M);
-    let mut closest_pair = depth(law, 0.5 * m_pair * impact_speed * impact_speed, 0.0)?;
-    let mut closest_wall = depth(law, 0.5 * m_wall * impact_speed * impact_speed, 0.0)?;
+    let energy = |m: f64| 0.5 * m * impact_speed * impact_speed;
+    let (mut closest_pair, pair_guard) = match depth(law, energy(m_pair), 0.0) {
+        Ok(r) => (r, None),
+        Err(_) => (GUARD * law.range(), Some(GUARD * law.range())),
+    };
+    // A disc reaching a wall always stops a run (`Fault::ThroughWall`).
+    let mut closest_wall = depth(law, energy(m_wall), 0.0).unwrap_or(WALL_REACHED * law.range());
     let loaded = depth(law, 0.0, load)?;
     let mut deeper = None;
     if let Some(p) = initial.0.filter(|p| p.distance < closest_pair) {
@@ -219,6 +239,7 @@ fn bound_from(
         stiffness_wall: k_wall,
         stiffness_loaded: k_loaded,
         initial: deeper,
+        pair_guard,
     })
 }
 
@@ -288,8 +309,23 @@ mod tests {
     }
 
     #[test]
-    fn an_impact_too_hard_for_a_finite_law_is_refused() {
-        let e = bound(&Model::new(ModelKind::Hertz, 10.0), &diss(1.0, 1.0), 1e3, 0.0).unwrap_err();
+    fn an_impact_too_hard_for_a_finite_law_is_guarded_and_a_load_too_heavy_refused() {
+        let hertz = Model::new(ModelKind::Hertz, 10.0);
+        // Barrier V(0) = k = 10; a pair at v = 1e3 brings 2.5e5.
+        let b = bound(&hertz, &diss(1.0, 1.0), 1e3, 0.0).unwrap();
+        assert_eq!((b.pair_guard, b.closest_pair), (Some(GUARD), GUARD));
+        assert_eq!(b.closest_wall, WALL_REACHED);
+        // The bound is that of the deepest approach allowed: stiffer than a soft impact's.
+        let soft = bound(&hertz, &diss(1.0, 1.0), 1.0, 0.0).unwrap();
+        assert_eq!(soft.pair_guard, None);
+        assert!(b.dt_max <= soft.dt_max && b.stiffness_pair > soft.stiffness_pair);
+        // A load the law cannot hold is still refused: no guard makes that a bed.
+        let e = bound(&hertz, &diss(1.0, 1.0), 1.0, 1e3).unwrap_err();
         assert!(e.contains("pass through"), "{e}");
+        // WCA stops every impact.
+        assert_eq!(
+            bound(&Model::new(ModelKind::Wca, 0.0), &diss(1.0, 1.0), 1e3, 0.0).unwrap().pair_guard,
+            None
+        );
     }
 }

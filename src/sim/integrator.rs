@@ -65,6 +65,10 @@ pub struct Simulation {
     pub pace: Pace,
     /// Where the time goes, when asked for (`profile = Some(..)`).
     pub profile: Option<Timings>,
+    /// The closest two centres may come before the run stops as unstable, where
+    /// the law cannot stop the impacts the scene allows (see
+    /// [`crate::scene::stability::GUARD`]); looked at after every step.
+    pub pair_guard: Option<f64>,
 }
 
 /// Everything a simulation carries from one step to the next, for checkpoints.
@@ -156,6 +160,7 @@ impl Simulation {
             team: Team::for_current_pool(),
             pace: Pace::default(),
             profile: None,
+            pair_guard: None,
         }
     }
 
@@ -200,7 +205,9 @@ impl Simulation {
             // A block that tries a team size is cut short (see `Pace::plan`);
             // where a block ends changes no bit.
             let (members, block) = self.pace.plan(self.team.size(), left);
+            let block = if self.pair_guard.is_some() { 1 } else { block };
             self.advance_block(block, members)?;
+            self.within_guard()?;
             left -= block;
         }
         Ok(())
@@ -237,6 +244,26 @@ impl Simulation {
             Failure::Fault(f) => self.fault(f),
             Failure::Grid(e) => self.grid_error(e),
         })
+    }
+
+    /// Whether every listed pair's centres are farther apart than the guard.
+    fn within_guard(&self) -> Result<(), Unstable> {
+        let Some(guard) = self.pair_guard else { return Ok(()) };
+        for i in 0..self.x.len() {
+            for &j in self.nl.of(i) {
+                let r = (self.x[i] - self.x[j as usize]).norm();
+                if r < guard {
+                    let why = format!(
+                        "its centre came within {r:.4} d of particle {}'s, closer than the guard's {guard} d: the {} \
+                         law cannot stop impacts as hard as the scene allows (its barrier is finite)",
+                        self.id[j as usize],
+                        self.setup.law.kind().name()
+                    );
+                    return Err(self.unstable(i, why));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The state to continue from, bit for bit.
