@@ -57,17 +57,20 @@ pub(super) fn described(onset: &Onset, b: &Bracket) -> (String, String, String) 
         .iter()
         .all(|&v| refused(v) || b.probes.iter().any(|p| (p.0 - v).abs() < 1e-9 && p.2 >= onset.seeds.len()));
     let refused_from = b.refused.iter().map(|r| r.0).reduce(f64::min);
+    // An unstable run's message says so; any other is the scene checks' refusal.
+    let word = |message: &str| if message.starts_with("unstable") { "unstable" } else { "refused" };
+    let from_word = b.refused.iter().min_by(|a, c| a.0.total_cmp(&c.0)).map_or("refused", |r| word(&r.1));
     let bracket = match (b.low, b.high) {
         (Some(lo), Some(hi)) if lo == hi => format!("at lift-off, {hi} (waves there)"),
         (Some(lo), Some(hi)) => format!("({lo}, {hi}]"),
         (None, Some(hi)) => format!("<= {hi} (waves at the lowest value probed)"),
-        _ if b.probes.is_empty() && refused_from.is_some() => "every probe refused".into(),
+        _ if b.probes.is_empty() && refused_from.is_some() => format!("every probe {from_word}"),
         _ if b.probes.is_empty() => "not probed yet".into(),
         _ if !scanned => "scan in progress".into(),
         _ => format!("none up to {}", show(b.probes.iter().map(|p| p.0).reduce(f64::max))),
     };
     let bracket = match refused_from {
-        Some(r) if !b.probes.is_empty() => format!("{bracket}; refused from {r}"),
+        Some(r) if !b.probes.is_empty() => format!("{bracket}; {from_word} from {r}"),
         _ => bracket,
     };
     let window = match (b.window_end, b.next_none) {
@@ -77,7 +80,7 @@ pub(super) fn described(onset: &Onset, b: &Bracket) -> (String, String, String) 
     };
     let mut probes: Vec<(f64, String)> =
         b.probes.iter().map(|(v, w, n)| (*v, format!("{v}: {w}/{n}"))).collect();
-    probes.extend(b.refused.iter().map(|(v, _)| (*v, format!("{v}: refused"))));
+    probes.extend(b.refused.iter().map(|(v, m)| (*v, format!("{v}: {}", word(m)))));
     probes.sort_by(|a, b| a.0.total_cmp(&b.0));
     let probes = probes.into_iter().map(|p| p.1).collect::<Vec<_>>().join(", ");
     (bracket, window, probes)

@@ -101,8 +101,9 @@ pub struct Bracket {
     pub next_none: Option<f64>,
     /// Values probed, with (seeds showing waves, seeds run).
     pub probes: Vec<(f64, usize, usize)>,
-    /// Values whose scene the run's checks refused, with the first reason given:
-    /// they decide nothing and are not probed again.
+    /// Values whose scene the run's checks refused, or where a seed's run went
+    /// unstable, with the first reason given: they decide nothing and are not
+    /// probed again.
     pub refused: Vec<(f64, String)>,
 }
 
@@ -305,7 +306,9 @@ impl Onset {
         for r in rows.iter().filter(|r| !r.row.status.is_retried()) {
             let labels: Vec<String> = r.axes.iter().take(axes).map(|(_, v)| v.clone()).collect();
             let Some(value) = r.axis(column) else { continue };
-            if r.row.status == Status::Refused {
+            // A refused scene, or a run that went unstable, cannot say whether
+            // the bed has waves: its value decides nothing, whatever its other seeds show.
+            if matches!(r.row.status, Status::Refused | Status::Unstable) {
                 let key = (value * 1e9).round() as i64;
                 refused
                     .entry(labels)
@@ -325,9 +328,17 @@ impl Onset {
         self.point_labels()
             .into_iter()
             .map(|labels| {
-                let probes: Vec<(f64, usize, usize)> =
-                    by_point.get(&labels).map(|m| m.values().copied().collect()).unwrap_or_default();
-                let refused = refused.get(&labels).map(|m| m.values().cloned().collect()).unwrap_or_default();
+                let refused: Vec<(f64, String)> =
+                    refused.get(&labels).map(|m| m.values().cloned().collect()).unwrap_or_default();
+                let probes: Vec<(f64, usize, usize)> = by_point
+                    .get(&labels)
+                    .map(|m| {
+                        m.values()
+                            .copied()
+                            .filter(|p| !refused.iter().any(|r| (r.0 - p.0).abs() < 1e-9))
+                            .collect()
+                    })
+                    .unwrap_or_default();
                 Bracket { refused, ..bracket(labels, probes, self.seeds.len(), self.lift_off) }
             })
             .collect()
