@@ -11,11 +11,11 @@
 //! dissipation alone, as thermo.csv reports it, a weakly damped disc bouncing at
 //! 50 d/cycle shows 1e-2: its ledger error is set by the impact energy, ~100
 //! times the little it dissipates). And the error converges: the same scene at
-//! dt/2 shows at most half of it, where the scheme's second order predicts a
-//! quarter (measured: 3.9-4.4 on every scene here, 12.8 on the thrown hertz
-//! disc, 2.3 on hooke at the stiffest accurate k, where omega dt = 0.6 is not yet
-//! small). A ledger that drops or doubles a term makes an error that does not
-//! shrink with dt, however small it is.
+//! dt/2 shows less of it, where the scheme's second order predicts a quarter
+//! (measured: 3.9-4.4 on most scenes here, 12.8 on the thrown hertz disc, 2.3 on
+//! hooke at the stiffest accurate k, where omega dt = 0.6 is not yet small),
+//! while a ledger that drops or doubles a term makes an error that does not
+//! shrink with dt, however small it is (`assert_converges` says how it is judged).
 
 use std::path::Path;
 use vibrobed::Vec2;
@@ -37,15 +37,14 @@ fn scene(sets: &[&str]) -> Scene {
     Scene::load(None, &sets).unwrap()
 }
 
-/// Run and check the three conditions of stability; returns the worst cycle's budget error.
-fn assert_stable(scene: &Scene, dir: &Path) -> f64 {
+/// Seeds of a bed's convergence check: each halved run is another realisation
+/// of a chaotic bed, so the ratio is judged over several.
+const SEEDS: [u64; 4] = [1, 2, 3, 4];
+
+/// Run `scene` at dt and at dt/2 and check that both stay stable; returns the
+/// worst cycle's budget error of each.
+fn budgets(scene: &Scene, dir: &Path) -> (f64, f64) {
     let worst = stable_budget(scene, &dir.join("run"));
-    // The budget error must shrink with dt as the scheme's order says: the
-    // ledger is second order in dt (`vibrobed convergence`: the budget converges
-    // at order 2), so the same scene at dt/2 should show about a quarter of it,
-    // while a ledger that misses or doubles a term shows an error that does not
-    // shrink. Required: at least half that, order 1 (the halved run is another
-    // realisation of a chaotic bed, so its error scatters about the quarter).
     let mut fine = scene.clone();
     fine.steps_per_cycle *= 2;
     fine.steps *= 2;
@@ -57,12 +56,69 @@ fn assert_stable(scene: &Scene, dir: &Path) -> f64 {
         scene.name,
         worst / finer
     );
+    (worst, finer)
+}
+
+/// The budget error must shrink with dt: the ledger is second order (`vibrobed
+/// convergence`), so dt/2 should show about a quarter of it, while a ledger that
+/// drops or doubles a term makes an error that does not shrink (ratio 1). From
+/// one start that is not chaotic (a thrown disc, a data file), the ratio must be
+/// at least 2, the geometric middle of orders 0 and 2. Over the seeds of a bed,
+/// whose halved runs are other realisations (one measured 2.3, where omega dt =
+/// 0.6 is not yet small), the mean log ratio must exceed 0 by a one-sided
+/// t-test at 1 %.
+fn assert_converges(name: &str, budgets: &[(f64, f64)]) {
+    let logs: Vec<f64> = budgets.iter().map(|(coarse, fine)| (coarse / fine).ln()).collect();
+    assert!(logs.iter().all(|l| l.is_finite()), "{name}: a budget error that is not a number: {budgets:?}");
+    if let [one] = logs[..] {
+        assert!(one >= 2f64.ln(), "{name}: the budget error does not converge: {budgets:?}");
+        return;
+    }
+    let n = logs.len() as f64;
+    let mean = logs.iter().sum::<f64>() / n;
+    let se = (logs.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
+    let t_crit = vibrobed::observe::statistics::student_t_quantile(0.99, n - 1.0);
+    println!("{name}: mean ratio {:.2} over {n} seeds (t = {:.1}, bound {t_crit:.2})", mean.exp(), mean / se);
     assert!(
-        worst >= 2.0 * finer,
-        "{}: the budget error does not converge: {worst:.2e} at dt, {finer:.2e} at dt/2",
-        scene.name
+        mean / se > t_crit,
+        "{name}: the budget error does not shrink with dt: ratios {:?} (t = {:.2} <= {t_crit:.2})",
+        logs.iter().map(|l| l.exp()).collect::<Vec<_>>(),
+        mean / se
     );
-    worst
+}
+
+/// One start, stable at dt and dt/2 and converging; returns the worst budget error at dt.
+fn assert_stable(scene: &Scene, dir: &Path) -> f64 {
+    let b = budgets(scene, dir);
+    assert_converges(&scene.name, &[b]);
+    b.0
+}
+
+/// A seeded bed, stable at dt and dt/2 for every seed of `SEEDS` and converging
+/// over them; returns its worst budget error at dt.
+fn assert_stable_seeds(scene: &Scene, dir: &Path) -> f64 {
+    let all: Vec<(f64, f64)> = SEEDS
+        .iter()
+        .map(|&seed| budgets(&Scene { seed, ..scene.clone() }, &dir.join(format!("seed{seed}"))))
+        .collect();
+    assert_converges(&scene.name, &all);
+    all.iter().map(|b| b.0).fold(0.0, f64::max)
+}
+
+/// The convergence check, shown failing: an error that does not shrink, a NaN,
+/// or a single start short of the middle ratio; passing at the ratios measured.
+#[test]
+fn the_convergence_check_fails_on_an_error_that_does_not_shrink() {
+    assert_converges("ok", &[(4e-3, 1e-3), (2.3e-3, 1e-3), (3.9e-3, 1e-3), (4.4e-3, 1e-3)]);
+    assert_converges("one", &[(2.1e-3, 1e-3)]);
+    for bad in [
+        vec![(1e-3, 1e-3), (1.1e-3, 1e-3), (0.9e-3, 1e-3), (1.05e-3, 1e-3)],
+        vec![(1.9e-3, 1e-3)],
+        vec![(f64::NAN, 1e-3), (4e-3, 1e-3)],
+        vec![(8e-3, 1e-3), (0.5e-3, 1e-3), (4e-3, 1e-3), (1e-3, 1e-3)],
+    ] {
+        assert!(std::panic::catch_unwind(|| assert_converges("bad", &bad)).is_err(), "{bad:?} passed");
+    }
 }
 
 /// Run `scene` into `out`, check that it stays stable (finishes, every disc
@@ -147,7 +203,7 @@ fn a_disc_thrown_at_the_bottom_at_50_d_per_cycle_bounces_back() {
 #[test]
 fn a_bed_driven_at_gamma_6_stays_stable() {
     let dir = tempfile::tempdir().unwrap();
-    let worst = assert_stable(&scene(&["n=300", "width=40", "accel=6", "cycles=5"]), dir.path());
+    let worst = assert_stable_seeds(&scene(&["n=300", "width=40", "accel=6", "cycles=5"]), dir.path());
     println!("Gamma = 6: worst budget error {worst:.2e}");
 }
 
@@ -155,8 +211,10 @@ fn a_bed_driven_at_gamma_6_stays_stable() {
 fn twenty_layers_under_three_g_with_gamma_20_stay_stable() {
     let dir = tempfile::tempdir().unwrap();
     let g = format!("g_s={}", 3.0 * OMEGA * OMEGA);
-    let worst =
-        assert_stable(&scene(&["n=800", "width=40", &g, "gamma_n=20", "gamma_s=20", "cycles=5"]), dir.path());
+    let worst = assert_stable_seeds(
+        &scene(&["n=800", "width=40", &g, "gamma_n=20", "gamma_s=20", "cycles=5"]),
+        dir.path(),
+    );
     println!("20 layers at 3 g, gamma 20: worst budget error {worst:.2e}");
 }
 
@@ -185,7 +243,7 @@ fn hertz_and_hooke_at_the_stiffest_accurate_k_stay_stable() {
         let k = stiffest_k(model, |b, dt| {
             b.omega * dt <= vibrobed::scene::stability::ACCURATE_OMEGA_DT && b.dt_max > dt
         });
-        let worst = assert_stable(&bed(model, k), &dir.path().join(model));
+        let worst = assert_stable_seeds(&bed(model, k), &dir.path().join(model));
         println!("{model} at k = {k:.3e}: worst budget error {worst:.2e}");
     }
 }
@@ -303,11 +361,14 @@ fn a_deeply_overlapping_data_file_is_refused_with_the_atoms_named() {
 #[test]
 fn a_hertz_bed_at_gamma_4_keeps_every_disc_inside() {
     let dir = tempfile::tempdir().unwrap();
-    for seed in 1..=3 {
-        let sets = ["n=1960", "width=200", "model=hertz", "k=1.82e4", "gamma_n=5", "gamma_s=5", "accel=4"];
-        let s = scene(&[&sets[..], &["cycles=25", &format!("seed={seed}")]].concat());
-        assert_stable(&s, &dir.path().join(format!("seed{seed}")));
-    }
+    let sets = ["n=1960", "width=200", "model=hertz", "k=1.82e4", "gamma_n=5", "gamma_s=5", "accel=4"];
+    let all: Vec<(f64, f64)> = (1..=3)
+        .map(|seed| {
+            let s = scene(&[&sets[..], &["cycles=25", &format!("seed={seed}")]].concat());
+            budgets(&s, &dir.path().join(format!("seed{seed}")))
+        })
+        .collect();
+    assert_converges("hertz bed at Gamma = 4", &all);
 }
 
 /// An impact harder than a finite law's barrier can stop is not refused: the run
