@@ -514,7 +514,7 @@ fn a_yade_deck_opens_no_socket() {
 #[test]
 fn a_nan_written_into_an_engine_dump_fails_exactness_and_the_engine_run() {
     use vibrobed::engine::{first_not_finite, read_run};
-    use vibrobed::xcheck::exactness::{of_frames, one_ulp_moved};
+    use vibrobed::xcheck::exactness::{calibrated, calibration, of_frames, one_ulp_moved};
     let dir = tempfile::tempdir().unwrap();
     let sc = scene(&["model=hooke", "k=2e4", "frame=container", "gamma_n=3", "gamma_s=1"]);
     let lab = equilibrated(&sc, 3).unwrap();
@@ -524,8 +524,12 @@ fn a_nan_written_into_an_engine_dump_fails_exactness_and_the_engine_run() {
     let run = run_engine(Engine::Lammps, &sc, &lab, &settings, &engine_dir).unwrap();
     let twin =
         run_engine(Engine::Lammps, &sc, &one_ulp_moved(&lab, sc.range()), &settings, &twin_dir).unwrap();
+    let (start, calibrating) = calibration(Engine::Lammps, &lab, &settings);
+    let run_c =
+        run_engine(Engine::Lammps, &sc, &start, &calibrating, &dir.path().join("calibration")).unwrap();
+    let calib = calibrated(Engine::Lammps, &run_c.frames, &lab).unwrap();
     let native = native_run(&sc, &lab, &settings).unwrap().frames;
-    let right = of_frames(Engine::Lammps, &sc, &native, &run.frames, &twin.frames).unwrap();
+    let right = of_frames(Engine::Lammps, &sc, &native, &run.frames, &twin.frames, &calib).unwrap();
     assert!(right.worst_floor_ratio() <= 1.0, "{right:?}");
 
     let dump = engine_dir.join("traj.dump");
@@ -536,7 +540,7 @@ fn a_nan_written_into_an_engine_dump_fails_exactness_and_the_engine_run() {
     let doctored_line = fields.join(" ");
     std::fs::write(&dump, text.replacen(&last, &doctored_line, 1)).unwrap();
     let doctored = read_run(&engine_dir).unwrap();
-    let wrong = of_frames(Engine::Lammps, &sc, &native, &doctored.frames, &twin.frames).unwrap();
+    let wrong = of_frames(Engine::Lammps, &sc, &native, &doctored.frames, &twin.frames, &calib).unwrap();
     assert!(wrong.worst_floor_ratio() > 1.0 && wrong.last().is_nan(), "a nan passed: {wrong:?}");
     let id: u64 = fields[0].parse().unwrap();
     assert_eq!(first_not_finite(&doctored), Some((id, 500)));
@@ -647,14 +651,14 @@ fn every_kind_of_wrong_deck_fails_the_exactness_check() {
             assert!(r.worst_floor_ratio() > 1.0, "{label}, {what} passed: {r:?}");
         }
         // Mass and radius are the deck's own words: written wrong into it, in the
-        // run and in its one-ulp floor run alike.
+        // run and in its one-ulp floor and calibration runs alike.
         let moved = vibrobed::xcheck::exactness::one_ulp_moved(&lab, sc.range());
         let native = vibrobed::xcheck::native_run(&sc, &lab, &settings).unwrap().frames;
         for what in ["mass + 1 %", "radius + 1 %"] {
             let d = at.join(what.replace(' ', "_"));
-            let run = |state: &vibrobed::physics::state::State, name: &str| {
+            let run = |state: &vibrobed::physics::state::State, name: &str, settings: &DeckSettings| {
                 let dir = d.join(name);
-                let deck = write_deck(engine, &sc, state, &settings, &dir).unwrap();
+                let deck = write_deck(engine, &sc, state, settings, &dir).unwrap();
                 if what.starts_with("mass") {
                     let text = std::fs::read_to_string(&deck).unwrap();
                     // `mass 1 1.0` for point particles, `set type 1 mass 1.0` for discs.
@@ -668,8 +672,17 @@ fn every_kind_of_wrong_deck_fails_the_exactness_check() {
                 run_deck(engine, &deck).unwrap();
                 vibrobed::engine::read_run(&dir).unwrap().frames
             };
-            let (wrong, wrong_ulp) = (run(&lab, "engine"), run(&moved, "engine_ulp"));
-            let r = vibrobed::xcheck::exactness::of_frames(engine, &sc, &native, &wrong, &wrong_ulp).unwrap();
+            let (wrong, wrong_ulp) = (run(&lab, "engine", &settings), run(&moved, "engine_ulp", &settings));
+            let (start, calibrating) = vibrobed::xcheck::exactness::calibration(engine, &lab, &settings);
+            let wrong_all = vibrobed::xcheck::exactness::calibrated(
+                engine,
+                &run(&start, "engine_calibration", &calibrating),
+                &lab,
+            )
+            .unwrap();
+            let r =
+                vibrobed::xcheck::exactness::of_frames(engine, &sc, &native, &wrong, &wrong_ulp, &wrong_all)
+                    .unwrap();
             println!("{label}: {what}: {:.3e} floors", r.worst_floor_ratio());
             assert!(r.worst_floor_ratio() > 1.0, "{label}, {what} passed: {r:?}");
         }

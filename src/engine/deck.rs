@@ -21,9 +21,9 @@ pub struct DeckSettings {
     pub skin: f64,
     pub dump_every: u64,
     pub thermo_every: u64,
-    /// LAMMPS's spatial sort of its atoms (its default). Off, LAMMPS sums its
-    /// forces in the data file's order, another order than its own, as the
-    /// native code's is (LAMMPS only).
+    /// LAMMPS's and LIGGGHTS's spatial sort of their atoms (their default).
+    /// Off, they sum their forces in the data file's order, another order than
+    /// their own, as the native code's is (Yade has no such sort).
     pub sort_atoms: bool,
 }
 

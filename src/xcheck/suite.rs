@@ -158,7 +158,11 @@ pub fn run_suite(plan: &Plan, out: &Path) -> anyhow::Result<Outcome> {
     // 1. Exactness.
     let intro = json!({ "equilibrate": EQUILIBRATE_CYCLES, "steps": EXACT_STEPS, "every": EXACT_EVERY });
     md.push_str(&template::render("xcheck/exactness.md", intro)?);
-    let mut exact_csv = String::from("bed,engine,step,native_vs_engine,floor,velocities,velocity_floor\n");
+    let mut exact_csv = String::from(
+        "bed,engine,step,native_vs_engine,floor,velocities,velocity_floor,every_disc,calibration_velocities\n",
+    );
+    // Each law and engine's floor factor, for the engines' control to check.
+    let mut factors: Vec<(&str, String, f64)> = Vec::new();
     let mut curves = Vec::new();
     for (i, case) in plan.cases.iter().enumerate().filter(|(_, c)| c.exactness) {
         let sc = &case.scene;
@@ -176,6 +180,8 @@ pub fn run_suite(plan: &Plan, out: &Path) -> anyhow::Result<Outcome> {
             )
             .with_context(|| format!("exactness, {}", case.label))?;
             let ratio = r.worst_floor_ratio();
+            let (every_disc, factor) = (r.calibration_floors(), r.factor());
+            factors.push((sc.model.name(), r.engine.clone(), factor));
             let bound_ok = within_bound(r.last(), case.bound);
             let ok = ratio <= 1.0 && bound_ok;
             let verdict = if ok { "agrees" } else { "DISAGREES" };
@@ -186,7 +192,8 @@ pub fn run_suite(plan: &Plan, out: &Path) -> anyhow::Result<Outcome> {
             );
             let _ = writeln!(
                 md,
-                "| {} | {} | {:.2e} | {floor:.2e} | {v:.2e} ({v_floor:.2e}) | {ratio:.3} | {} | {verdict} |",
+                "| {} | {} | {:.2e} | {floor:.2e} | {v:.2e} ({v_floor:.2e}) | {every_disc:.2} | {factor:.0} | \
+                 {ratio:.3} | {} | {verdict} |",
                 case.label,
                 r.engine,
                 r.last(),
@@ -194,7 +201,8 @@ pub fn run_suite(plan: &Plan, out: &Path) -> anyhow::Result<Outcome> {
             );
             let _ = writeln!(
                 table,
-                "exactness  {:<44} {:<8} {:.2e} (floor {floor:.2e}, worst/100floor {ratio:.3})  {verdict}",
+                "exactness  {:<44} {:<8} {:.2e} (floor {floor:.2e}, factor {factor:.0}, worst/(factor x floor) \
+                 {ratio:.3})  {verdict}",
                 case.label,
                 r.engine,
                 r.last(),
@@ -205,25 +213,28 @@ pub fn run_suite(plan: &Plan, out: &Path) -> anyhow::Result<Outcome> {
                 ok,
                 message: format!(
                     "exactness {} vs {}: {:.2e} after {EXACT_STEPS} steps (floor {floor:.2e}), worst ratio \
-                     to {} x floor {ratio:.3} (passes at <= 1){}",
+                     to {factor:.0} x floor {ratio:.3} (passes at <= 1; the factor is {} x the engine's drift \
+                     from itself with every disc moved one ulp, {every_disc:.2} floors){}",
                     case.label,
                     r.engine,
                     r.last(),
-                    exactness::FLOOR_FACTOR,
+                    exactness::MARGIN,
                     case.bound.map_or(String::new(), |b| format!(", bound {b:.0e}"))
                 ),
             });
             for k in 0..r.steps.len() {
                 let _ = writeln!(
                     exact_csv,
-                    "{},{},{},{:e},{:e},{:e},{:e}",
+                    "{},{},{},{:e},{:e},{:e},{:e},{:e},{:e}",
                     case.label.replace(',', ";"),
                     r.engine,
                     r.steps[k],
                     r.native_vs_engine[k],
                     r.floor[k],
                     r.velocities[k],
-                    r.velocity_floor[k]
+                    r.velocity_floor[k],
+                    r.calibration[k],
+                    r.calibration_velocities[k]
                 );
             }
             curves.push((format!("{} vs {}", case.label, r.engine), r));
@@ -234,7 +245,12 @@ pub fn run_suite(plan: &Plan, out: &Path) -> anyhow::Result<Outcome> {
     let _ =
         writeln!(md, "\n![difference against step](exactness.svg)\n\nCSV: [exactness.csv](exactness.csv)\n");
     if let Some(control) = &plan.control {
-        engines_section(&mut md, &mut table, &mut found, control, out)?;
+        // The control's law in LAMMPS: the factor its eight starts must stay within.
+        let factor = factors
+            .iter()
+            .find(|f| f.0 == control.model.name() && f.1 == Engine::Lammps.name())
+            .map_or(f64::NAN, |f| f.2);
+        engines_section(&mut md, &mut table, &mut found, control, factor, out)?;
     }
 
     // 2. Statistics.
@@ -339,6 +355,7 @@ fn engines_section(
     table: &mut String,
     found: &mut Vec<Verdict>,
     sc: &Scene,
+    factor: f64,
     out: &Path,
 ) -> anyhow::Result<()> {
     let _ = writeln!(md, "### LAMMPS against LIGGGHTS ({}, {} frame)\n", sc.model.name(), sc.frame.name());
@@ -364,7 +381,7 @@ fn engines_section(
             ("native", None, lab.clone(), SKIN),
             ("lammps_ulp", Some(Engine::Lammps), exactness::one_ulp_moved(&lab, sc.range()), SKIN),
             ("liggghts_ulp", Some(Engine::Liggghts), exactness::one_ulp_moved(&lab, sc.range()), SKIN),
-            ("lammps_all_ulp", Some(Engine::Lammps), every_disc_moved(&lab), SKIN),
+            ("lammps_all_ulp", Some(Engine::Lammps), exactness::every_disc_moved(&lab), SKIN),
             ("lammps_skin", Some(Engine::Lammps), lab.clone(), 0.5),
         ];
         let results: Vec<EngineRun> = runs
@@ -470,49 +487,35 @@ fn engines_section(
             v.mean.exp()
         ),
     });
-    let (worst, median, covered) = floor_factor_verdict(&reordered);
+    let (worst, median, covered) = floor_factor_verdict(&reordered, factor);
     let verdict = if covered { "agrees" } else { "DISAGREES" };
     let context = json!({
-        "factor": exactness::FLOOR_FACTOR, "dumps": reordered.len(), "starts": starts,
-        "median": format!("{median:.2}"), "worst": format!("{worst:.2}"),
-        "margin": format!("{:.0}", exactness::FLOOR_FACTOR / worst), "verdict": verdict,
+        "factor": format!("{factor:.0}"), "dumps": reordered.len(), "starts": starts, "margin": exactness::MARGIN,
+        "law": sc.model.name(), "median": format!("{median:.2}"), "worst": format!("{worst:.2}"),
+        "left": format!("{:.1}", factor / worst), "verdict": verdict,
     });
     md.push_str(&template::render("xcheck/floor_factor.md", context)?);
     let _ = writeln!(
         table,
         "engines    floor factor: unsorted LAMMPS vs LAMMPS at most {worst:.2} floors (median {median:.2}) \
-         over {} dumps, within {}  {verdict}",
+         over {} dumps, within the {} LAMMPS factor {factor:.0}  {verdict}",
         reordered.len(),
-        exactness::FLOOR_FACTOR
+        sc.model.name()
     );
     found.push(Verdict {
         group: "engines",
-        name: "the floor factor covers a reordered engine".to_string(),
+        name: "the floor factor covers a reordered engine at other starts".to_string(),
         ok: covered,
         message: format!(
             "LAMMPS with its atoms unsorted drifts from LAMMPS by at most {worst:.2} one-ulp floors (median \
-             {median:.2}) over {} dumps of {starts} starts; the exactness verdicts allow {}",
+             {median:.2}) over {} dumps of {starts} starts; the {} LAMMPS exactness verdict allows {factor:.0}",
             reordered.len(),
-            exactness::FLOOR_FACTOR
+            sc.model.name()
         ),
     });
     std::fs::write(out.join("engines.csv"), csv)?;
     md.push_str(&template::render("xcheck/engines_why.md", json!({}))?);
     Ok(())
-}
-
-fn every_disc_moved(lab: &State) -> State {
-    let mut s = lab.clone();
-    for (i, p) in s.x.iter_mut().enumerate() {
-        if i % 2 == 0 {
-            p.x = p.x.next_up();
-            p.y = p.y.next_down();
-        } else {
-            p.x = p.x.next_down();
-            p.y = p.y.next_up();
-        }
-    }
-    s
 }
 
 /// What an ensemble's runs are read for beyond the defaults.

@@ -2,7 +2,6 @@
 //! control, the floor factor's check and an absolute bound, each a function of
 //! the distances measured, so that each can be shown failing.
 
-use super::exactness;
 use crate::observe::statistics::estimate;
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
@@ -21,15 +20,16 @@ pub(super) fn control_verdict(versus: &[f64]) -> anyhow::Result<(f64, f64, bool)
     Ok((t, t_crit, t <= t_crit))
 }
 
-/// The floor factor's check: unsorted LAMMPS against LAMMPS, in one-ulp
-/// floors, at every dump, must stay within [`exactness::FLOOR_FACTOR`]:
-/// (worst, median, covered). A NaN ratio is the worst there is; no dump covers nothing.
-pub(super) fn floor_factor_verdict(reordered: &[f64]) -> (f64, f64, bool) {
+/// The floor factor's check over further starts: unsorted LAMMPS against
+/// LAMMPS, in one-ulp floors, at every dump, must stay within the factor that
+/// law's exactness case calibrated at its one start: (worst, median, covered).
+/// A NaN ratio is the worst there is; no dump, or no factor, covers nothing.
+pub(super) fn floor_factor_verdict(reordered: &[f64], factor: f64) -> (f64, f64, bool) {
     let worst = reordered.iter().fold(0.0f64, |w, r| if r.is_nan() { f64::INFINITY } else { w.max(*r) });
     let mut sorted = reordered.to_vec();
     sorted.sort_by(f64::total_cmp);
     let median = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);
-    (worst, median, !reordered.is_empty() && worst <= exactness::FLOOR_FACTOR)
+    (worst, median, !reordered.is_empty() && factor.is_finite() && worst <= factor)
 }
 
 /// An exactness case's absolute bound: the last distance below it, where one is set.
@@ -57,14 +57,15 @@ mod tests {
         assert!(!control_verdict(&[0.1]).unwrap().2, "one start decides nothing");
     }
 
-    /// The floor factor's verdict, shown failing: a reordered run past 100
-    /// floors at one dump, a NaN, or no dump at all.
+    /// The floor factor's verdict, shown failing: a reordered run past the
+    /// factor at one dump, a NaN, no dump at all, or no factor calibrated.
     #[test]
     fn the_floor_factor_fails_beyond_its_factor_or_on_nan() {
-        assert_eq!(floor_factor_verdict(&[1.0, 15.45, 3.0]), (15.45, 3.0, true));
-        assert!(!floor_factor_verdict(&[1.0, 100.5, 3.0]).2);
-        assert!(!floor_factor_verdict(&[1.0, f64::NAN]).2);
-        assert!(!floor_factor_verdict(&[]).2);
+        assert_eq!(floor_factor_verdict(&[1.0, 15.45, 3.0], 100.0), (15.45, 3.0, true));
+        assert!(!floor_factor_verdict(&[1.0, 100.5, 3.0], 100.0).2);
+        assert!(!floor_factor_verdict(&[1.0, f64::NAN], 100.0).2);
+        assert!(!floor_factor_verdict(&[], 100.0).2);
+        assert!(!floor_factor_verdict(&[1.0, 3.0], f64::NAN).2);
     }
 
     /// The absolute bound, shown failing: a last distance at or above it, or a NaN.
