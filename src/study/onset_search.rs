@@ -664,6 +664,40 @@ mod tests {
         assert_eq!(Onset::load(&file).err().unwrap().key, "onset.key");
     }
 
+    /// A run that went unstable cannot say whether the bed has waves: its value
+    /// decides nothing, whatever its other seeds show, and is not probed again.
+    #[test]
+    fn a_value_with_an_unstable_seed_decides_nothing_and_is_not_probed_again() {
+        let text = "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 2\n[[axis]]\nkeys = [\"g_s\"]\n\
+                    values = [39.47841760435743]\n\
+                    [onset]\nscan = [1.0, 1.6, 2.0]\nresolution = 0.2\nseeds = [1, 2, 3]\n";
+        let (_dir, _file, onset) = onset_file(text);
+        let row = |accel: f64, status: Status, contrast: Option<f64>| SweepResult {
+            axes: vec![("g_s".into(), "39.47841760435743".into()), ("accel".into(), accel.to_string())],
+            row: crate::study::sweep::ResultRow {
+                wave_contrast: contrast,
+                ..crate::study::sweep::ResultRow::new("", None, status, 0.0, "unstable at step 9".into())
+            },
+        };
+        let mut rows = Vec::new();
+        for _ in 0..3 {
+            rows.push(row(1.0, Status::Ok, None));
+            rows.push(row(2.0, Status::Ok, Some(0.6)));
+        }
+        // Two seeds with waves at 1.6 would make it the onset; the third went unstable.
+        rows.extend([
+            row(1.6, Status::Ok, Some(0.6)),
+            row(1.6, Status::Ok, Some(0.6)),
+            row(1.6, Status::Unstable, None),
+        ]);
+        let b = &onset.brackets(&rows)[0];
+        assert_eq!((b.low, b.high), (Some(1.0), Some(2.0)), "{b:?}");
+        assert_eq!(b.refused.iter().map(|r| r.0).collect::<Vec<_>>(), vec![1.6]);
+        assert!(b.probes.iter().all(|p| p.0 != 1.6));
+        // The middle of (1.0, 2.0] on the 0.2 grid is 1.6, which is not run again.
+        assert_eq!(onset.next_round(std::slice::from_ref(b)), vec![Vec::<f64>::new()]);
+    }
+
     #[test]
     fn waves_from_the_scans_start_go_down_the_values_below_and_refusals_are_not_probed_again() {
         let text = "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 2\n\
