@@ -584,6 +584,14 @@ fn onset_csv(onset: &Onset, brackets: &[Bracket]) -> String {
 mod tests {
     use super::*;
 
+    /// An onset file of one point (g_s = (2 pi)^2, 50 discs, 2 cycles) with this `[onset]` table.
+    fn one_point(onset: &str) -> String {
+        format!(
+            "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 2\n[[axis]]\nkeys = [\"g_s\"]\n\
+             values = [39.47841760435743]\n[onset]\n{onset}"
+        )
+    }
+
     /// An onset file of `text` in a new folder, loaded; the folder lives as long as the result.
     fn onset_file(text: &str) -> (tempfile::TempDir, PathBuf, Onset) {
         let dir = tempfile::tempdir().unwrap();
@@ -626,9 +634,7 @@ mod tests {
         let above = bracket(vec![], vec![(0.8, 0, 3), (1.0, 0, 3), (1.2, 3, 3)], 3, Some(1.0));
         assert_eq!((above.low, above.high), (Some(1.0), Some(1.2)));
         // lift_off must be a scan value and excludes `below`.
-        let text = "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 2\n[[axis]]\nkeys = [\"g_s\"]\n\
-                    values = [39.47841760435743]\n\
-                    [onset]\nscan = [0.8, 1.0, 1.6]\nresolution = 0.2\nseeds = [1]\nlift_off = 1.0\n";
+        let text = &one_point("scan = [0.8, 1.0, 1.6]\nresolution = 0.2\nseeds = [1]\nlift_off = 1.0\n");
         let (_dir, file, onset) = onset_file(text);
         assert_eq!(onset.lift_off, Some(1.0));
         for bad in ["lift_off = 1.1", "lift_off = 1.0\nbelow = [0.6]"] {
@@ -639,9 +645,7 @@ mod tests {
 
     #[test]
     fn the_scan_comes_first_then_the_lowest_edge_is_bisected_to_the_resolution() {
-        let text = "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 2\n[[axis]]\nkeys = [\"g_s\"]\n\
-                    values = [39.47841760435743]\n\
-                    [onset]\nscan = [0.8, 1.6, 2.4]\nresolution = 0.2\nseeds = [1, 2, 3]\n";
+        let text = &one_point("scan = [0.8, 1.6, 2.4]\nresolution = 0.2\nseeds = [1, 2, 3]\n");
         let (_dir, file, onset) = onset_file(text);
         let round = |probes: Vec<(f64, usize, usize)>| onset.next_round(&[bracket(vec![], probes, 3, None)]);
         assert_eq!(round(vec![]), vec![vec![0.8, 1.6, 2.4]]);
@@ -668,9 +672,7 @@ mod tests {
     /// decides nothing, whatever its other seeds show, and is not probed again.
     #[test]
     fn a_value_with_an_unstable_seed_decides_nothing_and_is_not_probed_again() {
-        let text = "name = \"t\"\n[set]\nn = 50\nwidth = 20.0\ncycles = 2\n[[axis]]\nkeys = [\"g_s\"]\n\
-                    values = [39.47841760435743]\n\
-                    [onset]\nscan = [1.0, 1.6, 2.0]\nresolution = 0.2\nseeds = [1, 2, 3]\n";
+        let text = &one_point("scan = [1.0, 1.6, 2.0]\nresolution = 0.2\nseeds = [1, 2, 3]\n");
         let (_dir, _file, onset) = onset_file(text);
         let row = |accel: f64, status: Status, contrast: Option<f64>| SweepResult {
             axes: vec![("g_s".into(), "39.47841760435743".into()), ("accel".into(), accel.to_string())],
