@@ -15,7 +15,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("run", &["physics", "sim", "observe", "io", "scene"]),
     ("engine", &["physics", "sim", "io", "scene"]),
     ("xcheck", &["physics", "sim", "observe", "io", "scene", "engine"]),
-    ("study", &["physics", "sim", "observe", "io", "scene", "run", "engine"]),
+    ("study", &["physics", "sim", "observe", "io", "scene", "run", "engine", "xcheck"]),
     ("report", &["physics", "observe", "io", "scene", "study"]),
 ];
 

@@ -69,9 +69,33 @@ pub struct Series {
     /// Drawn as a line (thin when `thin`) rather than as points.
     pub line: bool,
     pub thin: bool,
+    /// A line with a marker at each of its points, so a reader sees where the
+    /// measurements are.
+    pub marked: bool,
 }
 
-/// An x-y chart of series, with a legend.
+/// The span of the series' y values (error bars included) padded by a tenth of
+/// itself, for a chart whose axis should fit its data; (0, 1) when there is none.
+pub fn y_span(series: &[Series]) -> (f64, f64) {
+    let ys = series.iter().flat_map(|s| s.points.iter()).flat_map(|p| [p.1 - p.2, p.1 + p.2]);
+    let (lo, hi) = ys
+        .filter(|y| y.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = 0.1 * (hi - lo).max(1e-9 * hi.abs().max(1.0));
+    (lo - pad, hi + pad)
+}
+
+/// Width of the legend strip right of a chart: its longest label, within a share of the area.
+fn legend_width(series: &[Series], area_width: u32) -> u32 {
+    let longest = series.iter().map(|s| s.label.chars().count()).max().unwrap_or(0) as u32;
+    if longest == 0 { 0 } else { (longest * 7 + 45).min(area_width * 2 / 5) }
+}
+
+/// An x-y chart of series, with its legend in a strip to the right, where it
+/// cannot cover the data.
 pub fn xy_chart<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
@@ -80,7 +104,9 @@ pub fn xy_chart<DB: DrawingBackend>(
     y: (f64, f64),
     series: &[Series],
 ) {
-    let Ok(mut chart) = ChartBuilder::on(area)
+    let (chart_area, legend_area) =
+        area.split_horizontally(area.dim_in_pixel().0 - legend_width(series, area.dim_in_pixel().0));
+    let Ok(mut chart) = ChartBuilder::on(&chart_area)
         .caption(title, ("sans-serif", 18))
         .margin(12)
         .x_label_area_size(40)
@@ -92,31 +118,36 @@ pub fn xy_chart<DB: DrawingBackend>(
     chart.configure_mesh().x_desc(axes.0).y_desc(axes.1).draw().ok();
     for s in series {
         let c = s.colour;
-        let drawn =
-            if s.line {
-                let style = if s.thin { c.stroke_width(1) } else { c.stroke_width(2) };
-                chart.draw_series(LineSeries::new(s.points.iter().map(|p| (p.0, p.1)), style)).ok()
-            } else {
-                chart
-                    .draw_series(s.points.iter().map(|p| {
+        if s.line {
+            let style = if s.thin { c.stroke_width(1) } else { c.stroke_width(2) };
+            chart.draw_series(LineSeries::new(s.points.iter().map(|p| (p.0, p.1)), style)).ok();
+        } else {
+            chart
+                .draw_series(
+                    s.points.iter().map(|p| {
                         PathElement::new(vec![(p.0, p.1 - p.2), (p.0, p.1 + p.2)], c.stroke_width(1))
-                    }))
-                    .ok();
-                chart.draw_series(s.points.iter().map(|p| Circle::new((p.0, p.1), 4, c.filled()))).ok()
-            };
-        // An unlabelled series (a confidence band) stays out of the legend.
-        if let Some(a) = drawn.filter(|_| !s.label.is_empty()) {
-            a.label(s.label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
+                    }),
+                )
+                .ok();
+        }
+        if !s.line || s.marked {
+            chart.draw_series(s.points.iter().map(|p| Circle::new((p.0, p.1), 4, c.filled()))).ok();
         }
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()
-        .ok();
+    // An unlabelled series (a confidence band) stays out of the legend.
+    let font = ("sans-serif", 13).into_font();
+    for (row, s) in series.iter().filter(|s| !s.label.is_empty()).enumerate() {
+        let y = 50 + 18 * row as i32;
+        let c = s.colour;
+        let width = if s.line && s.thin { 1 } else { 3 };
+        if s.line {
+            legend_area.draw(&PathElement::new(vec![(4, y), (26, y)], c.stroke_width(width))).ok();
+        }
+        if !s.line || s.marked {
+            legend_area.draw(&Circle::new((15, y), 4, c.filled())).ok();
+        }
+        legend_area.draw(&Text::new(s.label.clone(), (32, y - 7), font.clone())).ok();
+    }
 }
 
 const PANEL_H: u32 = 150;

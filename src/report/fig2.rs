@@ -213,7 +213,7 @@ pub fn points_series(r: &Reading, gamma: f64, colour: RGBColor, label: String) -
     let se = |e: &Estimate| if e.se.is_finite() { e.se } else { 0.0 };
     let points =
         r.points.iter().filter(|p| p.0 == gamma).filter_map(|p| p.2.map(|e| (p.1, e.mean, se(&e)))).collect();
-    Series { label, colour, points, line: false, thin: false }
+    Series { label, colour, points, line: false, thin: false, marked: false }
 }
 
 /// A fitted line across the g_s range of the figures.
@@ -237,6 +237,7 @@ pub fn fit_series(f: &Fit, colour: RGBColor, label: &str) -> Vec<Series> {
             .collect(),
         line: true,
         thin: true,
+        marked: false,
     };
     vec![
         Series {
@@ -245,6 +246,7 @@ pub fn fit_series(f: &Fit, colour: RGBColor, label: &str) -> Vec<Series> {
             points: vec![(0.5, f.intercept + 0.5 * f.slope, 0.0), (2.5, f.intercept + 2.5 * f.slope, 0.0)],
             line: true,
             thin: false,
+            marked: false,
         },
         band(1.0),
         band(-1.0),
@@ -297,6 +299,7 @@ pub fn lambda_series(r: &Reading) -> Vec<Series> {
             points: vec![(0.5, p.2 + 0.5 * p.3, 0.0), (2.5, p.2 + 2.5 * p.3, 0.0)],
             line: true,
             thin: true,
+            marked: false,
         });
     }
     series

@@ -148,7 +148,7 @@ pub fn section(out: &Path) -> anyhow::Result<String> {
         let label = format!("{engine}: gamma_n, gamma_s = {case}, seed {seed}");
         let points =
             run.windows.iter().map(|(s, w)| ((s - 1 + WINDOW / 2) as f64, w.contrast, 0.0)).collect();
-        series.push(Series { label, colour, points, line: true, thin: k % 2 == 1 });
+        series.push(Series { label, colour, points, line: true, thin: k % 2 == 1, marked: false });
     }
     write_csv(out, SERIES_CSV, &csv)?;
     let verdicts: Vec<Verdict> = cases

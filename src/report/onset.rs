@@ -333,6 +333,7 @@ pub fn section(sweeps: &Path, out: &Path) -> anyhow::Result<String> {
                     points: vec![(x, o, half)],
                     line: false,
                     thin: false,
+                    marked: false,
                 }),
             }
         }

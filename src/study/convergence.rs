@@ -6,9 +6,10 @@
 //! - positions after a short horizon (0.02 cycle, short enough that chaos does not
 //!   amplify the error) against a run at dt / 16 of the finest dt;
 //! - the energy budget |dE - (W_in - D)| / D over one cycle;
-//! - rho(y, phase) and the heap wavelength over cycles 12 to 24 of the Fig. 1 bed
-//!   (N = 1470, W = 150) against the finest dt, beside the same distance between two
-//!   seeds at the finest dt (the statistical floor: below it, dt is not what limits);
+//! - rho(y, phase) over cycles 12 to 24 of the Fig. 1 bed (N = 1470, W = 150)
+//!   against the finest dt, beside the same distance between two seeds at the
+//!   finest dt (the statistical floor: below it, dt is not what limits);
+//! - the observables users choose dt by, over seeds ([`observables`]);
 //! - the largest dt that runs 2 cycles without blowing up (bisection on
 //!   steps_per_cycle), beside the bound the simulator refuses beyond.
 //!
@@ -23,7 +24,6 @@ use crate::io::plot::{self, Series};
 use crate::io::template;
 use crate::observe::density::DensityProfile;
 use crate::observe::distance::max_distance;
-use crate::observe::surface;
 use crate::physics::state::State;
 use crate::scene::Scene;
 use crate::scene::initial::equilibrated;
@@ -34,6 +34,8 @@ use serde_json::json;
 use std::fmt::Write as _;
 use std::path::Path;
 use std::time::Instant;
+
+pub mod observables;
 
 /// One dt of the study: dt, native and LAMMPS position errors, budget error,
 /// native and LAMMPS seconds per cycle.
@@ -77,13 +79,12 @@ fn simulate(s: &Scene, lab: &State, steps: u64) -> anyhow::Result<Simulation> {
     Ok(sim)
 }
 
-/// rho(y, phase) and h(x) profiles of a run of `PROFILE_CYCLES` cycles.
-fn profiles(s: &Scene) -> anyhow::Result<(DensityProfile, Option<f64>)> {
+/// rho(y, phase) of a run of `PROFILE_CYCLES` cycles.
+fn profiles(s: &Scene) -> anyhow::Result<DensityProfile> {
     let lab = crate::scene::initial::initial_state(s)?;
     let mut sim = Simulation::new(s.setup(), &lab)?;
     let spc = s.steps_per_cycle;
     let mut rho = DensityProfile::new(s.output.density_bin, s.output.phase_bins as usize, s.width);
-    let mut hs = Vec::new();
     // Sample at the same 100 phases of the cycle whatever dt is.
     let every = spc / 100;
     while sim.step < PROFILE_CYCLES * spc {
@@ -95,12 +96,8 @@ fn profiles(s: &Scene) -> anyhow::Result<(DensityProfile, Option<f64>)> {
         if sim.step > PROFILE_TRANSIENT * spc && sim.step % every == 0 {
             rho.sample(sim.time(), &sim.x, sim.walls().bottom);
         }
-        if sim.step > PROFILE_TRANSIENT * spc && sim.step % spc == 0 {
-            hs.push(surface::height_profile(&sim.x, sim.walls().bottom, s.width, s.output.surface_bin));
-        }
     }
-    let xs = surface::columns(s.width, s.output.surface_bin);
-    Ok((rho, surface::dominant_wave(&hs, &xs, s.width).map(|w| w.wavelength)))
+    Ok(rho)
 }
 
 /// Sum |rho_a - rho_b| over all bins, over the sum of rho_b.
@@ -135,16 +132,18 @@ fn order(points: &[(f64, f64)]) -> f64 {
         / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>()
 }
 
-/// The whole report into `out` (REPORT.md, convergence.csv, pareto.png).
+/// The whole report into `out` (REPORT.md, convergence.csv, observables.csv, pareto.png, observables.png).
 pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
     std::fs::create_dir_all(out)?;
     let mut sections = Vec::new();
     let mut csv = String::from(
         "law,steps_per_cycle,dt,position_error,lammps_position_error,budget_error,density_distance,\
-         wavelength,native_s_per_cycle,lammps_s_per_cycle\n",
+         native_s_per_cycle,lammps_s_per_cycle\n",
     );
     let work = tempfile::tempdir()?;
     let mut pareto = Vec::new();
+    let (mut observed, mut obs_csv) = (Vec::new(), String::from(observables::CSV_HEADER));
+    let mut obs_series: [Vec<Series>; 3] = Default::default();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     for (k, (law, sets)) in LAWS.iter().enumerate() {
         let small = scene(sets, &["n=300".into(), "width=40".into(), "cycles=1".into()])?;
@@ -203,8 +202,8 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
             )
         };
         let finest = *STEPS_PER_CYCLE.last().unwrap();
-        let (rho_ref, lambda_ref) = profiles(&wide(finest, 1)?)?;
-        let (rho_other, lambda_other) = profiles(&wide(finest, 2)?)?;
+        let rho_ref = profiles(&wide(finest, 1)?)?;
+        let rho_other = profiles(&wide(finest, 2)?)?;
         let floor_rho = density_distance(&rho_other, &rho_ref);
 
         let mut rows = Vec::new();
@@ -237,8 +236,7 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
             let e0 = sim0.energies();
             let sim1 = simulate(&s, &start, spc)?;
             let (_, budget) = budget_error(&e0, &sim1.energies(), &sim1.ledger);
-            let (rho, lambda) =
-                if spc == finest { (rho_ref.clone(), lambda_ref) } else { profiles(&wide(spc, 1)?)? };
+            let rho = if spc == finest { rho_ref.clone() } else { profiles(&wide(spc, 1)?)? };
             let dist = density_distance(&rho, &rho_ref);
             let s_native = fig1.n as f64 * spc as f64 / native_rate;
             let s_lammps = lammps_rate.map(|r| fig1.n as f64 * spc as f64 / r);
@@ -247,22 +245,19 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
                 "spc": spc, "native": format!("{native_err:.2e}"),
                 "lammps": opt(lammps_err, &|e| format!("{e:.2e}")),
                 "budget": format!("{budget:.2e}"), "rho": format!("{dist:.3}"),
-                "lambda": opt(lambda, &|l| format!("{l:.1}")),
                 "s_native": format!("{s_native:.2}"), "s_lammps": opt(s_lammps, &|t| format!("{t:.2}")),
             }));
             let _ = writeln!(
                 csv,
-                "{law},{spc},{},{native_err},{},{budget},{dist},{},{s_native},{}",
+                "{law},{spc},{},{native_err},{},{budget},{dist},{s_native},{}",
                 1.0 / spc as f64,
                 lammps_err.unwrap_or(f64::NAN),
-                lambda.unwrap_or(f64::NAN),
                 s_lammps.unwrap_or(f64::NAN)
             );
             rows.push((1.0 / spc as f64, native_err, lammps_err, budget, s_native, s_lammps));
         }
         let positions = order(&rows.iter().map(|r| (r.0, r.1)).collect::<Vec<_>>());
         let budget_order = order(&rows.iter().map(|r| (r.0, r.3)).collect::<Vec<_>>());
-        let show_lambda = |l: Option<f64>| l.map_or("-".into(), |l| format!("{l:.1}"));
         // For a target error: the cheapest dt of each code that reaches it.
         let mut targets = Vec::new();
         for target in [1e-2, 1e-3, 1e-4, 1e-5] {
@@ -296,7 +291,6 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
             "law": law, "rows": table, "positions": format!("{positions:.2}"),
             "budget": format!("{budget_order:.2}"),
             "finest": finest, "floor_rho": format!("{floor_rho:.3}"),
-            "lambda_ref": show_lambda(lambda_ref), "lambda_other": show_lambda(lambda_other),
             "targets": targets,
             "edge": edge, "bound": format!("{:.2e}", bound.dt_max),
             "bound_spc": format!("{:.0}", 1.0 / bound.dt_max),
@@ -312,6 +306,7 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
             points: pick(&|r| Some((r.4, r.1))),
             line: true,
             thin: false,
+            marked: true,
         });
         if lammps {
             pareto.push(Series {
@@ -320,23 +315,35 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
                 points: pick(&|r| r.5.zip(r.2)),
                 line: true,
                 thin: true,
+                marked: true,
             });
+        }
+        let obs = observables::section(law, k, sets, (native_rate, lammps_rate), work.path())?;
+        observed.push(obs.json);
+        obs_csv.push_str(&obs.csv);
+        for (all, mine) in obs_series.iter_mut().zip(obs.series) {
+            all.extend(mine);
         }
     }
     crate::io::write_atomic(&out.join("convergence.csv"), csv.as_bytes())?;
-    plot::png(&out.join("pareto.png"), (1000, 650), |a| {
+    crate::io::write_atomic(&out.join("observables.csv"), obs_csv.as_bytes())?;
+    let xs = pareto.iter().flat_map(|s| s.points.iter().map(|p| p.0));
+    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    plot::png(&out.join("pareto.png"), (1100, 650), |a| {
         plot::xy_chart(
             a,
             "wall time per cycle of the Fig. 1 bed against position error (log10; thin: LAMMPS)",
-            ("log10 seconds per cycle", "log10 max position error / d"),
-            (-2.5, 1.5),
-            (-16.0, 0.0),
+            ("log10 seconds per cycle (one thread)", "log10 max position error / d"),
+            (x0 - 0.1, x1 + 0.1),
+            plot::y_span(&pareto),
             &pareto,
         )
     })?;
+    observables::plot(&out.join("observables.png"), &obs_series)?;
     let context = json!({
         "version": env!("CARGO_PKG_VERSION"), "commit": env!("VIBROBED_GIT_COMMIT"), "repeats": REPEATS,
-        "sections": sections,
+        "sections": sections, "observed": observed, "obs_seeds": observables::SEEDS,
+        "obs_spc": observables::STEPS_PER_CYCLE.iter().map(|s| format!("1/{s}")).collect::<Vec<_>>().join(", "),
     });
     let md = template::render("convergence/report.md", context)?;
     crate::io::write_atomic(&out.join("REPORT.md"), md.as_bytes())?;

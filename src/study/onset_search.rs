@@ -526,7 +526,14 @@ pub fn plot_onsets(onset: &Onset, brackets: &[Bracket], path: &Path) -> anyhow::
             Some(s) => s.points.push(point),
             None => {
                 let colour = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK][series.len() % 6];
-                series.push(Series { label, colour, points: vec![point], line: false, thin: false })
+                series.push(Series {
+                    label,
+                    colour,
+                    points: vec![point],
+                    line: false,
+                    thin: false,
+                    marked: false,
+                })
             }
         }
     }
