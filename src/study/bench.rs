@@ -239,27 +239,45 @@ impl SideBySide {
         self.best_of(code, threads, None)
     }
 
-    /// `code`'s best over `against`'s best at `threads`, and the range of the
-    /// same ratio within each round.
-    fn ratio_of(&self, code: &str, against: &str, threads: usize) -> (f64, f64, f64) {
-        let per_round = self
+    /// `code`'s best over `against`'s best at `threads`, and the median and range
+    /// of the same ratio within each round (the median is what a shared machine
+    /// cannot flatter by one quiet round).
+    fn ratio_of(&self, code: &str, against: &str, threads: usize) -> Ratio {
+        let mut per_round: Vec<f64> = self
             .rounds
             .iter()
-            .map(|r| self.best_of(code, threads, Some(r)) / self.best_of(against, threads, Some(r)));
-        let lo = per_round.clone().fold(f64::INFINITY, f64::min);
-        let hi = per_round.fold(0.0, f64::max);
-        (self.best(code, threads) / self.best(against, threads), lo, hi)
+            .map(|r| self.best_of(code, threads, Some(r)) / self.best_of(against, threads, Some(r)))
+            .collect();
+        per_round.sort_by(f64::total_cmp);
+        let m = per_round.len();
+        let median =
+            if m % 2 == 1 { per_round[m / 2] } else { 0.5 * (per_round[m / 2 - 1] + per_round[m / 2]) };
+        Ratio {
+            best: self.best(code, threads) / self.best(against, threads),
+            median,
+            lo: per_round[0],
+            hi: per_round[m - 1],
+        }
     }
 
     /// Native's best over LAMMPS's best at `threads`, and the rounds' range.
-    fn ratio(&self, threads: usize) -> (f64, f64, f64) {
+    fn ratio(&self, threads: usize) -> Ratio {
         self.ratio_of("vibrobed", "LAMMPS", threads)
     }
 
     /// A timed run's best over the core loop's best at `threads`, and the rounds' range.
-    fn run_share(&self, threads: usize) -> (f64, f64, f64) {
+    fn run_share(&self, threads: usize) -> Ratio {
         self.ratio_of(RUN, "vibrobed", threads)
     }
+}
+
+/// A ratio of two codes' rates: of their best rounds, and the median and range
+/// of the ratios within each round.
+struct Ratio {
+    best: f64,
+    median: f64,
+    lo: f64,
+    hi: f64,
 }
 
 /// The history's columns; a file with others is not appended to.
@@ -364,8 +382,8 @@ pub fn bench(
     check_history(history_csv)?;
     let mut out = String::new();
     let mut summary = String::from(
-        "| law | frame | native 1 | best LAMMPS 1 | ratio 1 (rounds) | native 2 | best LAMMPS 2 | ratio 2 \
-         (rounds) |\n|---|---|---|---|---|---|---|---|\n",
+        "| law | frame | native 1 | best LAMMPS 1 | ratio 1: best, median (rounds) | native 2 | best LAMMPS 2 | \
+         ratio 2: best, median (rounds) |\n|---|---|---|---|---|---|---|---|\n",
     );
     let mut runs = String::from(
         "A run with its observers (`vibrobed run`, from the same bed, with no transient), against the core \
@@ -405,17 +423,19 @@ pub fn bench(
             );
         }
         // Two decimals: a ratio of 5.96 must not read as a target of 6x met.
-        let ((r1, lo1, hi1), (r2, lo2, hi2)) = (side.ratio(1), side.ratio(2));
+        let (one, two) = (side.ratio(1), side.ratio(2));
         out.push('\n');
-        for (on, (r, lo, hi)) in [("one thread", (r1, lo1, hi1)), ("two threads", (r2, lo2, hi2))] {
+        for (on, r) in [("one thread", &one), ("two threads", &two)] {
             let _ = writeln!(
                 out,
-                "Ratio, {on} (native / best LAMMPS on {on}): **{r:.2}x** (rounds {lo:.1}-{hi:.1})"
+                "Ratio, {on} (native / best LAMMPS on {on}): **{:.2}x** best over best, median of the rounds' \
+                 ratios {:.2}x (rounds {:.2}-{:.2})",
+                r.best, r.median, r.lo, r.hi
             );
         }
         for (t, on) in [(1, "one thread"), (2, "two threads")] {
-            let (share, lo, hi) = side.run_share(t);
-            let (rate, share, lo, hi) = (side.best(RUN, t), 100.0 * share, 100.0 * lo, 100.0 * hi);
+            let r = side.run_share(t);
+            let (rate, share, lo, hi) = (side.best(RUN, t), 100.0 * r.best, 100.0 * r.lo, 100.0 * r.hi);
             let _ = writeln!(
                 out,
                 "A run with its observers on {on} (`vibrobed run` from the same bed, no transient): {rate:.3e}, \
@@ -435,14 +455,22 @@ pub fn bench(
         out.push('\n');
         let _ = writeln!(
             summary,
-            "| {} | {} | {:.3e} | {:.3e} | **{r1:.2}x** ({lo1:.1}-{hi1:.1}) | {:.3e} | {:.3e} | **{r2:.2}x** \
-             ({lo2:.1}-{hi2:.1}) |",
+            "| {} | {} | {:.3e} | {:.3e} | **{:.2}x**, median {:.2}x ({:.2}-{:.2}) | {:.3e} | {:.3e} | **{:.2}x**, \
+             median {:.2}x ({:.2}-{:.2}) |",
             scene.model.name(),
             scene.frame.name(),
             side.best("vibrobed", 1),
             side.best("LAMMPS", 1),
+            one.best,
+            one.median,
+            one.lo,
+            one.hi,
             side.best("vibrobed", 2),
             side.best("LAMMPS", 2),
+            two.best,
+            two.median,
+            two.lo,
+            two.hi,
         );
 
         // Where the time goes, one thread, each part of the step on its own (unfused).
