@@ -14,7 +14,7 @@
 use crate::engine::deck::DeckSettings;
 use crate::engine::{Engine, run_engine};
 use crate::io::plot::{self, Series};
-use crate::observe::statistics::{Estimate, estimate};
+use crate::observe::statistics::{Estimate, estimate, student_t_quantile};
 use crate::scene::Scene;
 use crate::scene::initial::initial_state;
 use crate::sim::integrator::SKIN;
@@ -59,7 +59,9 @@ const QUANTITIES: [Quantity; 3] = [
     Quantity { name: "heap wavelength", unit: "d", of: |r, width| r.heaps.map(|h| width / h) },
 ];
 
-/// m0 + c dt fitted to means with standard errors: (m0, se m0, c, se c, chi^2, dof).
+/// m0 + c dt fitted to the seeds' means at each dt: the extrapolation m0 and the
+/// dt error's coefficient c with their standard errors, the fit's chi^2 on `dof`
+/// points beyond two, and the Student t a resolved c must exceed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Extrapolation {
     pub m0: f64,
@@ -68,18 +70,38 @@ pub struct Extrapolation {
     pub se_c: f64,
     pub chi2: f64,
     pub dof: usize,
+    /// t at 97.5 % on the pooled variance's degrees of freedom: |c| / se_c beyond it
+    /// rejects c = 0 at 5 %.
+    pub t_crit: f64,
 }
 
-/// Weighted least squares of `(dt, mean)` to m0 + c dt with weights 1/se^2; None
-/// with fewer than three points or a standard error that is not positive and finite.
+impl Extrapolation {
+    /// Whether the data reject "no dt dependence" at 5 %.
+    pub fn resolved(&self) -> bool {
+        self.c.abs() > self.t_crit * self.se_c
+    }
+}
+
+/// Least squares of `(dt, estimate)` to m0 + c dt, each mean weighted by its seed
+/// count, with the seeds' variance pooled over every dt: the spread of a run
+/// hardly depends on dt, and four seeds' own standard errors (3 degrees of
+/// freedom each) would weight the fit by their noise and make a 2-sigma test
+/// reject far more often than 5 %. None with fewer than three dt, a dt without
+/// two seeds, or no spread.
 pub fn extrapolate(points: &[(f64, Estimate)]) -> Option<Extrapolation> {
-    if points.len() < 3 || points.iter().any(|(_, e)| !(e.se > 0.0 && e.se.is_finite() && e.mean.is_finite()))
-    {
+    if points.len() < 3 || points.iter().any(|(_, e)| e.n < 2 || !(e.se.is_finite() && e.mean.is_finite())) {
+        return None;
+    }
+    let dof_pool: usize = points.iter().map(|(_, e)| e.n - 1).sum();
+    // Each estimate's variance of one run is se^2 n.
+    let pooled = points.iter().map(|(_, e)| (e.n - 1) as f64 * e.se * e.se * e.n as f64).sum::<f64>()
+        / dof_pool as f64;
+    if !(pooled > 0.0) {
         return None;
     }
     let (mut s, mut sx, mut sxx, mut sy, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for (x, e) in points {
-        let w = 1.0 / (e.se * e.se);
+        let w = e.n as f64 / pooled;
         s += w;
         sx += w * x;
         sxx += w * x * x;
@@ -89,7 +111,7 @@ pub fn extrapolate(points: &[(f64, Estimate)]) -> Option<Extrapolation> {
     let det = s * sxx - sx * sx;
     let m0 = (sxx * sy - sx * sxy) / det;
     let c = (s * sxy - sx * sy) / det;
-    let chi2 = points.iter().map(|(x, e)| ((e.mean - m0 - c * x) / e.se).powi(2)).sum();
+    let chi2 = points.iter().map(|(x, e)| (e.mean - m0 - c * x).powi(2) * e.n as f64 / pooled).sum();
     Some(Extrapolation {
         m0,
         se_m0: (sxx / det).sqrt(),
@@ -97,6 +119,7 @@ pub fn extrapolate(points: &[(f64, Estimate)]) -> Option<Extrapolation> {
         se_c: (s / det).sqrt(),
         chi2,
         dof: points.len() - 2,
+        t_crit: student_t_quantile(0.975, dof_pool as f64),
     })
 }
 
@@ -105,17 +128,27 @@ fn decimals(se: f64) -> usize {
     if se > 0.0 && se.is_finite() { (1.0 - se.log10().floor()).max(0.0) as usize } else { 4 }
 }
 
+/// The granular laws' Fig. 1 bed has no heaps at the paper's Gamma = 1.2, far below
+/// their onset (as the cross-check's hertz case found): they are read at Gamma = 2.
+const GRANULAR_DRIVE: &str = "amplitude=2";
+
+/// `v` to `p` decimals, or "-" where a dt has too few seeds to give it.
+fn show(v: f64, p: usize) -> String {
+    if v.is_finite() { format!("{v:.p$}") } else { "-".to_string() }
+}
+
 /// The scene of one run: the law's Fig. 1 bed at `spc` steps per cycle.
 fn run_scene(sets: &[&str], spc: u64, seed: u64) -> anyhow::Result<Scene> {
-    super::scene(
-        sets,
-        &[
-            format!("cycles={CYCLES}"),
-            format!("steps_per_cycle={spc}"),
-            format!("seed={seed}"),
-            format!("output.transient_cycles={TRANSIENT}"),
-        ],
-    )
+    let mut more = vec![
+        format!("cycles={CYCLES}"),
+        format!("steps_per_cycle={spc}"),
+        format!("seed={seed}"),
+        format!("output.transient_cycles={TRANSIENT}"),
+    ];
+    if !sets.contains(&"model=wca") {
+        more.push(GRANULAR_DRIVE.to_string());
+    }
+    super::scene(sets, &more)
 }
 
 /// Every seed's observables of one code at one dt.
@@ -196,7 +229,7 @@ pub fn section(
     if let Some(r) = rates.1 {
         codes.push(("LAMMPS", Some(Engine::Lammps), r));
     }
-    let mut json_codes = Vec::new();
+    let (mut json_codes, mut summary) = (Vec::new(), Vec::new());
     let mut csv = String::new();
     let mut series: [Vec<Series>; 3] = Default::default();
     for (c, (code, engine, rate)) in codes.iter().enumerate() {
@@ -237,8 +270,7 @@ pub fn section(
                 // Every figure of a row to the standard error's second significant digit.
                 let p = decimals(e.se);
                 rows.push(json!({
-                    "spc": spc, "seeds": e.n, "mean": format!("{:.p$}", e.mean), "se": format!("{:.p$}", e.se),
-                    "spread": format!("{spread:.p$}"),
+                    "spc": spc, "seeds": e.n, "mean": show(e.mean, p), "se": show(e.se, p), "spread": show(spread, p),
                     "error": fitted.map_or("-".into(), |(v, s)| format!("{v:+.p$} ± {s:.p$}")),
                     "raw": f.map_or("-".into(), |f| format!("{:+.p$}", e.mean - f.m0)),
                     "seconds": format!("{:.2}", seconds(*spc)),
@@ -274,17 +306,36 @@ pub fn section(
                 "fit": f.map_or("no fit (fewer than three dt with a spread)".to_string(), |f| {
                     let p = decimals(f.se_m0);
                     format!(
-                        "m0 = {:.p$} ± {:.p$} {}, dt error c dt with c = {:.2e} ± {:.1e} (chi^2 {:.1} on {} dof)",
-                        f.m0, f.se_m0, q.unit, f.c, f.se_c, f.chi2, f.dof
+                        "m0 = {:.p$} ± {:.p$} {}, dt error c dt with c = {:.2e} ± {:.1e}, |c| / se {:.1} against t = {:.2} \
+                         (chi^2 {:.1} on {} dof)",
+                        f.m0, f.se_m0, q.unit, f.c, f.se_c, f.c.abs() / f.se_c, f.t_crit, f.chi2, f.dof
                     )
                 }),
-                "resolved": f.is_some_and(|f| f.c.abs() > 2.0 * f.se_c),
+                "resolved": f.is_some_and(|f| f.resolved()),
                 "below": below_from.map_or("at no dt tried".to_string(), |spc| format!("from dt = 1/{spc}")),
+            }));
+            // One line of the section's summary table.
+            summary.push(json!({
+                "law": law, "code": code, "name": q.name,
+                "m0": f.map_or("no fit".to_string(), |f| {
+                    let p = decimals(f.se_m0);
+                    format!("{:.p$} ± {:.p$} {}", f.m0, f.se_m0, q.unit)
+                }),
+                "dependence": match f {
+                    None => "-".to_string(),
+                    Some(f) if f.resolved() => format!(
+                        "resolved: c dt = {:+.1e} {} at dt = 1/2500, below one run's spread {}",
+                        f.c / 2500.0,
+                        q.unit,
+                        below_from.map_or("at no dt tried".to_string(), |spc| format!("from dt = 1/{spc}"))
+                    ),
+                    Some(f) => format!("not resolved (|c| / se {:.1} < t {:.2})", f.c.abs() / f.se_c, f.t_crit),
+                },
             }));
         }
         json_codes.push(json!({ "code": code, "quantities": quantities }));
     }
-    Ok(Section { json: json!({ "law": law, "codes": json_codes }), csv, series })
+    Ok(Section { json: json!({ "law": law, "codes": json_codes, "summary": summary }), csv, series })
 }
 
 /// The three panels of `observables.png`: per quantity, the dt error (relative to
@@ -326,6 +377,18 @@ mod tests {
     }
 
     #[test]
+    fn a_slope_is_resolved_only_beyond_its_t() {
+        let line = |c: f64| -> Vec<(f64, Estimate)> {
+            [0.002, 0.001, 0.0004].iter().map(|&x| (x, e(3.0 + c * x, 0.01))).collect()
+        };
+        // se 0.01 of four seeds pools to 0.02 a run on 9 dof: se_c ~ 9.
+        assert!(extrapolate(&line(100.0)).unwrap().resolved());
+        assert!(!extrapolate(&line(10.0)).unwrap().resolved());
+        let f = extrapolate(&line(0.0)).unwrap();
+        assert!((f.t_crit - 2.262).abs() < 1e-3, "{f:?}");
+    }
+
+    #[test]
     fn a_curved_set_of_means_shows_in_chi2() {
         let pts: Vec<(f64, Estimate)> =
             [0.004, 0.002, 0.001, 0.0004].iter().map(|&x| (x, e(3.0 + 1e5 * x * x, 0.01))).collect();
@@ -339,11 +402,17 @@ mod tests {
     }
 
     #[test]
-    fn no_fit_from_two_points_or_without_a_spread() {
+    fn no_fit_from_two_points_one_seed_or_without_a_spread() {
         assert!(extrapolate(&[(0.002, e(1.0, 0.1)), (0.001, e(1.0, 0.1))]).is_none());
         let nan = [(0.002, e(1.0, 0.1)), (0.001, e(1.0, f64::NAN)), (0.0004, e(1.0, 0.1))];
         assert!(extrapolate(&nan).is_none());
-        let zero = [(0.002, e(1.0, 0.1)), (0.001, e(1.0, 0.0)), (0.0004, e(1.0, 0.1))];
+        let zero = [(0.002, e(1.0, 0.0)), (0.001, e(1.0, 0.0)), (0.0004, e(1.0, 0.0))];
         assert!(extrapolate(&zero).is_none());
+        let one = [
+            (0.002, e(1.0, 0.1)),
+            (0.001, Estimate { mean: 1.0, se: f64::NAN, n: 1 }),
+            (0.0004, e(1.0, 0.1)),
+        ];
+        assert!(extrapolate(&one).is_none());
     }
 }
