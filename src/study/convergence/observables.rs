@@ -234,11 +234,24 @@ pub fn section(
     let mut series: [Vec<Series>; 3] = Default::default();
     for (c, (code, engine, rate)) in codes.iter().enumerate() {
         let finest = if wca && engine.is_some() { WCA_LAMMPS_FINEST } else { u64::MAX };
-        let by_dt: Vec<(u64, Vec<RunObservables>)> = STEPS_PER_CYCLE
-            .iter()
-            .filter(|&&spc| spc <= finest)
-            .map(|&spc| Ok((spc, runs(*engine, sets, spc, &work.join(format!("obs-{k}")))?)))
-            .collect::<anyhow::Result<_>>()?;
+        // A dt where a run fails (a coarse dt the harder drive makes unstable: LAMMPS
+        // lost a hooke disc through its wall plane at 1/500 and Gamma = 2) is left out
+        // of the fit and named; a code that fails at every dt stops the study.
+        let (mut by_dt, mut failed): (Vec<(u64, Vec<RunObservables>)>, Vec<String>) =
+            (Vec::new(), Vec::new());
+        let mut first_error = None;
+        for &spc in STEPS_PER_CYCLE.iter().filter(|&&spc| spc <= finest) {
+            match runs(*engine, sets, spc, &work.join(format!("obs-{k}"))) {
+                Ok(r) => by_dt.push((spc, r)),
+                Err(e) => {
+                    failed.push(format!("dt = 1/{spc}: {e:#}"));
+                    first_error.get_or_insert(e);
+                }
+            }
+        }
+        if let (true, Some(e)) = (by_dt.is_empty(), first_error) {
+            return Err(e.context(format!("{law}, {code}: a run failed at every dt")));
+        }
         let seconds = |spc: u64| n * spc as f64 / rate;
         let mut quantities = Vec::new();
         for (qi, q) in QUANTITIES.iter().enumerate() {
@@ -333,7 +346,7 @@ pub fn section(
                 },
             }));
         }
-        json_codes.push(json!({ "code": code, "quantities": quantities }));
+        json_codes.push(json!({ "code": code, "quantities": quantities, "failed": failed }));
     }
     Ok(Section { json: json!({ "law": law, "codes": json_codes, "summary": summary }), csv, series })
 }
