@@ -249,7 +249,7 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
             }));
             let _ = writeln!(
                 csv,
-                "{law},{spc},{},{native_err},{},{budget},{dist},{s_native},{}",
+                "\"{law}\",{spc},{},{native_err},{},{budget},{dist},{s_native},{}",
                 1.0 / spc as f64,
                 lammps_err.unwrap_or(f64::NAN),
                 s_lammps.unwrap_or(f64::NAN)

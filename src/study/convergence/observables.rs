@@ -269,7 +269,7 @@ pub fn section(
                 }
                 let _ = writeln!(
                     csv,
-                    "{law},{code},{},{spc},{dt},{},{},{},{spread},{},{},{},{},{}",
+                    "\"{law}\",{code},{},{spc},{dt},{},{},{},{spread},{},{},{},{},{}",
                     q.name,
                     e.n,
                     e.mean,
