@@ -319,8 +319,8 @@ pub fn section(
                 "fit": f.map_or("no fit (fewer than three dt with a spread)".to_string(), |f| {
                     let p = decimals(f.se_m0);
                     format!(
-                        "m0 = {:.p$} ± {:.p$} {}, dt error c dt with c = {:.2e} ± {:.1e}, |c| / se {:.1} against t = {:.2} \
-                         (chi^2 {:.1} on {} dof)",
+                        "m0 = {:.p$} ± {:.p$} {}, dt error c dt with c = {:.2e} ± {:.1e}, |c| / se {:.1} \
+                         against t = {:.2} (chi^2 {:.1} on {} dof)",
                         f.m0, f.se_m0, q.unit, f.c, f.se_c, f.c.abs() / f.se_c, f.t_crit, f.chi2, f.dof
                     )
                 }),
