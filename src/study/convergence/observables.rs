@@ -28,7 +28,8 @@ use std::path::Path;
 /// Steps per cycle of the observable study (dt = 1/500 ... 1/10000).
 pub const STEPS_PER_CYCLE: &[u64] = &[500, 1000, 2500, 5000, 10000];
 /// LAMMPS's WCA deck carries its wall dissipation in atom-style variables and runs
-/// ~15x slower than its granular styles: its finest dt would cost half an hour.
+/// ~7x slower than its granular styles (1.97 against 0.29 s a cycle at dt = 1/2500): its
+/// finest dt would add ~13 CPU-minutes, a third of the whole study again.
 const WCA_LAMMPS_FINEST: u64 = 5000;
 pub const SEEDS: u64 = 4;
 const CYCLES: u64 = 24;
