@@ -728,3 +728,69 @@ fn wrong_radius(engine: Engine, sc: &Scene, deck: &Path, dir: &Path) {
     assert_ne!(wrong.join("\n"), text.trim_end(), "no diameter column changed");
     std::fs::write(&data, wrong.join("\n") + "\n").unwrap();
 }
+
+/// The frictional bed: native follows LAMMPS's linear_history deck within 100
+/// floors, and a deck with mu or kt 10 % off, or a sphere's inertia for a
+/// disc's, does not.
+#[test]
+fn the_frictional_deck_fails_with_mu_kt_or_inertia_wrong() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = scene(&["model=hooke", "k=2e4", "frame=container", "friction=0.5", "amplitude=2"]);
+    let lab = equilibrated(&sc, 3).unwrap();
+    let right = compare(Engine::Lammps, &sc, &lab, 1000, 100, &dir.path().join("right")).unwrap();
+    assert!(right.worst_floor_ratio() <= 1.0, "{right:?}");
+    type Edit = fn(&mut vibrobed::physics::friction::Friction);
+    let edits: [(&str, Edit); 3] = [
+        ("mu", |f| f.mu *= 1.1),
+        ("kt", |f| f.kt *= 1.1),
+        ("inertia", |f| f.inertia = vibrobed::physics::friction::Inertia::Sphere),
+    ];
+    for (key, edit) in edits {
+        let mut wrong = sc.clone();
+        edit(wrong.friction.as_mut().unwrap());
+        let r = compare_scenes(Engine::Lammps, &sc, &wrong, &lab, 1000, 100, &dir.path().join(key)).unwrap();
+        println!("right {:.3}, {key} wrong {:.3e} floors", right.worst_floor_ratio(), r.worst_floor_ratio());
+        assert!(r.worst_floor_ratio() > 100.0, "{key} wrong passed: {r:?}");
+    }
+}
+
+/// The quick suite's frictional bed's statistics against a LAMMPS deck with mu,
+/// and with kt, 10 % off: each fails some statistic. Only just: the kinetic
+/// energy per phase reached z = 4.52 against its bound 4.43 (mu) and 4.58 against
+/// 4.49 (kt) on 2026-12-25, every other metric agreeing, so 16 seeds have about
+/// half a chance, not 80 %, of seeing either (exactness sees them at 10^11 floors).
+/// The runs are deterministic, so the test does not flicker; a change that moves
+/// these z below their bounds fails it, and then the seeds must grow.
+#[test]
+fn the_quick_statistics_fail_a_frictional_deck_with_mu_or_kt_ten_percent_off() {
+    let quick = Plan::suite("quick").unwrap();
+    let bed = quick
+        .cases
+        .iter()
+        .find(|c| c.scene.friction.is_some())
+        .expect("the quick suite has a frictional bed");
+    type Edit = fn(&mut Scene);
+    let edits: [(&str, Edit); 2] = [
+        ("mu", |s| s.friction.as_mut().unwrap().mu *= 1.1),
+        ("kt", |s| s.friction.as_mut().unwrap().kt *= 1.1),
+    ];
+    let cases: Vec<_> = edits
+        .iter()
+        .map(|(key, edit)| {
+            let mut case = bed.clone();
+            case.label = format!("{}, LAMMPS deck with {key} 10 % off", bed.label);
+            case.engines = vec![Engine::Lammps];
+            case.exactness = false;
+            edit(&mut case.engine_scene);
+            case
+        })
+        .collect();
+    let plan = Plan { control: None, cases, ..quick.clone() };
+    let dir = tempfile::tempdir().unwrap();
+    let outcome = run_suite(&plan, dir.path()).unwrap();
+    println!("{}", outcome.table);
+    for case in &plan.cases {
+        let failed = outcome.verdicts.iter().any(|v| !v.ok && v.name.starts_with(&case.label));
+        assert!(failed, "{} passed every statistic:\n{}", case.label, outcome.table);
+    }
+}

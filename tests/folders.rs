@@ -62,15 +62,27 @@ fn assert_same_results(a: &Path, b: &Path) {
     assert!(!partial.exists(), "a finished run leaves no working folder");
 }
 
+/// The bed with friction: its checkpoints carry rotation and springs.
+const FRICTION: &[&str] =
+    &["--set", "model=hooke", "--set", "k=2e4", "--set", "friction=0.5", "--set", "accel=2"];
+
 fn whole_run(dir: &Path) -> PathBuf {
-    let o = vibrobed(&[&["run", "--out", "whole"], BED, DUMPS].concat(), dir);
+    whole_run_with(dir, &[])
+}
+
+fn whole_run_with(dir: &Path, extra: &[&str]) -> PathBuf {
+    let o = vibrobed(&[&["run", "--out", "whole"], BED, DUMPS, extra].concat(), dir);
     assert!(o.status.success(), "{}", text(&o));
     dir.join("whole")
 }
 
 /// The bed run into `dir/cut`, stopped by `how` once its first checkpoint is written.
 fn cut_run(dir: &Path, how: &str) -> Output {
-    let child = spawn(&[&["run", "--out", "cut"], BED, DUMPS].concat(), dir);
+    cut_run_with(dir, how, &[])
+}
+
+fn cut_run_with(dir: &Path, how: &str, extra: &[&str]) -> Output {
+    let child = spawn(&[&["run", "--out", "cut"], BED, DUMPS, extra].concat(), dir);
     wait_until("a checkpoint", || dir.join(".cut.partial/checkpoint.bin").exists());
     signal(&child, how);
     let out = child.wait_with_output().unwrap();
@@ -145,6 +157,29 @@ fn sigkill_sigint_and_sigterm_all_resume_bit_identically() {
     }
 }
 
+/// Rotation and the tangential springs come back from a checkpoint bit for bit
+/// (format 6); a frictionless run's checkpoint stays format 5.
+#[test]
+fn a_frictional_run_resumes_bit_identically() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let whole = whole_run_with(d, FRICTION);
+    cut_run_with(d, "KILL", FRICTION);
+    let checkpoint = std::fs::read(d.join(".cut.partial/checkpoint.bin")).unwrap();
+    assert!(checkpoint.starts_with(b"vibrobed checkpoint 6\n"), "{:?}", &checkpoint[..24]);
+    let work = d.join(".cut.partial");
+    let p = vibrobed::run::checkpoint::Progress::load(&work, u64::MAX).unwrap();
+    let springs = p.spin.as_ref().expect("a frictional checkpoint has a spin").springs.len();
+    assert!(springs > 300, "only {springs} springs in a bed of 600 discs at rest on each other");
+    let resumed = vibrobed(&["run", "--resume", "cut"], d);
+    assert!(resumed.status.success(), "{}", text(&resumed));
+    assert_same_results(&whole, &d.join("cut"));
+    std::fs::remove_dir_all(d.join("cut")).unwrap();
+    cut_run(d, "KILL");
+    let checkpoint = std::fs::read(d.join(".cut.partial/checkpoint.bin")).unwrap();
+    assert!(checkpoint.starts_with(b"vibrobed checkpoint 5\n"), "{:?}", &checkpoint[..24]);
+}
+
 #[test]
 fn a_damaged_checkpoint_is_named_as_damage() {
     let dir = tempfile::tempdir().unwrap();
@@ -180,7 +215,8 @@ fn a_damaged_checkpoint_is_named_as_damage() {
     let work = d.join(".cut.partial");
     let mut p = vibrobed::run::checkpoint::Progress::load(&work, u64::MAX).unwrap();
     let scene = vibrobed::scene::Scene::load(Some(&work.join("scene.toml")), &[]).unwrap();
-    let mut sim = vibrobed::sim::integrator::Simulation::resume(scene.setup(), p.sim.clone()).unwrap();
+    let mut sim =
+        vibrobed::sim::integrator::Simulation::resume(scene.setup(), p.sim.clone(), p.spin.clone()).unwrap();
     sim.step = scene.steps + 10;
     p.save(&work, &sim, 0.0).unwrap();
     let o = vibrobed(&["run", "--resume", "cut"], d);

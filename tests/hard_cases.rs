@@ -303,7 +303,14 @@ fn the_time_step_bound_is_where_the_integrator_turns_unstable() {
             let state = State { id: vec![1], x: vec![Vec2::new(5.0, rest - 1e-5)], v: vec![Vec2::zeros()] };
             let d = Dissipation::new(gamma_n, 0.0);
             let mut sim = Simulation::new(
-                Setup { law: Model::Hooke(Hooke { k }), dissipation: d, container, frame: Frame::Lab, dt },
+                Setup {
+                    law: Model::Hooke(Hooke { k }),
+                    dissipation: d,
+                    container,
+                    frame: Frame::Lab,
+                    dt,
+                    friction: None,
+                },
                 &state,
             )
             .unwrap();

@@ -36,6 +36,20 @@
 //! came out 4.92455e-3, 4.92452e-3 and 4.92132e-3 at the three dt. So each
 //! quantity is the mean over [`PHASES`] starts spread evenly over a step, which
 //! leaves an error that is a smooth power series in dt.
+//!
+//! With friction (the linear law, gamma_n = gamma_s = 0, mu = 0.5, kt at its
+//! default k/3 for a disc, no gravity), a disc meets the bottom at normal speed 1
+//! with tangential speed v_t and spin w0, so its contact point slips at u = v_t +
+//! R w0. Its slip s obeys m_t s'' = -kt s with m_t = m / (1 + m R^2 / I) = m/3,
+//! the same frequency as the normal m delta'' = -k delta: while it sticks, F_t /
+//! F_n = |u| / (3 v_n) for the whole contact, so it sticks throughout when that is
+//! at most mu (incidence tan(theta) <= 3 mu without spin), and leaves with u
+//! reversed: v_t gains -2 m_t u / m and w gains -2 m_t u R / I. Where |u| exceeds
+//! 3 mu (1 + e) v_n = 3 the contact slides throughout (gross sliding) and the
+//! tangential impulse is mu times the normal one, 2 m v_n. Without friction only
+//! the normal velocity turns. Between the two limits the slip is partial and no
+//! closed form holds. Each is checked as the normal impacts are, at first order
+//! (the spring starts within a step), on the disc's v_t, v_n and w after contact.
 
 use vibrobed::Vec2;
 use vibrobed::physics::state::State;
@@ -69,7 +83,11 @@ struct Impact {
 }
 
 fn scene(model: &str, gamma_n: f64, steps_per_cycle: u64) -> Scene {
-    let sets: Vec<String> = [
+    scene_with(model, gamma_n, steps_per_cycle, &[])
+}
+
+fn scene_with(model: &str, gamma_n: f64, steps_per_cycle: u64, extra: &[String]) -> Scene {
+    let mut sets: Vec<String> = [
         format!("model={model}"),
         format!("k={K}"),
         format!("gamma_n={gamma_n}"),
@@ -81,6 +99,7 @@ fn scene(model: &str, gamma_n: f64, steps_per_cycle: u64) -> Scene {
         format!("steps_per_cycle={steps_per_cycle}"),
     ]
     .into();
+    sets.extend(extra.iter().cloned());
     Scene::load(None, &sets).unwrap()
 }
 
@@ -265,4 +284,119 @@ fn the_check_fails_a_closed_form_with_the_wrong_mass() {
     // And the damping dropped from the closed form of a damped impact.
     let err = check("hooke", 20.0, Target::Pair, linear_closed_form(0.0, 0.5), 1).unwrap_err();
     assert!(err.contains("restitution"), "{err}");
+}
+
+/// Coulomb's coefficient of the oblique impacts.
+const MU: f64 = 0.5;
+/// A disc's radius and moment of inertia (I = m R^2 / 2) and its contact point's
+/// tangential mass m_t = m / (1 + m R^2 / I).
+const R: f64 = 0.5;
+const INERTIA: f64 = 0.5 * R * R;
+const M_T: f64 = 1.0 / 3.0;
+
+/// What a disc leaves the bottom with: tangential and normal velocity, spin.
+#[derive(Clone, Copy, Debug)]
+struct Rebound {
+    v_t: f64,
+    v_n: f64,
+    spin: f64,
+}
+
+/// One landing at normal speed 1, tangential speed `v_t` and spin `w0`, contact
+/// starting `phase` of a step in, with friction `mu`: the velocities once apart.
+fn rebound_from(mu: f64, v_t: f64, w0: f64, steps_per_cycle: u64, phase: f64) -> Rebound {
+    let s = scene_with("hooke", 0.0, steps_per_cycle, &[format!("friction={mu}")]);
+    let gap0 = 0.1 + phase * s.dt();
+    let lab = State { id: vec![1], x: vec![Vec2::new(20.0, 1.0 + gap0)], v: vec![Vec2::new(v_t, -V0)] };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let mut sim = pool.install(|| Simulation::new(s.setup(), &lab)).unwrap();
+    // The spin is set before the first step; the setup's force, at a gap, is zero.
+    let mut state = sim.spin().unwrap().clone();
+    state.omega[0] = w0;
+    sim = Simulation::resume(s.setup(), sim.state(), Some(state)).unwrap();
+    let mut entered = false;
+    for _ in 0..(1.0 / s.dt()) as u64 {
+        pool.install(|| sim.step()).unwrap();
+        let g = gap(&sim, Target::Bottom).0;
+        entered |= g < 0.0;
+        if entered && g >= 0.0 {
+            return Rebound { v_t: sim.v[0].x, v_n: sim.v[0].y, spin: sim.spin().unwrap().omega[0] };
+        }
+    }
+    panic!("the contact never ended");
+}
+
+/// The mean rebound over [`PHASES`] starts spread over a step.
+fn rebound(mu: f64, v_t: f64, w0: f64, steps_per_cycle: u64) -> Rebound {
+    let runs: Vec<Rebound> = (0..PHASES)
+        .map(|k| rebound_from(mu, v_t, w0, steps_per_cycle, (k as f64 + 0.5) / PHASES as f64))
+        .collect();
+    let mean = |f: fn(&Rebound) -> f64| runs.iter().map(f).sum::<f64>() / PHASES as f64;
+    Rebound { v_t: mean(|r| r.v_t), v_n: mean(|r| r.v_n), spin: mean(|r| r.spin) }
+}
+
+/// The limits of the header: frictionless, sticking throughout, sliding throughout.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Limit {
+    Frictionless,
+    Sticking,
+    Sliding,
+}
+
+fn rebound_closed_form(limit: Limit, v_t: f64, w0: f64) -> Rebound {
+    let u = v_t + R * w0;
+    let impulse = match limit {
+        Limit::Frictionless => 0.0,
+        Limit::Sticking => -2.0 * M_T * u,
+        Limit::Sliding => -MU * 2.0 * V0 * u.signum(),
+    };
+    Rebound { v_t: v_t + impulse, v_n: V0, spin: w0 + impulse * R / INERTIA }
+}
+
+/// Every velocity of one landing at dt = 1/2500, 1/5000, 1/10000 against its limit.
+fn check_rebound(limit: Limit, v_t: f64, w0: f64) -> Result<(), String> {
+    let mu = if limit == Limit::Frictionless { 0.0 } else { MU };
+    let runs = [2500, 5000, 10000].map(|spc| rebound(mu, v_t, w0, spc));
+    let exact = rebound_closed_form(limit, v_t, w0);
+    let what = format!("{limit:?}, v_t = {v_t}, w0 = {w0}");
+    let of = |f: fn(&Rebound) -> f64| runs.map(|r| f(&r));
+    let results = [
+        converges(&format!("{what}: v_t"), of(|r| r.v_t), exact.v_t, 1),
+        converges(&format!("{what}: v_n"), of(|r| r.v_n), exact.v_n, 1),
+        converges(&format!("{what}: spin"), of(|r| r.spin), exact.spin, 1),
+    ];
+    let failures: Vec<String> = results.into_iter().filter_map(Result::err).collect();
+    if failures.is_empty() { Ok(()) } else { Err(failures.join("\n")) }
+}
+
+#[test]
+fn oblique_impacts_meet_their_frictionless_sticking_and_sliding_limits() {
+    // Incidence 45 deg without friction; 26.6 and 45 deg sticking (tan <= 3 mu =
+    // 1.5); 78.7 and 84.3 deg sliding (tan > 3 mu (1 + e) = 3).
+    check_rebound(Limit::Frictionless, 1.0, 0.0).unwrap();
+    for v_t in [0.5, 1.0] {
+        check_rebound(Limit::Sticking, v_t, 0.0).unwrap();
+    }
+    for v_t in [5.0, 10.0] {
+        check_rebound(Limit::Sliding, v_t, 0.0).unwrap();
+    }
+}
+
+#[test]
+fn a_spinning_disc_landing_sticks_or_slides_as_its_contact_point_says() {
+    // Slip u = R w0: 1 (sticks, 1/3 <= mu) and 10 (slides, > 3).
+    check_rebound(Limit::Sticking, 0.0, 2.0).unwrap();
+    check_rebound(Limit::Sliding, 0.0, 20.0).unwrap();
+    // The other way round, the mirror image; and a torque of the wrong sign fails.
+    check_rebound(Limit::Sliding, 0.0, -20.0).unwrap();
+    let wrong = Rebound { spin: 20.0 + 4.0, ..rebound_closed_form(Limit::Sliding, 0.0, 20.0) };
+    let runs = [2500, 5000, 10000].map(|spc| rebound(MU, 0.0, 20.0, spc).spin);
+    assert!(converges("spin with the torque's sign turned", runs, wrong.spin, 1).is_err());
+}
+
+#[test]
+fn the_rebound_check_fails_the_wrong_limit() {
+    // A sticking landing read as sliding, and a sliding one as sticking.
+    assert!(check_rebound(Limit::Sliding, 1.0, 0.0).is_err());
+    assert!(check_rebound(Limit::Sticking, 5.0, 0.0).is_err());
 }

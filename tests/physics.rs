@@ -71,9 +71,11 @@ fn simulated(law: &Model, d: &Dissipation, r0: Vec2, v0: Vec2, dt: f64) -> Outco
     let c = Vec2::new(50.0, 50.0);
     let state = State { id: vec![1, 2], x: vec![c + 0.5 * r0, c - 0.5 * r0], v: vec![0.5 * v0, -0.5 * v0] };
     let container = Container { width: 100.0, amplitude: 0.0, g_s: 0.0 };
-    let mut sim =
-        Simulation::new(Setup { law: *law, dissipation: *d, container, frame: Frame::Lab, dt }, &state)
-            .unwrap();
+    let mut sim = Simulation::new(
+        Setup { law: *law, dissipation: *d, container, frame: Frame::Lab, dt, friction: None },
+        &state,
+    )
+    .unwrap();
     let range = law.range();
     let (mut t_in, mut t_out) = (None, None);
     let mut prev = r0.norm() - range;
@@ -198,7 +200,7 @@ fn bed(
     };
     let state = Lattice::new(kind, width).unwrap().generate(n, 3);
     let container = Container { width, amplitude, g_s: TAU * TAU };
-    Simulation::new(Setup { law, dissipation: d, container, frame, dt }, &state).unwrap()
+    Simulation::new(Setup { law, dissipation: d, container, frame, dt, friction: None }, &state).unwrap()
 }
 
 #[test]
@@ -326,6 +328,7 @@ fn a_run_starts_with_its_discs_in_space_order() {
         container,
         frame: Frame::Lab,
         dt: 4e-4,
+        friction: None,
     };
     let sim = Simulation::new(setup, &lattice).unwrap();
     // Row by row, a disc's neighbour in the row above is a row of discs away;
@@ -401,6 +404,7 @@ fn a_particle_that_reaches_a_wall_stops_the_run_with_where_and_why() {
             container,
             frame: Frame::Lab,
             dt: 1e-4,
+            friction: None,
         },
         &state,
     )
@@ -424,6 +428,7 @@ fn wca_wall_force_is_the_pair_law_at_the_wall_distance() {
             container,
             frame: Frame::Lab,
             dt: 1.0 / 2500.0,
+            friction: None,
         },
         &state,
     )

@@ -6,6 +6,7 @@
 use super::Engine;
 use crate::io::{lammps_data, template, write_atomic};
 use crate::physics::container::Frame;
+use crate::physics::friction::Inertia;
 use crate::physics::law::{AtomStyle, ModelKind, engine_number};
 use crate::physics::state::State;
 use crate::scene::Scene;
@@ -137,6 +138,25 @@ pub fn write_deck(
         ("steps", settings.steps.to_string()),
         ("dump_every", settings.dump_every.to_string()),
         ("thermo_every", settings.thermo_every.to_string()),
+        (
+            "integrate",
+            match scene.friction {
+                None => "nve".into(),
+                Some(f) if f.inertia == Inertia::Disc => "nve/sphere disc".into(),
+                Some(_) => "nve/sphere".into(),
+            },
+        ),
+        (
+            "integrate_note",
+            match scene.friction {
+                None => ", no rotation".into(),
+                Some(f) => format!(
+                    " of the centres and the spins, I = {} m R^2 ({})",
+                    f.inertia.factor(),
+                    f.inertia.name()
+                ),
+            },
+        ),
     ];
     values.extend(law.values.iter().cloned());
     let fragment = fragment(engine, scene.model);

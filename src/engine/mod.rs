@@ -144,10 +144,17 @@ impl Engine {
 
     /// How this engine runs the setup's law.
     pub fn law(self, setup: &Setup) -> Result<EngineLaw, String> {
-        match self {
-            Engine::Lammps => setup.law.lammps(&setup.dissipation),
-            Engine::Liggghts => setup.law.liggghts(&setup.dissipation),
-            Engine::Yade => setup.law.yade(&setup.dissipation),
+        match (self, &setup.friction) {
+            (Engine::Lammps, None) => setup.law.lammps(&setup.dissipation),
+            (Engine::Lammps, Some(f)) => {
+                setup.law.lammps(&setup.dissipation).map(|l| l.with_lammps_friction(f))
+            }
+            (Engine::Liggghts, None) => setup.law.liggghts(&setup.dissipation),
+            (Engine::Yade, None) => setup.law.yade(&setup.dissipation),
+            (_, Some(_)) => Err(format!(
+                "{}'s frictional deck is not built yet: only LAMMPS runs a scene with friction",
+                self.name()
+            )),
         }
     }
 

@@ -7,6 +7,7 @@
 
 pub mod container;
 pub mod dissipation;
+pub mod friction;
 pub mod law;
 pub mod real;
 pub mod setup;

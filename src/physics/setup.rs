@@ -4,6 +4,7 @@
 
 use super::container::{Container, Frame, WallsAt};
 use super::dissipation::Dissipation;
+use super::friction::Friction;
 use super::law::Model;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -18,6 +19,9 @@ pub struct Setup {
     pub frame: Frame,
     /// The time step, in cycles.
     pub dt: f64,
+    /// Coulomb friction with a tangential spring, and disc rotation; None for
+    /// the paper's laws, which have neither.
+    pub friction: Option<Friction>,
 }
 
 impl Setup {

@@ -3,11 +3,18 @@
 //! back with the same bits, behind a header with the payload's length and
 //! CRC-32, so that damage is named as damage. Dumps already on disk are not
 //! carried: the checkpoint holds their lengths (see [`Observers::flush`]).
+//!
+//! Format 5 is the payload [`Progress`]. Format 6, written only by a scene with
+//! friction, appends the rotation and tangential springs ([`Spin`]: angular
+//! velocities, torques, wall torques, then the springs of pairs by (lower id,
+//! higher id) and of walls by (id, wall)) to the same payload, so a
+//! frictionless run's checkpoint keeps every byte of format 5.
 
 use super::observers::Observers;
 use crate::io::write_atomic;
 use crate::scene::stability::StepBound;
 use crate::sim::integrator::{SimState, Simulation};
+use crate::sim::spin::Spin;
 use anyhow::{Context, bail};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -16,6 +23,8 @@ use std::path::Path;
 pub const CHECKPOINT: &str = "checkpoint.bin";
 /// The first line of every checkpoint; one of another layout is refused.
 const MAGIC: &str = "vibrobed checkpoint 5\n";
+/// The first line of a checkpoint with a [`Spin`] after its progress.
+const MAGIC_SPIN: &str = "vibrobed checkpoint 6\n";
 const FAMILY: &str = "vibrobed checkpoint ";
 /// Header after the magic line: payload length (u64) and CRC-32 (u32), little-endian.
 const HEADER: usize = 12;
@@ -29,21 +38,32 @@ pub struct Progress {
     pub dt_bound: StepBound,
     /// Wall time spent before this stretch.
     pub seconds: f64,
+    /// Rotation and springs, where the scene has friction (after the rest, format 6).
+    #[serde(skip)]
+    pub spin: Option<Spin>,
 }
 
 impl Progress {
     pub fn new(scene: String, sim: &Simulation, obs: Observers, dt_bound: StepBound) -> Progress {
-        Progress { scene, sim: sim.state(), obs, dt_bound, seconds: 0.0 }
+        Progress { scene, sim: sim.state(), obs, dt_bound, seconds: 0.0, spin: sim.spin().cloned() }
     }
 
     /// Write the checkpoint of `sim` into `out`, after the dumps so far.
     pub fn save(&mut self, out: &Path, sim: &Simulation, seconds: f64) -> anyhow::Result<()> {
         self.obs.flush(out)?;
         self.sim = sim.state();
+        self.spin = sim.spin().cloned();
         self.seconds = seconds;
-        let payload = postcard::to_stdvec(self)?;
-        let mut bytes = Vec::with_capacity(MAGIC.len() + HEADER + payload.len());
-        bytes.extend(MAGIC.as_bytes());
+        let mut payload = postcard::to_stdvec(self)?;
+        let magic = match &self.spin {
+            Some(spin) => {
+                payload.extend(postcard::to_stdvec(spin)?);
+                MAGIC_SPIN
+            }
+            None => MAGIC,
+        };
+        let mut bytes = Vec::with_capacity(magic.len() + HEADER + payload.len());
+        bytes.extend(magic.as_bytes());
         bytes.extend((payload.len() as u64).to_le_bytes());
         bytes.extend(crc32fast::hash(&payload).to_le_bytes());
         bytes.extend(payload);
@@ -72,13 +92,17 @@ impl Progress {
 
 /// The progress in a checkpoint's bytes, or what is wrong with them.
 fn decode(bytes: &[u8]) -> anyhow::Result<Progress> {
-    let Some(rest) = bytes.strip_prefix(MAGIC.as_bytes()) else {
+    let spun = bytes.starts_with(MAGIC_SPIN.as_bytes());
+    let Some(rest) =
+        bytes.strip_prefix(MAGIC.as_bytes()).or_else(|| bytes.strip_prefix(MAGIC_SPIN.as_bytes()))
+    else {
         if bytes.starts_with(FAMILY.as_bytes()) {
             let line = bytes.split(|&b| b == b'\n').next().unwrap_or_default();
             bail!(
-                "a checkpoint of another version of vibrobed (\"{}\", this one reads \"{}\")",
+                "a checkpoint of another version of vibrobed (\"{}\", this one reads \"{}\" and \"{}\")",
                 String::from_utf8_lossy(line),
-                MAGIC.trim()
+                MAGIC.trim(),
+                MAGIC_SPIN.trim()
             );
         }
         bail!("not a vibrobed checkpoint (it does not begin with \"{}\")", MAGIC.trim());
@@ -98,7 +122,14 @@ fn decode(bytes: &[u8]) -> anyhow::Result<Progress> {
     if crc32fast::hash(payload) != crc {
         bail!("damaged: its contents do not match their checksum (CRC-32)");
     }
-    postcard::from_bytes(payload).context("damaged: its checksum holds but its contents do not decode")
+    let undecoded = "damaged: its checksum holds but its contents do not decode";
+    let (mut progress, rest): (Progress, _) = postcard::take_from_bytes(payload).context(undecoded)?;
+    match (spun, rest.is_empty()) {
+        (false, true) => {}
+        (false, false) => bail!("damaged: {} bytes after its state", rest.len()),
+        (true, _) => progress.spin = Some(postcard::from_bytes(rest).context(undecoded)?),
+    }
+    Ok(progress)
 }
 
 #[cfg(test)]

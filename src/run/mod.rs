@@ -158,7 +158,7 @@ pub fn resume(dir: &Path, opts: &RunOptions) -> anyhow::Result<Summary> {
         );
     }
     progress.obs.restore(work)?;
-    let mut sim = Simulation::resume(scene.setup(), progress.sim.clone())?;
+    let mut sim = Simulation::resume(scene.setup(), progress.sim.clone(), progress.spin.clone())?;
     sim.pair_guard = progress.dt_bound.pair_guard;
     drive(&scene, &RunOptions { out: dir.to_path_buf(), ..*opts }, claim, sim, progress)
 }

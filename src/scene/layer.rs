@@ -4,6 +4,7 @@
 use super::{DEFAULT_SCENE, DEFAULT_SOURCE, SceneError, err};
 use crate::physics::container::Frame;
 use crate::physics::dissipation::LimitDamping;
+use crate::physics::friction::Inertia;
 use crate::physics::law::ModelKind;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -34,6 +35,12 @@ pub struct RawScene {
     pub limit_damping: Option<LimitDamping>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub k: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub friction: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kt: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub inertia: Option<Inertia>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub steps_per_cycle: Option<u64>,
     #[serde(skip_serializing_if = "Option::is_none")]

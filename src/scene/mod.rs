@@ -19,6 +19,7 @@ pub use layer::{Layer, RawInitial, RawOutput, RawScene};
 use crate::observe::surface::Sampling;
 use crate::physics::container::{Container, Frame, OMEGA};
 use crate::physics::dissipation::{Dissipation, LimitDamping};
+use crate::physics::friction::Friction;
 use crate::physics::law::{Model, ModelKind};
 use crate::physics::setup::Setup;
 use std::path::{Path, PathBuf};
@@ -127,6 +128,9 @@ pub struct Scene {
     /// Eq. (3) (off), or cut as LAMMPS or Yade cut it. Granular laws only.
     pub limit_damping: LimitDamping,
     pub k: f64,
+    /// Coulomb friction with a tangential spring, and rotation (`friction`,
+    /// `kt`, `inertia`); None: the paper's laws, which have neither.
+    pub friction: Option<Friction>,
     pub steps_per_cycle: u64,
     /// Total steps of the run.
     pub steps: u64,
@@ -197,6 +201,7 @@ impl Scene {
             container: self.container(),
             frame: self.frame,
             dt: self.dt(),
+            friction: self.friction,
         }
     }
 
@@ -228,6 +233,10 @@ impl Scene {
             // before the key is unchanged.
             limit_damping: (self.limit_damping != LimitDamping::Off).then_some(self.limit_damping),
             k: Some(self.k),
+            // Written only when set, as limit_damping.
+            friction: self.friction.map(|f| f.mu),
+            kt: self.friction.map(|f| f.kt),
+            inertia: self.friction.map(|f| f.inertia),
             steps_per_cycle: Some(self.steps_per_cycle),
             cycles: steps_whole.then_some(self.cycles()),
             steps: (!steps_whole).then_some(self.steps),

@@ -9,6 +9,7 @@ use crate::io::{MAX_N, MAX_STEPS};
 use crate::observe::density::MAX_BINS;
 use crate::physics::container::Frame;
 use crate::physics::dissipation::LimitDamping;
+use crate::physics::friction::Friction;
 use crate::physics::law::ModelKind;
 
 /// The largest divisor of `steps` that is at most `at_most` (>= 1).
@@ -93,6 +94,7 @@ struct Bed {
     gamma_n: f64,
     gamma_s: f64,
     limit_damping: LimitDamping,
+    friction: Option<Friction>,
     seed: u64,
     frame: Frame,
 }
@@ -107,7 +109,7 @@ impl Scene {
         let initial = initial(layers)?;
         let n = particles(layers, &initial, &bed)?;
         let output = output(layers, n, &bed, drive.amplitude(bed.g_s), steps_per_cycle, steps)?;
-        let Bed { model, k, width, g_s, gamma_n, gamma_s, limit_damping, seed, frame } = bed;
+        let Bed { model, k, width, g_s, gamma_n, gamma_s, limit_damping, friction, seed, frame } = bed;
         Ok(Scene {
             name,
             model,
@@ -119,6 +121,7 @@ impl Scene {
             gamma_s,
             limit_damping,
             k,
+            friction,
             steps_per_cycle,
             steps,
             seed,
@@ -174,9 +177,69 @@ fn bed(layers: &[Layer]) -> Result<Bed, SceneError> {
              dissipation acts beyond its repulsive core",
         ));
     }
+    let friction = friction(layers, model, k, limit_damping)?;
     let (seed, _) = require(layers, "seed", |r| r.seed)?;
     let (frame, _) = require(layers, "frame", |r| r.frame)?;
-    Ok(Bed { model, k, width, g_s, gamma_n, gamma_s, limit_damping, seed, frame })
+    Ok(Bed { model, k, width, g_s, gamma_n, gamma_s, limit_damping, friction, seed, frame })
+}
+
+/// Friction, where `friction` is given: mu, the tangential spring (by default
+/// the share of the linear law's k that matches its period, see
+/// [`crate::physics::friction::Inertia::kt_share`]) and the inertia. `kt` and `inertia` alone are refused,
+/// as is friction on a law without a contact.
+fn friction(
+    layers: &[Layer],
+    model: ModelKind,
+    k: f64,
+    limit_damping: LimitDamping,
+) -> Result<Option<Friction>, SceneError> {
+    let inertia = pick(layers, |r| r.inertia);
+    let kt = pick(layers, |r| r.kt);
+    let Some((mu, src)) = pick(layers, |r| r.friction) else {
+        if let Some((_, src)) = kt {
+            return Err(err(src, "kt", "is the tangential spring of friction: set `friction` (mu) too"));
+        }
+        if let Some((_, src)) = inertia {
+            return Err(err(
+                src,
+                "inertia",
+                "matters only with friction, which turns the discs: set `friction` too",
+            ));
+        }
+        return Ok(None);
+    };
+    let mu = non_negative(src, "friction", mu)?;
+    if model == ModelKind::Wca {
+        return Err(err(
+            src,
+            "friction",
+            "applies to the granular laws (hertz, hooke), whose contacts have a normal force to limit it: \
+             WCA's discs never touch",
+        ));
+    }
+    if limit_damping == LimitDamping::Normal {
+        return Err(err(
+            src,
+            "friction",
+            "with limit_damping = \"normal\" is not built (Yade's cut keeps Eq. (4)'s shear, which the \
+             tangential spring replaces): use \"off\" or \"contact\"",
+        ));
+    }
+    let inertia = inertia.map(|i| i.0).unwrap_or_default();
+    let kt = match (kt, model) {
+        (Some((kt, src)), _) => positive(src, "kt", kt)?,
+        (None, ModelKind::Hooke) => inertia.kt_share() * k,
+        (None, _) => {
+            return Err(err(
+                src,
+                "friction",
+                "needs `kt` with the hertz law: its normal stiffness grows with the overlap, so no one share \
+                 of k matches the tangential spring's period (with hooke, kt defaults to k/3 for discs, \
+                 2k/7 for spheres)",
+            ));
+        }
+    };
+    Ok(Some(Friction { mu, kt, inertia }))
 }
 
 /// The drive: the last layer that gives either amplitude or accel decides.

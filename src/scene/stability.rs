@@ -27,6 +27,9 @@
 //!   (the column above a bottom disc at the container's peak acceleration). A lone
 //!   pair's bound would be sqrt(6) times larger, and Hertz beds driven near it explode.
 //! - Shear: the shear dissipation (Eq. 4) has no stiffness: gamma = 13 gamma_s.
+//! - Tangential (friction only): a contact point's slip s moves as
+//!   s'' = -kt s (1/m_i + 1/m_j + R^2/I_i + R^2/I_j) - ..., so for a packed disc's
+//!   row sum omega^2 = 13 (1 + m R^2/I) kt/m and gamma = 13 (1 + m R^2/I) gamma_s.
 //!
 //! The deepest contact of the initial state (a data file may start overlapped)
 //! deepens the impact depth when it is deeper.
@@ -38,6 +41,7 @@
 use crate::physics::M;
 use crate::physics::container::{Frame, OMEGA};
 use crate::physics::dissipation::Dissipation;
+use crate::physics::friction::Friction;
 use crate::physics::law::Model;
 use crate::physics::setup::Setup;
 use crate::physics::state::State;
@@ -57,6 +61,7 @@ pub enum Mode {
     Chain,
     Packed,
     Shear,
+    Tangential,
 }
 
 impl Mode {
@@ -67,6 +72,7 @@ impl Mode {
             Mode::Chain => "force chain of a column landing on the bottom (stiffness and gamma_n)",
             Mode::Packed => "loaded contacts of a packed disc (stiffness and gamma_n)",
             Mode::Shear => "shear dissipation of a packed disc (gamma_s)",
+            Mode::Tangential => "tangential springs of a packed, turning disc (kt, gamma_s and the inertia)",
         }
     }
 }
@@ -176,12 +182,13 @@ fn depth(law: &Model, energy: f64, force: f64) -> Result<f64, String> {
 
 /// The bound for a law, dissipation, impact speed and load.
 pub fn bound(law: &Model, d: &Dissipation, impact_speed: f64, load: f64) -> Result<StepBound, String> {
-    bound_from(law, d, impact_speed, load, (None, None))
+    bound_from(law, d, None, impact_speed, load, (None, None))
 }
 
 fn bound_from(
     law: &Model,
     d: &Dissipation,
+    friction: Option<Friction>,
     impact_speed: f64,
     load: f64,
     initial: (Option<Deepest>, Option<Deepest>),
@@ -222,8 +229,13 @@ fn bound_from(
         (Mode::Packed, rows * k_loaded / M, rows * gamma_n),
         (Mode::Shear, 0.0, rows * gamma_s),
     ];
+    let tangential = friction.map(|f| {
+        let turning = 1.0 + 1.0 / f.inertia.factor();
+        (Mode::Tangential, rows * turning * f.kt / M, rows * turning * gamma_s)
+    });
     let (mode, omega2, dt_max) = modes
         .into_iter()
+        .chain(tangential)
         .map(|(m, w2, g)| (m, w2, mode_bound(w2, g)))
         .fold((Mode::Shear, 0.0, f64::INFINITY), |best, m| if m.2 < best.2 { m } else { best });
     Ok(StepBound {
@@ -251,7 +263,14 @@ pub fn bound_for(setup: &Setup, state: &State) -> Result<StepBound, String> {
     let falls = c.g_s > 0.0 && c.accel() > 1.0;
     let impact_speed = fastest + 2.0 * a * OMEGA + if falls { c.g_s } else { 0.0 };
     let load = M * (c.g_s + a * OMEGA * OMEGA) * state.x.len() as f64 / c.width;
-    bound_from(&setup.law, &setup.dissipation, impact_speed, load, deepest_contacts(setup, state)?)
+    bound_from(
+        &setup.law,
+        &setup.dissipation,
+        setup.friction,
+        impact_speed,
+        load,
+        deepest_contacts(setup, state)?,
+    )
 }
 
 #[cfg(test)]
@@ -327,5 +346,25 @@ mod tests {
             bound(&Model::new(ModelKind::Wca, 0.0), &diss(1.0, 1.0), 1e3, 0.0).unwrap().pair_guard,
             None
         );
+    }
+
+    #[test]
+    fn a_stiff_tangential_spring_or_a_light_inertia_bounds_the_step() {
+        use crate::physics::friction::Inertia;
+        let law = Model::new(ModelKind::Hooke, 1e4);
+        let d = diss(2.0, 2.0);
+        let with = |kt, inertia| Some(Friction { mu: 0.5, kt, inertia });
+        let plain = bound_from(&law, &d, None, 10.0, 0.0, (None, None)).unwrap();
+        // The default kt (k/3 for a disc) oscillates as the normal spring does; its
+        // dashpot acts on the contact point, three times as mobile as the centre.
+        let default = bound_from(&law, &d, with(1e4 / 3.0, Inertia::Disc), 10.0, 0.0, (None, None)).unwrap();
+        assert!((default.omega - plain.omega).abs() < 1e-9 * plain.omega, "{default:?} against {plain:?}");
+        assert!(default.dt_max < plain.dt_max && default.mode == Mode::Tangential);
+        let stiff = bound_from(&law, &d, with(1e6, Inertia::Disc), 10.0, 0.0, (None, None)).unwrap();
+        assert_eq!(stiff.mode, Mode::Tangential);
+        assert!(stiff.dt_max < 0.2 * plain.dt_max, "{stiff:?}");
+        // A sphere turns more easily than a disc (1 + m R^2 / I = 7/2 against 3).
+        let sphere = bound_from(&law, &d, with(1e6, Inertia::Sphere), 10.0, 0.0, (None, None)).unwrap();
+        assert!(sphere.dt_max < stiff.dt_max);
     }
 }

@@ -23,7 +23,10 @@ use crate::sim::ledger::{Energies, Ledger};
 use crate::sim::neighbour::{GridTooLarge, NeighbourList, PIECES, Positions, permute};
 use crate::sim::pace::Pace;
 use crate::sim::shared::{Disjoint, Phased};
+use crate::sim::spin::Spin;
 use crate::sim::team::{Member, Team};
+
+mod frictional;
 
 /// Verlet skin, in d. Particles move ~0.01 d per step at the paper's speeds, so
 /// the list lasts tens of steps.
@@ -69,6 +72,8 @@ pub struct Simulation {
     /// the law cannot stop the impacts the scene allows (see
     /// [`crate::scene::stability::GUARD`]); looked at after every step.
     pub pair_guard: Option<f64>,
+    /// Rotation and tangential springs, where the setup has friction.
+    spin: Option<Spin>,
 }
 
 /// Everything a simulation carries from one step to the next, for checkpoints.
@@ -140,8 +145,14 @@ impl Simulation {
         // SAFETY: the build runs on this thread alone, and nothing else holds v or id.
         let built = sim.nl.build_sorted(&mut sim.x, &unsafe { put_in_order(&v, &id) });
         built.map_err(|e| sim.grid_error(e))?;
-        // LAMMPS's setup: forces at t = 0 from the initial velocities; nothing booked.
-        sim.compute_forces(0.0, LedgerVelocities { wall: 0.0, container: 0.0 })?;
+        // LAMMPS's setup: forces at t = 0 from the initial velocities; nothing
+        // booked, and no spring moved.
+        if setup.friction.is_some() {
+            sim.spin = Some(Spin::at_rest(n));
+            sim.frictional_forces(0.0, None).map_err(|f| sim.fault(f))?;
+        } else {
+            sim.compute_forces(0.0, LedgerVelocities { wall: 0.0, container: 0.0 })?;
+        }
         Ok(sim)
     }
 
@@ -161,6 +172,7 @@ impl Simulation {
             pace: Pace::default(),
             profile: None,
             pair_guard: None,
+            spin: None,
         }
     }
 
@@ -200,6 +212,18 @@ impl Simulation {
     ///
     /// The whole block runs in one region of the simulation's thread team.
     pub fn advance(&mut self, steps: u64) -> Result<(), Unstable> {
+        if self.spin.is_some() {
+            // One step at a time under the guard, as below.
+            let block = if self.pair_guard.is_some() { 1 } else { steps.max(1) };
+            let mut left = steps;
+            while left > 0 {
+                let now = block.min(left);
+                self.advance_frictional(now)?;
+                self.within_guard()?;
+                left -= now;
+            }
+            return Ok(());
+        }
         let mut left = steps;
         while left > 0 {
             // A block that tries a team size is cut short (see `Pace::plan`);
@@ -280,8 +304,14 @@ impl Simulation {
         }
     }
 
-    /// A simulation continuing from `state` exactly as it would have gone on.
-    pub fn resume(setup: Setup, state: SimState) -> Result<Simulation, Unstable> {
+    /// The rotation and tangential springs to continue from, where the setup has friction.
+    pub fn spin(&self) -> Option<&Spin> {
+        self.spin.as_ref()
+    }
+
+    /// A simulation continuing from `state` and, where the setup has friction,
+    /// `spin`, exactly as it would have gone on.
+    pub fn resume(setup: Setup, state: SimState, spin: Option<Spin>) -> Result<Simulation, Unstable> {
         let n = state.x.len();
         let (reference, builds) = (state.nl_reference.clone(), state.nl_builds);
         let mut sim = Simulation::assemble(setup, state);
@@ -298,6 +328,23 @@ impl Simulation {
             });
         }
         sim.nl.restore(&reference, builds).map_err(|e| sim.grid_error(e))?;
+        let refused = match (&spin, setup.friction) {
+            (None, Some(_)) => {
+                Some("the scene has friction, the checkpoint no rotation or springs".to_string())
+            }
+            (Some(_), None) => {
+                Some("the checkpoint has rotation and springs, the scene no friction".to_string())
+            }
+            (Some(s), Some(_)) => s.inconsistency(&sim.id),
+            (None, None) => None,
+        };
+        if let Some(why) = refused {
+            return Err(Unstable {
+                why: format!("the checkpoint cannot be resumed: {why}"),
+                ..sim.unstable(0, String::new())
+            });
+        }
+        sim.spin = spin;
         Ok(sim)
     }
 
@@ -323,8 +370,14 @@ impl Simulation {
     }
 
     /// Energies of the current state, lab frame.
+    /// With friction, the kinetic energy includes the discs' turning, I w^2 / 2.
     pub fn energies(&self) -> Energies {
-        energies_with(&self.setup, self.time(), &self.x, &self.v, &self.nl)
+        let mut e = energies_with(&self.setup, self.time(), &self.x, &self.v, &self.nl);
+        if let (Some(spin), Some(f)) = (&self.spin, self.setup.friction) {
+            let inertia = f.inertia.factor() * M * (0.5 * crate::physics::D).powi(2);
+            e.kinetic += spin.omega.iter().map(|w| 0.5 * inertia * w * w).sum::<f64>();
+        }
+        e
     }
 
     /// The current state seen from `frame`, in id order.

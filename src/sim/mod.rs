@@ -9,4 +9,5 @@ pub mod neighbour;
 pub mod observer;
 pub mod pace;
 pub mod shared;
+pub mod spin;
 pub mod team;

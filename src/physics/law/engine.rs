@@ -3,6 +3,7 @@
 
 use crate::physics::M;
 use crate::physics::dissipation::{Dissipation, LimitDamping};
+use crate::physics::friction::Friction;
 
 /// Atom style of an engine's data file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -42,6 +43,36 @@ pub fn engine_number(x: f64) -> String {
     format!("{x:e}")
 }
 
+impl EngineLaw {
+    /// The LAMMPS law with `friction`: the tangential spring with history and
+    /// Coulomb's limit in place of the velocity-only shear (the same rule as
+    /// [`Friction::tangential`]), for pairs and walls; the deck integrates the spins.
+    pub fn with_lammps_friction(mut self, friction: &Friction) -> EngineLaw {
+        let n = engine_number;
+        let x_t =
+            self.values.iter().find(|v| v.0 == "x_t").map(|v| v.1.clone()).expect("a granular law's x_t");
+        for (key, value) in &mut self.values {
+            match *key {
+                "mu" => *value = n(friction.mu),
+                "tangential" => {
+                    *value = format!("linear_history {} {x_t} {}", n(friction.kt), n(friction.mu))
+                }
+                "tangential_note" => {
+                    *value = format!(
+                        "linear_history: a tangential spring kt = {} with history, capped at mu |F_n| with mu = {} \
+                         (Cundall-Strack, sliding spring truncated); the contact point moves with the spins, \
+                         which fix nve/sphere integrates.",
+                        n(friction.kt),
+                        n(friction.mu)
+                    )
+                }
+                _ => {}
+            }
+        }
+        self
+    }
+}
+
 /// LAMMPS pair granular with constant damping: eta_n = gamma_n m, eta_t = x_t eta_n.
 pub(super) fn granular(
     normal: &str,
@@ -79,6 +110,13 @@ pub(super) fn granular(
             ("gamma_n", n(d.gamma_n * M)),
             ("x_t", n(x_t)),
             ("mu", n(NEVER_BINDING_MU)),
+            ("tangential", format!("linear_nohistory {} {}", n(x_t), n(NEVER_BINDING_MU))),
+            (
+                "tangential_note",
+                "linear_nohistory: no spring and no rotation (fix nve), so the tangential velocity is the \
+                 centres'; mu is far beyond any force ratio here, so the Coulomb limit never binds."
+                    .into(),
+            ),
             // After `damping velocity`: the normal force is cut at zero where it
             // would attract, and the Coulomb limit then cuts the shear.
             (

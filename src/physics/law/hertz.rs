@@ -1,7 +1,7 @@
 //! The paper's "standard model", Eq. (10).
 
 use super::engine::{EngineLaw, granular};
-use super::{Contact, ContactLaw, WallContact, granular_wall, projected_contact};
+use super::{Contact, ContactLaw, Granular, WallContact, granular_wall, projected_contact};
 use crate::physics::D;
 use crate::physics::dissipation::Dissipation;
 use crate::physics::real::{Real, V2};
@@ -70,6 +70,18 @@ impl ContactLaw for Hertz {
     fn wall<T: Real>(&self, distance: T, e: V2<T>, rel: V2<T>, d: &Dissipation) -> WallContact<T> {
         let kn = self.k_n(R_WALL);
         granular_wall(|overlap| push(kn, R_WALL, overlap), distance, e, rel, d)
+    }
+}
+
+/// Eq. (10)'s repulsion with R_eff = d/4 between discs and d/2 on a wall.
+impl Granular for Hertz {
+    #[inline(always)]
+    fn pair_push(&self, overlap: f64) -> f64 {
+        push(self.k_n(R_PAIR), R_PAIR, overlap)
+    }
+    #[inline(always)]
+    fn wall_push(&self, overlap: f64) -> f64 {
+        push(self.k_n(R_WALL), R_WALL, overlap)
     }
 }
 

@@ -1,7 +1,7 @@
 //! The linear spring-dashpot.
 
 use super::engine::{AtomStyle, EngineLaw, GRANULAR_PLANE, NEVER_BINDING_MU, engine_number, granular};
-use super::{Contact, ContactLaw, WallContact, granular_wall, projected_contact};
+use super::{Contact, ContactLaw, Granular, WallContact, granular_wall, projected_contact};
 use crate::physics::dissipation::Dissipation;
 use crate::physics::real::{Real, V2};
 use crate::physics::{D, M};
@@ -81,6 +81,18 @@ impl ContactLaw for Hooke {
     #[inline(always)]
     fn wall<T: Real>(&self, distance: T, e: V2<T>, rel: V2<T>, d: &Dissipation) -> WallContact<T> {
         granular_wall(|overlap| overlap * self.k, distance, e, rel, d)
+    }
+}
+
+/// The same spring k (d - r) for pairs and walls, as its force pass rounds it.
+impl Granular for Hooke {
+    #[inline(always)]
+    fn pair_push(&self, overlap: f64) -> f64 {
+        overlap * self.k
+    }
+    #[inline(always)]
+    fn wall_push(&self, overlap: f64) -> f64 {
+        overlap * self.k
     }
 }
 

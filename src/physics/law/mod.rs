@@ -94,6 +94,15 @@ pub trait ContactLaw: Copy + Send + Sync + 'static {
     fn contact<T: Real>(&self, r: V2<T>, r2: T, dv: V2<T>, d: &Dissipation) -> Contact<T>;
 }
 
+/// A law whose discs touch: its repulsion at an overlap, between two discs and
+/// on a wall, which friction limits and adds its tangential spring to.
+pub trait Granular: ContactLaw {
+    /// The normal repulsion of two discs overlapping by `overlap`.
+    fn pair_push(&self, overlap: f64) -> f64;
+    /// The normal repulsion of a wall's plane overlapping a disc by `overlap`.
+    fn wall_push(&self, overlap: f64) -> f64;
+}
+
 /// The force of a wall on a particle (or on several, side by side), and its
 /// dissipative part (Eqs. 3, 4).
 #[derive(Clone, Copy, Debug, PartialEq)]
