@@ -311,7 +311,7 @@ fn rebound_from(mu: f64, v_t: f64, w0: f64, steps_per_cycle: u64, phase: f64) ->
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let mut sim = pool.install(|| Simulation::new(s.setup(), &lab)).unwrap();
     // The spin is set before the first step; the setup's force, at a gap, is zero.
-    let mut state = sim.spin().unwrap().clone();
+    let mut state = sim.spin().unwrap();
     state.omega[0] = w0;
     sim = Simulation::resume(s.setup(), sim.state(), Some(state)).unwrap();
     let mut entered = false;

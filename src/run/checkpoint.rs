@@ -45,14 +45,14 @@ pub struct Progress {
 
 impl Progress {
     pub fn new(scene: String, sim: &Simulation, obs: Observers, dt_bound: StepBound) -> Progress {
-        Progress { scene, sim: sim.state(), obs, dt_bound, seconds: 0.0, spin: sim.spin().cloned() }
+        Progress { scene, sim: sim.state(), obs, dt_bound, seconds: 0.0, spin: sim.spin() }
     }
 
     /// Write the checkpoint of `sim` into `out`, after the dumps so far.
     pub fn save(&mut self, out: &Path, sim: &Simulation, seconds: f64) -> anyhow::Result<()> {
         self.obs.flush(out)?;
         self.sim = sim.state();
-        self.spin = sim.spin().cloned();
+        self.spin = sim.spin();
         self.seconds = seconds;
         let mut payload = postcard::to_stdvec(self)?;
         let magic = match &self.spin {

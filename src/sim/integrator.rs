@@ -23,7 +23,7 @@ use crate::sim::ledger::{Energies, Ledger};
 use crate::sim::neighbour::{GridTooLarge, NeighbourList, PIECES, Positions, permute};
 use crate::sim::pace::Pace;
 use crate::sim::shared::{Disjoint, Phased};
-use crate::sim::spin::Spin;
+use crate::sim::spin::{Spin, Spinning};
 use crate::sim::team::{Member, Team};
 
 mod frictional;
@@ -73,7 +73,7 @@ pub struct Simulation {
     /// [`crate::scene::stability::GUARD`]); looked at after every step.
     pub pair_guard: Option<f64>,
     /// Rotation and tangential springs, where the setup has friction.
-    spin: Option<Spin>,
+    spin: Option<Spinning>,
 }
 
 /// Everything a simulation carries from one step to the next, for checkpoints.
@@ -148,7 +148,7 @@ impl Simulation {
         // LAMMPS's setup: forces at t = 0 from the initial velocities; nothing
         // booked, and no spring moved.
         if setup.friction.is_some() {
-            sim.spin = Some(Spin::at_rest(n));
+            sim.spin = Some(Spinning::at_rest(&sim.x));
             sim.frictional_forces(0.0, None).map_err(|f| sim.fault(f))?;
         } else {
             sim.compute_forces(0.0, LedgerVelocities { wall: 0.0, container: 0.0 })?;
@@ -305,8 +305,8 @@ impl Simulation {
     }
 
     /// The rotation and tangential springs to continue from, where the setup has friction.
-    pub fn spin(&self) -> Option<&Spin> {
-        self.spin.as_ref()
+    pub fn spin(&self) -> Option<Spin> {
+        self.spin.as_ref().map(|s| s.to_spin(&self.id))
     }
 
     /// A simulation continuing from `state` and, where the setup has friction,
@@ -344,7 +344,7 @@ impl Simulation {
                 ..sim.unstable(0, String::new())
             });
         }
-        sim.spin = spin;
+        sim.spin = spin.map(|s| Spinning::from_spin(s, &sim.id, reference));
         Ok(sim)
     }
 

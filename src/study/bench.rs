@@ -152,14 +152,23 @@ fn lammps_configs() -> [(&'static str, usize, Launch); 4] {
 
 /// The scenes `vibrobed bench` times when given none: every law on the Fig. 1 bed,
 /// wca in the lab frame as the paper runs it, the granular laws in the container
-/// frame, where LAMMPS holds its walls still.
+/// frame, where LAMMPS holds its walls still, and the linear law with friction
+/// (mu = 0.5, the default kt).
 pub fn default_scenes(base: &Scene) -> anyhow::Result<Vec<Scene>> {
     let mut scenes = vec![base.clone()];
-    for model in ["hooke", "hertz"] {
-        let sets = [format!("model={model}"), "frame=container".to_string()];
+    for sets in [&["model=hooke"][..], &["model=hertz"], &["model=hooke", "friction=0.5"]] {
+        let sets: Vec<String> = sets.iter().chain(&["frame=container"]).map(|s| s.to_string()).collect();
         scenes.push(Scene::load(None, &sets)?);
     }
     Ok(scenes)
+}
+
+/// A bench row's law: the model, and whether it has friction.
+fn law(scene: &Scene) -> String {
+    match scene.friction {
+        Some(_) => format!("{}+friction", scene.model.name()),
+        None => scene.model.name().to_string(),
+    }
 }
 
 /// The code column of a timed `vibrobed run` (the core loop's is "vibrobed").
@@ -335,7 +344,7 @@ fn append_history(history_csv: &Path, scene: &Scene, rows: &[Measurement]) -> an
             cores().to_string(),
             processor.clone(),
             lammps.clone(),
-            scene.model.name().to_string(),
+            law(scene).to_string(),
             scene.frame.name().to_string(),
             r.code.clone(),
             r.config.clone(),
@@ -391,7 +400,7 @@ pub fn bench(
          (rounds) | run 2 on both threads |\n|---|---|---|---|---|---|---|\n",
     );
     for scene in scenes {
-        let _ = write!(runs, "| {} | {} |", scene.model.name(), scene.frame.name());
+        let _ = write!(runs, "| {} | {} |", law(scene), scene.frame.name());
         let lab = equilibrated(scene, SETTLE_CYCLES)?;
         let steps = cycles * scene.steps_per_cycle;
         let side = SideBySide::measure(scene, &lab, cycles, REPEATS, work)?;
@@ -400,7 +409,7 @@ pub fn bench(
             "## {} ({} frame)\n\nBed: {} ({} discs, W = {}), {} steps from an equilibrated state, same deck \
              for both codes; best of {REPEATS} rounds over all configurations. LAMMPS times are its own \
              loop times.\n",
-            scene.model.name(),
+            law(scene),
             scene.frame.name(),
             scene.name,
             scene.n,
@@ -457,7 +466,7 @@ pub fn bench(
             summary,
             "| {} | {} | {:.3e} | {:.3e} | **{:.2}x**, median {:.2}x ({:.2}-{:.2}) | {:.3e} | {:.3e} | **{:.2}x**, \
              median {:.2}x ({:.2}-{:.2}) |",
-            scene.model.name(),
+            law(scene),
             scene.frame.name(),
             side.best("vibrobed", 1),
             side.best("LAMMPS", 1),
@@ -496,7 +505,7 @@ pub fn bench(
         "## Cost against N ({})\n\nEach round times every bed in turn, for about as many atom-steps as \
          the largest bed's one cycle; best of {REPEATS} rounds. The bytes are those the simulation \
          holds at the end of a round: its arrays grow to the most the round has needed.\n",
-        scene.model.name()
+        law(scene)
     );
     let beds = scaling
         .iter()
