@@ -422,21 +422,31 @@ fn the_quick_statistics_fail_a_deck_with_gamma_s_or_k_ten_percent_off() {
     let quick = Plan::suite("quick").unwrap();
     let hooke =
         quick.cases.iter().find(|c| c.scene.model.name() == "hooke" && c.engines.contains(&Engine::Lammps));
-    let hooke = hooke.unwrap();
-    type Edit = fn(&mut Scene);
     let edits: [(&str, Edit); 2] = [("gamma_s", |s| s.gamma_s *= 1.1), ("k", |s| s.k *= 1.1)];
+    each_wrong_lammps_deck_fails_a_statistic(&quick, hooke.unwrap(), &edits);
+}
+
+type Edit = fn(&mut Scene);
+
+/// `bed` of the suite `suite` against a LAMMPS deck with each of `edits` made:
+/// every one fails some statistic.
+fn each_wrong_lammps_deck_fails_a_statistic(
+    suite: &Plan,
+    bed: &vibrobed::xcheck::plan::Case,
+    edits: &[(&str, Edit)],
+) {
     let cases: Vec<_> = edits
         .iter()
         .map(|(key, edit)| {
-            let mut case = hooke.clone();
-            case.label = format!("{}, LAMMPS deck with {key} 10 % off", hooke.label);
+            let mut case = bed.clone();
+            case.label = format!("{}, LAMMPS deck with {key} 10 % off", bed.label);
             case.engines = vec![Engine::Lammps];
             case.exactness = false;
             edit(&mut case.engine_scene);
             case
         })
         .collect();
-    let plan = Plan { control: None, cases, ..quick.clone() };
+    let plan = Plan { control: None, cases, ..suite.clone() };
     let dir = tempfile::tempdir().unwrap();
     let outcome = run_suite(&plan, dir.path()).unwrap();
     println!("{}", outcome.table);
@@ -769,28 +779,9 @@ fn the_quick_statistics_fail_a_frictional_deck_with_mu_or_kt_ten_percent_off() {
         .iter()
         .find(|c| c.scene.friction.is_some())
         .expect("the quick suite has a frictional bed");
-    type Edit = fn(&mut Scene);
     let edits: [(&str, Edit); 2] = [
         ("mu", |s| s.friction.as_mut().unwrap().mu *= 1.1),
         ("kt", |s| s.friction.as_mut().unwrap().kt *= 1.1),
     ];
-    let cases: Vec<_> = edits
-        .iter()
-        .map(|(key, edit)| {
-            let mut case = bed.clone();
-            case.label = format!("{}, LAMMPS deck with {key} 10 % off", bed.label);
-            case.engines = vec![Engine::Lammps];
-            case.exactness = false;
-            edit(&mut case.engine_scene);
-            case
-        })
-        .collect();
-    let plan = Plan { control: None, cases, ..quick.clone() };
-    let dir = tempfile::tempdir().unwrap();
-    let outcome = run_suite(&plan, dir.path()).unwrap();
-    println!("{}", outcome.table);
-    for case in &plan.cases {
-        let failed = outcome.verdicts.iter().any(|v| !v.ok && v.name.starts_with(&case.label));
-        assert!(failed, "{} passed every statistic:\n{}", case.label, outcome.table);
-    }
+    each_wrong_lammps_deck_fails_a_statistic(&quick, bed, &edits);
 }

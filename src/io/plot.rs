@@ -77,14 +77,24 @@ pub struct Series {
 /// The span of the series' y values (error bars included) padded by a tenth of
 /// itself, for a chart whose axis should fit its data; (0, 1) when there is none.
 pub fn y_span(series: &[Series]) -> (f64, f64) {
-    let ys = series.iter().flat_map(|s| s.points.iter()).flat_map(|p| [p.1 - p.2, p.1 + p.2]);
-    let (lo, hi) = ys
-        .filter(|y| y.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+    padded(series.iter().flat_map(|s| s.points.iter()).flat_map(|p| [p.1 - p.2, p.1 + p.2]))
+}
+
+/// The same for the series' x values.
+pub fn x_span(series: &[Series]) -> (f64, f64) {
+    padded(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)))
+}
+
+fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     if !lo.is_finite() {
         return (0.0, 1.0);
     }
-    let pad = 0.1 * (hi - lo).max(1e-9 * hi.abs().max(1.0));
+    // One value (or all alike): a tenth of its size either side, not a sliver.
+    let scale = hi.abs().max(lo.abs()).max(1.0);
+    let pad = if hi - lo > 1e-9 * scale { 0.1 * (hi - lo) } else { 0.1 * scale };
     (lo - pad, hi + pad)
 }
 
@@ -274,4 +284,32 @@ const COLOURS: [RGBColor; 6] = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
 /// The k-th colour of the figures' palette.
 pub fn palette(k: usize) -> RGBColor {
     COLOURS[k % COLOURS.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn series(points: Vec<(f64, f64, f64)>) -> Vec<Series> {
+        vec![Series {
+            label: "s".into(),
+            colour: palette(0),
+            points,
+            line: false,
+            thin: false,
+            marked: false,
+        }]
+    }
+
+    #[test]
+    fn spans_fit_the_data_with_a_tenth_either_side() {
+        let s = series(vec![(1.0, -5.0, 0.5), (3.0, -2.0, 0.0), (f64::NAN, f64::INFINITY, 0.0)]);
+        let (x, y) = (x_span(&s), y_span(&s));
+        assert!((x.0 - 0.8).abs() < 1e-12 && (x.1 - 3.2).abs() < 1e-12, "{x:?}");
+        assert!((y.0 + 5.85).abs() < 1e-12 && (y.1 + 1.65).abs() < 1e-12, "{y:?}");
+        // One point is shown with room around it; no point gives the unit span.
+        let one = x_span(&series(vec![(100.0, 1.0, 0.0)]));
+        assert!((one.0 - 90.0).abs() < 1e-9 && (one.1 - 110.0).abs() < 1e-9, "{one:?}");
+        assert_eq!(x_span(&series(vec![])), (0.0, 1.0));
+    }
 }

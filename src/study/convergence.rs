@@ -327,14 +327,12 @@ pub fn convergence(out: &Path, lammps: bool) -> anyhow::Result<String> {
     }
     crate::io::write_atomic(&out.join("convergence.csv"), csv.as_bytes())?;
     crate::io::write_atomic(&out.join("observables.csv"), obs_csv.as_bytes())?;
-    let xs = pareto.iter().flat_map(|s| s.points.iter().map(|p| p.0));
-    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
     plot::png(&out.join("pareto.png"), (1100, 650), |a| {
         plot::xy_chart(
             a,
             "wall time per cycle of the Fig. 1 bed against position error (log10; thin: LAMMPS)",
             ("log10 seconds per cycle (one thread)", "log10 max position error / d"),
-            (x0 - 0.1, x1 + 0.1),
+            plot::x_span(&pareto),
             plot::y_span(&pareto),
             &pareto,
         )

@@ -540,9 +540,6 @@ pub fn plot_onsets(onset: &Onset, brackets: &[Bracket], path: &Path) -> anyhow::
     if series.is_empty() {
         return Ok(());
     }
-    let xs = series.iter().flat_map(|s| s.points.iter().map(|p| p.0));
-    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
-    let pad = 0.1 * (x1 - x0).max(1.0);
     let top = onset.scan.last().copied().unwrap_or(1.0) * 1.1;
     let axis = match (&last.unit, numeric) {
         (_, false) => "point (in the file's order)".to_string(),
@@ -551,7 +548,7 @@ pub fn plot_onsets(onset: &Onset, brackets: &[Bracket], path: &Path) -> anyhow::
     };
     let title = format!("{}: onset of {} (bar: the bracket)", onset.name, onset.key);
     plot::png(path, (1100, 520), |a| {
-        plot::xy_chart(a, &title, (&axis, &onset.key), (x0 - pad, x1 + pad), (0.0, top), &series)
+        plot::xy_chart(a, &title, (&axis, &onset.key), plot::x_span(&series), (0.0, top), &series)
     })
 }
 

@@ -357,14 +357,11 @@ pub fn section(
 pub fn plot(path: &Path, series: &[Vec<Series>; 3]) -> anyhow::Result<()> {
     plot::png(path, (1100, 1500), |root| {
         for (area, (q, s)) in root.split_evenly((3, 1)).iter().zip(QUANTITIES.iter().zip(series)) {
-            let xs = s.iter().flat_map(|s| s.points.iter().map(|p| p.0));
-            let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
-            let (x0, x1) = if x0.is_finite() { (x0 - 0.1, x1 + 0.1) } else { (0.0, 1.0) };
             plot::xy_chart(
                 area,
                 &format!("{}: dt error (marked) and one run's spread (thin), relative", q.name),
                 ("log10 seconds per cycle (Fig. 1 bed, one thread)", "log10 |error| / value"),
-                (x0, x1),
+                plot::x_span(s),
                 plot::y_span(s),
                 s,
             );
