@@ -18,6 +18,8 @@ use vibrobed::scene::initial::initial_state;
 use vibrobed::sim::integrator::Simulation;
 
 const GOLDEN: &str = "tests/data/golden/runs.txt";
+/// The laws whose bits are held, the last with friction (its lines come last).
+const LAWS: [&str; 4] = ["wca", "hooke", "hertz", "friction"];
 const BLESS: &str = "VIBROBED_BLESS_GOLDEN";
 
 /// Files of a run whose every byte is a result. `summary.json` is checked apart,
@@ -41,12 +43,13 @@ const MACHINE_FIELDS: &[&str] =
 fn sets(law: &str, frame: &str) -> Vec<String> {
     let mut s: Vec<String> =
         ["n=9000", "width=120", "cycles=3", "seed=7"].iter().map(|s| s.to_string()).collect();
-    s.push(format!("model={law}"));
     s.push(format!("frame={frame}"));
     match law {
-        "hooke" => s.push("k=5e4".into()),
-        "hertz" => s.push("k=1.82e4".into()),
-        _ => {}
+        "hooke" => s.extend(["model=hooke".into(), "k=5e4".into()]),
+        "hertz" => s.extend(["model=hertz".into(), "k=1.82e4".into()]),
+        // The linear law with friction: its spins and springs are in the checkpoint's bits.
+        "friction" => s.extend(["model=hooke".into(), "k=5e4".into(), "friction=0.5".into()]),
+        _ => s.push(format!("model={law}")),
     }
     s
 }
@@ -72,7 +75,11 @@ fn library_checksums(law: &str, frame: &str, threads: usize) -> [(String, String
         }
         let forces = sha(&bytes);
         sim.advance(scene.steps_per_cycle - 1).unwrap();
-        let state = sha(&postcard::to_stdvec(&sim.state()).unwrap());
+        let mut state = postcard::to_stdvec(&sim.state()).unwrap();
+        if let Some(spin) = sim.spin() {
+            state.extend(postcard::to_stdvec(&spin).unwrap());
+        }
+        let state = sha(&state);
         [("forces-after-one-step".into(), forces), ("checkpoint-state-after-one-cycle".into(), state)]
     })
 }
@@ -118,7 +125,7 @@ fn run_checksums(law: &str, frame: &str, threads: usize, dir: &Path) -> BTreeMap
 fn measured() -> String {
     let dir = tempfile::tempdir().unwrap();
     let mut lines = String::new();
-    for law in ["wca", "hooke", "hertz"] {
+    for law in LAWS {
         for frame in ["lab", "container"] {
             for threads in [1, 2] {
                 for (item, sum) in run_checksums(law, frame, threads, dir.path()) {
@@ -168,7 +175,7 @@ fn the_golden_bits_do_not_depend_on_the_thread_count() {
         assert_eq!(f.len(), 5, "{line}");
         by_item.entry((f[0].into(), f[1].into(), f[3].into())).or_default().push(f[4].into());
     }
-    assert_eq!(by_item.len(), 3 * 2 * (FILES.len() + 3));
+    assert_eq!(by_item.len(), LAWS.len() * 2 * (FILES.len() + 3));
     for (item, sums) in by_item {
         assert_eq!(sums.len(), 2, "{item:?}");
         assert_eq!(sums[0], sums[1], "{item:?}: one and two threads differ");

@@ -179,9 +179,10 @@ impl Simulation {
     pub fn time(&self) -> f64 {
         self.step as f64 * self.setup.dt
     }
-    /// Threads that share the steps.
+    /// Threads that share the steps: one for a frictional scene, whose step
+    /// runs on one thread.
     pub fn threads(&self) -> usize {
-        self.team.size()
+        if self.spin.is_some() { 1 } else { self.team.size() }
     }
     pub fn len(&self) -> usize {
         self.x.len()
