@@ -392,8 +392,9 @@ fn the_quick_statistics_fail_every_deck_with_gamma_n_ten_percent_off_and_pass_th
             wrong.push(case);
         }
     }
-    // wca and hertz in LAMMPS; hooke in LAMMPS and LIGGGHTS; Yade in both frames.
-    assert_eq!(wrong.len(), 6);
+    // wca and hertz in LAMMPS; hooke in LAMMPS and LIGGGHTS; Yade in both frames;
+    // hooke with friction in LAMMPS.
+    assert_eq!(wrong.len(), 7);
     let mut right = quick.cases.iter().find(|c| c.scene.model.name() == "hooke").unwrap().clone();
     right.label = "right LAMMPS hooke deck".into();
     right.engines = vec![Engine::Lammps];
