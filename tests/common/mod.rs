@@ -1,7 +1,8 @@
 //! What the command-line tests share: the real binary, run in a folder.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 pub fn vibrobed(args: &[&str], cwd: &Path) -> Output {
     vibrobed_with(args, cwd, &[])
@@ -21,4 +22,32 @@ pub fn vibrobed_with(args: &[&str], cwd: &Path, env: &[(&str, &str)]) -> Output 
 /// Standard output and standard error, together.
 pub fn text(o: &Output) -> String {
     format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+#[allow(dead_code)] // the tests of real processes
+pub fn spawn(args: &[&str], cwd: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_vibrobed"))
+        .args(args)
+        .current_dir(cwd)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Wait until `ready` holds (at most two minutes).
+#[allow(dead_code)]
+pub fn wait_until(what: &str, ready: impl Fn() -> bool) {
+    let t0 = Instant::now();
+    while !ready() {
+        assert!(t0.elapsed() < Duration::from_secs(120), "{what} never happened");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+#[allow(dead_code)]
+pub fn signal(child: &Child, name: &str) {
+    assert!(
+        Command::new("kill").args([&format!("-{name}"), &child.id().to_string()]).status().unwrap().success()
+    );
 }
