@@ -79,12 +79,8 @@ impl<L: ContactLaw> ForceField<L> {
         let rel = vi - Vec2::new(0.0, walls.velocity);
         let distances = walls.distances(xi);
         for (wall, distance, _) in distances {
-            if !(distance > 0.0) {
-                return Err(if distance.is_finite() {
-                    Fault::ThroughWall { index: i, wall, distance }
-                } else {
-                    Fault::NotFinite { index: i }
-                });
+            if let Some(fault) = Fault::at_wall(i, wall, distance) {
+                return Err(fault);
             }
         }
         let w = self.law.walls(distances.map(|(_, d, e)| (d, e)), V2::from(rel), &self.dissipation);

@@ -556,15 +556,6 @@ impl Stepper {
         end
     }
 
-    /// The mid-step wall and container velocities of the step starting at `step`.
-    fn booked_at(&self, step: u64) -> LedgerVelocities {
-        let t_mid = (step as f64 + 0.5) * self.setup.dt;
-        LedgerVelocities {
-            wall: self.setup.walls_at(t_mid).velocity,
-            container: self.setup.container.v_b(t_mid),
-        }
-    }
-
     /// One step; `pending` is its first half kick and drift if the previous step
     /// already did them. With `fuse`, returns this step's successor's.
     #[allow(clippy::too_many_arguments)]
@@ -580,7 +571,7 @@ impl Stepper {
     ) -> Result<Option<(Powers, f64)>, Failure> {
         let dt = self.setup.dt;
         let half = 0.5 * dt;
-        let booked_at = self.booked_at(end.step);
+        let booked_at = mid_step_velocities(&self.setup, end.step);
         let fast_beyond = s.list_ref().displacement_limit2();
         let clock = self.timed.then(std::time::Instant::now);
 
@@ -605,7 +596,12 @@ impl Stepper {
         let t2 = self.timed.then(std::time::Instant::now);
         // f = F(x, v_{n+1/2}, t), booked with v_{n+1/2}, then v += dt/2 f/m.
         let walls = self.setup.walls_at(end.step as f64 * dt);
-        let next = fuse.then(|| Drift { half, dt, booked_at: self.booked_at(end.step), fast_beyond });
+        let next = fuse.then(|| Drift {
+            half,
+            dt,
+            booked_at: mid_step_velocities(&self.setup, end.step),
+            fast_beyond,
+        });
         let dissipation = self.setup.dissipation;
         let (second_half, next) = with_law!(self.setup.law, law => ForceField { law, dissipation }
             .compute_shared(&s.views, cur, s.list_ref(), &walls, booked_at, Some(half), next, m))?;
@@ -637,6 +633,13 @@ impl Shared<'_> {
         let (x, fast) = unsafe { (self.views.x[cur].whole(), self.views.fast(cur)) };
         self.list_ref().still_holds_shared(x, moved2, fast, &self.held, m)
     }
+}
+
+/// The mid-step wall and container velocities of the step starting at `step`,
+/// at which the ledger books it (the paper's step and the frictional one).
+fn mid_step_velocities(setup: &Setup, step: u64) -> LedgerVelocities {
+    let t_mid = (step as f64 + 0.5) * setup.dt;
+    LedgerVelocities { wall: setup.walls_at(t_mid).velocity, container: setup.container.v_b(t_mid) }
 }
 
 /// What puts the particles' velocities and ids in a list build's order (see

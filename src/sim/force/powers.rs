@@ -16,6 +16,17 @@ pub enum Fault {
 }
 
 impl Fault {
+    /// Where particle `index` stands at centre-to-wall `distance` of `wall`:
+    /// no fault while the distance is positive.
+    #[inline(always)]
+    pub fn at_wall(index: usize, wall: Wall, distance: f64) -> Option<Fault> {
+        match distance {
+            d if d > 0.0 => None,
+            d if d.is_finite() => Some(Fault::ThroughWall { index, wall, distance }),
+            _ => Some(Fault::NotFinite { index }),
+        }
+    }
+
     pub fn index(&self) -> usize {
         match *self {
             Fault::ThroughWall { index, .. } | Fault::NotFinite { index } => index,

@@ -9,7 +9,7 @@
 //! [`Friction::tangential`]. It runs on one thread, in array order, apart from
 //! the paper's force pass, which it leaves as it is (bits and speed).
 
-use super::{Simulation, Timings, Unstable};
+use super::{Simulation, Timings, Unstable, mid_step_velocities};
 use crate::Vec2;
 use crate::physics::D;
 use crate::physics::M;
@@ -28,7 +28,7 @@ impl Simulation {
         for _ in 0..steps {
             let dt = self.setup.dt;
             let half = 0.5 * dt;
-            let booked_at = self.booked_at_mid();
+            let booked_at = mid_step_velocities(&self.setup, self.step);
             let clock = self.profile.is_some().then(std::time::Instant::now);
             let first = self.half_kick(half, booked_at, Some(dt)).map_err(|f| self.fault(f))?;
             self.step += 1;
@@ -58,15 +58,6 @@ impl Simulation {
         let spin = self.spin.as_ref().expect("a frictional simulation has a spin");
         let limit = self.nl.displacement_limit2();
         self.x.iter().zip(&spin.x_ref).any(|(x, r)| (x - r).norm_squared() > limit)
-    }
-
-    /// The wall and container velocities at the middle of the step now starting.
-    fn booked_at_mid(&self) -> LedgerVelocities {
-        let t_mid = (self.step as f64 + 0.5) * self.setup.dt;
-        LedgerVelocities {
-            wall: self.setup.walls_at(t_mid).velocity,
-            container: self.setup.container.v_b(t_mid),
-        }
     }
 
     /// v += h f/m and w += h tau/I, then x += dt v when `drift` is given; the
@@ -178,12 +169,8 @@ impl Simulation {
             let rel = v[i] - Vec2::new(0.0, walls.velocity);
             let mut wall_total = Vec2::zeros();
             for (wall, distance, e) in walls.distances(x[i]) {
-                if !(distance > 0.0) {
-                    return Err(if distance.is_finite() {
-                        Fault::ThroughWall { index: i, wall, distance }
-                    } else {
-                        Fault::NotFinite { index: i }
-                    });
+                if let Some(fault) = Fault::at_wall(i, wall, distance) {
+                    return Err(fault);
                 }
                 if !(distance < law.range()) {
                     continue;
